@@ -4,7 +4,7 @@ use serde_json::Value;
 use uee_rng::{EntropyInt, Generator, SeedSequence};
 
 fn golden() -> Value {
-    serde_json::from_str(include_str!("golden/numpy_rng.json")).expect("golden json parses")
+    serde_json::from_str(include_str!("../../../tests/golden/numpy_rng.json")).expect("golden json parses")
 }
 
 fn cases(kind: &str) -> Vec<Value> {

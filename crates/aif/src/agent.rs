@@ -1,0 +1,449 @@
+//! The agent: state inference (`infer_states`), prediction, and policy evaluation
+//! (`infer_policies`), with pymdp's exact semantics (SPEC section 2).
+//!
+//! What is constant is computed once when the agent is built: the log-likelihood `ln+(A)`, the
+//! outcome entropy term `sum_o A ln(A + exp(-16))` of every column of A, and `ln+(softmax(C))`.
+//! Modalities that depend on the same factors are grouped, so their log-likelihoods are summed once
+//! per observation.
+
+use crate::model::{Model, ModelError, Policy};
+use crate::numeric::{ln_plus, softmax, LOG_EPS};
+
+/// Beliefs over every factor: one distribution per factor (pymdp's `qs`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Beliefs {
+    pub factors: Vec<Vec<f64>>,
+}
+
+impl Beliefs {
+    pub fn new(factors: Vec<Vec<f64>>) -> Self {
+        Self { factors }
+    }
+}
+
+impl std::ops::Index<usize> for Beliefs {
+    type Output = [f64];
+    fn index(&self, f: usize) -> &[f64] {
+        &self.factors[f]
+    }
+}
+
+/// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InferenceOptions {
+    pub num_iter: usize,
+    pub tolerance: f64,
+}
+
+impl Default for InferenceOptions {
+    fn default() -> Self {
+        Self { num_iter: 10, tolerance: 0.001 }
+    }
+}
+
+/// How the agent evaluates policies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentOptions {
+    pub policies: Vec<Policy>,
+    /// E, the prior over policies (default: uniform).
+    pub policy_prior: Option<Vec<f64>>,
+    /// gamma, the policy precision (pymdp's default 16).
+    pub gamma: f64,
+    pub use_utility: bool,
+    pub use_states_info_gain: bool,
+    pub inference: InferenceOptions,
+}
+
+impl AgentOptions {
+    /// pymdp's defaults for the given policies: gamma 16, utility and state information gain on.
+    pub fn new(policies: Vec<Policy>) -> Self {
+        Self { policies, policy_prior: None, gamma: 16.0, use_utility: true, use_states_info_gain: true, inference: InferenceOptions::default() }
+    }
+}
+
+/// Bad input at run time: observations or beliefs that do not fit the model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InputError {
+    #[error("expected {expected} observations (one per modality), got {got}")]
+    ObservationCount { expected: usize, got: usize },
+    #[error("observation of modality {modality:?} is {value}; allowed: 0..{num_outcomes}")]
+    OutcomeOutOfRange { modality: String, value: usize, num_outcomes: usize },
+    #[error("beliefs have {got} factors; the model has {expected}")]
+    FactorCount { expected: usize, got: usize },
+    #[error("beliefs over factor {factor:?} have {got} entries; the factor has {expected} states")]
+    FactorSize { factor: String, expected: usize, got: usize },
+    #[error("beliefs over factor {factor:?} must be finite and non-negative")]
+    NotADistribution { factor: String },
+    #[error("{0} actions given; the model has {1} factors")]
+    ActionCount(usize, usize),
+    #[error("action {action} for factor {factor:?} is not below its {controls} controls")]
+    ActionOutOfRange { factor: String, action: usize, controls: usize },
+}
+
+/// The result of evaluating every policy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyEvaluation {
+    /// The negative expected free energy of each policy (utility plus information gain).
+    pub g: Vec<f64>,
+    /// The expected-utility part of `g`, summed over steps (0 when utility is off).
+    pub utility: Vec<f64>,
+    /// The state-information-gain part of `g`, summed over steps (0 when it is off).
+    pub info_gain: Vec<f64>,
+    /// `softmax(gamma * g + ln+(E))`.
+    pub q_pi: Vec<f64>,
+}
+
+/// Modalities sharing one dependency list.
+#[derive(Debug, Clone)]
+struct Group {
+    factors: Vec<usize>,
+    dims: Vec<usize>,
+    columns: usize,
+    members: Vec<usize>,
+}
+
+/// Per-modality constants.
+#[derive(Debug, Clone)]
+struct Precomputed {
+    /// ln(A + 1e-16), axes `[outcome, column]`.
+    log_a: Vec<f64>,
+    /// sum_o A[o, x] ln(A[o, x] + exp(-16)) for every column x.
+    entropy_term: Vec<f64>,
+    /// ln+(softmax(C)).
+    ln_c: Vec<f64>,
+    columns: usize,
+}
+
+/// An active-inference agent over a [`Model`].
+#[derive(Debug, Clone)]
+pub struct Agent {
+    model: Model,
+    options: AgentOptions,
+    ln_policy_prior: Vec<f64>,
+    groups: Vec<Group>,
+    modalities: Vec<Precomputed>,
+}
+
+impl Agent {
+    /// Builds an agent, checking the policies and the policy prior against the model.
+    pub fn new(model: Model, options: AgentOptions) -> Result<Self, ModelError> {
+        if options.policies.is_empty() {
+            return Err(ModelError::Empty("policies"));
+        }
+        for (i, p) in options.policies.iter().enumerate() {
+            model.check_policy(i, p)?;
+        }
+        let n = options.policies.len();
+        let prior = match &options.policy_prior {
+            None => vec![1.0 / n as f64; n],
+            Some(e) => {
+                if e.len() != n {
+                    return Err(ModelError::Shape { tensor: "E".into(), shape: vec![n], expected: n, got: e.len() });
+                }
+                if e.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+                    return Err(ModelError::Invalid { what: "E".into(), why: "entries must be finite and non-negative".into() });
+                }
+                e.clone()
+            }
+        };
+        if !options.gamma.is_finite() {
+            return Err(ModelError::Invalid { what: "gamma".into(), why: format!("must be finite, got {}", options.gamma) });
+        }
+        let ln_policy_prior = prior.iter().map(|&e| ln_plus(e)).collect();
+
+        let mut groups: Vec<Group> = Vec::new();
+        let mut modalities = Vec::with_capacity(model.modalities.len());
+        for (m, modality) in model.modalities.iter().enumerate() {
+            let g = match groups.iter().position(|g| g.factors == modality.factors) {
+                Some(g) => g,
+                None => {
+                    let dims: Vec<usize> = modality.factors.iter().map(|&f| model.factors[f].num_states).collect();
+                    groups.push(Group { factors: modality.factors.clone(), columns: dims.iter().product(), dims, members: Vec::new() });
+                    groups.len() - 1
+                }
+            };
+            groups[g].members.push(m);
+            let columns = groups[g].columns;
+            let a = &modality.likelihood;
+            let log_a = a.iter().map(|&x| ln_plus(x)).collect();
+            let entropy_term = (0..columns)
+                .map(|x| (0..modality.num_outcomes).map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln()).sum())
+                .collect();
+            let mut c = modality.preferences.clone();
+            softmax(&mut c);
+            let ln_c = c.into_iter().map(ln_plus).collect();
+            modalities.push(Precomputed { log_a, entropy_term, ln_c, columns });
+        }
+        Ok(Self { model, options, ln_policy_prior, groups, modalities })
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn options(&self) -> &AgentOptions {
+        &self.options
+    }
+
+    pub fn policies(&self) -> &[Policy] {
+        &self.options.policies
+    }
+
+    /// D as beliefs.
+    pub fn initial_beliefs(&self) -> Beliefs {
+        Beliefs::new(self.model.initial.clone())
+    }
+
+    fn check_beliefs(&self, q: &Beliefs) -> Result<(), InputError> {
+        if q.factors.len() != self.model.factors.len() {
+            return Err(InputError::FactorCount { expected: self.model.factors.len(), got: q.factors.len() });
+        }
+        for (f, (qf, factor)) in q.factors.iter().zip(&self.model.factors).enumerate() {
+            if qf.len() != factor.num_states {
+                return Err(InputError::FactorSize { factor: factor.name.clone(), expected: factor.num_states, got: qf.len() });
+            }
+            if qf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+                return Err(InputError::NotADistribution { factor: self.model.factors[f].name.clone() });
+            }
+        }
+        Ok(())
+    }
+
+    /// Posterior beliefs given one observation per modality and a prior (pymdp's vanilla
+    /// fixed-point iteration, SPEC section 2).
+    pub fn infer_states(&self, observation: &[usize], prior: &Beliefs) -> Result<Beliefs, InputError> {
+        let modalities = &self.model.modalities;
+        if observation.len() != modalities.len() {
+            return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
+        }
+        for (m, (&o, modality)) in observation.iter().zip(modalities).enumerate() {
+            if o >= modality.num_outcomes {
+                return Err(InputError::OutcomeOutOfRange { modality: modalities[m].name.clone(), value: o, num_outcomes: modality.num_outcomes });
+            }
+        }
+        self.check_beliefs(prior)?;
+
+        // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]).
+        let log_likelihood: Vec<Vec<f64>> = self
+            .groups
+            .iter()
+            .map(|g| {
+                let mut l = vec![0.0; g.columns];
+                for &m in &g.members {
+                    let pre = &self.modalities[m];
+                    let slice = &pre.log_a[observation[m] * pre.columns..(observation[m] + 1) * pre.columns];
+                    for (acc, &v) in l.iter_mut().zip(slice) {
+                        *acc += v;
+                    }
+                }
+                l
+            })
+            .collect();
+
+        let log_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
+        let mut q: Vec<Vec<f64>> = self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
+        let mut q_l: Vec<Vec<f64>> = q.iter().map(|qf| vec![0.0; qf.len()]).collect();
+
+        let complexity = |q: &[Vec<f64>]| -> f64 {
+            q.iter()
+                .zip(&log_prior)
+                .map(|(qf, lp)| {
+                    let neg_entropy: f64 = qf.iter().map(|&x| x * ln_plus(x)).sum();
+                    let cross: f64 = qf.iter().zip(lp).map(|(&x, &l)| x * l).sum();
+                    neg_entropy - cross
+                })
+                .sum()
+        };
+
+        // The first free energy has no accuracy term (SPEC section 2, step 2).
+        let mut f_prev = complexity(&q);
+        self.conditional_expectations(&log_likelihood, &q, &mut q_l);
+        let (mut delta, mut k) = (1.0f64, 0usize);
+        let opts = self.options.inference;
+        while k < opts.num_iter && delta >= opts.tolerance {
+            for (f, qf) in q.iter_mut().enumerate() {
+                for ((x, &l), &lp) in qf.iter_mut().zip(&q_l[f]).zip(&log_prior[f]) {
+                    *x = l + lp;
+                }
+                softmax(qf);
+            }
+            let accuracy = self.conditional_expectations(&log_likelihood, &q, &mut q_l);
+            let f_now = complexity(&q) - accuracy;
+            delta = (f_prev - f_now).abs();
+            f_prev = f_now;
+            k += 1;
+        }
+        Ok(Beliefs::new(q))
+    }
+
+    /// Fills `q_l[f] = sum_g E_q[L_g | f]` and returns the accuracy `sum_g E_q[L_g]`.
+    fn conditional_expectations(&self, log_likelihood: &[Vec<f64>], q: &[Vec<f64>], q_l: &mut [Vec<f64>]) -> f64 {
+        for v in q_l.iter_mut() {
+            v.iter_mut().for_each(|x| *x = 0.0);
+        }
+        let mut accuracy = 0.0;
+        for (g, l) in self.groups.iter().zip(log_likelihood) {
+            let k = g.factors.len();
+            let last = g.factors[k - 1];
+            let n_last = g.dims[k - 1];
+            let q_last = &q[last];
+            let outer_count = g.columns / n_last;
+            let mut index = vec![0usize; k - 1];
+            let mut excl = vec![0.0f64; k - 1];
+            for o in 0..outer_count {
+                let row = &l[o * n_last..(o + 1) * n_last];
+                let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();
+                // Product of the outer factors' beliefs, with and without each one.
+                let mut all = 1.0;
+                for j in 0..k - 1 {
+                    let mut p = 1.0;
+                    for (i, &x) in index.iter().enumerate() {
+                        if i != j {
+                            p *= q[g.factors[i]][x];
+                        }
+                    }
+                    excl[j] = p;
+                    all *= q[g.factors[j]][index[j]];
+                }
+                for j in 0..k - 1 {
+                    q_l[g.factors[j]][index[j]] += s * excl[j];
+                }
+                let out_last = &mut q_l[last];
+                for (acc, &a) in out_last.iter_mut().zip(row) {
+                    *acc += a * all;
+                }
+                accuracy += all * s;
+                // Advance the odometer over the outer factors (C order).
+                for j in (0..k - 1).rev() {
+                    index[j] += 1;
+                    if index[j] < g.dims[j] {
+                        break;
+                    }
+                    index[j] = 0;
+                }
+            }
+        }
+        accuracy
+    }
+
+    /// Beliefs one step ahead under one action per factor (pymdp's
+    /// `get_expected_states_interactions`): `q_f' = sum B_f[:, deps, a_f] prod q_deps`.
+    pub fn predict(&self, q: &Beliefs, actions: &[usize]) -> Result<Beliefs, InputError> {
+        self.check_beliefs(q)?;
+        if actions.len() != self.model.factors.len() {
+            return Err(InputError::ActionCount(actions.len(), self.model.factors.len()));
+        }
+        for (f, &a) in actions.iter().enumerate() {
+            let factor = &self.model.factors[f];
+            if a >= factor.num_controls {
+                return Err(InputError::ActionOutOfRange { factor: factor.name.clone(), action: a, controls: factor.num_controls });
+            }
+        }
+        Ok(self.predict_unchecked(q, actions))
+    }
+
+    fn predict_unchecked(&self, q: &Beliefs, actions: &[usize]) -> Beliefs {
+        let mut weights = Vec::new();
+        let factors = self
+            .model
+            .transitions
+            .iter()
+            .zip(&self.model.factors)
+            .zip(actions)
+            .map(|((t, factor), &a)| {
+                let dims: Vec<usize> = t.factors.iter().map(|&g| self.model.factors[g].num_states).collect();
+                let columns: usize = dims.iter().product();
+                let controls = factor.num_controls;
+                joint_weights(&dims, &t.factors, &q.factors, &mut weights);
+                (0..factor.num_states)
+                    .map(|i| {
+                        let base = i * columns;
+                        weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum()
+                    })
+                    .collect()
+            })
+            .collect();
+        Beliefs::new(factors)
+    }
+
+    /// The expected free energy of every policy from current beliefs, and `q_pi`.
+    pub fn infer_policies(&self, q: &Beliefs) -> Result<PolicyEvaluation, InputError> {
+        self.check_beliefs(q)?;
+        let n = self.options.policies.len();
+        let mut eval = PolicyEvaluation { g: vec![0.0; n], utility: vec![0.0; n], info_gain: vec![0.0; n], q_pi: vec![0.0; n] };
+        let mut weights = Vec::new();
+        let mut qo = Vec::new();
+        let mut qo_masked = Vec::new();
+        for (k, policy) in self.options.policies.iter().enumerate() {
+            let mut state = q.clone();
+            for actions in &policy.steps {
+                state = self.predict_unchecked(&state, actions);
+                for g in &self.groups {
+                    joint_weights(&g.dims, &g.factors, &state.factors, &mut weights);
+                    for &m in &g.members {
+                        let a = &self.model.modalities[m].likelihood;
+                        let pre = &self.modalities[m];
+                        let outcomes = self.model.modalities[m].num_outcomes;
+                        qo.clear();
+                        qo.resize(outcomes, 0.0);
+                        qo_masked.clear();
+                        qo_masked.resize(outcomes, 0.0);
+                        let mut expected_entropy = 0.0;
+                        for &(c, w) in &weights {
+                            let masked = w > LOG_EPS;
+                            if masked {
+                                expected_entropy += w * pre.entropy_term[c];
+                            }
+                            for o in 0..outcomes {
+                                let p = a[o * pre.columns + c];
+                                qo[o] += w * p;
+                                if masked {
+                                    qo_masked[o] += w * p;
+                                }
+                            }
+                        }
+                        if self.options.use_utility {
+                            let u: f64 = qo.iter().zip(&pre.ln_c).map(|(&x, &l)| x * l).sum();
+                            eval.utility[k] += u;
+                            eval.g[k] += u;
+                        }
+                        if self.options.use_states_info_gain {
+                            let h: f64 = qo_masked.iter().map(|&x| x * ln_plus(x)).sum();
+                            let ig = expected_entropy - h;
+                            eval.info_gain[k] += ig;
+                            eval.g[k] += ig;
+                        }
+                    }
+                }
+            }
+        }
+        for (i, slot) in eval.q_pi.iter_mut().enumerate() {
+            *slot = eval.g[i] * self.options.gamma + self.ln_policy_prior[i];
+        }
+        softmax(&mut eval.q_pi);
+        Ok(eval)
+    }
+}
+
+/// The non-zero entries of the outer product of the beliefs over `factors`, in C order, as
+/// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
+/// leaves every sum unchanged.
+fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], out: &mut Vec<(usize, f64)>) {
+    out.clear();
+    out.push((0, 1.0));
+    let mut next = Vec::new();
+    for (&f, &n) in factors.iter().zip(dims) {
+        next.clear();
+        for &(c, w) in out.iter() {
+            for (x, &p) in q[f].iter().enumerate() {
+                if p != 0.0 {
+                    let wp = w * p;
+                    if wp != 0.0 {
+                        next.push((c * n + x, wp));
+                    }
+                }
+            }
+        }
+        std::mem::swap(out, &mut next);
+    }
+}

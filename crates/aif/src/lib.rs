@@ -1,0 +1,37 @@
+//! # uee-aif: a general discrete active-inference engine
+//!
+//! A small Rust counterpart of `pymdp` (its classic `legacy` agent, version 1.0.4) with the same
+//! vocabulary and the same numbers:
+//!
+//! - a [`Model`]: hidden-state factors with their controls, observation modalities with their
+//!   likelihoods **A** (each over the factors it depends on, pymdp's `A_factor_list`), transitions
+//!   **B** (each over the factors it depends on, `B_factor_list`), preferences **C** and initial
+//!   beliefs **D**, built by a [`ModelBuilder`] that names factors and modalities and rejects a
+//!   malformed tensor naming the tensor, the axis and the column at fault;
+//! - [`Agent::infer_states`]: pymdp's vanilla mean-field fixed-point iteration (SPEC section 2);
+//! - [`Agent::infer_policies`]: the expected free energy of every policy (expected utility plus
+//!   state information gain, each switchable; multi-step policies propagate beliefs step by step and
+//!   sum over steps) and `q_pi = softmax(gamma * G + ln E)`.
+//!
+//! It knows nothing about embodiment: the UEE model is built from it one layer up.
+//! As in pymdp, `G` here is the *negative* expected free energy (higher is better).
+//!
+//! ```
+//! use uee_aif::{Agent, ModelBuilder, Policy};
+//! // One factor with two states and two controls; one modality that reports the state with 90 %.
+//! let model = ModelBuilder::new()
+//!     .factor("light", 2, 2)
+//!     .likelihood("seen", 2, &["light"], vec![0.9, 0.1, 0.1, 0.9])
+//!     .transition("light", &["light"], vec![1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]
+//!         .chunks(4).collect::<Vec<_>>().concat())
+//!     .build();
+//! assert!(model.is_err()); // columns of B must sum to one: the error names B[light]
+//! ```
+
+mod agent;
+mod model;
+mod numeric;
+
+pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
+pub use model::{Factor, Model, ModelBuilder, ModelError, Modality, Policy, Transition};
+pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};
