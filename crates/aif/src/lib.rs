@@ -17,15 +17,22 @@
 //! As in pymdp, `G` here is the *negative* expected free energy (higher is better).
 //!
 //! ```
-//! use uee_aif::{Agent, ModelBuilder, Policy};
-//! // One factor with two states and two controls; one modality that reports the state with 90 %.
+//! use uee_aif::{Agent, AgentOptions, ModelBuilder, Policy};
+//! // One factor (a light, off or on) that an action can switch; one modality that reports it with 90 %.
 //! let model = ModelBuilder::new()
 //!     .factor("light", 2, 2)
 //!     .likelihood("seen", 2, &["light"], vec![0.9, 0.1, 0.1, 0.9])
-//!     .transition("light", &["light"], vec![1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]
-//!         .chunks(4).collect::<Vec<_>>().concat())
-//!     .build();
-//! assert!(model.is_err()); // columns of B must sum to one: the error names B[light]
+//!     // B[next, light, control]: control 0 keeps the light, control 1 turns it on.
+//!     .transition("light", &["light"], vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+//!     .preference("seen", vec![0.0, 2.0])
+//!     .build()
+//!     .unwrap();
+//! let policies = vec![Policy::one_step(vec![0]), Policy::one_step(vec![1])];
+//! let agent = Agent::new(model, AgentOptions::new(policies)).unwrap();
+//! let q = agent.infer_states(&[0], &agent.initial_beliefs()).unwrap();
+//! assert!(q[0][0] > 0.85); // it saw the light off
+//! let eval = agent.infer_policies(&q).unwrap();
+//! assert!(eval.q_pi[1] > eval.q_pi[0]); // and prefers to turn it on
 //! ```
 
 mod agent;

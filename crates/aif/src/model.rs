@@ -87,9 +87,9 @@ pub enum ModelError {
     Shape { tensor: String, shape: Vec<usize>, expected: usize, got: usize },
     #[error("{tensor} depends on factor {factor:?} twice")]
     RepeatedDependency { tensor: String, factor: String },
-    #[error("{tensor}[{index:?}] = {value}: entries must be finite and non-negative")]
+    #[error("{tensor}[{}] = {value}: entries must be finite and non-negative", join(index))]
     Negative { tensor: String, index: Vec<usize>, value: f64 },
-    #[error("{tensor}: the column {column:?} (every axis but {axis}) sums to {sum}, not 1")]
+    #[error("{tensor}: summed over its {axis} axis, the column at {column:?} gives {sum}, not 1")]
     NotNormalized { tensor: String, axis: &'static str, column: Vec<usize>, sum: f64 },
     #[error("policy {policy}, step {step}: action {action} for factor {factor:?} is not below its {controls} controls")]
     BadAction { policy: usize, step: usize, factor: String, action: usize, controls: usize },
@@ -99,6 +99,10 @@ pub enum ModelError {
     EmptyPolicy(usize),
     #[error("{what}: {why}")]
     Invalid { what: String, why: String },
+}
+
+fn join(index: &[usize]) -> String {
+    index.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", ")
 }
 
 /// Builds a [`Model`] from named pieces; [`ModelBuilder::build`] validates everything at once.

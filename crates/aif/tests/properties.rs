@@ -1,0 +1,220 @@
+//! Properties any correct mean-field active-inference engine has, on random models.
+
+use proptest::prelude::*;
+use uee_aif::{Agent, AgentOptions, Beliefs, Model, ModelBuilder, Policy};
+
+/// Normalizes consecutive groups over the first axis: `raw` has `outcomes * columns` entries.
+fn stochastic(raw: &[f64], outcomes: usize) -> Vec<f64> {
+    let columns = raw.len() / outcomes;
+    let mut out = raw.to_vec();
+    for c in 0..columns {
+        let total: f64 = (0..outcomes).map(|o| raw[o * columns + c]).sum();
+        for o in 0..outcomes {
+            out[o * columns + c] = raw[o * columns + c] / total;
+        }
+    }
+    out
+}
+
+/// A random model with two factors (sizes n0, n1; two controls each) and two modalities: the first
+/// depends on both factors, the second on factor 1 only.
+#[derive(Debug, Clone)]
+struct Spec {
+    n: [usize; 2],
+    outcomes: [usize; 2],
+    a0: Vec<f64>,
+    a1: Vec<f64>,
+    b0: Vec<f64>,
+    b1: Vec<f64>,
+    c0: Vec<f64>,
+    d0: Vec<f64>,
+    d1: Vec<f64>,
+}
+
+fn spec() -> impl Strategy<Value = Spec> {
+    (2usize..5, 2usize..4, 2usize..4, 2usize..4).prop_flat_map(|(n0, n1, o0, o1)| {
+        let w = || 0.05f64..1.0;
+        (
+            prop::collection::vec(w(), o0 * n0 * n1),
+            prop::collection::vec(w(), o1 * n1),
+            prop::collection::vec(w(), n0 * n0 * 2),
+            prop::collection::vec(w(), n1 * n1 * 2),
+            prop::collection::vec(-2.0f64..2.0, o0),
+            prop::collection::vec(w(), n0),
+            prop::collection::vec(w(), n1),
+        )
+            .prop_map(move |(a0, a1, b0, b1, c0, d0, d1)| Spec {
+                n: [n0, n1],
+                outcomes: [o0, o1],
+                a0: stochastic(&a0, o0),
+                a1: stochastic(&a1, o1),
+                b0: stochastic(&b0, n0),
+                b1: stochastic(&b1, n1),
+                c0,
+                d0: stochastic(&d0, n0),
+                d1: stochastic(&d1, n1),
+            })
+    })
+}
+
+fn build(s: &Spec) -> Model {
+    ModelBuilder::new()
+        .factor("x", s.n[0], 2)
+        .factor("y", s.n[1], 2)
+        .likelihood("m0", s.outcomes[0], &["x", "y"], s.a0.clone())
+        .likelihood("m1", s.outcomes[1], &["y"], s.a1.clone())
+        .transition("x", &["x"], s.b0.clone())
+        .transition("y", &["y"], s.b1.clone())
+        .preference("m0", s.c0.clone())
+        .initial("x", s.d0.clone())
+        .initial("y", s.d1.clone())
+        .build()
+        .unwrap()
+}
+
+fn one_step_agent(model: Model) -> Agent {
+    let policies = (0..2).flat_map(|a| (0..2).map(move |b| Policy::one_step(vec![a, b]))).collect();
+    Agent::new(model, AgentOptions::new(policies)).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn posteriors_are_distributions(s in spec(), o0 in 0usize..3, o1 in 0usize..3) {
+        let (o0, o1) = (o0 % s.outcomes[0], o1 % s.outcomes[1]);
+        let agent = one_step_agent(build(&s));
+        let q = agent.infer_states(&[o0, o1], &agent.initial_beliefs()).unwrap();
+        for f in 0..2 {
+            let total: f64 = q[f].iter().sum();
+            prop_assert!((total - 1.0).abs() < 1e-12);
+            prop_assert!(q[f].iter().all(|&p| (0.0..=1.0).contains(&p)));
+        }
+        let eval = agent.infer_policies(&q).unwrap();
+        prop_assert!((eval.q_pi.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_factor_gives_the_exact_bayesian_posterior(
+        n in 2usize..6, raw_a in prop::collection::vec(0.05f64..1.0, 18), raw_d in prop::collection::vec(0.05f64..1.0, 6), o in 0usize..3,
+    ) {
+        let a = stochastic(&raw_a[..3 * n], 3);
+        let d = stochastic(&raw_d[..n], n);
+        let b: Vec<f64> = (0..n * n).map(|k| if k / n == k % n { 1.0 } else { 0.0 }).collect();
+        let model = ModelBuilder::new().factor("x", n, 1).likelihood("m", 3, &["x"], a.clone())
+            .transition("x", &["x"], b).initial("x", d.clone()).build().unwrap();
+        let agent = Agent::new(model, AgentOptions::new(vec![Policy::one_step(vec![0])])).unwrap();
+        let q = agent.infer_states(&[o], &agent.initial_beliefs()).unwrap();
+        let joint: Vec<f64> = (0..n).map(|x| d[x] * a[o * n + x]).collect();
+        let z: f64 = joint.iter().sum();
+        for x in 0..n {
+            prop_assert!((q[0][x] - joint[x] / z).abs() < 1e-12, "state {}: {} vs {}", x, q[0][x], joint[x] / z);
+        }
+    }
+
+    #[test]
+    fn relabelling_a_factor_permutes_the_result(s in spec(), o0 in 0usize..3, o1 in 0usize..3, rot in 1usize..4) {
+        let (o0, o1) = (o0 % s.outcomes[0], o1 % s.outcomes[1]);
+        let [n0, n1] = s.n;
+        let perm: Vec<usize> = (0..n0).map(|x| (x + rot) % n0).collect(); // new label of old state x
+        let mut p = s.clone();
+        for o in 0..s.outcomes[0] {
+            for x in 0..n0 {
+                for y in 0..n1 {
+                    p.a0[(o * n0 + perm[x]) * n1 + y] = s.a0[(o * n0 + x) * n1 + y];
+                }
+            }
+        }
+        for x2 in 0..n0 {
+            for x in 0..n0 {
+                for u in 0..2 {
+                    p.b0[(perm[x2] * n0 + perm[x]) * 2 + u] = s.b0[(x2 * n0 + x) * 2 + u];
+                }
+            }
+        }
+        for x in 0..n0 {
+            p.d0[perm[x]] = s.d0[x];
+        }
+        let (base, relabelled) = (one_step_agent(build(&s)), one_step_agent(build(&p)));
+        let q = base.infer_states(&[o0, o1], &base.initial_beliefs()).unwrap();
+        let qp = relabelled.infer_states(&[o0, o1], &relabelled.initial_beliefs()).unwrap();
+        for x in 0..n0 {
+            prop_assert!((q[0][x] - qp[0][perm[x]]).abs() < 1e-12);
+        }
+        for y in 0..n1 {
+            prop_assert!((q[1][y] - qp[1][y]).abs() < 1e-12);
+        }
+        let (e, ep) = (base.infer_policies(&q).unwrap(), relabelled.infer_policies(&qp).unwrap());
+        for k in 0..4 {
+            prop_assert!((e.g[k] - ep.g[k]).abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn a_two_step_policy_is_two_one_step_evaluations(s in spec(), o0 in 0usize..3, a in 0usize..2, b in 0usize..2, c in 0usize..2, d in 0usize..2) {
+        let o0 = o0 % s.outcomes[0];
+        let model = build(&s);
+        let deep = Agent::new(model.clone(), AgentOptions::new(vec![Policy { steps: vec![vec![a, b], vec![c, d]] }])).unwrap();
+        let first = Agent::new(model.clone(), AgentOptions::new(vec![Policy::one_step(vec![a, b])])).unwrap();
+        let second = Agent::new(model, AgentOptions::new(vec![Policy::one_step(vec![c, d])])).unwrap();
+        let q = deep.infer_states(&[o0, 0], &deep.initial_beliefs()).unwrap();
+        let q1: Beliefs = first.predict(&q, &[a, b]).unwrap();
+        let g = deep.infer_policies(&q).unwrap().g[0];
+        let g1 = first.infer_policies(&q).unwrap().g[0];
+        let g2 = second.infer_policies(&q1).unwrap().g[0];
+        prop_assert!((g - (g1 + g2)).abs() < 1e-12, "{} vs {} + {}", g, g1, g2);
+    }
+}
+
+#[test]
+fn malformed_tensors_are_named() {
+    let err = ModelBuilder::new()
+        .factor("x", 2, 1)
+        .likelihood("m", 2, &["x"], vec![0.5, 0.2, 0.5, 0.7])
+        .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("A[m]") && err.contains("outcome axis") && err.contains("[1]") && err.contains("0.89"), "{err}");
+    let err = ModelBuilder::new()
+        .factor("x", 2, 1)
+        .likelihood("m", 2, &["x"], vec![0.5, 0.5, 0.5])
+        .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("A[m]") && err.contains("needs 4"), "{err}");
+    let err = ModelBuilder::new()
+        .factor("x", 2, 1)
+        .likelihood("m", 2, &["x"], vec![1.5, 0.5, -0.5, 0.5])
+        .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("A[m][1, 0]") && err.contains("non-negative"), "{err}");
+    let err = ModelBuilder::new()
+        .factor("x", 2, 1)
+        .likelihood("m", 2, &["y"], vec![1.0, 0.0, 0.0, 1.0])
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("\"y\""), "{err}");
+    let err = ModelBuilder::new().factor("x", 2, 1).likelihood("m", 2, &["x"], vec![1.0, 0.0, 0.0, 1.0]).build().unwrap_err();
+    assert_eq!(err.to_string(), "factor \"x\" has no transition B");
+}
+
+#[test]
+fn bad_observations_are_errors() {
+    let model = ModelBuilder::new()
+        .factor("x", 2, 1)
+        .likelihood("m", 2, &["x"], vec![0.9, 0.2, 0.1, 0.8])
+        .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
+        .build()
+        .unwrap();
+    let agent = Agent::new(model, AgentOptions::new(vec![Policy::one_step(vec![0])])).unwrap();
+    let d = agent.initial_beliefs();
+    assert!(agent.infer_states(&[2], &d).unwrap_err().to_string().contains("\"m\""));
+    assert!(agent.infer_states(&[0, 1], &d).is_err());
+    assert!(agent.infer_states(&[0], &Beliefs::new(vec![vec![f64::NAN, 1.0]])).is_err());
+    assert!(Agent::new(agent.model().clone(), AgentOptions::new(vec![Policy::one_step(vec![1])])).is_err());
+}
