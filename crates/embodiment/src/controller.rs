@@ -1,0 +1,496 @@
+//! Controllers behind one trait (SPEC sections 2 and 4): the UEE as a discrete active-inference
+//! agent, fixed settings (Mechanical Transparency, Oracle), a replayed schedule (Yoked), and the
+//! Thompson-sampling and UCB bandits.
+
+use std::sync::Arc;
+
+use uee_aif::{Agent, AgentOptions, Beliefs, InputError, ModelBuilder, ModelError, Policy, PolicyEvaluation};
+use uee_rng::{Generator, RandomError};
+
+use crate::population::{PopulationModel, TYPE_POSITIONS};
+use crate::session::{Observation, GTE, LAT, TASK};
+use crate::setting::{FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    #[error("controller setting {field}: {why}")]
+    Config { field: &'static str, why: String },
+    #[error("controller model: {0}")]
+    Model(#[from] ModelError),
+    #[error("controller input: {0}")]
+    Input(#[from] InputError),
+    #[error("controller draw: {0}")]
+    Random(#[from] RandomError),
+    #[error("the replayed schedule has {len} steps; step {t} was asked for")]
+    ScheduleTooShort { len: usize, t: usize },
+}
+
+/// What a controller did after an observation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision {
+    /// The setting in force for the next step.
+    pub setting: usize,
+    /// Whether it differs from the setting of the step just observed.
+    pub changed: bool,
+    /// Whether this was a choice step.
+    pub choice_step: bool,
+    /// The policy evaluation of an active-inference controller at a choice step.
+    pub evaluation: Option<PolicyEvaluation>,
+}
+
+/// A device controller: it names the setting for the next step and learns from each observation.
+pub trait Controller {
+    /// The setting in force for the next step.
+    fn setting(&self) -> usize;
+    /// Takes the bins observed at step `t` (0-based) under [`Controller::setting`].
+    fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError>;
+    /// The posterior over the cue-weighting types after the last observation, if it has one.
+    fn type_belief(&self) -> Option<&[f64]> {
+        None
+    }
+    /// The full posterior (embodiment, cue weighting, setting), if it has one.
+    fn beliefs(&self) -> Option<&Beliefs> {
+        None
+    }
+}
+
+/// The UEE's preferences: log-preferences for task success, the embodiment signals (GTE low,
+/// LAT high) and the pupil (small); the paper's UEE has (2, 1, 0), the naive prediction-error
+/// minimizer (0, 0, 2).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Preferences {
+    pub task: f64,
+    pub embodiment: f64,
+    pub pupil: f64,
+}
+
+impl Default for Preferences {
+    fn default() -> Self {
+        Self { task: 2.0, embodiment: 1.0, pupil: 0.0 }
+    }
+}
+
+impl Preferences {
+    pub const NAIVE_PREDICTION_ERROR: Self = Self { task: 0.0, embodiment: 0.0, pupil: 2.0 };
+}
+
+/// Everything that defines a UEE controller (the paper's UEE by default).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UeeConfig {
+    pub preferences: Preferences,
+    /// Restrict choices to mid and high gain (settings 3..=8).
+    pub feedback_floor: bool,
+    /// A new setting is chosen every `dwell` steps (at `t % dwell == dwell - 1`).
+    pub dwell: usize,
+    pub info_gain: bool,
+    pub utility: bool,
+    /// Per-step probability mass the model lets cue weighting drift: `B_W = (1 - d) I + d / n`.
+    pub drift: f64,
+    /// The prior over cue-weighting types at the start (normalized); `None` is uniform.
+    pub start_prior: Option<Vec<f64>>,
+    /// The controller's model of operators.
+    pub model: PopulationModel,
+    /// Positions of the cue-weighting types the controller distinguishes.
+    pub types: Vec<f64>,
+    /// Policies look this many choice periods ahead (each step repeats... one setting per step).
+    pub horizon: usize,
+    pub embodiment_prior: [f64; 3],
+    pub start_setting: usize,
+    pub gamma: f64,
+}
+
+impl Default for UeeConfig {
+    fn default() -> Self {
+        Self {
+            preferences: Preferences::default(),
+            feedback_floor: true,
+            dwell: 5,
+            info_gain: true,
+            utility: true,
+            drift: 0.0,
+            start_prior: None,
+            model: PopulationModel::default(),
+            types: TYPE_POSITIONS.to_vec(),
+            horizon: 1,
+            embodiment_prior: [0.5, 0.35, 0.15],
+            start_setting: MECHANICAL_TRANSPARENCY,
+            gamma: 16.0,
+        }
+    }
+}
+
+fn config_error(field: &'static str, why: impl Into<String>) -> ControllerError {
+    ControllerError::Config { field, why: why.into() }
+}
+
+impl UeeConfig {
+    /// The naive prediction-error minimizer of the paper: pupil preference only, no floor.
+    pub fn naive_prediction_error() -> Self {
+        Self { preferences: Preferences::NAIVE_PREDICTION_ERROR, feedback_floor: false, ..Self::default() }
+    }
+
+    /// The settings the controller may choose.
+    pub fn admissible(&self) -> Vec<usize> {
+        if self.feedback_floor {
+            FEEDBACK_FLOOR.collect()
+        } else {
+            (0..NUM_SETTINGS).collect()
+        }
+    }
+
+    /// The controller's generative model as an active-inference model (SPEC section 2).
+    pub fn generative_model(&self) -> Result<uee_aif::Model, ControllerError> {
+        let n = self.types.len();
+        let m = &self.model;
+        let idx = |o: usize, e: usize, w: usize, s: usize| ((o * 3 + e) * n + w) * NUM_SETTINGS + s;
+        let mut signals = vec![vec![0.0; 3 * 3 * n * NUM_SETTINGS]; 4];
+        let mut task = vec![0.0; 2 * 3 * n * NUM_SETTINGS];
+        let mut b_e = vec![0.0; 3 * 3 * n * NUM_SETTINGS];
+        for (w, &pos) in self.types.iter().enumerate() {
+            for s in 0..NUM_SETTINGS {
+                for e in 0..3 {
+                    let lik = m.signal_likelihoods(pos, s, e);
+                    for (k, dist) in lik.iter().enumerate() {
+                        for (o, &p) in dist.iter().enumerate() {
+                            signals[k][idx(o, e, w, s)] = p;
+                        }
+                    }
+                    for (o, &p) in PopulationModel::task_likelihood(s, e).iter().enumerate() {
+                        task[idx(o, e, w, s)] = p;
+                    }
+                    for (e2, &p) in m.embodiment_transition(pos, s, e).iter().enumerate() {
+                        b_e[idx(e2, e, w, s)] = p;
+                    }
+                }
+            }
+        }
+        let d = self.drift;
+        let b_w: Vec<f64> = (0..n * n).map(|k| if k / n == k % n { (1.0 - d) + d / n as f64 } else { d / n as f64 }).collect();
+        let mut b_s = vec![0.0; NUM_SETTINGS * NUM_SETTINGS * NUM_SETTINGS];
+        for s in 0..NUM_SETTINGS {
+            for u in 0..NUM_SETTINGS {
+                b_s[(u * NUM_SETTINGS + s) * NUM_SETTINGS + u] = 1.0;
+            }
+        }
+        let Preferences { task: c_t, embodiment: c_e, pupil: c_p } = self.preferences;
+        let [pupil, gte, ghlt, lat] = <[Vec<f64>; 4]>::try_from(signals).expect("four signal modalities");
+        let deps = ["E", "W", "S"];
+        let mut d_s = vec![0.0; NUM_SETTINGS];
+        d_s[self.start_setting] = 1.0;
+        let mut builder = ModelBuilder::new()
+            .factor("E", 3, NUM_SETTINGS)
+            .factor("W", n, 1)
+            .factor("S", NUM_SETTINGS, NUM_SETTINGS)
+            .likelihood("pupil", 3, &deps, pupil)
+            .likelihood("gte", 3, &deps, gte)
+            .likelihood("ghlt", 3, &deps, ghlt)
+            .likelihood("lat", 3, &deps, lat)
+            .likelihood("task", 2, &deps, task)
+            .preference("pupil", vec![c_p, 0.0, -c_p])
+            .preference("gte", vec![c_e, 0.0, -c_e])
+            .preference("lat", vec![-c_e, 0.0, c_e])
+            .preference("task", vec![c_t, -c_t])
+            .transition("E", &["E", "W"], b_e)
+            .transition("W", &["W"], b_w)
+            .transition("S", &["S"], b_s)
+            .initial("E", self.embodiment_prior.to_vec())
+            .initial("S", d_s);
+        if let Some(prior) = &self.start_prior {
+            let total: f64 = prior.iter().sum();
+            builder = builder.initial("W", prior.iter().map(|p| p / total).collect());
+        }
+        Ok(builder.build()?)
+    }
+
+    /// Checks the configuration and builds the agent once; controllers share it.
+    pub fn build(&self) -> Result<UeeDesign, ControllerError> {
+        if self.dwell == 0 {
+            return Err(config_error("dwell", "must be at least 1"));
+        }
+        if self.horizon == 0 || self.horizon > 4 {
+            return Err(config_error("horizon", format!("must be 1 to 4, got {}", self.horizon)));
+        }
+        if self.types.is_empty() {
+            return Err(config_error("types", "needs at least one type"));
+        }
+        if let Some(p) = self.types.iter().find(|p| !(-1.0..=1.0).contains(*p)) {
+            return Err(config_error("types", format!("positions must lie in [-1, 1], got {p}")));
+        }
+        if !(0.0..=1.0).contains(&self.drift) {
+            return Err(config_error("drift", format!("must lie in [0, 1], got {}", self.drift)));
+        }
+        if self.start_setting >= NUM_SETTINGS {
+            return Err(config_error("start_setting", format!("must be a setting 0..9, got {}", self.start_setting)));
+        }
+        if let Some(prior) = &self.start_prior {
+            if prior.len() != self.types.len() {
+                return Err(config_error("start_prior", format!("needs {} entries (one per type), got {}", self.types.len(), prior.len())));
+            }
+            if prior.iter().any(|p| !(p.is_finite() && *p >= 0.0)) || prior.iter().sum::<f64>() <= 0.0 {
+                return Err(config_error("start_prior", "entries must be non-negative with a positive sum"));
+            }
+        }
+        let admissible = self.admissible();
+        let mut sequences: Vec<Vec<usize>> = vec![Vec::new()];
+        for _ in 0..self.horizon {
+            sequences = sequences
+                .into_iter()
+                .flat_map(|seq| admissible.iter().map(move |&u| [seq.clone(), vec![u]].concat()))
+                .collect();
+        }
+        let policies = sequences.iter().map(|seq| Policy { steps: seq.iter().map(|&u| vec![u, 0, u]).collect() }).collect();
+        let options = AgentOptions {
+            gamma: self.gamma,
+            use_utility: self.utility,
+            use_states_info_gain: self.info_gain,
+            ..AgentOptions::new(policies)
+        };
+        let agent = Agent::new(self.generative_model()?, options)?;
+        let first_actions = sequences.iter().map(|seq| seq[0]).collect();
+        Ok(UeeDesign { agent: Arc::new(agent), first_actions, dwell: self.dwell, start_setting: self.start_setting })
+    }
+}
+
+/// A built UEE: the agent and its policies, shared by every controller of one condition.
+#[derive(Debug, Clone)]
+pub struct UeeDesign {
+    agent: Arc<Agent>,
+    first_actions: Vec<usize>,
+    dwell: usize,
+    start_setting: usize,
+}
+
+impl UeeDesign {
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    /// The setting each policy applies first.
+    pub fn first_actions(&self) -> &[usize] {
+        &self.first_actions
+    }
+
+    pub fn dwell(&self) -> usize {
+        self.dwell
+    }
+}
+
+/// The candidates are the policies within 1e-8 of the best `q_pi`; keep the current setting if a
+/// candidate starts with it, else the first candidate's first setting (SPEC section 2).
+pub(crate) fn choose(q_pi: &[f64], first_actions: &[usize], current: usize) -> usize {
+    let best = q_pi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut first = None;
+    for (k, &q) in q_pi.iter().enumerate() {
+        if (q - best).abs() <= 1e-8 {
+            if first_actions[k] == current {
+                return current;
+            }
+            first.get_or_insert(first_actions[k]);
+        }
+    }
+    first.unwrap_or(current)
+}
+
+/// The UEE during one session.
+#[derive(Debug, Clone)]
+pub struct UeeController {
+    design: UeeDesign,
+    setting: usize,
+    posterior: Option<Beliefs>,
+}
+
+impl UeeController {
+    pub fn new(design: &UeeDesign) -> Self {
+        Self { design: design.clone(), setting: design.start_setting, posterior: None }
+    }
+}
+
+impl Controller for UeeController {
+    fn setting(&self) -> usize {
+        self.setting
+    }
+
+    fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError> {
+        let agent = &self.design.agent;
+        let prior = match &self.posterior {
+            None => agent.initial_beliefs(),
+            Some(q) => agent.predict(q, &[self.setting, 0, self.setting])?,
+        };
+        let q = agent.infer_states(obs, &prior)?;
+        let before = self.setting;
+        let choice_step = t % self.design.dwell == self.design.dwell - 1;
+        let evaluation = if choice_step {
+            let eval = agent.infer_policies(&q)?;
+            self.setting = choose(&eval.q_pi, &self.design.first_actions, self.setting);
+            Some(eval)
+        } else {
+            None
+        };
+        self.posterior = Some(q);
+        Ok(Decision { setting: self.setting, changed: self.setting != before, choice_step, evaluation })
+    }
+
+    fn type_belief(&self) -> Option<&[f64]> {
+        self.posterior.as_ref().map(|q| &q[1])
+    }
+
+    fn beliefs(&self) -> Option<&Beliefs> {
+        self.posterior.as_ref()
+    }
+}
+
+/// A fixed setting for the whole session (Mechanical Transparency, Oracle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedSetting(pub usize);
+
+impl Controller for FixedSetting {
+    fn setting(&self) -> usize {
+        self.0
+    }
+
+    fn observe(&mut self, _t: usize, _obs: &Observation) -> Result<Decision, ControllerError> {
+        Ok(Decision { setting: self.0, changed: false, choice_step: false, evaluation: None })
+    }
+}
+
+/// Replays a recorded schedule of settings (the Yoked control).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Yoked {
+    schedule: Vec<usize>,
+    next: usize,
+}
+
+impl Yoked {
+    pub fn new(schedule: Vec<usize>) -> Result<Self, ControllerError> {
+        if schedule.is_empty() {
+            return Err(config_error("schedule", "is empty"));
+        }
+        if let Some(s) = schedule.iter().find(|&&s| s >= NUM_SETTINGS) {
+            return Err(config_error("schedule", format!("setting {s} is not a setting 0..9")));
+        }
+        Ok(Self { schedule, next: 0 })
+    }
+}
+
+impl Controller for Yoked {
+    fn setting(&self) -> usize {
+        self.schedule[self.next.min(self.schedule.len() - 1)]
+    }
+
+    fn observe(&mut self, t: usize, _obs: &Observation) -> Result<Decision, ControllerError> {
+        let before = self.setting();
+        self.next = t + 1;
+        if self.next > self.schedule.len() {
+            return Err(ControllerError::ScheduleTooShort { len: self.schedule.len(), t: self.next });
+        }
+        let setting = self.setting();
+        Ok(Decision { setting, changed: setting != before, choice_step: false, evaluation: None })
+    }
+}
+
+/// How a bandit picks an arm.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BanditRule {
+    /// Draw `beta(a, b)` for each arm in order, take the first maximal.
+    Thompson,
+    /// The first untried arm, else the first maximal `mean + c sqrt(2 ln N / n)`.
+    Ucb { c: f64 },
+}
+
+/// A multi-armed bandit over settings (SPEC section 4): reward per step
+/// `([task success] + [GTE low] + [LAT high]) / 3`, Beta(1, 1) priors, a new arm every `every` steps.
+#[derive(Debug, Clone)]
+pub struct Bandit {
+    rule: BanditRule,
+    arms: Vec<usize>,
+    current: usize,
+    every: usize,
+    rng: Generator,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    n: Vec<f64>,
+    total: Vec<f64>,
+}
+
+impl Bandit {
+    /// A bandit over `arms` starting at `start`, drawing from `rng`.
+    pub fn new(rule: BanditRule, arms: Vec<usize>, start: usize, every: usize, rng: Generator) -> Result<Self, ControllerError> {
+        if arms.is_empty() {
+            return Err(config_error("arms", "needs at least one arm"));
+        }
+        if every == 0 {
+            return Err(config_error("every", "must be at least 1"));
+        }
+        let current = arms
+            .iter()
+            .position(|&s| s == start)
+            .ok_or_else(|| config_error("start", format!("setting {start} is not one of the arms {arms:?}")))?;
+        let k = arms.len();
+        Ok(Self { rule, arms, current, every, rng, a: vec![1.0; k], b: vec![1.0; k], n: vec![0.0; k], total: vec![0.0; k] })
+    }
+
+    /// Thompson sampling over the feedback floor, starting at MT (the paper's TS).
+    pub fn thompson(rng: Generator) -> Self {
+        Self::new(BanditRule::Thompson, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng).expect("valid bandit")
+    }
+
+    /// UCB with c = 0.1 over the feedback floor, starting at MT (the paper's UCB).
+    pub fn ucb(rng: Generator) -> Self {
+        Self::new(BanditRule::Ucb { c: 0.1 }, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng).expect("valid bandit")
+    }
+
+    fn pick(&mut self) -> Result<usize, ControllerError> {
+        let first_max = |values: &[f64]| {
+            let mut best = 0;
+            for k in 1..values.len() {
+                if values[k] > values[best] {
+                    best = k;
+                }
+            }
+            best
+        };
+        Ok(match self.rule {
+            BanditRule::Thompson => {
+                let mut draws = Vec::with_capacity(self.arms.len());
+                for k in 0..self.arms.len() {
+                    draws.push(self.rng.beta(self.a[k], self.b[k])?);
+                }
+                first_max(&draws)
+            }
+            BanditRule::Ucb { c } => match self.n.iter().position(|&n| n == 0.0) {
+                Some(untried) => untried,
+                None => {
+                    let pulls: f64 = self.n.iter().sum();
+                    let scores: Vec<f64> =
+                        (0..self.arms.len()).map(|k| self.total[k] / self.n[k] + c * (2.0 * pulls.ln() / self.n[k]).sqrt()).collect();
+                    first_max(&scores)
+                }
+            },
+        })
+    }
+}
+
+impl Controller for Bandit {
+    fn setting(&self) -> usize {
+        self.arms[self.current]
+    }
+
+    fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError> {
+        let hits = u8::from(obs[TASK] == 0) + u8::from(obs[GTE] == 0) + u8::from(obs[LAT] == 2);
+        let r = f64::from(hits) / 3.0;
+        let k = self.current;
+        self.a[k] += r;
+        self.b[k] += 1.0 - r;
+        self.n[k] += 1.0;
+        self.total[k] += r;
+        let before = self.setting();
+        let choice_step = t % self.every == self.every - 1;
+        if choice_step {
+            self.current = self.pick()?;
+        }
+        let setting = self.setting();
+        Ok(Decision { setting, changed: setting != before, choice_step, evaluation: None })
+    }
+}

@@ -1,0 +1,47 @@
+//! # uee-embodiment: the Universal Embodiment Engine's model, operators and controllers
+//!
+//! The paper's pieces, in its terms (SPEC sections 1 to 5):
+//!
+//! - [`Setting`] (feedback gain x visuo-motor mapping), the [`FEEDBACK_FLOOR`], [`MECHANICAL_TRANSPARENCY`];
+//! - the population model ([`PopulationModel`]): cue weighting positions, [`MatchFunction`]s, the
+//!   embodiment transition, the signal likelihoods, long-run embodiment, the [`oracle_setting`] and the
+//!   Mechanical Transparency choice for a population ([`mechanical_transparency`]);
+//! - [`SyntheticOperator`]s drawn from their own NumPy stream, with every knob the analyses use;
+//! - controllers behind one trait ([`Controller`]): the UEE as a discrete active-inference agent
+//!   ([`UeeController`], built on `uee-aif`), fixed settings, a replayed schedule (Yoked), Thompson
+//!   sampling and UCB bandits;
+//! - the session runner ([`run_session`]) and the per-session outcomes ([`SessionOutcome`]).
+//!
+//! It does not know about experiments, populations of operators or statistics: that is `uee-study`.
+//!
+//! ```
+//! use uee_embodiment::{run_session, OperatorSpec, Position, SyntheticOperator, UeeConfig, UeeController};
+//! use uee_rng::Generator;
+//! let spec = OperatorSpec::default();
+//! let mut op = SyntheticOperator::draw(&spec, Some(Position::Type(4)), Generator::from_entropy(&[2026, 0, 0])).unwrap();
+//! let design = UeeConfig::default().build().unwrap();
+//! let mut uee = UeeController::new(&design);
+//! let record = run_session(&mut op, &mut uee, 120, &Default::default()).unwrap();
+//! assert_eq!(record.settings.len(), 120);
+//! ```
+
+mod controller;
+mod operator;
+mod population;
+mod session;
+mod setting;
+
+pub use controller::{
+    Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig, UeeController,
+    UeeDesign, Yoked,
+};
+pub use operator::{OperatorError, OperatorSpec, Position, SyntheticOperator, TypeSwitch};
+pub use population::{
+    long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates,
+    SignalModel, TYPE_POSITIONS,
+};
+pub use session::{
+    run_session, Observation, SessionError, SessionOptions, SessionOutcome, SessionRecord, GHLT, GTE, LAT, PUPIL,
+    SESSION_STEPS, TASK,
+};
+pub use setting::{Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};

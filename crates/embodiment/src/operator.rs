@@ -1,0 +1,254 @@
+//! Synthetic operators (SPEC section 3): heterogeneous people drawn from their own random stream,
+//! whose embodiment moves with the setting and who emit the five binned signals.
+
+use uee_rng::{validate_probabilities, Generator, RandomError};
+
+use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS};
+use crate::session::Observation;
+use crate::setting::NUM_SETTINGS;
+
+/// Where an operator sits on the cue-weighting axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Position {
+    /// One of the five types.
+    Type(usize),
+    /// Anywhere on [-1, 1].
+    Continuous(f64),
+}
+
+impl Position {
+    pub fn value(self) -> f64 {
+        match self {
+            Self::Type(w) => TYPE_POSITIONS[w],
+            Self::Continuous(p) => p,
+        }
+    }
+
+    /// The type reported for beliefs: the type itself, or the nearest of the five (first on ties).
+    pub fn nearest_type(self) -> usize {
+        match self {
+            Self::Type(w) => w,
+            Self::Continuous(p) => {
+                let mut best = 0;
+                for w in 1..TYPE_POSITIONS.len() {
+                    if (p - TYPE_POSITIONS[w]).abs() < (p - TYPE_POSITIONS[best]).abs() {
+                        best = w;
+                    }
+                }
+                best
+            }
+        }
+    }
+}
+
+/// A scheduled change of cue weighting: at step `at` the operator becomes `to`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TypeSwitch {
+    pub at: usize,
+    pub to: Position,
+}
+
+/// What is fixed about a population of operators; the rest is drawn per operator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatorSpec {
+    /// Population rates before the per-operator factors.
+    pub rates: Rates,
+    /// Multiplies the up and down rates.
+    pub rate_scale: f64,
+    /// Multiplies the lapse rate.
+    pub lapse_scale: f64,
+    /// Signal noise fixed for every operator; `None` draws it from U(0.05, 0.25).
+    pub fixed_noise: Option<f64>,
+    pub pupil_slope: f64,
+    pub ghlt_slope: f64,
+    pub match_fn: MatchFunction,
+}
+
+impl Default for OperatorSpec {
+    fn default() -> Self {
+        let signals = SignalModel::default();
+        Self {
+            rates: Rates::default(),
+            rate_scale: 1.0,
+            lapse_scale: 1.0,
+            fixed_noise: None,
+            pupil_slope: signals.pupil_slope,
+            ghlt_slope: signals.ghlt_slope,
+            match_fn: MatchFunction::PAPER,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OperatorError {
+    #[error("operator draw: {0}")]
+    Random(#[from] RandomError),
+    #[error("type {0} is not one of the five types 0..5")]
+    BadType(usize),
+    #[error("position {0} is outside [-1, 1]")]
+    BadPosition(f64),
+    #[error("setting {0} is not a setting 0..9")]
+    BadSetting(usize),
+    #[error("operator parameter {name} = {value}: {why}")]
+    BadParameter { name: &'static str, value: f64, why: &'static str },
+}
+
+/// Everything an operator does at one position, tabulated once.
+#[derive(Debug, Clone)]
+struct PositionTables {
+    position: Position,
+    /// `[s][e]` -> next-level distribution.
+    transition: [[[f64; 3]; 3]; NUM_SETTINGS],
+    /// `[s][e][modality]` -> bin distribution, for pupil, GTE, GHLT, LAT.
+    signals: [[[[f64; 3]; 4]; 3]; NUM_SETTINGS],
+    oracle: usize,
+}
+
+impl PositionTables {
+    fn new(own: &PopulationModel, position: Position) -> Result<Self, OperatorError> {
+        let pos = position.value();
+        let mut transition = [[[0.0; 3]; 3]; NUM_SETTINGS];
+        let mut signals = [[[[0.0; 3]; 4]; 3]; NUM_SETTINGS];
+        for s in 0..NUM_SETTINGS {
+            for e in 0..3 {
+                transition[s][e] = own.embodiment_transition(pos, s, e);
+                signals[s][e] = own.signal_likelihoods(pos, s, e);
+            }
+        }
+        // Every distribution is checked once here, so that steps can draw without checking.
+        for s in 0..NUM_SETTINGS {
+            for e in 0..3 {
+                validate_probabilities(&transition[s][e])?;
+                for m in 0..4 {
+                    validate_probabilities(&signals[s][e][m])?;
+                }
+                validate_probabilities(&PopulationModel::task_likelihood(s, e))?;
+            }
+        }
+        // The Oracle knows the operator's match, with the population's rates.
+        let population = PopulationModel { rates: Rates::default(), ..*own };
+        Ok(Self { position, transition, signals, oracle: oracle_setting(&population, pos) })
+    }
+}
+
+/// A synthetic operator with its own random stream.
+#[derive(Debug, Clone)]
+pub struct SyntheticOperator {
+    rng: Generator,
+    model: PopulationModel,
+    tables: Vec<PositionTables>,
+    current: usize,
+    switch_at: Option<usize>,
+    embodiment: usize,
+    t: usize,
+}
+
+fn check_position(p: Position) -> Result<Position, OperatorError> {
+    match p {
+        Position::Type(w) if w >= TYPE_POSITIONS.len() => Err(OperatorError::BadType(w)),
+        Position::Continuous(x) if !(-1.0..=1.0).contains(&x) => Err(OperatorError::BadPosition(x)),
+        p => Ok(p),
+    }
+}
+
+impl SyntheticOperator {
+    /// Draws an operator from `rng` (SPEC section 3): the type if not `given`, then
+    /// `f_up, f_down ~ U(0.7, 1.3)`, `f_lapse ~ U(0.5, 1.5)`, and the noise `~ U(0.05, 0.25)`
+    /// unless the spec fixes it. The operator keeps the stream for its steps.
+    pub fn draw(spec: &OperatorSpec, given: Option<Position>, mut rng: Generator) -> Result<Self, OperatorError> {
+        for (name, value) in [("rate_scale", spec.rate_scale), ("lapse_scale", spec.lapse_scale)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(OperatorError::BadParameter { name, value, why: "must be finite and non-negative" });
+            }
+        }
+        let position = match given {
+            Some(p) => check_position(p)?,
+            None => Position::Type(rng.integers(TYPE_POSITIONS.len() as i64)? as usize),
+        };
+        let f_up = rng.uniform(0.7, 1.3);
+        let f_down = rng.uniform(0.7, 1.3);
+        let f_lapse = rng.uniform(0.5, 1.5);
+        let noise = match spec.fixed_noise {
+            Some(eps) => eps,
+            None => rng.uniform(0.05, 0.25),
+        };
+        if !(0.0..=1.0).contains(&noise) {
+            return Err(OperatorError::BadParameter { name: "noise", value: noise, why: "must lie in [0, 1]" });
+        }
+        let r = spec.rates;
+        let model = PopulationModel {
+            rates: Rates {
+                up: r.up * f_up * spec.rate_scale,
+                down: r.down * f_down * spec.rate_scale,
+                low_gain_penalty: r.low_gain_penalty,
+                lapse: r.lapse * f_lapse * spec.lapse_scale,
+            },
+            signals: SignalModel { noise, pupil_slope: spec.pupil_slope, ghlt_slope: spec.ghlt_slope },
+            match_fn: spec.match_fn,
+        };
+        let tables = vec![PositionTables::new(&model, position)?];
+        Ok(Self { rng, model, tables, current: 0, switch_at: None, embodiment: 0, t: 0 })
+    }
+
+    /// Schedules a change of cue weighting.
+    pub fn with_switch(mut self, switch: TypeSwitch) -> Result<Self, OperatorError> {
+        let to = check_position(switch.to)?;
+        self.tables.truncate(1);
+        self.tables.push(PositionTables::new(&self.model, to)?);
+        self.switch_at = Some(switch.at);
+        Ok(self)
+    }
+
+    /// The operator's own drawn model (rates after its factors, its noise).
+    pub fn model(&self) -> &PopulationModel {
+        &self.model
+    }
+
+    /// The current position.
+    pub fn position(&self) -> Position {
+        self.tables[self.current].position
+    }
+
+    /// The type used for beliefs at the step just taken.
+    pub fn true_type(&self) -> usize {
+        self.position().nearest_type()
+    }
+
+    /// The Oracle setting for the current position.
+    pub fn oracle(&self) -> usize {
+        self.tables[self.current].oracle
+    }
+
+    /// The initial position's Oracle setting.
+    pub fn initial_oracle(&self) -> usize {
+        self.tables[0].oracle
+    }
+
+    pub fn embodiment(&self) -> usize {
+        self.embodiment
+    }
+
+    pub fn time(&self) -> usize {
+        self.t
+    }
+
+    /// One second under setting `s`: apply a scheduled switch, move embodiment, emit the bins.
+    pub fn step(&mut self, s: usize) -> Result<Observation, OperatorError> {
+        if s >= NUM_SETTINGS {
+            return Err(OperatorError::BadSetting(s));
+        }
+        if self.switch_at == Some(self.t) && self.tables.len() > 1 {
+            self.current = 1;
+        }
+        self.t += 1;
+        let tables = &self.tables[self.current];
+        self.embodiment = self.rng.choice_p_prevalidated(&tables.transition[s][self.embodiment]);
+        let e = self.embodiment;
+        let mut bins = [0usize; 5];
+        for (m, slot) in bins.iter_mut().take(4).enumerate() {
+            *slot = self.rng.choice_p_prevalidated(&tables.signals[s][e][m]);
+        }
+        bins[4] = self.rng.choice_p_prevalidated(&PopulationModel::task_likelihood(s, e));
+        Ok(bins)
+    }
+}

@@ -1,0 +1,140 @@
+//! Sessions and their outcomes (SPEC section 5).
+
+use crate::controller::{Controller, ControllerError};
+use crate::operator::{OperatorError, SyntheticOperator};
+use crate::setting::{gain_of, mapping_of};
+
+/// The five binned observations of one second: pupil, GTE, GHLT, LAT (0-2), task (0 success, 1 error).
+pub type Observation = [usize; 5];
+
+/// Modality indices in an [`Observation`].
+pub const PUPIL: usize = 0;
+pub const GTE: usize = 1;
+pub const GHLT: usize = 2;
+pub const LAT: usize = 3;
+pub const TASK: usize = 4;
+
+/// The paper's session length, in one-second steps.
+pub const SESSION_STEPS: usize = 120;
+
+/// The first step of the outcome window (the last 60 s).
+const OUTCOME_WINDOW_START: usize = 60;
+
+/// What a session records beyond settings, embodiment and success.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SessionOptions {
+    /// Record the belief in the true type and the MAP type at every step.
+    pub record_beliefs: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error(transparent)]
+    Operator(#[from] OperatorError),
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+}
+
+/// Everything one session produced, step by step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SessionRecord {
+    /// The setting in force at each step.
+    pub settings: Vec<u8>,
+    /// Embodiment after each step's move.
+    pub embodiment: Vec<u8>,
+    pub success: Vec<bool>,
+    /// Whether the step's mapping is the Oracle's mapping for the operator's type at that step.
+    pub matched: Vec<bool>,
+    /// The operator's (reported) type at each step.
+    pub true_type: Vec<u8>,
+    /// The controller's belief in the true type (empty unless recorded).
+    pub belief_true: Vec<f64>,
+    /// The controller's MAP type, the first maximal (empty unless recorded).
+    pub map_type: Vec<u8>,
+}
+
+/// The outcome metrics of one session.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SessionOutcome {
+    /// Mean embodiment over steps 60..120 (the paper's outcome).
+    pub e_last60: f64,
+    pub e_all: f64,
+    pub success: f64,
+    pub switches: f64,
+    pub low_gain: f64,
+    pub mid_gain_last60: f64,
+    pub matched_last60: f64,
+    pub t_matched: f64,
+}
+
+/// Runs a session: at each step the operator moves under the controller's setting, and the
+/// controller observes the bins.
+pub fn run_session(
+    operator: &mut SyntheticOperator,
+    controller: &mut dyn Controller,
+    steps: usize,
+    options: &SessionOptions,
+) -> Result<SessionRecord, SessionError> {
+    let mut rec = SessionRecord {
+        settings: Vec::with_capacity(steps),
+        embodiment: Vec::with_capacity(steps),
+        success: Vec::with_capacity(steps),
+        matched: Vec::with_capacity(steps),
+        true_type: Vec::with_capacity(steps),
+        ..SessionRecord::default()
+    };
+    for t in 0..steps {
+        let s = controller.setting();
+        let obs = operator.step(s)?;
+        rec.settings.push(s as u8);
+        rec.embodiment.push(operator.embodiment() as u8);
+        rec.success.push(obs[TASK] == 0);
+        rec.matched.push(mapping_of(s) == mapping_of(operator.oracle()));
+        let w = operator.true_type();
+        rec.true_type.push(w as u8);
+        controller.observe(t, &obs)?;
+        if options.record_beliefs {
+            if let Some(q) = controller.type_belief() {
+                rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));
+                let mut map = 0;
+                for k in 1..q.len() {
+                    if q[k] > q[map] {
+                        map = k;
+                    }
+                }
+                rec.map_type.push(map as u8);
+            }
+        }
+    }
+    Ok(rec)
+}
+
+fn mean<I: Iterator<Item = f64>>(values: I) -> f64 {
+    let (mut total, mut n) = (0.0, 0usize);
+    for v in values {
+        total += v;
+        n += 1;
+    }
+    total / n as f64
+}
+
+impl SessionRecord {
+    /// The outcome metrics (SPEC section 5).
+    pub fn outcome(&self) -> SessionOutcome {
+        let n = self.settings.len();
+        let window = OUTCOME_WINDOW_START.min(n)..n;
+        let e = |r: std::ops::Range<usize>| mean(self.embodiment[r].iter().map(|&e| f64::from(e)));
+        let switches = (1..n).filter(|&t| self.settings[t] != self.settings[t - 1]).count();
+        let t_matched = self.matched.iter().rposition(|&m| !m).map_or(0, |t| t + 1);
+        SessionOutcome {
+            e_last60: e(window.clone()),
+            e_all: e(0..n),
+            success: mean(self.success.iter().map(|&s| f64::from(u8::from(s)))),
+            switches: switches as f64,
+            low_gain: mean(self.settings.iter().map(|&s| f64::from(u8::from(gain_of(s as usize) == 0)))),
+            mid_gain_last60: mean(self.settings[window.clone()].iter().map(|&s| f64::from(u8::from(gain_of(s as usize) == 1)))),
+            matched_last60: mean(self.matched[window].iter().map(|&m| f64::from(u8::from(m)))),
+            t_matched: t_matched as f64,
+        }
+    }
+}
