@@ -40,5 +40,5 @@ mod model;
 mod numeric;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
-pub use model::{Factor, Model, ModelBuilder, ModelError, Modality, Policy, Transition};
+pub use model::{Factor, Modality, Model, ModelBuilder, ModelError, Policy, Transition};
 pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};

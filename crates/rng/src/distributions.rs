@@ -71,7 +71,10 @@ impl Generator {
     /// NumPy's rejection method (after Ahrens-Dieter) for shape < 1.
     pub fn standard_gamma(&mut self, shape: f64) -> Result<f64, RandomError> {
         if !(shape >= 0.0) {
-            return Err(RandomError::NonPositive { name: "shape", value: shape });
+            return Err(RandomError::NonPositive {
+                name: "shape",
+                value: shape,
+            });
         }
         Ok(self.standard_gamma_unchecked(shape))
     }
@@ -127,10 +130,16 @@ impl Generator {
     /// `beta(a, b)`: Johnk's method when both are at most 1, else `X / (X + Y)` of two gammas.
     pub fn beta(&mut self, a: f64, b: f64) -> Result<f64, RandomError> {
         if !(a > 0.0) {
-            return Err(RandomError::NonPositive { name: "a", value: a });
+            return Err(RandomError::NonPositive {
+                name: "a",
+                value: a,
+            });
         }
         if !(b > 0.0) {
-            return Err(RandomError::NonPositive { name: "b", value: b });
+            return Err(RandomError::NonPositive {
+                name: "b",
+                value: b,
+            });
         }
         if a <= 1.0 && b <= 1.0 {
             loop {

@@ -1,0 +1,22 @@
+//! # uee-study: the simulation study as data
+//!
+//! An experiment is a [`Scenario`]: a population (how each operator's cue weighting is drawn and
+//! which knobs its operators have), a stream layout (SPEC section 6), and a list of conditions,
+//! each a controller given as data. [`run_scenario`] runs any scenario; the paper's analyses are
+//! tables of scenarios in [`paper`], summarized by [`stats`].
+//!
+//! It does not print or draw: tables, figures and reports are `uee-report`.
+
+pub mod paper;
+mod runner;
+mod scenario;
+pub mod stats;
+
+pub use runner::{
+    draw_operator, run_scenario, shard_operators, ConditionResult, OperatorDraw, RunOptions,
+    ScenarioResult, StudyError,
+};
+pub use scenario::{
+    label_hash, named_match, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording,
+    Scenario, StreamKey, StreamLayout,
+};

@@ -1,0 +1,416 @@
+//! One runner for every scenario: draw each operator, run every condition on a fresh copy of its
+//! stream (the paired design), in parallel over operators with results in operator order, so that
+//! they are identical whatever the thread count.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use uee_embodiment::{
+    run_session, Bandit, BanditRule, Controller, FixedSetting, OperatorError, Position,
+    SessionError, SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch,
+    UeeController, UeeDesign, Yoked, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY,
+};
+use uee_rng::{Generator, RandomError};
+
+use crate::scenario::{ChangeSpec, ControllerSpec, PopulationDraw, Scenario, StreamKey};
+
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    #[error("scenario {scenario:?}: {why}")]
+    Config { scenario: String, why: String },
+    #[error("scenario {scenario:?}, condition {condition:?}: {source}")]
+    Controller {
+        scenario: String,
+        condition: String,
+        source: uee_embodiment::ControllerError,
+    },
+    #[error("scenario {scenario:?}, operator {operator}: {source}")]
+    Operator {
+        scenario: String,
+        operator: usize,
+        source: OperatorError,
+    },
+    #[error("scenario {scenario:?}, operator {operator}, condition {condition:?}: {source}")]
+    Session {
+        scenario: String,
+        operator: usize,
+        condition: String,
+        source: SessionError,
+    },
+    #[error("scenario {scenario:?}, operator {operator}: population draw: {source}")]
+    Random {
+        scenario: String,
+        operator: usize,
+        source: RandomError,
+    },
+    #[error("thread pool: {0}")]
+    Threads(String),
+}
+
+/// How a run is carried out (not what it computes).
+#[derive(Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads (None: rayon's default, one per core).
+    pub threads: Option<usize>,
+    /// Run only operators `k, k + n, k + 2n, ...` of `n` slices (`shard = Some((k, n))`).
+    pub shard: Option<(usize, usize)>,
+    /// Called once per finished operator.
+    pub progress: Option<Arc<dyn Fn() + Send + Sync>>,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("threads", &self.threads)
+            .field("shard", &self.shard)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Who an operator is: drawn from the population stream before any session.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatorDraw {
+    pub index: usize,
+    pub position: Position,
+    pub switch: Option<TypeSwitch>,
+}
+
+impl OperatorDraw {
+    /// The type used for beliefs at the start.
+    pub fn initial_type(&self) -> usize {
+        self.position.nearest_type()
+    }
+
+    /// The type at the end of the session.
+    pub fn final_type(&self) -> usize {
+        self.switch.map_or(self.position, |s| s.to).nearest_type()
+    }
+}
+
+/// The sessions of one condition, in operator order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConditionResult {
+    pub name: String,
+    pub outcomes: Vec<SessionOutcome>,
+    /// Step-by-step records (empty unless the scenario records something).
+    pub records: Vec<SessionRecord>,
+}
+
+impl ConditionResult {
+    /// One outcome metric over operators.
+    pub fn metric(&self, f: impl Fn(&SessionOutcome) -> f64) -> Vec<f64> {
+        self.outcomes.iter().map(f).collect()
+    }
+}
+
+/// Everything a scenario produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioResult {
+    pub label: String,
+    pub mechanical_transparency: usize,
+    pub draws: Vec<OperatorDraw>,
+    pub conditions: Vec<ConditionResult>,
+}
+
+impl ScenarioResult {
+    pub fn condition(&self, name: &str) -> Option<&ConditionResult> {
+        self.conditions.iter().find(|c| c.name == name)
+    }
+}
+
+/// A condition ready to run: UEE agents built once, Yoked sources resolved.
+enum Prepared {
+    Fixed(usize),
+    Oracle,
+    Uee(UeeDesign),
+    Yoked(usize),
+    Bandit(BanditRule),
+}
+
+fn entropy(keys: &[StreamKey], seed: u64, hash: u64, operator: usize) -> Vec<u64> {
+    keys.iter()
+        .map(|k| match *k {
+            StreamKey::Seed => seed,
+            StreamKey::LabelHash => hash,
+            StreamKey::Operator => operator as u64,
+            StreamKey::Const(c) => c,
+        })
+        .collect()
+}
+
+/// Draws operator `i`'s position and scheduled change from its population stream (SPEC section 6).
+pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, RandomError> {
+    let mut r = Generator::from_entropy(&entropy(
+        &scenario.streams.population,
+        scenario.seed,
+        scenario.label_hash(),
+        i,
+    ));
+    let position = match &scenario.population {
+        PopulationDraw::UniformTypes => Position::Type(r.integers(5)? as usize),
+        PopulationDraw::WeightedTypes { weights } => Position::Type(r.choice_p(weights)?),
+        PopulationDraw::Continuous => Position::Continuous(r.uniform(-1.0, 1.0)),
+    };
+    let switch = match scenario.change {
+        None => None,
+        Some(ChangeSpec::Mirror { at }) => {
+            let to = match position {
+                Position::Type(2) => Position::Type(*r.choice(&[0usize, 4])?),
+                Position::Type(w) => Position::Type(4 - w),
+                Position::Continuous(p) => Position::Continuous(-p),
+            };
+            Some(TypeSwitch { at, to })
+        }
+    };
+    Ok(OperatorDraw {
+        index: i,
+        position,
+        switch,
+    })
+}
+
+fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
+    let config_error = |why: String| StudyError::Config {
+        scenario: scenario.label.clone(),
+        why,
+    };
+    if scenario.operators == 0 {
+        return Err(config_error("needs at least one operator".into()));
+    }
+    if scenario.steps == 0 {
+        return Err(config_error("needs at least one step".into()));
+    }
+    if scenario.conditions.is_empty() {
+        return Err(config_error("needs at least one condition".into()));
+    }
+    let mt = scenario.mechanical_transparency();
+    scenario
+        .conditions
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            if scenario.conditions[..k].iter().any(|d| d.name == c.name) {
+                return Err(config_error(format!(
+                    "condition {:?} is named twice",
+                    c.name
+                )));
+            }
+            Ok(match &c.controller {
+                ControllerSpec::MechanicalTransparency => Prepared::Fixed(mt),
+                ControllerSpec::Oracle => Prepared::Oracle,
+                ControllerSpec::Fixed { setting } if *setting < 9 => Prepared::Fixed(*setting),
+                ControllerSpec::Fixed { setting } => {
+                    return Err(config_error(format!(
+                        "condition {:?}: setting {setting} is not a setting 0..9",
+                        c.name
+                    )))
+                }
+                ControllerSpec::Uee(config) => {
+                    Prepared::Uee(config.build().map_err(|source| StudyError::Controller {
+                        scenario: scenario.label.clone(),
+                        condition: c.name.clone(),
+                        source,
+                    })?)
+                }
+                ControllerSpec::Yoked { source } => {
+                    let j = scenario.condition_index(source).ok_or_else(|| {
+                        config_error(format!(
+                            "condition {:?} replays {source:?}, which is not a condition",
+                            c.name
+                        ))
+                    })?;
+                    if matches!(
+                        scenario.conditions[j].controller,
+                        ControllerSpec::Yoked { .. }
+                    ) {
+                        return Err(config_error(format!(
+                            "condition {:?} replays another yoked condition",
+                            c.name
+                        )));
+                    }
+                    Prepared::Yoked(j)
+                }
+                ControllerSpec::Thompson => Prepared::Bandit(BanditRule::Thompson),
+                ControllerSpec::Ucb { c } => Prepared::Bandit(BanditRule::Ucb { c: *c }),
+            })
+        })
+        .collect()
+}
+
+/// The operators a shard runs.
+pub fn shard_operators(total: usize, shard: Option<(usize, usize)>) -> Vec<usize> {
+    match shard {
+        None => (0..total).collect(),
+        Some((k, n)) => (k..total).step_by(n.max(1)).collect(),
+    }
+}
+
+/// Runs a scenario.
+pub fn run_scenario(
+    scenario: &Scenario,
+    options: &RunOptions,
+) -> Result<ScenarioResult, StudyError> {
+    let prepared = prepare(scenario)?;
+    let mt = scenario.mechanical_transparency();
+    let hash = scenario.label_hash();
+    let recording = scenario.recording;
+    let keep_records = recording.mean_trajectories || recording.beliefs || recording.schedules;
+    let session_options = SessionOptions {
+        record_beliefs: recording.mean_trajectories || recording.beliefs,
+    };
+    let operators = shard_operators(scenario.operators, options.shard);
+
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = options.threads {
+            b = b.num_threads(n);
+        }
+        b.build().map_err(|e| StudyError::Threads(e.to_string()))?
+    };
+
+    let session = |i: usize,
+                   draw: &OperatorDraw,
+                   k: usize,
+                   controller: &mut dyn Controller|
+     -> Result<SessionRecord, StudyError> {
+        let stream =
+            Generator::from_entropy(&entropy(&scenario.streams.operator, scenario.seed, hash, i));
+        let op_error = |source| StudyError::Operator {
+            scenario: scenario.label.clone(),
+            operator: i,
+            source,
+        };
+        let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream)
+            .map_err(op_error)?;
+        if let Some(switch) = draw.switch {
+            op = op.with_switch(switch).map_err(op_error)?;
+        }
+        run_session(&mut op, controller, scenario.steps, &session_options).map_err(|source| {
+            StudyError::Session {
+                scenario: scenario.label.clone(),
+                operator: i,
+                condition: scenario.conditions[k].name.clone(),
+                source,
+            }
+        })
+    };
+
+    // Pass 1: every condition but the yoked ones.
+    type OperatorRuns = (OperatorDraw, Vec<Option<SessionRecord>>);
+    let first: Vec<OperatorRuns> = pool.install(|| {
+        operators
+            .par_iter()
+            .map(|&i| -> Result<OperatorRuns, StudyError> {
+                let draw = draw_operator(scenario, i).map_err(|source| StudyError::Random {
+                    scenario: scenario.label.clone(),
+                    operator: i,
+                    source,
+                })?;
+                let mut runs = Vec::with_capacity(prepared.len());
+                for (k, p) in prepared.iter().enumerate() {
+                    let rec = match p {
+                        Prepared::Yoked(_) => None,
+                        Prepared::Fixed(s) => Some(session(i, &draw, k, &mut FixedSetting(*s))?),
+                        Prepared::Oracle => {
+                            let oracle = uee_embodiment::oracle_setting(
+                                &scenario.reference_model(),
+                                draw.position.value(),
+                            );
+                            Some(session(i, &draw, k, &mut FixedSetting(oracle))?)
+                        }
+                        Prepared::Uee(design) => {
+                            Some(session(i, &draw, k, &mut UeeController::new(design))?)
+                        }
+                        Prepared::Bandit(rule) => {
+                            let rng = Generator::from_entropy(&entropy(
+                                &scenario.streams.bandit,
+                                scenario.seed,
+                                hash,
+                                i,
+                            ));
+                            let mut bandit = Bandit::new(
+                                *rule,
+                                FEEDBACK_FLOOR.collect(),
+                                MECHANICAL_TRANSPARENCY,
+                                5,
+                                rng,
+                            )
+                            .map_err(|source| {
+                                StudyError::Controller {
+                                    scenario: scenario.label.clone(),
+                                    condition: scenario.conditions[k].name.clone(),
+                                    source,
+                                }
+                            })?;
+                            Some(session(i, &draw, k, &mut bandit)?)
+                        }
+                    };
+                    runs.push(rec);
+                }
+                if let Some(progress) = &options.progress {
+                    progress();
+                }
+                Ok((draw, runs))
+            })
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+
+    // Pass 2: yoked conditions replay the source's schedule of the previous operator (cyclically).
+    let n = first.len();
+    let yoked: Vec<Vec<Option<SessionRecord>>> = pool.install(|| {
+        (0..n)
+            .into_par_iter()
+            .map(|pos| -> Result<Vec<Option<SessionRecord>>, StudyError> {
+                let (draw, _) = &first[pos];
+                let prev = &first[(pos + n - 1) % n].1;
+                prepared
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| match p {
+                        Prepared::Yoked(source) => {
+                            let schedule: Vec<usize> = prev[*source]
+                                .as_ref()
+                                .map(|r| r.settings.iter().map(|&s| usize::from(s)).collect())
+                                .unwrap_or_default();
+                            let mut yoked =
+                                Yoked::new(schedule).map_err(|source| StudyError::Controller {
+                                    scenario: scenario.label.clone(),
+                                    condition: scenario.conditions[k].name.clone(),
+                                    source,
+                                })?;
+                            Ok(Some(session(draw.index, draw, k, &mut yoked)?))
+                        }
+                        _ => Ok(None),
+                    })
+                    .collect()
+            })
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+
+    let mut conditions: Vec<ConditionResult> = scenario
+        .conditions
+        .iter()
+        .map(|c| ConditionResult {
+            name: c.name.clone(),
+            outcomes: Vec::with_capacity(n),
+            records: Vec::new(),
+        })
+        .collect();
+    let mut draws = Vec::with_capacity(n);
+    for ((draw, runs), yoked_runs) in first.into_iter().zip(yoked) {
+        draws.push(draw);
+        for (k, (run, yoked_run)) in runs.into_iter().zip(yoked_runs).enumerate() {
+            let rec = run.or(yoked_run).expect("every condition ran");
+            conditions[k].outcomes.push(rec.outcome());
+            if keep_records {
+                conditions[k].records.push(rec);
+            }
+        }
+    }
+    Ok(ScenarioResult {
+        label: scenario.label.clone(),
+        mechanical_transparency: mt,
+        draws,
+        conditions,
+    })
+}

@@ -1,0 +1,226 @@
+//! An experiment as data: who the operators are, how their streams are laid out, and which
+//! controllers they meet (SPEC section 6). One [`Scenario`] is one population run under a list of
+//! conditions; an analysis is a list of scenarios.
+
+use uee_embodiment::{
+    mechanical_transparency, MatchFunction, OperatorSpec, PopulationModel, Rates, UeeConfig,
+    TYPE_POSITIONS,
+};
+
+/// One element of a stream's entropy list: `rng(seed, i, 0)` is `[Seed, Operator, Const(0)]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StreamKey {
+    /// The scenario's seed.
+    Seed,
+    /// `crc32(label, UTF-8) % 1_000_000`.
+    LabelHash,
+    /// The operator's index.
+    Operator,
+    /// A fixed integer.
+    Const(u64),
+}
+
+/// The entropy lists of the three streams each operator uses.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StreamLayout {
+    /// Draws the operator's type or position (and a mirrored type).
+    pub population: Vec<StreamKey>,
+    /// The operator's own stream, a fresh copy for every condition (paired design).
+    pub operator: Vec<StreamKey>,
+    /// The bandits' stream.
+    pub bandit: Vec<StreamKey>,
+}
+
+impl StreamLayout {
+    /// Main experiment and ablation: `rng(seed, i)`, `rng(seed, i, 0)`, `rng(seed, i, 7)`.
+    pub fn main() -> Self {
+        use StreamKey::*;
+        Self {
+            population: vec![Seed, Operator],
+            operator: vec![Seed, Operator, Const(0)],
+            bandit: vec![Seed, Operator, Const(7)],
+        }
+    }
+
+    /// Robustness: `rng(seed, i)` and `rng(seed, i, 1)`.
+    pub fn robustness() -> Self {
+        use StreamKey::*;
+        Self {
+            population: vec![Seed, Operator],
+            operator: vec![Seed, Operator, Const(1)],
+            bandit: vec![Seed, Operator, Const(7)],
+        }
+    }
+
+    /// Out-of-family and sweep: `rng(seed, h, i)` and `rng(seed, h, i, 1)`.
+    pub fn labelled() -> Self {
+        use StreamKey::*;
+        Self {
+            population: vec![Seed, LabelHash, Operator],
+            operator: vec![Seed, LabelHash, Operator, Const(1)],
+            bandit: vec![Seed, LabelHash, Operator, Const(7)],
+        }
+    }
+}
+
+/// How each operator's cue weighting is drawn from its population stream.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PopulationDraw {
+    /// One of the five types, `integers(5)`.
+    UniformTypes,
+    /// A type with the given weights, `choice(5, p = weights)`.
+    WeightedTypes { weights: Vec<f64> },
+    /// A position on [-1, 1], `uniform(-1, 1)`.
+    Continuous,
+}
+
+impl PopulationDraw {
+    /// The population as weighted positions, for the Mechanical Transparency setting: the five
+    /// types with their weights, or a grid of 41 equally spaced positions for continuous operators.
+    pub fn weighted_positions(&self) -> Vec<(f64, f64)> {
+        match self {
+            Self::UniformTypes => TYPE_POSITIONS.iter().map(|&p| (p, 1.0 / 5.0)).collect(),
+            Self::WeightedTypes { weights } => TYPE_POSITIONS
+                .iter()
+                .zip(weights)
+                .map(|(&p, &w)| (p, w))
+                .collect(),
+            Self::Continuous => (0..41)
+                .map(|k| (-1.0 + 2.0 * k as f64 / 40.0, 1.0 / 41.0))
+                .collect(),
+        }
+    }
+
+    /// The sweep's population: a fraction `p` balanced, the rest split evenly over the other types.
+    pub fn balanced_fraction(p: f64) -> Self {
+        let q = (1.0 - p) / 4.0;
+        Self::WeightedTypes {
+            weights: vec![q, q, p, q, q],
+        }
+    }
+}
+
+/// A change of cue weighting during the session.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ChangeSpec {
+    /// At step `at` each type becomes its mirror `4 - w`; balanced operators become a random
+    /// extreme, `choice([0, 4])` drawn next from the population stream.
+    Mirror { at: usize },
+}
+
+/// A controller, as data.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerSpec {
+    /// The population's Mechanical Transparency setting.
+    MechanicalTransparency,
+    /// The Oracle setting for each operator's (initial) position.
+    Oracle,
+    /// One setting for everyone.
+    Fixed {
+        setting: usize,
+    },
+    /// An active-inference controller.
+    Uee(Box<UeeConfig>),
+    /// Operator i replays the schedule another condition chose for operator i - 1.
+    Yoked {
+        source: String,
+    },
+    Thompson,
+    Ucb {
+        c: f64,
+    },
+}
+
+/// A named condition.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Condition {
+    pub name: String,
+    pub controller: ControllerSpec,
+}
+
+impl Condition {
+    pub fn new(name: &str, controller: ControllerSpec) -> Self {
+        Self {
+            name: name.to_string(),
+            controller,
+        }
+    }
+
+    pub fn uee(name: &str, config: UeeConfig) -> Self {
+        Self::new(name, ControllerSpec::Uee(Box::new(config)))
+    }
+}
+
+/// What a run keeps beyond the per-operator outcomes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Recording {
+    /// Per-step mean embodiment, success and belief in the true type (small: steps x conditions).
+    pub mean_trajectories: bool,
+    /// Every operator's belief in the true type and MAP type at every step.
+    pub beliefs: bool,
+    /// Every operator's settings at every step.
+    pub schedules: bool,
+}
+
+/// One population under a list of conditions.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Scenario {
+    pub label: String,
+    pub seed: u64,
+    pub operators: usize,
+    pub steps: usize,
+    pub streams: StreamLayout,
+    pub population: PopulationDraw,
+    pub operator: OperatorSpec,
+    pub change: Option<ChangeSpec>,
+    pub conditions: Vec<Condition>,
+    pub recording: Recording,
+}
+
+impl Scenario {
+    /// The population model the Oracle and Mechanical Transparency are computed with: the
+    /// population's rates and the operators' match function.
+    pub fn reference_model(&self) -> PopulationModel {
+        PopulationModel {
+            rates: Rates::default(),
+            match_fn: self.operator.match_fn,
+            ..PopulationModel::default()
+        }
+    }
+
+    /// The Mechanical Transparency setting of this scenario's population.
+    pub fn mechanical_transparency(&self) -> usize {
+        mechanical_transparency(
+            &self.reference_model(),
+            &self.population.weighted_positions(),
+        )
+    }
+
+    /// `crc32(label) % 1_000_000`.
+    pub fn label_hash(&self) -> u64 {
+        label_hash(&self.label)
+    }
+
+    pub fn condition_index(&self, name: &str) -> Option<usize> {
+        self.conditions.iter().position(|c| c.name == name)
+    }
+}
+
+/// `crc32(label, UTF-8) % 1_000_000`, the label's share of the out-of-family streams.
+pub fn label_hash(label: &str) -> u64 {
+    u64::from(crc32fast::hash(label.as_bytes())) % 1_000_000
+}
+
+/// The paper's operator match functions by name.
+pub fn named_match(name: &str) -> Option<MatchFunction> {
+    match name {
+        "gaussian" => Some(MatchFunction::PAPER),
+        "wide" => Some(MatchFunction::Gaussian { sigma: 0.8 }),
+        "triangular" => Some(MatchFunction::Triangular { width: 1.0 }),
+        _ => None,
+    }
+}
