@@ -37,10 +37,7 @@ pub struct InferenceOptions {
 
 impl Default for InferenceOptions {
     fn default() -> Self {
-        Self {
-            num_iter: 10,
-            tolerance: 0.001,
-        }
+        Self { num_iter: 10, tolerance: 0.001 }
     }
 }
 
@@ -77,29 +74,17 @@ pub enum InputError {
     #[error("expected {expected} observations (one per modality), got {got}")]
     ObservationCount { expected: usize, got: usize },
     #[error("observation of modality {modality:?} is {value}; allowed: 0..{num_outcomes}")]
-    OutcomeOutOfRange {
-        modality: String,
-        value: usize,
-        num_outcomes: usize,
-    },
+    OutcomeOutOfRange { modality: String, value: usize, num_outcomes: usize },
     #[error("beliefs have {got} factors; the model has {expected}")]
     FactorCount { expected: usize, got: usize },
     #[error("beliefs over factor {factor:?} have {got} entries; the factor has {expected} states")]
-    FactorSize {
-        factor: String,
-        expected: usize,
-        got: usize,
-    },
+    FactorSize { factor: String, expected: usize, got: usize },
     #[error("beliefs over factor {factor:?} must be finite and non-negative")]
     NotADistribution { factor: String },
     #[error("{0} actions given; the model has {1} factors")]
     ActionCount(usize, usize),
     #[error("action {action} for factor {factor:?} is not below its {controls} controls")]
-    ActionOutOfRange {
-        factor: String,
-        action: usize,
-        controls: usize,
-    },
+    ActionOutOfRange { factor: String, action: usize, controls: usize },
 }
 
 /// The result of evaluating every policy.
@@ -160,12 +145,7 @@ impl Agent {
             None => vec![1.0 / n as f64; n],
             Some(e) => {
                 if e.len() != n {
-                    return Err(ModelError::Shape {
-                        tensor: "E".into(),
-                        shape: vec![n],
-                        expected: n,
-                        got: e.len(),
-                    });
+                    return Err(ModelError::Shape { tensor: "E".into(), shape: vec![n], expected: n, got: e.len() });
                 }
                 if e.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
                     return Err(ModelError::Invalid {
@@ -190,11 +170,7 @@ impl Agent {
             let g = match groups.iter().position(|g| g.factors == modality.factors) {
                 Some(g) => g,
                 None => {
-                    let dims: Vec<usize> = modality
-                        .factors
-                        .iter()
-                        .map(|&f| model.factors[f].num_states)
-                        .collect();
+                    let dims: Vec<usize> = modality.factors.iter().map(|&f| model.factors[f].num_states).collect();
                     groups.push(Group {
                         factors: modality.factors.clone(),
                         columns: dims.iter().product(),
@@ -210,28 +186,15 @@ impl Agent {
             let log_a = a.iter().map(|&x| ln_plus(x)).collect();
             let entropy_term = (0..columns)
                 .map(|x| {
-                    (0..modality.num_outcomes)
-                        .map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln())
-                        .sum()
+                    (0..modality.num_outcomes).map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln()).sum()
                 })
                 .collect();
             let mut c = modality.preferences.clone();
             softmax(&mut c);
             let ln_c = c.into_iter().map(ln_plus).collect();
-            modalities.push(Precomputed {
-                log_a,
-                entropy_term,
-                ln_c,
-                columns,
-            });
+            modalities.push(Precomputed { log_a, entropy_term, ln_c, columns });
         }
-        Ok(Self {
-            model,
-            options,
-            ln_policy_prior,
-            groups,
-            modalities,
-        })
+        Ok(Self { model, options, ln_policy_prior, groups, modalities })
     }
 
     pub fn model(&self) -> &Model {
@@ -253,10 +216,7 @@ impl Agent {
 
     fn check_beliefs(&self, q: &Beliefs) -> Result<(), InputError> {
         if q.factors.len() != self.model.factors.len() {
-            return Err(InputError::FactorCount {
-                expected: self.model.factors.len(),
-                got: q.factors.len(),
-            });
+            return Err(InputError::FactorCount { expected: self.model.factors.len(), got: q.factors.len() });
         }
         for (f, (qf, factor)) in q.factors.iter().zip(&self.model.factors).enumerate() {
             if qf.len() != factor.num_states {
@@ -267,9 +227,7 @@ impl Agent {
                 });
             }
             if qf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-                return Err(InputError::NotADistribution {
-                    factor: self.model.factors[f].name.clone(),
-                });
+                return Err(InputError::NotADistribution { factor: self.model.factors[f].name.clone() });
             }
         }
         Ok(())
@@ -277,17 +235,10 @@ impl Agent {
 
     /// Posterior beliefs given one observation per modality and a prior (pymdp's vanilla
     /// fixed-point iteration, SPEC section 2).
-    pub fn infer_states(
-        &self,
-        observation: &[usize],
-        prior: &Beliefs,
-    ) -> Result<Beliefs, InputError> {
+    pub fn infer_states(&self, observation: &[usize], prior: &Beliefs) -> Result<Beliefs, InputError> {
         let modalities = &self.model.modalities;
         if observation.len() != modalities.len() {
-            return Err(InputError::ObservationCount {
-                expected: modalities.len(),
-                got: observation.len(),
-            });
+            return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
         }
         for (m, (&o, modality)) in observation.iter().zip(modalities).enumerate() {
             if o >= modality.num_outcomes {
@@ -308,8 +259,7 @@ impl Agent {
                 let mut l = vec![0.0; g.columns];
                 for &m in &g.members {
                     let pre = &self.modalities[m];
-                    let slice = &pre.log_a
-                        [observation[m] * pre.columns..(observation[m] + 1) * pre.columns];
+                    let slice = &pre.log_a[observation[m] * pre.columns..(observation[m] + 1) * pre.columns];
                     for (acc, &v) in l.iter_mut().zip(slice) {
                         *acc += v;
                     }
@@ -318,17 +268,9 @@ impl Agent {
             })
             .collect();
 
-        let log_prior: Vec<Vec<f64>> = prior
-            .factors
-            .iter()
-            .map(|p| p.iter().map(|&x| ln_plus(x)).collect())
-            .collect();
-        let mut q: Vec<Vec<f64>> = self
-            .model
-            .factors
-            .iter()
-            .map(|f| vec![1.0 / f.num_states as f64; f.num_states])
-            .collect();
+        let log_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
+        let mut q: Vec<Vec<f64>> =
+            self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
         let mut q_l: Vec<Vec<f64>> = q.iter().map(|qf| vec![0.0; qf.len()]).collect();
 
         let complexity = |q: &[Vec<f64>]| -> f64 {
@@ -364,12 +306,7 @@ impl Agent {
     }
 
     /// Fills `q_l[f] = sum_g E_q[L_g | f]` and returns the accuracy `sum_g E_q[L_g]`.
-    fn conditional_expectations(
-        &self,
-        log_likelihood: &[Vec<f64>],
-        q: &[Vec<f64>],
-        q_l: &mut [Vec<f64>],
-    ) -> f64 {
+    fn conditional_expectations(&self, log_likelihood: &[Vec<f64>], q: &[Vec<f64>], q_l: &mut [Vec<f64>]) -> f64 {
         for v in q_l.iter_mut() {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
@@ -423,10 +360,7 @@ impl Agent {
     pub fn predict(&self, q: &Beliefs, actions: &[usize]) -> Result<Beliefs, InputError> {
         self.check_beliefs(q)?;
         if actions.len() != self.model.factors.len() {
-            return Err(InputError::ActionCount(
-                actions.len(),
-                self.model.factors.len(),
-            ));
+            return Err(InputError::ActionCount(actions.len(), self.model.factors.len()));
         }
         for (f, &a) in actions.iter().enumerate() {
             let factor = &self.model.factors[f];
@@ -450,21 +384,14 @@ impl Agent {
             .zip(&self.model.factors)
             .zip(actions)
             .map(|((t, factor), &a)| {
-                let dims: Vec<usize> = t
-                    .factors
-                    .iter()
-                    .map(|&g| self.model.factors[g].num_states)
-                    .collect();
+                let dims: Vec<usize> = t.factors.iter().map(|&g| self.model.factors[g].num_states).collect();
                 let columns: usize = dims.iter().product();
                 let controls = factor.num_controls;
                 joint_weights(&dims, &t.factors, &q.factors, &mut weights);
                 (0..factor.num_states)
                     .map(|i| {
                         let base = i * columns;
-                        weights
-                            .iter()
-                            .map(|&(c, w)| t.tensor[(base + c) * controls + a] * w)
-                            .sum()
+                        weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum()
                     })
                     .collect()
             })
@@ -476,12 +403,8 @@ impl Agent {
     pub fn infer_policies(&self, q: &Beliefs) -> Result<PolicyEvaluation, InputError> {
         self.check_beliefs(q)?;
         let n = self.options.policies.len();
-        let mut eval = PolicyEvaluation {
-            g: vec![0.0; n],
-            utility: vec![0.0; n],
-            info_gain: vec![0.0; n],
-            q_pi: vec![0.0; n],
-        };
+        let mut eval =
+            PolicyEvaluation { g: vec![0.0; n], utility: vec![0.0; n], info_gain: vec![0.0; n], q_pi: vec![0.0; n] };
         let mut weights = Vec::new();
         let mut qo = Vec::new();
         let mut qo_masked = Vec::new();

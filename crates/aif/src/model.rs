@@ -48,16 +48,12 @@ pub struct Policy {
 impl Policy {
     /// A one-step policy.
     pub fn one_step(actions: Vec<usize>) -> Self {
-        Self {
-            steps: vec![actions],
-        }
+        Self { steps: vec![actions] }
     }
 
     /// The same actions repeated for `len` steps.
     pub fn repeated(actions: Vec<usize>, len: usize) -> Self {
-        Self {
-            steps: vec![actions; len],
-        }
+        Self { steps: vec![actions; len] }
     }
 }
 
@@ -88,44 +84,19 @@ pub enum ModelError {
     #[error("{what} must be at least 1, got 0")]
     ZeroSize { what: String },
     #[error("{tensor} has {got} entries; its shape {shape:?} needs {expected}")]
-    Shape {
-        tensor: String,
-        shape: Vec<usize>,
-        expected: usize,
-        got: usize,
-    },
+    Shape { tensor: String, shape: Vec<usize>, expected: usize, got: usize },
     #[error("{tensor} depends on factor {factor:?} twice")]
     RepeatedDependency { tensor: String, factor: String },
-    #[error(
-        "{tensor}[{}] = {value}: entries must be finite and non-negative",
-        join(index)
-    )]
-    Negative {
-        tensor: String,
-        index: Vec<usize>,
-        value: f64,
-    },
+    #[error("{tensor}[{}] = {value}: entries must be finite and non-negative", join(index))]
+    Negative { tensor: String, index: Vec<usize>, value: f64 },
     #[error("{tensor}: summed over its {axis} axis, the column at {column:?} gives {sum}, not 1")]
-    NotNormalized {
-        tensor: String,
-        axis: &'static str,
-        column: Vec<usize>,
-        sum: f64,
-    },
-    #[error("policy {policy}, step {step}: action {action} for factor {factor:?} is not below its {controls} controls")]
-    BadAction {
-        policy: usize,
-        step: usize,
-        factor: String,
-        action: usize,
-        controls: usize,
-    },
+    NotNormalized { tensor: String, axis: &'static str, column: Vec<usize>, sum: f64 },
+    #[error(
+        "policy {policy}, step {step}: action {action} for factor {factor:?} is not below its {controls} controls"
+    )]
+    BadAction { policy: usize, step: usize, factor: String, action: usize, controls: usize },
     #[error("policy {policy} has {got} actions per step; the model has {expected} factors")]
-    PolicyWidth {
-        policy: usize,
-        expected: usize,
-        got: usize,
-    },
+    PolicyWidth { policy: usize, expected: usize, got: usize },
     #[error("policy {0} has no steps")]
     EmptyPolicy(usize),
     #[error("{what}: {why}")]
@@ -133,11 +104,7 @@ pub enum ModelError {
 }
 
 fn join(index: &[usize]) -> String {
-    index
-        .iter()
-        .map(|i| i.to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
+    index.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", ")
 }
 
 /// Builds a [`Model`] from named pieces; [`ModelBuilder::build`] validates everything at once.
@@ -157,25 +124,14 @@ impl ModelBuilder {
 
     /// A hidden-state factor with `num_states` states and `num_controls` actions.
     pub fn factor(mut self, name: &str, num_states: usize, num_controls: usize) -> Self {
-        self.factors.push(Factor {
-            name: name.to_string(),
-            num_states,
-            num_controls,
-        });
+        self.factors.push(Factor { name: name.to_string(), num_states, num_controls });
         self
     }
 
     /// A modality with `num_outcomes` outcomes whose A (axes `[outcome, depends_on...]`) is `a`.
-    pub fn likelihood(
-        mut self,
-        name: &str,
-        num_outcomes: usize,
-        depends_on: &[&str],
-        a: Vec<f64>,
-    ) -> Self {
+    pub fn likelihood(mut self, name: &str, num_outcomes: usize, depends_on: &[&str], a: Vec<f64>) -> Self {
         let deps = depends_on.iter().map(|s| s.to_string()).collect();
-        self.likelihoods
-            .push((name.to_string(), num_outcomes, deps, a));
+        self.likelihoods.push((name.to_string(), num_outcomes, deps, a));
         self
     }
 
@@ -208,20 +164,13 @@ impl ModelBuilder {
         let names: Vec<&str> = self.factors.iter().map(|f| f.name.as_str()).collect();
         for (i, f) in self.factors.iter().enumerate() {
             if names[..i].contains(&f.name.as_str()) {
-                return Err(ModelError::Duplicate {
-                    kind: "factor",
-                    name: f.name.clone(),
-                });
+                return Err(ModelError::Duplicate { kind: "factor", name: f.name.clone() });
             }
             if f.num_states == 0 {
-                return Err(ModelError::ZeroSize {
-                    what: format!("the number of states of factor {:?}", f.name),
-                });
+                return Err(ModelError::ZeroSize { what: format!("the number of states of factor {:?}", f.name) });
             }
             if f.num_controls == 0 {
-                return Err(ModelError::ZeroSize {
-                    what: format!("the number of controls of factor {:?}", f.name),
-                });
+                return Err(ModelError::ZeroSize { what: format!("the number of controls of factor {:?}", f.name) });
             }
         }
         let factor_index = |name: &str| -> Result<usize, ModelError> {
@@ -235,10 +184,7 @@ impl ModelBuilder {
             for d in deps {
                 let i = factor_index(d)?;
                 if out.contains(&i) {
-                    return Err(ModelError::RepeatedDependency {
-                        tensor: tensor.to_string(),
-                        factor: d.clone(),
-                    });
+                    return Err(ModelError::RepeatedDependency { tensor: tensor.to_string(), factor: d.clone() });
                 }
                 out.push(i);
             }
@@ -248,15 +194,10 @@ impl ModelBuilder {
         let mut modalities: Vec<Modality> = Vec::with_capacity(self.likelihoods.len());
         for (name, num_outcomes, deps, a) in self.likelihoods {
             if modalities.iter().any(|m| m.name == name) {
-                return Err(ModelError::Duplicate {
-                    kind: "modality",
-                    name,
-                });
+                return Err(ModelError::Duplicate { kind: "modality", name });
             }
             if num_outcomes == 0 {
-                return Err(ModelError::ZeroSize {
-                    what: format!("the number of outcomes of modality {name:?}"),
-                });
+                return Err(ModelError::ZeroSize { what: format!("the number of outcomes of modality {name:?}") });
             }
             let tensor = format!("A[{name}]");
             let factors = dependency_list(&tensor, &deps)?;
@@ -272,13 +213,7 @@ impl ModelBuilder {
             });
         }
         for (name, c) in self.preferences {
-            let known = || {
-                modalities
-                    .iter()
-                    .map(|m| m.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
+            let known = || modalities.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ");
             let m = modalities
                 .iter()
                 .position(|m| m.name == name)
@@ -298,10 +233,7 @@ impl ModelBuilder {
         for (name, deps, b) in self.transitions {
             let f = factor_index(&name)?;
             if transitions[f].is_some() {
-                return Err(ModelError::Duplicate {
-                    kind: "transition of factor",
-                    name,
-                });
+                return Err(ModelError::Duplicate { kind: "transition of factor", name });
             }
             let tensor = format!("B[{name}]");
             let factors = dependency_list(&tensor, &deps)?;
@@ -314,58 +246,34 @@ impl ModelBuilder {
         let transitions = transitions
             .into_iter()
             .enumerate()
-            .map(|(f, t)| {
-                t.ok_or_else(|| ModelError::MissingTransition(self.factors[f].name.clone()))
-            })
+            .map(|(f, t)| t.ok_or_else(|| ModelError::MissingTransition(self.factors[f].name.clone())))
             .collect::<Result<Vec<_>, _>>()?;
 
-        let mut initial: Vec<Vec<f64>> = self
-            .factors
-            .iter()
-            .map(|f| vec![1.0 / f.num_states as f64; f.num_states])
-            .collect();
+        let mut initial: Vec<Vec<f64>> =
+            self.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
         for (name, d) in self.initial {
             let f = factor_index(&name)?;
             let tensor = format!("D[{name}]");
             check_stochastic(&tensor, &[self.factors[f].num_states], &d, "state")?;
             initial[f] = d;
         }
-        Ok(Model {
-            factors: self.factors,
-            modalities,
-            transitions,
-            initial,
-        })
+        Ok(Model { factors: self.factors, modalities, transitions, initial })
     }
 }
 
 fn check_len(tensor: &str, shape: &[usize], got: usize) -> Result<(), ModelError> {
     let expected: usize = shape.iter().product();
     if expected != got {
-        return Err(ModelError::Shape {
-            tensor: tensor.to_string(),
-            shape: shape.to_vec(),
-            expected,
-            got,
-        });
+        return Err(ModelError::Shape { tensor: tensor.to_string(), shape: shape.to_vec(), expected, got });
     }
     Ok(())
 }
 
 /// Checks shape, non-negativity and that every column over the first axis sums to one.
-fn check_stochastic(
-    tensor: &str,
-    shape: &[usize],
-    values: &[f64],
-    first_axis: &'static str,
-) -> Result<(), ModelError> {
+fn check_stochastic(tensor: &str, shape: &[usize], values: &[f64], first_axis: &'static str) -> Result<(), ModelError> {
     check_len(tensor, shape, values.len())?;
     if let Some(i) = values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
-        return Err(ModelError::Negative {
-            tensor: tensor.to_string(),
-            index: unravel(i, shape),
-            value: values[i],
-        });
+        return Err(ModelError::Negative { tensor: tensor.to_string(), index: unravel(i, shape), value: values[i] });
     }
     let columns = values.len() / shape[0];
     for col in 0..columns {

@@ -73,9 +73,7 @@ fn build(s: &Spec) -> Model {
 }
 
 fn one_step_agent(model: Model) -> Agent {
-    let policies = (0..2)
-        .flat_map(|a| (0..2).map(move |b| Policy::one_step(vec![a, b])))
-        .collect();
+    let policies = (0..2).flat_map(|a| (0..2).map(move |b| Policy::one_step(vec![a, b]))).collect();
     Agent::new(model, AgentOptions::new(policies)).unwrap()
 }
 
@@ -178,10 +176,7 @@ fn malformed_tensors_are_named() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("A[m]")
-            && err.contains("outcome axis")
-            && err.contains("[1]")
-            && err.contains("0.89"),
+        err.contains("A[m]") && err.contains("outcome axis") && err.contains("[1]") && err.contains("0.89"),
         "{err}"
     );
     let err = ModelBuilder::new()
@@ -199,10 +194,7 @@ fn malformed_tensors_are_named() {
         .build()
         .unwrap_err()
         .to_string();
-    assert!(
-        err.contains("A[m][1, 0]") && err.contains("non-negative"),
-        "{err}"
-    );
+    assert!(err.contains("A[m][1, 0]") && err.contains("non-negative"), "{err}");
     let err = ModelBuilder::new()
         .factor("x", 2, 1)
         .likelihood("m", 2, &["y"], vec![1.0, 0.0, 0.0, 1.0])
@@ -210,11 +202,8 @@ fn malformed_tensors_are_named() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("\"y\""), "{err}");
-    let err = ModelBuilder::new()
-        .factor("x", 2, 1)
-        .likelihood("m", 2, &["x"], vec![1.0, 0.0, 0.0, 1.0])
-        .build()
-        .unwrap_err();
+    let err =
+        ModelBuilder::new().factor("x", 2, 1).likelihood("m", 2, &["x"], vec![1.0, 0.0, 0.0, 1.0]).build().unwrap_err();
     assert_eq!(err.to_string(), "factor \"x\" has no transition B");
 }
 
@@ -228,18 +217,8 @@ fn bad_observations_are_errors() {
         .unwrap();
     let agent = Agent::new(model, AgentOptions::new(vec![Policy::one_step(vec![0])])).unwrap();
     let d = agent.initial_beliefs();
-    assert!(agent
-        .infer_states(&[2], &d)
-        .unwrap_err()
-        .to_string()
-        .contains("\"m\""));
+    assert!(agent.infer_states(&[2], &d).unwrap_err().to_string().contains("\"m\""));
     assert!(agent.infer_states(&[0, 1], &d).is_err());
-    assert!(agent
-        .infer_states(&[0], &Beliefs::new(vec![vec![f64::NAN, 1.0]]))
-        .is_err());
-    assert!(Agent::new(
-        agent.model().clone(),
-        AgentOptions::new(vec![Policy::one_step(vec![1])])
-    )
-    .is_err());
+    assert!(agent.infer_states(&[0], &Beliefs::new(vec![vec![f64::NAN, 1.0]])).is_err());
+    assert!(Agent::new(agent.model().clone(), AgentOptions::new(vec![Policy::one_step(vec![1])])).is_err());
 }

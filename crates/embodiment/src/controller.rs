@@ -4,9 +4,7 @@
 
 use std::sync::Arc;
 
-use uee_aif::{
-    Agent, AgentOptions, Beliefs, InputError, ModelBuilder, ModelError, Policy, PolicyEvaluation,
-};
+use uee_aif::{Agent, AgentOptions, Beliefs, InputError, ModelBuilder, ModelError, Policy, PolicyEvaluation};
 use uee_rng::{Generator, RandomError};
 
 use crate::population::{PopulationModel, TYPE_POSITIONS};
@@ -68,20 +66,12 @@ pub struct Preferences {
 
 impl Default for Preferences {
     fn default() -> Self {
-        Self {
-            task: 2.0,
-            embodiment: 1.0,
-            pupil: 0.0,
-        }
+        Self { task: 2.0, embodiment: 1.0, pupil: 0.0 }
     }
 }
 
 impl Preferences {
-    pub const NAIVE_PREDICTION_ERROR: Self = Self {
-        task: 0.0,
-        embodiment: 0.0,
-        pupil: 2.0,
-    };
+    pub const NAIVE_PREDICTION_ERROR: Self = Self { task: 0.0, embodiment: 0.0, pupil: 2.0 };
 }
 
 /// Everything that defines a UEE controller (the paper's UEE by default).
@@ -131,20 +121,13 @@ impl Default for UeeConfig {
 }
 
 fn config_error(field: &'static str, why: impl Into<String>) -> ControllerError {
-    ControllerError::Config {
-        field,
-        why: why.into(),
-    }
+    ControllerError::Config { field, why: why.into() }
 }
 
 impl UeeConfig {
     /// The naive prediction-error minimizer of the paper: pupil preference only, no floor.
     pub fn naive_prediction_error() -> Self {
-        Self {
-            preferences: Preferences::NAIVE_PREDICTION_ERROR,
-            feedback_floor: false,
-            ..Self::default()
-        }
+        Self { preferences: Preferences::NAIVE_PREDICTION_ERROR, feedback_floor: false, ..Self::default() }
     }
 
     /// The settings the controller may choose.
@@ -183,28 +166,16 @@ impl UeeConfig {
             }
         }
         let d = self.drift;
-        let b_w: Vec<f64> = (0..n * n)
-            .map(|k| {
-                if k / n == k % n {
-                    (1.0 - d) + d / n as f64
-                } else {
-                    d / n as f64
-                }
-            })
-            .collect();
+        let b_w: Vec<f64> =
+            (0..n * n).map(|k| if k / n == k % n { (1.0 - d) + d / n as f64 } else { d / n as f64 }).collect();
         let mut b_s = vec![0.0; NUM_SETTINGS * NUM_SETTINGS * NUM_SETTINGS];
         for s in 0..NUM_SETTINGS {
             for u in 0..NUM_SETTINGS {
                 b_s[(u * NUM_SETTINGS + s) * NUM_SETTINGS + u] = 1.0;
             }
         }
-        let Preferences {
-            task: c_t,
-            embodiment: c_e,
-            pupil: c_p,
-        } = self.preferences;
-        let [pupil, gte, ghlt, lat] =
-            <[Vec<f64>; 4]>::try_from(signals).expect("four signal modalities");
+        let Preferences { task: c_t, embodiment: c_e, pupil: c_p } = self.preferences;
+        let [pupil, gte, ghlt, lat] = <[Vec<f64>; 4]>::try_from(signals).expect("four signal modalities");
         let deps = ["E", "W", "S"];
         let mut d_s = vec![0.0; NUM_SETTINGS];
         d_s[self.start_setting] = 1.0;
@@ -239,50 +210,29 @@ impl UeeConfig {
             return Err(config_error("dwell", "must be at least 1"));
         }
         if self.horizon == 0 || self.horizon > 4 {
-            return Err(config_error(
-                "horizon",
-                format!("must be 1 to 4, got {}", self.horizon),
-            ));
+            return Err(config_error("horizon", format!("must be 1 to 4, got {}", self.horizon)));
         }
         if self.types.is_empty() {
             return Err(config_error("types", "needs at least one type"));
         }
         if let Some(p) = self.types.iter().find(|p| !(-1.0..=1.0).contains(*p)) {
-            return Err(config_error(
-                "types",
-                format!("positions must lie in [-1, 1], got {p}"),
-            ));
+            return Err(config_error("types", format!("positions must lie in [-1, 1], got {p}")));
         }
         if !(0.0..=1.0).contains(&self.drift) {
-            return Err(config_error(
-                "drift",
-                format!("must lie in [0, 1], got {}", self.drift),
-            ));
+            return Err(config_error("drift", format!("must lie in [0, 1], got {}", self.drift)));
         }
         if self.start_setting >= NUM_SETTINGS {
-            return Err(config_error(
-                "start_setting",
-                format!("must be a setting 0..9, got {}", self.start_setting),
-            ));
+            return Err(config_error("start_setting", format!("must be a setting 0..9, got {}", self.start_setting)));
         }
         if let Some(prior) = &self.start_prior {
             if prior.len() != self.types.len() {
                 return Err(config_error(
                     "start_prior",
-                    format!(
-                        "needs {} entries (one per type), got {}",
-                        self.types.len(),
-                        prior.len()
-                    ),
+                    format!("needs {} entries (one per type), got {}", self.types.len(), prior.len()),
                 ));
             }
-            if prior.iter().any(|p| !(p.is_finite() && *p >= 0.0))
-                || prior.iter().sum::<f64>() <= 0.0
-            {
-                return Err(config_error(
-                    "start_prior",
-                    "entries must be non-negative with a positive sum",
-                ));
+            if prior.iter().any(|p| !(p.is_finite() && *p >= 0.0)) || prior.iter().sum::<f64>() <= 0.0 {
+                return Err(config_error("start_prior", "entries must be non-negative with a positive sum"));
             }
         }
         let admissible = self.admissible();
@@ -290,19 +240,11 @@ impl UeeConfig {
         for _ in 0..self.horizon {
             sequences = sequences
                 .into_iter()
-                .flat_map(|seq| {
-                    admissible
-                        .iter()
-                        .map(move |&u| [seq.clone(), vec![u]].concat())
-                })
+                .flat_map(|seq| admissible.iter().map(move |&u| [seq.clone(), vec![u]].concat()))
                 .collect();
         }
-        let policies = sequences
-            .iter()
-            .map(|seq| Policy {
-                steps: seq.iter().map(|&u| vec![u, 0, u]).collect(),
-            })
-            .collect();
+        let policies =
+            sequences.iter().map(|seq| Policy { steps: seq.iter().map(|&u| vec![u, 0, u]).collect() }).collect();
         let options = AgentOptions {
             gamma: self.gamma,
             use_utility: self.utility,
@@ -311,12 +253,7 @@ impl UeeConfig {
         };
         let agent = Agent::new(self.generative_model()?, options)?;
         let first_actions = sequences.iter().map(|seq| seq[0]).collect();
-        Ok(UeeDesign {
-            agent: Arc::new(agent),
-            first_actions,
-            dwell: self.dwell,
-            start_setting: self.start_setting,
-        })
+        Ok(UeeDesign { agent: Arc::new(agent), first_actions, dwell: self.dwell, start_setting: self.start_setting })
     }
 }
 
@@ -370,11 +307,7 @@ pub struct UeeController {
 
 impl UeeController {
     pub fn new(design: &UeeDesign) -> Self {
-        Self {
-            design: design.clone(),
-            setting: design.start_setting,
-            posterior: None,
-        }
+        Self { design: design.clone(), setting: design.start_setting, posterior: None }
     }
 }
 
@@ -400,12 +333,7 @@ impl Controller for UeeController {
             None
         };
         self.posterior = Some(q);
-        Ok(Decision {
-            setting: self.setting,
-            changed: self.setting != before,
-            choice_step,
-            evaluation,
-        })
+        Ok(Decision { setting: self.setting, changed: self.setting != before, choice_step, evaluation })
     }
 
     fn type_belief(&self) -> Option<&[f64]> {
@@ -427,12 +355,7 @@ impl Controller for FixedSetting {
     }
 
     fn observe(&mut self, _t: usize, _obs: &Observation) -> Result<Decision, ControllerError> {
-        Ok(Decision {
-            setting: self.0,
-            changed: false,
-            choice_step: false,
-            evaluation: None,
-        })
+        Ok(Decision { setting: self.0, changed: false, choice_step: false, evaluation: None })
     }
 }
 
@@ -449,10 +372,7 @@ impl Yoked {
             return Err(config_error("schedule", "is empty"));
         }
         if let Some(s) = schedule.iter().find(|&&s| s >= NUM_SETTINGS) {
-            return Err(config_error(
-                "schedule",
-                format!("setting {s} is not a setting 0..9"),
-            ));
+            return Err(config_error("schedule", format!("setting {s} is not a setting 0..9")));
         }
         Ok(Self { schedule, next: 0 })
     }
@@ -467,18 +387,10 @@ impl Controller for Yoked {
         let before = self.setting();
         self.next = t + 1;
         if self.next > self.schedule.len() {
-            return Err(ControllerError::ScheduleTooShort {
-                len: self.schedule.len(),
-                t: self.next,
-            });
+            return Err(ControllerError::ScheduleTooShort { len: self.schedule.len(), t: self.next });
         }
         let setting = self.setting();
-        Ok(Decision {
-            setting,
-            changed: setting != before,
-            choice_step: false,
-            evaluation: None,
-        })
+        Ok(Decision { setting, changed: setting != before, choice_step: false, evaluation: None })
     }
 }
 
@@ -522,12 +434,10 @@ impl Bandit {
         if every == 0 {
             return Err(config_error("every", "must be at least 1"));
         }
-        let current = arms.iter().position(|&s| s == start).ok_or_else(|| {
-            config_error(
-                "start",
-                format!("setting {start} is not one of the arms {arms:?}"),
-            )
-        })?;
+        let current = arms
+            .iter()
+            .position(|&s| s == start)
+            .ok_or_else(|| config_error("start", format!("setting {start} is not one of the arms {arms:?}")))?;
         let k = arms.len();
         Ok(Self {
             rule,
@@ -544,26 +454,14 @@ impl Bandit {
 
     /// Thompson sampling over the feedback floor, starting at MT (the paper's TS).
     pub fn thompson(rng: Generator) -> Self {
-        Self::new(
-            BanditRule::Thompson,
-            FEEDBACK_FLOOR.collect(),
-            MECHANICAL_TRANSPARENCY,
-            5,
-            rng,
-        )
-        .expect("valid bandit")
+        Self::new(BanditRule::Thompson, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng)
+            .expect("valid bandit")
     }
 
     /// UCB with c = 0.1 over the feedback floor, starting at MT (the paper's UCB).
     pub fn ucb(rng: Generator) -> Self {
-        Self::new(
-            BanditRule::Ucb { c: 0.1 },
-            FEEDBACK_FLOOR.collect(),
-            MECHANICAL_TRANSPARENCY,
-            5,
-            rng,
-        )
-        .expect("valid bandit")
+        Self::new(BanditRule::Ucb { c: 0.1 }, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng)
+            .expect("valid bandit")
     }
 
     fn pick(&mut self) -> Result<usize, ControllerError> {
@@ -589,9 +487,7 @@ impl Bandit {
                 None => {
                     let pulls: f64 = self.n.iter().sum();
                     let scores: Vec<f64> = (0..self.arms.len())
-                        .map(|k| {
-                            self.total[k] / self.n[k] + c * (2.0 * pulls.ln() / self.n[k]).sqrt()
-                        })
+                        .map(|k| self.total[k] / self.n[k] + c * (2.0 * pulls.ln() / self.n[k]).sqrt())
                         .collect();
                     first_max(&scores)
                 }
@@ -619,11 +515,6 @@ impl Controller for Bandit {
             self.current = self.pick()?;
         }
         let setting = self.setting();
-        Ok(Decision {
-            setting,
-            changed: setting != before,
-            choice_step,
-            evaluation: None,
-        })
+        Ok(Decision { setting, changed: setting != before, choice_step, evaluation: None })
     }
 }

@@ -32,16 +32,16 @@ mod session;
 mod setting;
 
 pub use controller::{
-    Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences,
-    UeeConfig, UeeController, UeeDesign, Yoked,
+    Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig, UeeController,
+    UeeDesign, Yoked,
 };
 pub use operator::{OperatorError, OperatorSpec, Position, SyntheticOperator, TypeSwitch};
 pub use population::{
-    long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel,
-    Rates, SignalModel, TYPE_POSITIONS,
+    long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel,
+    TYPE_POSITIONS,
 };
 pub use session::{
-    run_session, Observation, SessionError, SessionOptions, SessionOutcome, SessionRecord, GHLT,
-    GTE, LAT, PUPIL, SESSION_STEPS, TASK,
+    run_session, Observation, SessionError, SessionOptions, SessionOutcome, SessionRecord, GHLT, GTE, LAT, PUPIL,
+    SESSION_STEPS, TASK,
 };
 pub use setting::{Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};

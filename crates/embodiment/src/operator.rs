@@ -3,9 +3,7 @@
 
 use uee_rng::{validate_probabilities, Generator, RandomError};
 
-use crate::population::{
-    oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS,
-};
+use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS};
 use crate::session::Observation;
 use crate::setting::NUM_SETTINGS;
 
@@ -93,11 +91,7 @@ pub enum OperatorError {
     #[error("setting {0} is not a setting 0..9")]
     BadSetting(usize),
     #[error("operator parameter {name} = {value}: {why}")]
-    BadParameter {
-        name: &'static str,
-        value: f64,
-        why: &'static str,
-    },
+    BadParameter { name: &'static str, value: f64, why: &'static str },
 }
 
 /// Everything an operator does at one position, tabulated once.
@@ -133,16 +127,8 @@ impl PositionTables {
             }
         }
         // The Oracle knows the operator's match, with the population's rates.
-        let population = PopulationModel {
-            rates: Rates::default(),
-            ..*own
-        };
-        Ok(Self {
-            position,
-            transition,
-            signals,
-            oracle: oracle_setting(&population, pos),
-        })
+        let population = PopulationModel { rates: Rates::default(), ..*own };
+        Ok(Self { position, transition, signals, oracle: oracle_setting(&population, pos) })
     }
 }
 
@@ -170,21 +156,10 @@ impl SyntheticOperator {
     /// Draws an operator from `rng` (SPEC section 3): the type if not `given`, then
     /// `f_up, f_down ~ U(0.7, 1.3)`, `f_lapse ~ U(0.5, 1.5)`, and the noise `~ U(0.05, 0.25)`
     /// unless the spec fixes it. The operator keeps the stream for its steps.
-    pub fn draw(
-        spec: &OperatorSpec,
-        given: Option<Position>,
-        mut rng: Generator,
-    ) -> Result<Self, OperatorError> {
-        for (name, value) in [
-            ("rate_scale", spec.rate_scale),
-            ("lapse_scale", spec.lapse_scale),
-        ] {
+    pub fn draw(spec: &OperatorSpec, given: Option<Position>, mut rng: Generator) -> Result<Self, OperatorError> {
+        for (name, value) in [("rate_scale", spec.rate_scale), ("lapse_scale", spec.lapse_scale)] {
             if !(value.is_finite() && value >= 0.0) {
-                return Err(OperatorError::BadParameter {
-                    name,
-                    value,
-                    why: "must be finite and non-negative",
-                });
+                return Err(OperatorError::BadParameter { name, value, why: "must be finite and non-negative" });
             }
         }
         let position = match given {
@@ -199,11 +174,7 @@ impl SyntheticOperator {
             None => rng.uniform(0.05, 0.25),
         };
         if !(0.0..=1.0).contains(&noise) {
-            return Err(OperatorError::BadParameter {
-                name: "noise",
-                value: noise,
-                why: "must lie in [0, 1]",
-            });
+            return Err(OperatorError::BadParameter { name: "noise", value: noise, why: "must lie in [0, 1]" });
         }
         let r = spec.rates;
         let model = PopulationModel {
@@ -213,23 +184,11 @@ impl SyntheticOperator {
                 low_gain_penalty: r.low_gain_penalty,
                 lapse: r.lapse * f_lapse * spec.lapse_scale,
             },
-            signals: SignalModel {
-                noise,
-                pupil_slope: spec.pupil_slope,
-                ghlt_slope: spec.ghlt_slope,
-            },
+            signals: SignalModel { noise, pupil_slope: spec.pupil_slope, ghlt_slope: spec.ghlt_slope },
             match_fn: spec.match_fn,
         };
         let tables = vec![PositionTables::new(&model, position)?];
-        Ok(Self {
-            rng,
-            model,
-            tables,
-            current: 0,
-            switch_at: None,
-            embodiment: 0,
-            t: 0,
-        })
+        Ok(Self { rng, model, tables, current: 0, switch_at: None, embodiment: 0, t: 0 })
     }
 
     /// Schedules a change of cue weighting.
@@ -284,17 +243,13 @@ impl SyntheticOperator {
         }
         self.t += 1;
         let tables = &self.tables[self.current];
-        self.embodiment = self
-            .rng
-            .choice_p_prevalidated(&tables.transition[s][self.embodiment]);
+        self.embodiment = self.rng.choice_p_prevalidated(&tables.transition[s][self.embodiment]);
         let e = self.embodiment;
         let mut bins = [0usize; 5];
         for (m, slot) in bins.iter_mut().take(4).enumerate() {
             *slot = self.rng.choice_p_prevalidated(&tables.signals[s][e][m]);
         }
-        bins[4] = self
-            .rng
-            .choice_p_prevalidated(&PopulationModel::task_likelihood(s, e));
+        bins[4] = self.rng.choice_p_prevalidated(&PopulationModel::task_likelihood(s, e));
         Ok(bins)
     }
 }

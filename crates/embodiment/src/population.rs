@@ -62,12 +62,7 @@ pub struct Rates {
 impl Default for Rates {
     /// The population values (0.25, 0.25, 0.25, 0.03).
     fn default() -> Self {
-        Self {
-            up: 0.25,
-            down: 0.25,
-            low_gain_penalty: 0.25,
-            lapse: 0.03,
-        }
+        Self { up: 0.25, down: 0.25, low_gain_penalty: 0.25, lapse: 0.03 }
     }
 }
 
@@ -83,11 +78,7 @@ pub struct SignalModel {
 impl Default for SignalModel {
     /// The controller's values (eps 0.1, pupil slope 0.4, GHLT slope 0.35).
     fn default() -> Self {
-        Self {
-            noise: 0.1,
-            pupil_slope: 0.4,
-            ghlt_slope: 0.35,
-        }
+        Self { noise: 0.1, pupil_slope: 0.4, ghlt_slope: 0.35 }
     }
 }
 
@@ -187,12 +178,7 @@ pub fn long_run_embodiment(model: &PopulationModel, position: f64, s: usize) -> 
 /// The Oracle setting for a position: the maximal key `(round(long-run level, 9), gain)` over all
 /// nine settings, the first on full ties.
 pub fn oracle_setting(model: &PopulationModel, position: f64) -> usize {
-    let key = |s: usize| {
-        (
-            (long_run_embodiment(model, position, s) * 1e9).round() as i64,
-            gain_of(s),
-        )
-    };
+    let key = |s: usize| ((long_run_embodiment(model, position, s) * 1e9).round() as i64, gain_of(s));
     let mut best = 0;
     for s in 1..NUM_SETTINGS {
         if key(s) > key(best) {
@@ -205,12 +191,7 @@ pub fn oracle_setting(model: &PopulationModel, position: f64) -> usize {
 /// The Mechanical Transparency setting for a population given as weighted positions: over the
 /// high-gain settings 6, 7, 8, the first maximal weighted mean long-run level.
 pub fn mechanical_transparency(model: &PopulationModel, positions: &[(f64, f64)]) -> usize {
-    let score = |s: usize| -> f64 {
-        positions
-            .iter()
-            .map(|&(pos, w)| w * long_run_embodiment(model, pos, s))
-            .sum()
-    };
+    let score = |s: usize| -> f64 { positions.iter().map(|&(pos, w)| w * long_run_embodiment(model, pos, s)).sum() };
     let mut best = 6;
     for s in 7..NUM_SETTINGS {
         if score(s) > score(best) {

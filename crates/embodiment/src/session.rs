@@ -89,8 +89,7 @@ pub fn run_session(
         rec.settings.push(s as u8);
         rec.embodiment.push(operator.embodiment() as u8);
         rec.success.push(obs[TASK] == 0);
-        rec.matched
-            .push(mapping_of(s) == mapping_of(operator.oracle()));
+        rec.matched.push(mapping_of(s) == mapping_of(operator.oracle()));
         let w = operator.true_type();
         rec.true_type.push(w as u8);
         controller.observe(t, &obs)?;
@@ -125,24 +124,16 @@ impl SessionRecord {
         let n = self.settings.len();
         let window = OUTCOME_WINDOW_START.min(n)..n;
         let e = |r: std::ops::Range<usize>| mean(self.embodiment[r].iter().map(|&e| f64::from(e)));
-        let switches = (1..n)
-            .filter(|&t| self.settings[t] != self.settings[t - 1])
-            .count();
+        let switches = (1..n).filter(|&t| self.settings[t] != self.settings[t - 1]).count();
         let t_matched = self.matched.iter().rposition(|&m| !m).map_or(0, |t| t + 1);
         SessionOutcome {
             e_last60: e(window.clone()),
             e_all: e(0..n),
             success: mean(self.success.iter().map(|&s| f64::from(u8::from(s)))),
             switches: switches as f64,
-            low_gain: mean(
-                self.settings
-                    .iter()
-                    .map(|&s| f64::from(u8::from(gain_of(s as usize) == 0))),
-            ),
+            low_gain: mean(self.settings.iter().map(|&s| f64::from(u8::from(gain_of(s as usize) == 0)))),
             mid_gain_last60: mean(
-                self.settings[window.clone()]
-                    .iter()
-                    .map(|&s| f64::from(u8::from(gain_of(s as usize) == 1))),
+                self.settings[window.clone()].iter().map(|&s| f64::from(u8::from(gain_of(s as usize) == 1))),
             ),
             matched_last60: mean(self.matched[window].iter().map(|&m| f64::from(u8::from(m)))),
             t_matched: t_matched as f64,

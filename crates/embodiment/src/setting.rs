@@ -29,10 +29,7 @@ impl Setting {
 
     /// The setting of an index in 0..9.
     pub fn from_index(index: usize) -> Option<Self> {
-        (index < NUM_SETTINGS).then_some(Self {
-            gain: index / 3,
-            mapping: index % 3,
-        })
+        (index < NUM_SETTINGS).then_some(Self { gain: index / 3, mapping: index % 3 })
     }
 
     pub fn index(self) -> usize {

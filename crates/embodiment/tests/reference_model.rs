@@ -3,9 +3,8 @@
 
 use serde_json::Value;
 use uee_embodiment::{
-    long_run_embodiment, mechanical_transparency, oracle_setting, run_session, Controller,
-    MatchFunction, OperatorSpec, PopulationModel, Position, SessionOptions, SyntheticOperator,
-    UeeConfig, UeeController, TYPE_POSITIONS,
+    long_run_embodiment, mechanical_transparency, oracle_setting, run_session, Controller, MatchFunction, OperatorSpec,
+    PopulationModel, Position, SessionOptions, SyntheticOperator, UeeConfig, UeeController, TYPE_POSITIONS,
 };
 use uee_rng::Generator;
 
@@ -43,12 +42,7 @@ fn match_named(name: &str) -> MatchFunction {
 fn controller_tensors_equal_the_reference() {
     let golden = model_json();
     let model = UeeConfig::default().generative_model().unwrap();
-    for (m, want) in golden["A_controller"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .enumerate()
-    {
+    for (m, want) in golden["A_controller"].as_array().unwrap().iter().enumerate() {
         let want = floats(want);
         let got = &model.modalities[m].likelihood;
         assert_eq!(got.len(), want.len());
@@ -66,82 +60,36 @@ fn controller_tensors_equal_the_reference() {
 fn stationary_oracle_and_mechanical_transparency() {
     let golden = model_json();
     let pop = PopulationModel::default();
-    for (s, row) in golden["stationary_E"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .enumerate()
-    {
+    for (s, row) in golden["stationary_E"].as_array().unwrap().iter().enumerate() {
         for (w, want) in floats(row).iter().enumerate() {
             let got = long_run_embodiment(&pop, TYPE_POSITIONS[w], s);
-            assert!(
-                (got - want).abs() <= 1e-12,
-                "stationary s={s} w={w}: {got} vs {want}"
-            );
+            assert!((got - want).abs() <= 1e-12, "stationary s={s} w={w}: {got} vs {want}");
         }
     }
-    let oracle: Vec<usize> = TYPE_POSITIONS
-        .iter()
-        .map(|&p| oracle_setting(&pop, p))
-        .collect();
-    let want: Vec<usize> = golden["oracle_setting"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap() as usize)
-        .collect();
+    let oracle: Vec<usize> = TYPE_POSITIONS.iter().map(|&p| oracle_setting(&pop, p)).collect();
+    let want: Vec<usize> =
+        golden["oracle_setting"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect();
     assert_eq!(oracle, want);
     for case in golden["oracle_continuous_examples"].as_array().unwrap() {
-        let model = PopulationModel {
-            match_fn: match_named(case["match"].as_str().unwrap()),
-            ..pop
-        };
+        let model = PopulationModel { match_fn: match_named(case["match"].as_str().unwrap()), ..pop };
         let pos = case["pos"].as_f64().unwrap();
-        assert_eq!(
-            oracle_setting(&model, pos) as u64,
-            case["setting"].as_u64().unwrap(),
-            "{case}"
-        );
+        assert_eq!(oracle_setting(&model, pos) as u64, case["setting"].as_u64().unwrap(), "{case}");
     }
     let uniform: Vec<(f64, f64)> = TYPE_POSITIONS.iter().map(|&p| (p, 0.2)).collect();
-    let grid: Vec<(f64, f64)> = (0..41)
-        .map(|k| (-1.0 + 0.05 * k as f64, 1.0 / 41.0))
-        .collect();
+    let grid: Vec<(f64, f64)> = (0..41).map(|k| (-1.0 + 0.05 * k as f64, 1.0 / 41.0)).collect();
     for (name, want) in golden["mt_setting_five_types"].as_object().unwrap() {
-        let model = PopulationModel {
-            match_fn: match_named(name),
-            ..pop
-        };
-        assert_eq!(
-            mechanical_transparency(&model, &uniform) as u64,
-            want.as_u64().unwrap(),
-            "{name}"
-        );
+        let model = PopulationModel { match_fn: match_named(name), ..pop };
+        assert_eq!(mechanical_transparency(&model, &uniform) as u64, want.as_u64().unwrap(), "{name}");
     }
     for (name, want) in golden["mt_setting_continuous"].as_object().unwrap() {
-        let model = PopulationModel {
-            match_fn: match_named(name),
-            ..pop
-        };
-        assert_eq!(
-            mechanical_transparency(&model, &grid) as u64,
-            want.as_u64().unwrap(),
-            "{name}"
-        );
+        let model = PopulationModel { match_fn: match_named(name), ..pop };
+        assert_eq!(mechanical_transparency(&model, &grid) as u64, want.as_u64().unwrap(), "{name}");
     }
     for (p, want) in golden["mt_setting_sweep"].as_object().unwrap() {
         let p: f64 = p.parse().unwrap();
         let q = (1.0 - p) / 4.0;
-        let weights: Vec<(f64, f64)> = TYPE_POSITIONS
-            .iter()
-            .zip([q, q, p, q, q])
-            .map(|(&x, w)| (x, w))
-            .collect();
-        assert_eq!(
-            mechanical_transparency(&pop, &weights) as u64,
-            want.as_u64().unwrap(),
-            "balanced {p}"
-        );
+        let weights: Vec<(f64, f64)> = TYPE_POSITIONS.iter().zip([q, q, p, q, q]).map(|(&x, w)| (x, w)).collect();
+        assert_eq!(mechanical_transparency(&pop, &weights) as u64, want.as_u64().unwrap(), "balanced {p}");
     }
 }
 
@@ -158,12 +106,9 @@ fn operators_draw_the_reference_parameters() {
         )
         .unwrap();
         let m = op.model();
-        for (got, key) in [
-            (m.rates.up, "up_rate"),
-            (m.rates.down, "down_rate"),
-            (m.rates.lapse, "lapse"),
-            (m.signals.noise, "noise"),
-        ] {
+        for (got, key) in
+            [(m.rates.up, "up_rate"), (m.rates.down, "down_rate"), (m.rates.lapse, "lapse"), (m.signals.noise, "noise")]
+        {
             assert_eq!(got, case[key].as_f64().unwrap(), "operator {i} {key}");
         }
     }
@@ -177,10 +122,7 @@ fn sessions_reproduce_the_reference_traces() {
         let condition = trace["condition"].as_str().unwrap();
         let config = match condition {
             "UEE" => UeeConfig::default(),
-            "UEE_utility" => UeeConfig {
-                info_gain: false,
-                ..UeeConfig::default()
-            },
+            "UEE_utility" => UeeConfig { info_gain: false, ..UeeConfig::default() },
             "NaivePE" => UeeConfig::naive_prediction_error(),
             other => panic!("unexpected condition {other}"),
         };
@@ -198,32 +140,17 @@ fn sessions_reproduce_the_reference_traces() {
         for step in trace["steps"].as_array().unwrap() {
             let t = step["t"].as_u64().unwrap() as usize;
             let s = uee.setting();
-            assert_eq!(
-                s as u64,
-                step["s"].as_u64().unwrap(),
-                "{condition} op {i} t={t} setting"
-            );
+            assert_eq!(s as u64, step["s"].as_u64().unwrap(), "{condition} op {i} t={t} setting");
             let obs = op.step(s).unwrap();
-            let want_obs: Vec<usize> = step["obs"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_u64().unwrap() as usize)
-                .collect();
+            let want_obs: Vec<usize> =
+                step["obs"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect();
             assert_eq!(obs.to_vec(), want_obs, "{condition} op {i} t={t} bins");
-            assert_eq!(
-                op.embodiment() as u64,
-                step["e"].as_u64().unwrap(),
-                "{condition} op {i} t={t} E"
-            );
+            assert_eq!(op.embodiment() as u64, step["e"].as_u64().unwrap(), "{condition} op {i} t={t} E");
             uee.observe(t, &obs).unwrap();
             let q = uee.beliefs().unwrap();
             for (f, want) in step["qs"].as_array().unwrap().iter().enumerate() {
                 for (g, w) in q[f].iter().zip(floats(want)) {
-                    assert!(
-                        (g - w).abs() <= 1e-10,
-                        "{condition} op {i} t={t} qs[{f}]: {g} vs {w}"
-                    );
+                    assert!((g - w).abs() <= 1e-10, "{condition} op {i} t={t} qs[{f}]: {g} vs {w}");
                 }
             }
         }
@@ -234,21 +161,9 @@ fn sessions_reproduce_the_reference_traces() {
             Generator::from_entropy(&[2026, i, 0]),
         )
         .unwrap();
-        let rec = run_session(
-            &mut op,
-            &mut UeeController::new(&design),
-            120,
-            &SessionOptions {
-                record_beliefs: true,
-            },
-        )
-        .unwrap();
-        let want: Vec<u8> = trace["steps"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|s| s["s"].as_u64().unwrap() as u8)
-            .collect();
+        let rec = run_session(&mut op, &mut UeeController::new(&design), 120, &SessionOptions { record_beliefs: true })
+            .unwrap();
+        let want: Vec<u8> = trace["steps"].as_array().unwrap().iter().map(|s| s["s"].as_u64().unwrap() as u8).collect();
         assert_eq!(rec.settings, want);
         assert_eq!(rec.belief_true.len(), 120);
     }

@@ -4,8 +4,8 @@
 
 use crate::generator::Generator;
 use crate::ziggurat_tables::{
-    FE_DOUBLE, FI_DOUBLE, KE_DOUBLE, KI_DOUBLE, WE_DOUBLE, WI_DOUBLE, ZIGGURAT_EXP_R,
-    ZIGGURAT_NOR_INV_R, ZIGGURAT_NOR_R,
+    FE_DOUBLE, FI_DOUBLE, KE_DOUBLE, KI_DOUBLE, WE_DOUBLE, WI_DOUBLE, ZIGGURAT_EXP_R, ZIGGURAT_NOR_INV_R,
+    ZIGGURAT_NOR_R,
 };
 use crate::RandomError;
 
@@ -31,16 +31,10 @@ impl Generator {
                     let xx = -ZIGGURAT_NOR_INV_R * (-self.random()).ln_1p();
                     let yy = -(-self.random()).ln_1p();
                     if yy + yy > xx * xx {
-                        return if (rabs >> 8) & 0x1 == 1 {
-                            -(ZIGGURAT_NOR_R + xx)
-                        } else {
-                            ZIGGURAT_NOR_R + xx
-                        };
+                        return if (rabs >> 8) & 0x1 == 1 { -(ZIGGURAT_NOR_R + xx) } else { ZIGGURAT_NOR_R + xx };
                     }
                 }
-            } else if (FI_DOUBLE[idx - 1] - FI_DOUBLE[idx]) * self.random() + FI_DOUBLE[idx]
-                < (-0.5 * x * x).exp()
-            {
+            } else if (FI_DOUBLE[idx - 1] - FI_DOUBLE[idx]) * self.random() + FI_DOUBLE[idx] < (-0.5 * x * x).exp() {
                 return x;
             }
         }
@@ -71,10 +65,7 @@ impl Generator {
     /// NumPy's rejection method (after Ahrens-Dieter) for shape < 1.
     pub fn standard_gamma(&mut self, shape: f64) -> Result<f64, RandomError> {
         if !(shape >= 0.0) {
-            return Err(RandomError::NonPositive {
-                name: "shape",
-                value: shape,
-            });
+            return Err(RandomError::NonPositive { name: "shape", value: shape });
         }
         Ok(self.standard_gamma_unchecked(shape))
     }
@@ -130,16 +121,10 @@ impl Generator {
     /// `beta(a, b)`: Johnk's method when both are at most 1, else `X / (X + Y)` of two gammas.
     pub fn beta(&mut self, a: f64, b: f64) -> Result<f64, RandomError> {
         if !(a > 0.0) {
-            return Err(RandomError::NonPositive {
-                name: "a",
-                value: a,
-            });
+            return Err(RandomError::NonPositive { name: "a", value: a });
         }
         if !(b > 0.0) {
-            return Err(RandomError::NonPositive {
-                name: "b",
-                value: b,
-            });
+            return Err(RandomError::NonPositive { name: "b", value: b });
         }
         if a <= 1.0 && b <= 1.0 {
             loop {

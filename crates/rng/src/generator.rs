@@ -22,9 +22,7 @@ pub struct Generator {
 
 impl std::fmt::Debug for Generator {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Generator")
-            .field("buffered_u32", &self.buffered_u32)
-            .finish_non_exhaustive()
+        f.debug_struct("Generator").field("buffered_u32", &self.buffered_u32).finish_non_exhaustive()
     }
 }
 
@@ -41,10 +39,7 @@ impl Generator {
         let initstate = (u128::from(s[0]) << 64) | u128::from(s[1]);
         let initseq = (u128::from(s[2]) << 64) | u128::from(s[3]);
         // pcg64_srandom_r and rand_pcg's constructor take the same two steps (SPEC section 7).
-        Self {
-            pcg: Pcg64::new(initstate, initseq),
-            buffered_u32: None,
-        }
+        Self { pcg: Pcg64::new(initstate, initseq), buffered_u32: None }
     }
 
     /// The next raw 64-bit output (`bit_generator.random_raw()`).
@@ -192,11 +187,7 @@ pub fn validate_probabilities(p: &[f64]) -> Result<(), RandomError> {
         comp = (t - sum) - y;
         sum = t;
     }
-    if let Some((index, &value)) = p
-        .iter()
-        .enumerate()
-        .find(|(_, v)| !(**v >= 0.0) || !v.is_finite())
-    {
+    if let Some((index, &value)) = p.iter().enumerate().find(|(_, v)| !(**v >= 0.0) || !v.is_finite()) {
         return Err(RandomError::NegativeProbability { index, value });
     }
     let atol = f64::EPSILON.sqrt();

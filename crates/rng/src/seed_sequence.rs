@@ -85,10 +85,7 @@ pub struct SeedSequence {
 impl SeedSequence {
     /// Builds the pool from an entropy list, as `SeedSequence([k1, k2, ...])`.
     pub fn new(entropy: &[EntropyInt]) -> Self {
-        let words: Vec<u32> = entropy
-            .iter()
-            .flat_map(|e| e.words().iter().copied())
-            .collect();
+        let words: Vec<u32> = entropy.iter().flat_map(|e| e.words().iter().copied()).collect();
         Self::from_words(&words)
     }
 
@@ -102,9 +99,7 @@ impl SeedSequence {
             value ^ (value >> XSHIFT)
         };
         let mix = |x: u32, y: u32| -> u32 {
-            let r = MIX_MULT_L
-                .wrapping_mul(x)
-                .wrapping_sub(MIX_MULT_R.wrapping_mul(y));
+            let r = MIX_MULT_L.wrapping_mul(x).wrapping_sub(MIX_MULT_R.wrapping_mul(y));
             r ^ (r >> XSHIFT)
         };
 

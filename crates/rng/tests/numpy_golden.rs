@@ -4,8 +4,7 @@ use serde_json::Value;
 use uee_rng::{EntropyInt, Generator, SeedSequence};
 
 fn golden() -> Value {
-    serde_json::from_str(include_str!("../../../tests/golden/numpy_rng.json"))
-        .expect("golden json parses")
+    serde_json::from_str(include_str!("../../../tests/golden/numpy_rng.json")).expect("golden json parses")
 }
 
 fn cases(kind: &str) -> Vec<Value> {
@@ -16,20 +15,11 @@ fn cases(kind: &str) -> Vec<Value> {
 }
 
 fn entropy_u64(case: &Value) -> Vec<u64> {
-    case["entropy"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap())
-        .collect()
+    case["entropy"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect()
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
 }
 
 fn parse_u64(v: &Value) -> u64 {
@@ -46,39 +36,13 @@ fn seed_sequence_pool_state_and_raw_outputs() {
             .map(|v| EntropyInt::parse_decimal(v.as_str().unwrap()).unwrap())
             .collect();
         let seq = SeedSequence::new(&entropy);
-        let pool: Vec<u32> = case["pool"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap() as u32)
-            .collect();
+        let pool: Vec<u32> = case["pool"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as u32).collect();
         assert_eq!(seq.pool().to_vec(), pool, "pool for {}", case["entropy"]);
-        let state: Vec<u64> = case["generate_state_u64"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(parse_u64)
-            .collect();
-        assert_eq!(
-            seq.generate_state_u64(4),
-            state,
-            "state for {}",
-            case["entropy"]
-        );
+        let state: Vec<u64> = case["generate_state_u64"].as_array().unwrap().iter().map(parse_u64).collect();
+        assert_eq!(seq.generate_state_u64(4), state, "state for {}", case["entropy"]);
         let mut rng = Generator::from_seed_sequence(&seq);
-        for (k, want) in case["next_u64"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(parse_u64)
-            .enumerate()
-        {
-            assert_eq!(
-                rng.next_raw_u64(),
-                want,
-                "next_u64 #{k} for {}",
-                case["entropy"]
-            );
+        for (k, want) in case["next_u64"].as_array().unwrap().iter().map(parse_u64).enumerate() {
+            assert_eq!(rng.next_raw_u64(), want, "next_u64 #{k} for {}", case["entropy"]);
         }
     }
 }
@@ -86,10 +50,7 @@ fn seed_sequence_pool_state_and_raw_outputs() {
 #[test]
 fn big_entropy_integers_split_into_words() {
     assert_eq!(EntropyInt::parse_decimal("0").unwrap().words(), &[0]);
-    assert_eq!(
-        EntropyInt::parse_decimal("4294967301").unwrap().words(),
-        &[5, 1]
-    );
+    assert_eq!(EntropyInt::parse_decimal("4294967301").unwrap().words(), &[5, 1]);
     let big = EntropyInt::parse_decimal("340282366920938463463374607431768211457").unwrap(); // 2^128 + 1
     assert_eq!(big.words(), &[1, 0, 0, 0, 1]);
     assert_eq!(EntropyInt::from(u128::MAX).words(), &[u32::MAX; 4]);
@@ -107,10 +68,7 @@ fn random_and_uniform() {
     }
     for case in cases("uniform") {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
-        let (lo, hi) = (
-            case["low"].as_f64().unwrap(),
-            case["high"].as_f64().unwrap(),
-        );
+        let (lo, hi) = (case["low"].as_f64().unwrap(), case["high"].as_f64().unwrap());
         for want in floats(&case["values"]) {
             assert_eq!(rng.uniform(lo, hi).to_bits(), want.to_bits());
         }
@@ -123,31 +81,15 @@ fn integers_with_the_persistent_32_bit_buffer() {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         let high = case["high"].as_i64().unwrap();
         for (k, want) in case["values"].as_array().unwrap().iter().enumerate() {
-            assert_eq!(
-                rng.integers(high).unwrap(),
-                want.as_i64().unwrap(),
-                "high {high} draw {k}"
-            );
+            assert_eq!(rng.integers(high).unwrap(), want.as_i64().unwrap(), "high {high} draw {k}");
         }
     }
     for case in cases("integers_then_choice") {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
-        let first = rng
-            .integers(case["integers_high"].as_i64().unwrap())
-            .unwrap();
+        let first = rng.integers(case["integers_high"].as_i64().unwrap()).unwrap();
         assert_eq!(first, case["first"].as_i64().unwrap());
-        let of: Vec<i64> = case["choice_of"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_i64().unwrap())
-            .collect();
-        assert_eq!(
-            *rng.choice(&of).unwrap(),
-            case["second"].as_i64().unwrap(),
-            "{}",
-            case["entropy"]
-        );
+        let of: Vec<i64> = case["choice_of"].as_array().unwrap().iter().map(|v| v.as_i64().unwrap()).collect();
+        assert_eq!(*rng.choice(&of).unwrap(), case["second"].as_i64().unwrap(), "{}", case["entropy"]);
     }
 }
 
@@ -157,11 +99,7 @@ fn choice_with_probabilities() {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         let p = floats(&case["p"]);
         for want in case["values"].as_array().unwrap() {
-            assert_eq!(
-                rng.choice_p(&p).unwrap() as u64,
-                want.as_u64().unwrap(),
-                "p = {p:?}"
-            );
+            assert_eq!(rng.choice_p(&p).unwrap() as u64, want.as_u64().unwrap(), "p = {p:?}");
         }
     }
 }
@@ -172,42 +110,26 @@ fn beta_gamma_normal_exponential() {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         let (a, b) = (case["a"].as_f64().unwrap(), case["b"].as_f64().unwrap());
         for (k, want) in floats(&case["values"]).into_iter().enumerate() {
-            assert_eq!(
-                rng.beta(a, b).unwrap().to_bits(),
-                want.to_bits(),
-                "beta({a}, {b}) #{k}"
-            );
+            assert_eq!(rng.beta(a, b).unwrap().to_bits(), want.to_bits(), "beta({a}, {b}) #{k}");
         }
     }
     for case in cases("standard_gamma") {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         let shape = case["shape"].as_f64().unwrap();
         for (k, want) in floats(&case["values"]).into_iter().enumerate() {
-            assert_eq!(
-                rng.standard_gamma(shape).unwrap().to_bits(),
-                want.to_bits(),
-                "gamma({shape}) #{k}"
-            );
+            assert_eq!(rng.standard_gamma(shape).unwrap().to_bits(), want.to_bits(), "gamma({shape}) #{k}");
         }
     }
     for case in cases("standard_normal") {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         for (k, want) in floats(&case["values"]).into_iter().enumerate() {
-            assert_eq!(
-                rng.standard_normal().to_bits(),
-                want.to_bits(),
-                "normal #{k}"
-            );
+            assert_eq!(rng.standard_normal().to_bits(), want.to_bits(), "normal #{k}");
         }
     }
     for case in cases("standard_exponential") {
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         for (k, want) in floats(&case["values"]).into_iter().enumerate() {
-            assert_eq!(
-                rng.standard_exponential().to_bits(),
-                want.to_bits(),
-                "exponential #{k}"
-            );
+            assert_eq!(rng.standard_exponential().to_bits(), want.to_bits(), "exponential #{k}");
         }
     }
 }

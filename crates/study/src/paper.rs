@@ -4,9 +4,7 @@ use serde_json::{json, Map, Value};
 use uee_embodiment::{Preferences, SessionOutcome, UeeConfig, SESSION_STEPS, TYPE_POSITIONS};
 
 use crate::runner::{ConditionResult, ScenarioResult};
-use crate::scenario::{
-    Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout,
-};
+use crate::scenario::{Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout};
 use crate::stats::{mean, Paired, Summary};
 
 /// The per-operator metrics of the reference's results, by their keys.
@@ -24,29 +22,12 @@ pub const METRICS: [(&str, fn(&SessionOutcome) -> f64); 7] = [
 pub fn main_conditions() -> Vec<Condition> {
     vec![
         Condition::new("MT", ControllerSpec::MechanicalTransparency),
-        Condition::new(
-            "Yoked",
-            ControllerSpec::Yoked {
-                source: "UEE".into(),
-            },
-        ),
+        Condition::new("Yoked", ControllerSpec::Yoked { source: "UEE".into() }),
         Condition::uee("UEE", UeeConfig::default()),
         Condition::new("Oracle", ControllerSpec::Oracle),
         Condition::uee("NaivePE", UeeConfig::naive_prediction_error()),
-        Condition::uee(
-            "UEE_nodwell",
-            UeeConfig {
-                dwell: 1,
-                ..UeeConfig::default()
-            },
-        ),
-        Condition::uee(
-            "UEE_utility",
-            UeeConfig {
-                info_gain: false,
-                ..UeeConfig::default()
-            },
-        ),
+        Condition::uee("UEE_nodwell", UeeConfig { dwell: 1, ..UeeConfig::default() }),
+        Condition::uee("UEE_utility", UeeConfig { info_gain: false, ..UeeConfig::default() }),
         Condition::new("TS", ControllerSpec::Thompson),
         Condition::new("UCB", ControllerSpec::Ucb { c: 0.1 }),
     ]
@@ -64,11 +45,7 @@ pub fn main_scenario() -> Scenario {
         operator: Default::default(),
         change: None,
         conditions: main_conditions(),
-        recording: Recording {
-            mean_trajectories: true,
-            beliefs: true,
-            schedules: true,
-        },
+        recording: Recording { mean_trajectories: true, beliefs: true, schedules: true },
     }
 }
 
@@ -86,31 +63,15 @@ pub const TABLE1_ROWS: [(&str, &str); 9] = [
 ];
 
 fn condition<'a>(result: &'a ScenarioResult, name: &str) -> &'a ConditionResult {
-    result
-        .condition(name)
-        .unwrap_or_else(|| panic!("scenario {:?} has no condition {name:?}", result.label))
+    result.condition(name).unwrap_or_else(|| panic!("scenario {:?} has no condition {name:?}", result.label))
 }
 
 /// `per_operator.json`: the reference's layout (`w`, `uee_schedules`, then every condition's metrics).
 pub fn per_operator_json(result: &ScenarioResult) -> Value {
     let mut out = Map::new();
-    out.insert(
-        "w".into(),
-        json!(result
-            .draws
-            .iter()
-            .map(|d| d.initial_type())
-            .collect::<Vec<_>>()),
-    );
+    out.insert("w".into(), json!(result.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>()));
     let uee = condition(result, "UEE");
-    out.insert(
-        "uee_schedules".into(),
-        json!(uee
-            .records
-            .iter()
-            .map(|r| r.settings.clone())
-            .collect::<Vec<_>>()),
-    );
+    out.insert("uee_schedules".into(), json!(uee.records.iter().map(|r| r.settings.clone()).collect::<Vec<_>>()));
     for c in &result.conditions {
         let mut m = Map::new();
         for (key, f) in METRICS {
@@ -131,10 +92,7 @@ pub fn per_operator_json(result: &ScenarioResult) -> Value {
 pub fn belief_at(records: &[uee_embodiment::SessionRecord], seconds: usize) -> (f64, f64) {
     let t = seconds.min(SESSION_STEPS) - 1;
     let belief: Vec<f64> = records.iter().map(|r| r.belief_true[t]).collect();
-    let correct: Vec<f64> = records
-        .iter()
-        .map(|r| f64::from(u8::from(r.map_type[t] == r.true_type[t])))
-        .collect();
+    let correct: Vec<f64> = records.iter().map(|r| f64::from(u8::from(r.map_type[t] == r.true_type[t]))).collect();
     (mean(&belief), mean(&correct))
 }
 
@@ -167,16 +125,8 @@ pub fn main_summary_json(result: &ScenarioResult) -> Value {
         let e = c.metric(|o| o.e_last60);
         let mut m = Map::new();
         for w in 0..TYPE_POSITIONS.len() {
-            let values: Vec<f64> = e
-                .iter()
-                .zip(&types)
-                .filter(|(_, &t)| t == w)
-                .map(|(&v, _)| v)
-                .collect();
-            m.insert(
-                w.to_string(),
-                json!({"n": values.len(), "mean": mean(&values)}),
-            );
+            let values: Vec<f64> = e.iter().zip(&types).filter(|(_, &t)| t == w).map(|(&v, _)| v).collect();
+            m.insert(w.to_string(), json!({"n": values.len(), "mean": mean(&values)}));
         }
         by_type.insert(c.name.clone(), Value::Object(m));
     }
@@ -191,15 +141,8 @@ pub fn main_summary_json(result: &ScenarioResult) -> Value {
     }
     let mut tests = Map::new();
     for (x, y) in MAIN_TESTS {
-        for (key, f) in [
-            ("E", METRICS[0].1),
-            ("E_all", METRICS[1].1),
-            ("succ", METRICS[2].1),
-        ] {
-            let p = Paired::of(
-                &condition(result, x).metric(f),
-                &condition(result, y).metric(f),
-            );
+        for (key, f) in [("E", METRICS[0].1), ("E_all", METRICS[1].1), ("succ", METRICS[2].1)] {
+            let p = Paired::of(&condition(result, x).metric(f), &condition(result, y).metric(f));
             tests.insert(format!("{x}_vs_{y}_{key}"), json!(p));
         }
     }
@@ -214,14 +157,9 @@ pub fn main_summary_json(result: &ScenarioResult) -> Value {
 }
 
 /// Per-step means over operators of one condition: embodiment and (if recorded) belief in the true type.
-pub fn mean_trajectory(
-    c: &ConditionResult,
-    f: impl Fn(&uee_embodiment::SessionRecord, usize) -> f64,
-) -> Vec<f64> {
+pub fn mean_trajectory(c: &ConditionResult, f: impl Fn(&uee_embodiment::SessionRecord, usize) -> f64) -> Vec<f64> {
     let steps = c.records.first().map_or(0, |r| r.settings.len());
-    (0..steps)
-        .map(|t| mean(&c.records.iter().map(|r| f(r, t)).collect::<Vec<_>>()))
-        .collect()
+    (0..steps).map(|t| mean(&c.records.iter().map(|r| f(r, t)).collect::<Vec<_>>())).collect()
 }
 
 /// `trajectories.json` of the main experiment: per-step mean embodiment per condition, and the
@@ -229,10 +167,7 @@ pub fn mean_trajectory(
 pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
     let mut embodiment = Map::new();
     for c in &result.conditions {
-        embodiment.insert(
-            c.name.clone(),
-            json!(mean_trajectory(c, |r, t| f64::from(r.embodiment[t]))),
-        );
+        embodiment.insert(c.name.clone(), json!(mean_trajectory(c, |r, t| f64::from(r.embodiment[t]))));
     }
     let uee = condition(result, "UEE");
     json!({
@@ -244,9 +179,5 @@ pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
 
 /// Ablation preferences (used by later analyses too).
 pub fn no_preferences() -> Preferences {
-    Preferences {
-        task: 0.0,
-        embodiment: 0.0,
-        pupil: 0.0,
-    }
+    Preferences { task: 0.0, embodiment: 0.0, pupil: 0.0 }
 }

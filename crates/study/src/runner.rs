@@ -6,9 +6,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use uee_embodiment::{
-    run_session, Bandit, BanditRule, Controller, FixedSetting, OperatorError, Position,
-    SessionError, SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch,
-    UeeController, UeeDesign, Yoked, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY,
+    run_session, Bandit, BanditRule, Controller, FixedSetting, OperatorError, Position, SessionError, SessionOptions,
+    SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeController, UeeDesign, Yoked, FEEDBACK_FLOOR,
+    MECHANICAL_TRANSPARENCY,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -19,30 +19,13 @@ pub enum StudyError {
     #[error("scenario {scenario:?}: {why}")]
     Config { scenario: String, why: String },
     #[error("scenario {scenario:?}, condition {condition:?}: {source}")]
-    Controller {
-        scenario: String,
-        condition: String,
-        source: uee_embodiment::ControllerError,
-    },
+    Controller { scenario: String, condition: String, source: uee_embodiment::ControllerError },
     #[error("scenario {scenario:?}, operator {operator}: {source}")]
-    Operator {
-        scenario: String,
-        operator: usize,
-        source: OperatorError,
-    },
+    Operator { scenario: String, operator: usize, source: OperatorError },
     #[error("scenario {scenario:?}, operator {operator}, condition {condition:?}: {source}")]
-    Session {
-        scenario: String,
-        operator: usize,
-        condition: String,
-        source: SessionError,
-    },
+    Session { scenario: String, operator: usize, condition: String, source: SessionError },
     #[error("scenario {scenario:?}, operator {operator}: population draw: {source}")]
-    Random {
-        scenario: String,
-        operator: usize,
-        source: RandomError,
-    },
+    Random { scenario: String, operator: usize, source: RandomError },
     #[error("thread pool: {0}")]
     Threads(String),
 }
@@ -60,10 +43,7 @@ pub struct RunOptions {
 
 impl std::fmt::Debug for RunOptions {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RunOptions")
-            .field("threads", &self.threads)
-            .field("shard", &self.shard)
-            .finish_non_exhaustive()
+        f.debug_struct("RunOptions").field("threads", &self.threads).field("shard", &self.shard).finish_non_exhaustive()
     }
 }
 
@@ -140,12 +120,8 @@ fn entropy(keys: &[StreamKey], seed: u64, hash: u64, operator: usize) -> Vec<u64
 
 /// Draws operator `i`'s position and scheduled change from its population stream (SPEC section 6).
 pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, RandomError> {
-    let mut r = Generator::from_entropy(&entropy(
-        &scenario.streams.population,
-        scenario.seed,
-        scenario.label_hash(),
-        i,
-    ));
+    let mut r =
+        Generator::from_entropy(&entropy(&scenario.streams.population, scenario.seed, scenario.label_hash(), i));
     let position = match &scenario.population {
         PopulationDraw::UniformTypes => Position::Type(r.integers(5)? as usize),
         PopulationDraw::WeightedTypes { weights } => Position::Type(r.choice_p(weights)?),
@@ -162,18 +138,11 @@ pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, Rand
             Some(TypeSwitch { at, to })
         }
     };
-    Ok(OperatorDraw {
-        index: i,
-        position,
-        switch,
-    })
+    Ok(OperatorDraw { index: i, position, switch })
 }
 
 fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
-    let config_error = |why: String| StudyError::Config {
-        scenario: scenario.label.clone(),
-        why,
-    };
+    let config_error = |why: String| StudyError::Config { scenario: scenario.label.clone(), why };
     if scenario.operators == 0 {
         return Err(config_error("needs at least one operator".into()));
     }
@@ -190,10 +159,7 @@ fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
         .enumerate()
         .map(|(k, c)| {
             if scenario.conditions[..k].iter().any(|d| d.name == c.name) {
-                return Err(config_error(format!(
-                    "condition {:?} is named twice",
-                    c.name
-                )));
+                return Err(config_error(format!("condition {:?} is named twice", c.name)));
             }
             Ok(match &c.controller {
                 ControllerSpec::MechanicalTransparency => Prepared::Fixed(mt),
@@ -205,28 +171,15 @@ fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
                         c.name
                     )))
                 }
-                ControllerSpec::Uee(config) => {
-                    Prepared::Uee(config.build().map_err(|source| StudyError::Controller {
-                        scenario: scenario.label.clone(),
-                        condition: c.name.clone(),
-                        source,
-                    })?)
-                }
+                ControllerSpec::Uee(config) => Prepared::Uee(config.build().map_err(|source| {
+                    StudyError::Controller { scenario: scenario.label.clone(), condition: c.name.clone(), source }
+                })?),
                 ControllerSpec::Yoked { source } => {
                     let j = scenario.condition_index(source).ok_or_else(|| {
-                        config_error(format!(
-                            "condition {:?} replays {source:?}, which is not a condition",
-                            c.name
-                        ))
+                        config_error(format!("condition {:?} replays {source:?}, which is not a condition", c.name))
                     })?;
-                    if matches!(
-                        scenario.conditions[j].controller,
-                        ControllerSpec::Yoked { .. }
-                    ) {
-                        return Err(config_error(format!(
-                            "condition {:?} replays another yoked condition",
-                            c.name
-                        )));
+                    if matches!(scenario.conditions[j].controller, ControllerSpec::Yoked { .. }) {
+                        return Err(config_error(format!("condition {:?} replays another yoked condition", c.name)));
                     }
                     Prepared::Yoked(j)
                 }
@@ -246,18 +199,13 @@ pub fn shard_operators(total: usize, shard: Option<(usize, usize)>) -> Vec<usize
 }
 
 /// Runs a scenario.
-pub fn run_scenario(
-    scenario: &Scenario,
-    options: &RunOptions,
-) -> Result<ScenarioResult, StudyError> {
+pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<ScenarioResult, StudyError> {
     let prepared = prepare(scenario)?;
     let mt = scenario.mechanical_transparency();
     let hash = scenario.label_hash();
     let recording = scenario.recording;
     let keep_records = recording.mean_trajectories || recording.beliefs || recording.schedules;
-    let session_options = SessionOptions {
-        record_beliefs: recording.mean_trajectories || recording.beliefs,
-    };
+    let session_options = SessionOptions { record_beliefs: recording.mean_trajectories || recording.beliefs };
     let operators = shard_operators(scenario.operators, options.shard);
 
     let pool = {
@@ -273,25 +221,17 @@ pub fn run_scenario(
                    k: usize,
                    controller: &mut dyn Controller|
      -> Result<SessionRecord, StudyError> {
-        let stream =
-            Generator::from_entropy(&entropy(&scenario.streams.operator, scenario.seed, hash, i));
-        let op_error = |source| StudyError::Operator {
-            scenario: scenario.label.clone(),
-            operator: i,
-            source,
-        };
-        let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream)
-            .map_err(op_error)?;
+        let stream = Generator::from_entropy(&entropy(&scenario.streams.operator, scenario.seed, hash, i));
+        let op_error = |source| StudyError::Operator { scenario: scenario.label.clone(), operator: i, source };
+        let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream).map_err(op_error)?;
         if let Some(switch) = draw.switch {
             op = op.with_switch(switch).map_err(op_error)?;
         }
-        run_session(&mut op, controller, scenario.steps, &session_options).map_err(|source| {
-            StudyError::Session {
-                scenario: scenario.label.clone(),
-                operator: i,
-                condition: scenario.conditions[k].name.clone(),
-                source,
-            }
+        run_session(&mut op, controller, scenario.steps, &session_options).map_err(|source| StudyError::Session {
+            scenario: scenario.label.clone(),
+            operator: i,
+            condition: scenario.conditions[k].name.clone(),
+            source,
         })
     };
 
@@ -312,36 +252,22 @@ pub fn run_scenario(
                         Prepared::Yoked(_) => None,
                         Prepared::Fixed(s) => Some(session(i, &draw, k, &mut FixedSetting(*s))?),
                         Prepared::Oracle => {
-                            let oracle = uee_embodiment::oracle_setting(
-                                &scenario.reference_model(),
-                                draw.position.value(),
-                            );
+                            let oracle =
+                                uee_embodiment::oracle_setting(&scenario.reference_model(), draw.position.value());
                             Some(session(i, &draw, k, &mut FixedSetting(oracle))?)
                         }
-                        Prepared::Uee(design) => {
-                            Some(session(i, &draw, k, &mut UeeController::new(design))?)
-                        }
+                        Prepared::Uee(design) => Some(session(i, &draw, k, &mut UeeController::new(design))?),
                         Prepared::Bandit(rule) => {
-                            let rng = Generator::from_entropy(&entropy(
-                                &scenario.streams.bandit,
-                                scenario.seed,
-                                hash,
-                                i,
-                            ));
-                            let mut bandit = Bandit::new(
-                                *rule,
-                                FEEDBACK_FLOOR.collect(),
-                                MECHANICAL_TRANSPARENCY,
-                                5,
-                                rng,
-                            )
-                            .map_err(|source| {
-                                StudyError::Controller {
-                                    scenario: scenario.label.clone(),
-                                    condition: scenario.conditions[k].name.clone(),
-                                    source,
-                                }
-                            })?;
+                            let rng =
+                                Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, hash, i));
+                            let mut bandit =
+                                Bandit::new(*rule, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng).map_err(
+                                    |source| StudyError::Controller {
+                                        scenario: scenario.label.clone(),
+                                        condition: scenario.conditions[k].name.clone(),
+                                        source,
+                                    },
+                                )?;
                             Some(session(i, &draw, k, &mut bandit)?)
                         }
                     };
@@ -372,12 +298,11 @@ pub fn run_scenario(
                                 .as_ref()
                                 .map(|r| r.settings.iter().map(|&s| usize::from(s)).collect())
                                 .unwrap_or_default();
-                            let mut yoked =
-                                Yoked::new(schedule).map_err(|source| StudyError::Controller {
-                                    scenario: scenario.label.clone(),
-                                    condition: scenario.conditions[k].name.clone(),
-                                    source,
-                                })?;
+                            let mut yoked = Yoked::new(schedule).map_err(|source| StudyError::Controller {
+                                scenario: scenario.label.clone(),
+                                condition: scenario.conditions[k].name.clone(),
+                                source,
+                            })?;
                             Ok(Some(session(draw.index, draw, k, &mut yoked)?))
                         }
                         _ => Ok(None),
@@ -390,11 +315,7 @@ pub fn run_scenario(
     let mut conditions: Vec<ConditionResult> = scenario
         .conditions
         .iter()
-        .map(|c| ConditionResult {
-            name: c.name.clone(),
-            outcomes: Vec::with_capacity(n),
-            records: Vec::new(),
-        })
+        .map(|c| ConditionResult { name: c.name.clone(), outcomes: Vec::with_capacity(n), records: Vec::new() })
         .collect();
     let mut draws = Vec::with_capacity(n);
     for ((draw, runs), yoked_runs) in first.into_iter().zip(yoked) {
@@ -407,10 +328,5 @@ pub fn run_scenario(
             }
         }
     }
-    Ok(ScenarioResult {
-        label: scenario.label.clone(),
-        mechanical_transparency: mt,
-        draws,
-        conditions,
-    })
+    Ok(ScenarioResult { label: scenario.label.clone(), mechanical_transparency: mt, draws, conditions })
 }

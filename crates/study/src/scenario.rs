@@ -3,8 +3,7 @@
 //! conditions; an analysis is a list of scenarios.
 
 use uee_embodiment::{
-    mechanical_transparency, MatchFunction, OperatorSpec, PopulationModel, Rates, UeeConfig,
-    TYPE_POSITIONS,
+    mechanical_transparency, MatchFunction, OperatorSpec, PopulationModel, Rates, UeeConfig, TYPE_POSITIONS,
 };
 
 /// One element of a stream's entropy list: `rng(seed, i, 0)` is `[Seed, Operator, Const(0)]`.
@@ -82,23 +81,15 @@ impl PopulationDraw {
     pub fn weighted_positions(&self) -> Vec<(f64, f64)> {
         match self {
             Self::UniformTypes => TYPE_POSITIONS.iter().map(|&p| (p, 1.0 / 5.0)).collect(),
-            Self::WeightedTypes { weights } => TYPE_POSITIONS
-                .iter()
-                .zip(weights)
-                .map(|(&p, &w)| (p, w))
-                .collect(),
-            Self::Continuous => (0..41)
-                .map(|k| (-1.0 + 2.0 * k as f64 / 40.0, 1.0 / 41.0))
-                .collect(),
+            Self::WeightedTypes { weights } => TYPE_POSITIONS.iter().zip(weights).map(|(&p, &w)| (p, w)).collect(),
+            Self::Continuous => (0..41).map(|k| (-1.0 + 2.0 * k as f64 / 40.0, 1.0 / 41.0)).collect(),
         }
     }
 
     /// The sweep's population: a fraction `p` balanced, the rest split evenly over the other types.
     pub fn balanced_fraction(p: f64) -> Self {
         let q = (1.0 - p) / 4.0;
-        Self::WeightedTypes {
-            weights: vec![q, q, p, q, q],
-        }
+        Self::WeightedTypes { weights: vec![q, q, p, q, q] }
     }
 }
 
@@ -144,10 +135,7 @@ pub struct Condition {
 
 impl Condition {
     pub fn new(name: &str, controller: ControllerSpec) -> Self {
-        Self {
-            name: name.to_string(),
-            controller,
-        }
+        Self { name: name.to_string(), controller }
     }
 
     pub fn uee(name: &str, config: UeeConfig) -> Self {
@@ -185,19 +173,12 @@ impl Scenario {
     /// The population model the Oracle and Mechanical Transparency are computed with: the
     /// population's rates and the operators' match function.
     pub fn reference_model(&self) -> PopulationModel {
-        PopulationModel {
-            rates: Rates::default(),
-            match_fn: self.operator.match_fn,
-            ..PopulationModel::default()
-        }
+        PopulationModel { rates: Rates::default(), match_fn: self.operator.match_fn, ..PopulationModel::default() }
     }
 
     /// The Mechanical Transparency setting of this scenario's population.
     pub fn mechanical_transparency(&self) -> usize {
-        mechanical_transparency(
-            &self.reference_model(),
-            &self.population.weighted_positions(),
-        )
+        mechanical_transparency(&self.reference_model(), &self.population.weighted_positions())
     }
 
     /// `crc32(label) % 1_000_000`.

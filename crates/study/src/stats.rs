@@ -21,10 +21,7 @@ pub struct Summary {
 
 impl Summary {
     pub fn of(x: &[f64]) -> Self {
-        Self {
-            mean: mean(x),
-            sd: sd(x),
-        }
+        Self { mean: mean(x), sd: sd(x) }
     }
 }
 
@@ -82,10 +79,7 @@ mod tests {
         assert_eq!(p.dz, Some(3.0));
         assert!((p.ci95[0] - (3.0 - 1.96 / 3f64.sqrt())).abs() < 1e-15);
         assert_eq!(Paired::of(&[1.0, 1.0], &[0.0, 0.0]).dz, None);
-        assert_eq!(
-            sd(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]),
-            (32.0f64 / 7.0).sqrt()
-        );
+        assert_eq!(sd(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]), (32.0f64 / 7.0).sqrt());
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
     }
