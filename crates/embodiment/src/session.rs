@@ -25,6 +25,8 @@ const OUTCOME_WINDOW_START: usize = 60;
 pub struct SessionOptions {
     /// Record the belief in the true type and the MAP type at every step.
     pub record_beliefs: bool,
+    /// Record the observations and the full posteriors at every step (a microscope, not for studies).
+    pub record_trace: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -51,6 +53,12 @@ pub struct SessionRecord {
     pub belief_true: Vec<f64>,
     /// The controller's MAP type, the first maximal (empty unless recorded).
     pub map_type: Vec<u8>,
+    /// The observed bins (empty unless traced).
+    pub observations: Vec<Observation>,
+    /// The posterior over every factor after each step (empty unless traced or the controller has none).
+    pub posteriors: Vec<Vec<Vec<f64>>>,
+    /// Whether each step was a choice step (empty unless traced).
+    pub choice_steps: Vec<bool>,
 }
 
 /// The outcome metrics of one session.
@@ -92,7 +100,14 @@ pub fn run_session(
         rec.matched.push(mapping_of(s) == mapping_of(operator.oracle()));
         let w = operator.true_type();
         rec.true_type.push(w as u8);
-        controller.observe(t, &obs)?;
+        let decision = controller.observe(t, &obs)?;
+        if options.record_trace {
+            rec.observations.push(obs);
+            rec.choice_steps.push(decision.choice_step);
+            if let Some(q) = controller.beliefs() {
+                rec.posteriors.push(q.factors.clone());
+            }
+        }
         if options.record_beliefs {
             if let Some(q) = controller.type_belief() {
                 rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));

@@ -161,8 +161,13 @@ fn sessions_reproduce_the_reference_traces() {
             Generator::from_entropy(&[2026, i, 0]),
         )
         .unwrap();
-        let rec = run_session(&mut op, &mut UeeController::new(&design), 120, &SessionOptions { record_beliefs: true })
-            .unwrap();
+        let rec = run_session(
+            &mut op,
+            &mut UeeController::new(&design),
+            120,
+            &SessionOptions { record_beliefs: true, record_trace: false },
+        )
+        .unwrap();
         let want: Vec<u8> = trace["steps"].as_array().unwrap().iter().map(|s| s["s"].as_u64().unwrap() as u8).collect();
         assert_eq!(rec.settings, want);
         assert_eq!(rec.belief_true.len(), 120);

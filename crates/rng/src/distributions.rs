@@ -64,7 +64,7 @@ impl Generator {
     /// `standard_gamma(shape)`: the exponential for shape 1, Marsaglia-Tsang for shape > 1, and
     /// NumPy's rejection method (after Ahrens-Dieter) for shape < 1.
     pub fn standard_gamma(&mut self, shape: f64) -> Result<f64, RandomError> {
-        if !(shape >= 0.0) {
+        if shape.is_nan() || shape < 0.0 {
             return Err(RandomError::NonPositive { name: "shape", value: shape });
         }
         Ok(self.standard_gamma_unchecked(shape))
@@ -120,10 +120,10 @@ impl Generator {
 
     /// `beta(a, b)`: Johnk's method when both are at most 1, else `X / (X + Y)` of two gammas.
     pub fn beta(&mut self, a: f64, b: f64) -> Result<f64, RandomError> {
-        if !(a > 0.0) {
+        if a.is_nan() || a <= 0.0 {
             return Err(RandomError::NonPositive { name: "a", value: a });
         }
-        if !(b > 0.0) {
+        if b.is_nan() || b <= 0.0 {
             return Err(RandomError::NonPositive { name: "b", value: b });
         }
         if a <= 1.0 && b <= 1.0 {

@@ -187,7 +187,7 @@ pub fn validate_probabilities(p: &[f64]) -> Result<(), RandomError> {
         comp = (t - sum) - y;
         sum = t;
     }
-    if let Some((index, &value)) = p.iter().enumerate().find(|(_, v)| !(**v >= 0.0) || !v.is_finite()) {
+    if let Some((index, &value)) = p.iter().enumerate().find(|(_, v)| !v.is_finite() || **v < 0.0) {
         return Err(RandomError::NegativeProbability { index, value });
     }
     let atol = f64::EPSILON.sqrt();

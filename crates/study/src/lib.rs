@@ -13,7 +13,8 @@ mod scenario;
 pub mod stats;
 
 pub use runner::{
-    draw_operator, run_scenario, shard_operators, ConditionResult, OperatorDraw, RunOptions, ScenarioResult, StudyError,
+    draw_operator, run_scenario, shard_operators, simulate_operator, ConditionResult, OperatorDraw, RunOptions,
+    ScenarioResult, StudyError,
 };
 pub use scenario::{
     label_hash, named_match, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamKey,

@@ -7,8 +7,11 @@ use crate::runner::{ConditionResult, ScenarioResult};
 use crate::scenario::{Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout};
 use crate::stats::{mean, Paired, Summary};
 
+/// Reads one outcome metric of a session.
+pub type Metric = fn(&SessionOutcome) -> f64;
+
 /// The per-operator metrics of the reference's results, by their keys.
-pub const METRICS: [(&str, fn(&SessionOutcome) -> f64); 7] = [
+pub const METRICS: [(&str, Metric); 7] = [
     ("E", |o| o.e_last60),
     ("E_all", |o| o.e_all),
     ("succ", |o| o.success),

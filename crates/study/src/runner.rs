@@ -19,13 +19,13 @@ pub enum StudyError {
     #[error("scenario {scenario:?}: {why}")]
     Config { scenario: String, why: String },
     #[error("scenario {scenario:?}, condition {condition:?}: {source}")]
-    Controller { scenario: String, condition: String, source: uee_embodiment::ControllerError },
+    Controller { scenario: String, condition: String, source: Box<uee_embodiment::ControllerError> },
     #[error("scenario {scenario:?}, operator {operator}: {source}")]
-    Operator { scenario: String, operator: usize, source: OperatorError },
+    Operator { scenario: String, operator: usize, source: Box<OperatorError> },
     #[error("scenario {scenario:?}, operator {operator}, condition {condition:?}: {source}")]
-    Session { scenario: String, operator: usize, condition: String, source: SessionError },
+    Session { scenario: String, operator: usize, condition: String, source: Box<SessionError> },
     #[error("scenario {scenario:?}, operator {operator}: population draw: {source}")]
-    Random { scenario: String, operator: usize, source: RandomError },
+    Random { scenario: String, operator: usize, source: Box<RandomError> },
     #[error("thread pool: {0}")]
     Threads(String),
 }
@@ -171,9 +171,13 @@ fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
                         c.name
                     )))
                 }
-                ControllerSpec::Uee(config) => Prepared::Uee(config.build().map_err(|source| {
-                    StudyError::Controller { scenario: scenario.label.clone(), condition: c.name.clone(), source }
-                })?),
+                ControllerSpec::Uee(config) => {
+                    Prepared::Uee(config.build().map_err(|source| StudyError::Controller {
+                        scenario: scenario.label.clone(),
+                        condition: c.name.clone(),
+                        source: Box::new(source),
+                    })?)
+                }
                 ControllerSpec::Yoked { source } => {
                     let j = scenario.condition_index(source).ok_or_else(|| {
                         config_error(format!("condition {:?} replays {source:?}, which is not a condition", c.name))
@@ -198,16 +202,116 @@ pub fn shard_operators(total: usize, shard: Option<(usize, usize)>) -> Vec<usize
     }
 }
 
+/// A scenario ready to run: its conditions prepared, its streams keyed.
+struct Runner<'a> {
+    scenario: &'a Scenario,
+    prepared: Vec<Prepared>,
+    hash: u64,
+    session_options: SessionOptions,
+}
+
+impl<'a> Runner<'a> {
+    fn new(scenario: &'a Scenario, session_options: SessionOptions) -> Result<Self, StudyError> {
+        Ok(Self { prepared: prepare(scenario)?, hash: scenario.label_hash(), scenario, session_options })
+    }
+
+    fn draw(&self, i: usize) -> Result<OperatorDraw, StudyError> {
+        draw_operator(self.scenario, i).map_err(|source| StudyError::Random {
+            scenario: self.scenario.label.clone(),
+            operator: i,
+            source: Box::new(source),
+        })
+    }
+
+    fn controller_error(&self, k: usize, source: uee_embodiment::ControllerError) -> StudyError {
+        StudyError::Controller {
+            scenario: self.scenario.label.clone(),
+            condition: self.scenario.conditions[k].name.clone(),
+            source: Box::new(source),
+        }
+    }
+
+    /// Condition `k` for one operator; a yoked condition replays `schedule`.
+    fn run(&self, k: usize, draw: &OperatorDraw, schedule: Option<&[u8]>) -> Result<SessionRecord, StudyError> {
+        let scenario = self.scenario;
+        let i = draw.index;
+        let mut controller: Box<dyn Controller> = match &self.prepared[k] {
+            Prepared::Fixed(s) => Box::new(FixedSetting(*s)),
+            Prepared::Oracle => Box::new(FixedSetting(uee_embodiment::oracle_setting(
+                &scenario.reference_model(),
+                draw.position.value(),
+            ))),
+            Prepared::Uee(design) => Box::new(UeeController::new(design)),
+            Prepared::Bandit(rule) => {
+                let rng = Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, self.hash, i));
+                Box::new(
+                    Bandit::new(*rule, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng)
+                        .map_err(|e| self.controller_error(k, e))?,
+                )
+            }
+            Prepared::Yoked(_) => {
+                let schedule = schedule.unwrap_or_default().iter().map(|&s| usize::from(s)).collect();
+                Box::new(Yoked::new(schedule).map_err(|e| self.controller_error(k, e))?)
+            }
+        };
+        let stream = Generator::from_entropy(&entropy(&scenario.streams.operator, scenario.seed, self.hash, i));
+        let op_error =
+            |source| StudyError::Operator { scenario: scenario.label.clone(), operator: i, source: Box::new(source) };
+        let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream).map_err(op_error)?;
+        if let Some(switch) = draw.switch {
+            op = op.with_switch(switch).map_err(op_error)?;
+        }
+        run_session(&mut op, controller.as_mut(), scenario.steps, &self.session_options).map_err(|source| {
+            StudyError::Session {
+                scenario: scenario.label.clone(),
+                operator: i,
+                condition: scenario.conditions[k].name.clone(),
+                source: Box::new(source),
+            }
+        })
+    }
+}
+
+/// One operator in one condition, traced step by step (the `simulate` microscope). `position`
+/// overrides the drawn one; a yoked condition replays its source's schedule of operator `i - 1`.
+pub fn simulate_operator(
+    scenario: &Scenario,
+    condition: &str,
+    operator: usize,
+    position: Option<Position>,
+) -> Result<(OperatorDraw, SessionRecord), StudyError> {
+    let k = scenario.condition_index(condition).ok_or_else(|| StudyError::Config {
+        scenario: scenario.label.clone(),
+        why: format!(
+            "no condition {condition:?}; the conditions are {}",
+            scenario.conditions.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+        ),
+    })?;
+    let runner = Runner::new(scenario, SessionOptions { record_beliefs: true, record_trace: true })?;
+    let mut draw = runner.draw(operator)?;
+    if let Some(p) = position {
+        draw.position = p;
+    }
+    let schedule = match runner.prepared[k] {
+        Prepared::Yoked(source) => {
+            let prev = (operator + scenario.operators - 1) % scenario.operators;
+            Some(runner.run(source, &runner.draw(prev)?, None)?.settings)
+        }
+        _ => None,
+    };
+    let record = runner.run(k, &draw, schedule.as_deref())?;
+    Ok((draw, record))
+}
+
 /// Runs a scenario.
 pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<ScenarioResult, StudyError> {
-    let prepared = prepare(scenario)?;
-    let mt = scenario.mechanical_transparency();
-    let hash = scenario.label_hash();
     let recording = scenario.recording;
     let keep_records = recording.mean_trajectories || recording.beliefs || recording.schedules;
-    let session_options = SessionOptions { record_beliefs: recording.mean_trajectories || recording.beliefs };
+    let session_options =
+        SessionOptions { record_beliefs: recording.mean_trajectories || recording.beliefs, record_trace: false };
+    let runner = Runner::new(scenario, session_options)?;
+    let mt = scenario.mechanical_transparency();
     let operators = shard_operators(scenario.operators, options.shard);
-
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(n) = options.threads {
@@ -216,63 +320,19 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         b.build().map_err(|e| StudyError::Threads(e.to_string()))?
     };
 
-    let session = |i: usize,
-                   draw: &OperatorDraw,
-                   k: usize,
-                   controller: &mut dyn Controller|
-     -> Result<SessionRecord, StudyError> {
-        let stream = Generator::from_entropy(&entropy(&scenario.streams.operator, scenario.seed, hash, i));
-        let op_error = |source| StudyError::Operator { scenario: scenario.label.clone(), operator: i, source };
-        let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream).map_err(op_error)?;
-        if let Some(switch) = draw.switch {
-            op = op.with_switch(switch).map_err(op_error)?;
-        }
-        run_session(&mut op, controller, scenario.steps, &session_options).map_err(|source| StudyError::Session {
-            scenario: scenario.label.clone(),
-            operator: i,
-            condition: scenario.conditions[k].name.clone(),
-            source,
-        })
-    };
-
     // Pass 1: every condition but the yoked ones.
     type OperatorRuns = (OperatorDraw, Vec<Option<SessionRecord>>);
     let first: Vec<OperatorRuns> = pool.install(|| {
         operators
             .par_iter()
             .map(|&i| -> Result<OperatorRuns, StudyError> {
-                let draw = draw_operator(scenario, i).map_err(|source| StudyError::Random {
-                    scenario: scenario.label.clone(),
-                    operator: i,
-                    source,
-                })?;
-                let mut runs = Vec::with_capacity(prepared.len());
-                for (k, p) in prepared.iter().enumerate() {
-                    let rec = match p {
-                        Prepared::Yoked(_) => None,
-                        Prepared::Fixed(s) => Some(session(i, &draw, k, &mut FixedSetting(*s))?),
-                        Prepared::Oracle => {
-                            let oracle =
-                                uee_embodiment::oracle_setting(&scenario.reference_model(), draw.position.value());
-                            Some(session(i, &draw, k, &mut FixedSetting(oracle))?)
-                        }
-                        Prepared::Uee(design) => Some(session(i, &draw, k, &mut UeeController::new(design))?),
-                        Prepared::Bandit(rule) => {
-                            let rng =
-                                Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, hash, i));
-                            let mut bandit =
-                                Bandit::new(*rule, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng).map_err(
-                                    |source| StudyError::Controller {
-                                        scenario: scenario.label.clone(),
-                                        condition: scenario.conditions[k].name.clone(),
-                                        source,
-                                    },
-                                )?;
-                            Some(session(i, &draw, k, &mut bandit)?)
-                        }
-                    };
-                    runs.push(rec);
-                }
+                let draw = runner.draw(i)?;
+                let runs = (0..runner.prepared.len())
+                    .map(|k| match runner.prepared[k] {
+                        Prepared::Yoked(_) => Ok(None),
+                        _ => runner.run(k, &draw, None).map(Some),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
                 if let Some(progress) = &options.progress {
                     progress();
                 }
@@ -287,23 +347,13 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         (0..n)
             .into_par_iter()
             .map(|pos| -> Result<Vec<Option<SessionRecord>>, StudyError> {
-                let (draw, _) = &first[pos];
+                let draw = &first[pos].0;
                 let prev = &first[(pos + n - 1) % n].1;
-                prepared
-                    .iter()
-                    .enumerate()
-                    .map(|(k, p)| match p {
+                (0..runner.prepared.len())
+                    .map(|k| match runner.prepared[k] {
                         Prepared::Yoked(source) => {
-                            let schedule: Vec<usize> = prev[*source]
-                                .as_ref()
-                                .map(|r| r.settings.iter().map(|&s| usize::from(s)).collect())
-                                .unwrap_or_default();
-                            let mut yoked = Yoked::new(schedule).map_err(|source| StudyError::Controller {
-                                scenario: scenario.label.clone(),
-                                condition: scenario.conditions[k].name.clone(),
-                                source,
-                            })?;
-                            Ok(Some(session(draw.index, draw, k, &mut yoked)?))
+                            let schedule = prev[source].as_ref().map(|r| r.settings.as_slice());
+                            runner.run(k, draw, schedule).map(Some)
                         }
                         _ => Ok(None),
                     })

@@ -1,0 +1,267 @@
+//! `uee`: the thin binary over the study and report crates.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use uee_embodiment::{Position, Setting};
+use uee_report::{analyses, OutputDir};
+use uee_study::{paper, simulate_operator, RunOptions};
+
+#[derive(Parser)]
+#[command(
+    name = "uee",
+    version,
+    about = "The Universal Embodiment Engine: an embodiment-aware active-inference controller and its simulation study"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Reproduce the paper's analyses: print the tables, write results under --out.
+    Reproduce {
+        /// Comma-separated analyses to run (default: all). See `uee reproduce --list`.
+        #[arg(long, value_delimiter = ',')]
+        only: Option<Vec<String>>,
+        /// Output folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Worker threads (default: one per core); results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        threads: Option<u16>,
+        /// List the analyses and exit.
+        #[arg(long)]
+        list: bool,
+    },
+    /// Run one session of the main experiment and print its per-step trace.
+    Simulate {
+        /// Condition: MT, Yoked, UEE, Oracle, NaivePE, UEE_nodwell, UEE_utility, TS, UCB.
+        #[arg(long, default_value = "UEE")]
+        condition: String,
+        /// The operator's cue-weighting type, 0 (vision-dominant) to 4 (proprioception-dominant);
+        /// default: drawn as in the main experiment.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(0..5), conflicts_with = "position")]
+        r#type: Option<u8>,
+        /// A continuous cue-weighting position in [-1, 1] instead of a type.
+        #[arg(long, allow_hyphen_values = true)]
+        position: Option<f64>,
+        /// The main experiment's seed.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+        /// The operator index (its streams are rng(seed, i), rng(seed, i, 0), rng(seed, i, 7)).
+        #[arg(long, default_value_t = 0)]
+        operator: usize,
+        /// Session length in steps.
+        #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        steps: u32,
+        #[arg(long, value_enum, default_value_t = Format::Csv)]
+        format: Format,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Csv,
+    Jsonl,
+}
+
+/// An error in what the user asked for: reported with exit code 2.
+#[derive(Debug)]
+struct UsageError(String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+fn usage(msg: impl Into<String>) -> anyhow::Error {
+    UsageError(msg.into()).into()
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Reproduce { only, out, threads, list } => reproduce(only, out, threads, list),
+        Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
+            simulate(&condition, r#type, position, seed, operator, steps as usize, format)
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        // A closed pipe (`uee simulate | head`) is the reader's choice, not an error.
+        Err(e)
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) =>
+        {
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            let _ = std::io::stdout().flush();
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list: bool) -> Result<()> {
+    if list {
+        for a in analyses::all() {
+            println!("{:<16} {}", a.name, a.description);
+        }
+        return Ok(());
+    }
+    let selected = match only {
+        None => analyses::all(),
+        Some(names) => analyses::select(&names).map_err(usage)?,
+    };
+    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
+    let started = Instant::now();
+    for analysis in selected {
+        let t0 = Instant::now();
+        let scenarios = (analysis.scenarios)();
+        let total: usize = scenarios.iter().map(|s| s.operators).sum();
+        let bar = if std::io::stderr().is_terminal() { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
+        bar.set_style(
+            ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} operators ({elapsed})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(analysis.name);
+        let tick = bar.clone();
+        let options = RunOptions {
+            threads: threads.map(usize::from),
+            shard: None,
+            progress: Some(Arc::new(move || tick.inc(1))),
+        };
+        let results = scenarios
+            .iter()
+            .map(|s| uee_study::run_scenario(s, &options))
+            .collect::<Result<Vec<_>, _>>()
+            .with_context(|| format!("analysis {}", analysis.name))?;
+        bar.finish_and_clear();
+        let output = (analysis.report)(&results);
+        let mut stdout = std::io::stdout().lock();
+        for table in &output.tables {
+            writeln!(stdout, "{}", table.to_text())?;
+        }
+        for (name, value) in &output.files {
+            dir.write_json(name, value)?;
+        }
+        writeln!(
+            stdout,
+            "[{}] {} operators in {:.2} s; wrote {}",
+            analysis.name,
+            total,
+            t0.elapsed().as_secs_f64(),
+            output.files.iter().map(|(n, _)| dir.path().join(n).display().to_string()).collect::<Vec<_>>().join(", ")
+        )?;
+        stdout.flush()?;
+    }
+    eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn simulate(
+    condition: &str,
+    ty: Option<u8>,
+    position: Option<f64>,
+    seed: u64,
+    operator: usize,
+    steps: usize,
+    format: Format,
+) -> Result<()> {
+    let mut scenario = paper::main_scenario();
+    scenario.seed = seed;
+    scenario.steps = steps;
+    scenario.operators = scenario.operators.max(operator + 1);
+    if scenario.condition_index(condition).is_none() {
+        return Err(usage(format!(
+            "unknown --condition {condition:?}; allowed: {}",
+            scenario.conditions.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    let position = match (ty, position) {
+        (Some(w), _) => Some(Position::Type(usize::from(w))),
+        (None, Some(p)) if (-1.0..=1.0).contains(&p) => Some(Position::Continuous(p)),
+        (None, Some(p)) => return Err(usage(format!("--position {p} is outside [-1, 1]"))),
+        (None, None) => None,
+    };
+    let (draw, rec) = simulate_operator(&scenario, condition, operator, position)?;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    if let Format::Csv = format {
+        writeln!(
+            out,
+            "t,setting,gain,mapping,E,pupil,gte,ghlt,lat,task,success,true_type,choice_step,q_E_low,q_E_mid,q_E_high{}",
+            (0..5).map(|w| format!(",q_W{w}")).collect::<String>()
+        )?;
+    }
+    for t in 0..rec.settings.len() {
+        let s = Setting::from_index(usize::from(rec.settings[t])).expect("valid setting");
+        let obs = rec.observations[t];
+        let q = rec.posteriors.get(t);
+        match format {
+            Format::Csv => {
+                let fmt = |v: Option<&Vec<f64>>, n: usize| match v {
+                    Some(v) => v.iter().map(|x| format!(",{x}")).collect::<String>(),
+                    None => ",".repeat(n),
+                };
+                writeln!(
+                    out,
+                    "{t},{},{},{},{},{},{},{},{},{},{},{},{}{}{}",
+                    s.index(),
+                    s.gain_name(),
+                    s.mapping_name(),
+                    rec.embodiment[t],
+                    obs[0],
+                    obs[1],
+                    obs[2],
+                    obs[3],
+                    obs[4],
+                    u8::from(rec.success[t]),
+                    rec.true_type[t],
+                    u8::from(rec.choice_steps[t]),
+                    fmt(q.map(|q| &q[0]), 3),
+                    fmt(q.map(|q| &q[1]), 5),
+                )?;
+            }
+            Format::Jsonl => {
+                let line = serde_json::json!({
+                    "t": t,
+                    "setting": s.index(),
+                    "gain": s.gain_name(),
+                    "mapping": s.mapping_name(),
+                    "E": rec.embodiment[t],
+                    "bins": {"pupil": obs[0], "gte": obs[1], "ghlt": obs[2], "lat": obs[3], "task": obs[4]},
+                    "success": rec.success[t],
+                    "true_type": rec.true_type[t],
+                    "choice_step": rec.choice_steps[t],
+                    "belief": q.map(|q| serde_json::json!({"E": q[0], "W": q[1]})),
+                });
+                writeln!(out, "{line}")?;
+            }
+        }
+    }
+    out.flush()?;
+    let outcome = rec.outcome();
+    eprintln!(
+        "operator {} ({:?}), {condition}: E last 60 s {:.3}, session {:.3}, success {:.3}, {} changes",
+        draw.index, draw.position, outcome.e_last60, outcome.e_all, outcome.success, outcome.switches
+    );
+    Ok(())
+}

@@ -1,0 +1,13 @@
+//! # uee-report: tables, figures and files
+//!
+//! Turns the study's results into what people read: the paper's tables as text, markdown and
+//! HTML ([`Table`], [`tables`]), and files written atomically ([`OutputDir`]) so that an
+//! interrupted run never leaves a half-written result.
+
+pub mod analyses;
+mod output;
+mod table;
+pub mod tables;
+
+pub use output::{OutputDir, OutputError};
+pub use table::Table;
