@@ -35,7 +35,7 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// Worker threads (default: one per core); results do not depend on it.
-        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..))]
         threads: Option<u16>,
         /// List the analyses and exit.
         #[arg(long)]

@@ -1,0 +1,99 @@
+//! The binary as a user meets it: outputs, exit codes, messages.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn uee(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_uee")).args(args).output().expect("the binary runs")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("uee-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn reproduce_main_prints_table_1_and_writes_identical_files_for_any_thread_count() {
+    let (a, b) = (temp("main1"), temp("main2"));
+    let one = uee(&["reproduce", "--only", "main", "--out", a.to_str().unwrap(), "--threads", "1"]);
+    assert!(one.status.success(), "{}", stderr(&one));
+    let text = String::from_utf8_lossy(&one.stdout);
+    assert!(text.contains("Table 1"), "{text}");
+    assert!(text.contains("UEE                                    1.68 ± 0.34"), "{text}");
+    let two = uee(&["reproduce", "--only", "main", "--out", b.to_str().unwrap(), "--threads", "2"]);
+    assert!(two.status.success(), "{}", stderr(&two));
+    for f in ["per_operator.json", "summary.json", "trajectories.json"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(!x.is_empty());
+        assert_eq!(x, y, "{f} differs between 1 and 2 threads");
+    }
+    let names: Vec<String> =
+        std::fs::read_dir(&a).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| !n.starts_with('.')), "temporary files left: {names:?}");
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn an_unknown_analysis_is_a_usage_error_and_writes_nothing() {
+    let dir = temp("unknown");
+    let o = uee(&["reproduce", "--only", "main,tabel9", "--out", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = stderr(&o);
+    assert!(msg.contains("--only") && msg.contains("tabel9") && msg.contains("main"), "{msg}");
+    assert!(!dir.exists(), "the output folder was created");
+}
+
+#[test]
+fn an_unwritable_output_folder_is_a_usage_error() {
+    let file = temp("file");
+    std::fs::write(&file, b"not a folder").unwrap();
+    let o = uee(&["reproduce", "--only", "main", "--out", file.join("sub").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+    let _ = std::fs::remove_file(&file);
+}
+
+#[test]
+fn a_bad_thread_count_is_a_usage_error() {
+    for bad in ["0", "-1", "two"] {
+        let o = uee(&["reproduce", "--threads", bad]);
+        assert_eq!(o.status.code(), Some(2), "--threads {bad}");
+        assert!(stderr(&o).contains("--threads"), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn simulate_prints_one_line_per_step() {
+    let o = uee(&["simulate", "--condition", "UEE", "--type", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 121);
+    assert!(lines[0].starts_with("t,setting,gain,mapping,E"));
+    // Operator 0 of the main experiment is type 4: the reference's UEE moves to setting 8 at t = 5.
+    assert!(lines[6].starts_with("5,8,high,proprioceptive"), "{}", lines[6]);
+    let o = uee(&["simulate", "--condition", "Yoked", "--operator", "1", "--format", "jsonl", "--steps", "10"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().next().unwrap()).unwrap();
+    assert_eq!(first["setting"], 7);
+}
+
+#[test]
+fn simulate_rejects_bad_arguments_by_name() {
+    let o = uee(&["simulate", "--condition", "Best"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--condition") && stderr(&o).contains("UEE"), "{}", stderr(&o));
+    let o = uee(&["simulate", "--type", "7"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--type"));
+    let o = uee(&["simulate", "--position", "1.5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--position"));
+}
