@@ -89,6 +89,9 @@ pub struct UeeConfig {
     pub drift: f64,
     /// The prior over cue-weighting types at the start (normalized); `None` is uniform.
     pub start_prior: Option<Vec<f64>>,
+    /// A session-start calibration: prior `p` on the operator's true type, the rest split evenly
+    /// (overrides `start_prior`; the runner tells each controller its operator's type).
+    pub calibration_prior: Option<f64>,
     /// The controller's model of operators.
     pub model: PopulationModel,
     /// Positions of the cue-weighting types the controller distinguishes.
@@ -110,6 +113,7 @@ impl Default for UeeConfig {
             utility: true,
             drift: 0.0,
             start_prior: None,
+            calibration_prior: None,
             model: PopulationModel::default(),
             types: TYPE_POSITIONS.to_vec(),
             horizon: 1,
@@ -235,6 +239,11 @@ impl UeeConfig {
                 return Err(config_error("start_prior", "entries must be non-negative with a positive sum"));
             }
         }
+        if let Some(p) = self.calibration_prior {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(config_error("calibration_prior", format!("must lie in [0, 1], got {p}")));
+            }
+        }
         let admissible = self.admissible();
         let mut sequences: Vec<Vec<usize>> = vec![Vec::new()];
         for _ in 0..self.horizon {
@@ -253,7 +262,13 @@ impl UeeConfig {
         };
         let agent = Agent::new(self.generative_model()?, options)?;
         let first_actions = sequences.iter().map(|seq| seq[0]).collect();
-        Ok(UeeDesign { agent: Arc::new(agent), first_actions, dwell: self.dwell, start_setting: self.start_setting })
+        Ok(UeeDesign {
+            agent: Arc::new(agent),
+            first_actions,
+            dwell: self.dwell,
+            start_setting: self.start_setting,
+            calibration_prior: self.calibration_prior,
+        })
     }
 }
 
@@ -264,6 +279,7 @@ pub struct UeeDesign {
     first_actions: Vec<usize>,
     dwell: usize,
     start_setting: usize,
+    calibration_prior: Option<f64>,
 }
 
 impl UeeDesign {
@@ -278,6 +294,11 @@ impl UeeDesign {
 
     pub fn dwell(&self) -> usize {
         self.dwell
+    }
+
+    /// Whether controllers need to be told their operator's type (a calibration prior).
+    pub fn needs_true_type(&self) -> bool {
+        self.calibration_prior.is_some()
     }
 }
 
@@ -302,12 +323,31 @@ pub(crate) fn choose(q_pi: &[f64], first_actions: &[usize], current: usize) -> u
 pub struct UeeController {
     design: UeeDesign,
     setting: usize,
+    initial: Beliefs,
     posterior: Option<Beliefs>,
 }
 
 impl UeeController {
     pub fn new(design: &UeeDesign) -> Self {
-        Self { design: design.clone(), setting: design.start_setting, posterior: None }
+        let initial = design.agent.initial_beliefs();
+        Self { design: design.clone(), setting: design.start_setting, initial, posterior: None }
+    }
+
+    /// A controller whose session-start calibration prior (if the design has one) is centred on
+    /// the operator's true type `w`: `p` on `w`, the rest split evenly, normalized.
+    pub fn for_operator(design: &UeeDesign, w: usize) -> Self {
+        let mut c = Self::new(design);
+        if let Some(p) = design.calibration_prior {
+            let n = c.initial.factors[1].len();
+            if n > 1 && w < n {
+                let rest = (1.0 - p) / (n - 1) as f64;
+                let mut prior: Vec<f64> = (0..n).map(|k| if k == w { p } else { rest }).collect();
+                let total: f64 = prior.iter().sum();
+                prior.iter_mut().for_each(|x| *x /= total);
+                c.initial.factors[1] = prior;
+            }
+        }
+        c
     }
 }
 
@@ -319,7 +359,7 @@ impl Controller for UeeController {
     fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError> {
         let agent = &self.design.agent;
         let prior = match &self.posterior {
-            None => agent.initial_beliefs(),
+            None => self.initial.clone(),
             Some(q) => agent.predict(q, &[self.setting, 0, self.setting])?,
         };
         let q = agent.infer_states(obs, &prior)?;

@@ -163,7 +163,14 @@ impl SyntheticOperator {
             }
         }
         let position = match given {
-            Some(p) => check_position(p)?,
+            Some(Position::Type(w)) => check_position(Position::Type(w))?,
+            // A continuous operator is given a position but no type, so the reference draws a
+            // type from the operator's stream as for any operator without one, and ignores it.
+            // Matching its streams means drawing it too (checked against the golden streams).
+            Some(Position::Continuous(p)) => {
+                rng.integers(TYPE_POSITIONS.len() as i64)?;
+                check_position(Position::Continuous(p))?
+            }
             None => Position::Type(rng.integers(TYPE_POSITIONS.len() as i64)? as usize),
         };
         let f_up = rng.uniform(0.7, 1.3);

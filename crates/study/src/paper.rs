@@ -184,3 +184,306 @@ pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
 pub fn no_preferences() -> Preferences {
     Preferences { task: 0.0, embodiment: 0.0, pupil: 0.0 }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Ablation (Table 2)
+
+/// The ablation's rows: (label, the UEE configuration).
+pub fn ablation_rows() -> Vec<(&'static str, UeeConfig)> {
+    let uee = UeeConfig::default;
+    let prefs = |task: f64, embodiment: f64, pupil: f64| Preferences { task, embodiment, pupil };
+    vec![
+        ("UEE (preferences + floor)", uee()),
+        ("UEE preferences, no floor", UeeConfig { feedback_floor: false, ..uee() }),
+        ("UEE without information gain", UeeConfig { info_gain: false, ..uee() }),
+        ("UEE without embodiment preference", UeeConfig { preferences: prefs(2.0, 0.0, 0.0), ..uee() }),
+        ("UEE without task preference", UeeConfig { preferences: prefs(0.0, 1.0, 0.0), ..uee() }),
+        ("No preferences (epistemic only), floor", UeeConfig { preferences: no_preferences(), ..uee() }),
+        ("No preferences, no floor", UeeConfig { preferences: no_preferences(), feedback_floor: false, ..uee() }),
+        ("Naive objective + floor", UeeConfig { feedback_floor: true, ..UeeConfig::naive_prediction_error() }),
+        ("Naive objective, no floor", UeeConfig::naive_prediction_error()),
+    ]
+}
+
+/// The ablation: the main experiment's 300 operators and streams, one condition per row.
+pub fn ablation_scenario() -> Scenario {
+    Scenario {
+        label: "ablation".into(),
+        conditions: ablation_rows().into_iter().map(|(label, c)| Condition::uee(label, c)).collect(),
+        recording: Recording::default(),
+        ..main_scenario()
+    }
+}
+
+fn paired_json(p: &Paired) -> Value {
+    json!({"diff": p.diff, "ci95": p.ci95, "dz": p.dz})
+}
+
+/// `ablation.json`: an object keyed by the row labels.
+pub fn ablation_json(result: &ScenarioResult) -> Value {
+    let full = &result.conditions[0];
+    let mut out = Map::new();
+    for (k, c) in result.conditions.iter().enumerate() {
+        let e = c.metric(|o| o.e_last60);
+        let succ = c.metric(|o| o.success);
+        let mut row = json!({
+            "E": mean(&e),
+            "E_sd": crate::stats::sd(&e),
+            "succ": mean(&succ),
+            "succ_sd": crate::stats::sd(&succ),
+            "lowgain": mean(&c.metric(|o| o.low_gain)),
+            "midgain_last60": mean(&c.metric(|o| o.mid_gain_last60)),
+            "matched_last60": mean(&c.metric(|o| o.matched_last60)),
+        });
+        if k > 0 {
+            row["E_minus_full"] = paired_json(&Paired::of(&e, &full.metric(|o| o.e_last60)));
+            row["succ_minus_full"] = paired_json(&Paired::of(&succ, &full.metric(|o| o.success)));
+        }
+        out.insert(c.name.clone(), row);
+    }
+    Value::Object(out)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Robustness (Table 3, Figure 3)
+
+/// The two conditions every robustness scenario compares.
+fn uee_against_mt(uee: UeeConfig) -> Vec<Condition> {
+    vec![Condition::uee("UEE", uee), Condition::new("MT", ControllerSpec::MechanicalTransparency)]
+}
+
+fn robustness_base(label: &str) -> Scenario {
+    Scenario {
+        label: label.into(),
+        seed: 7,
+        operators: 200,
+        steps: SESSION_STEPS,
+        streams: StreamLayout::robustness(),
+        population: PopulationDraw::UniformTypes,
+        operator: Default::default(),
+        change: None,
+        conditions: uee_against_mt(UeeConfig::default()),
+        recording: Recording { mean_trajectories: true, beliefs: false, schedules: false },
+    }
+}
+
+/// The controller calibrated to an uninformative gaze-hand lead time.
+fn ghlt_calibrated() -> UeeConfig {
+    let mut c = UeeConfig::default();
+    c.model.signals.ghlt_slope = 0.0;
+    c
+}
+
+/// The 22 robustness scenarios of SPEC section 6, in order.
+pub fn robustness_scenarios() -> Vec<Scenario> {
+    let mut out = vec![robustness_base("matched model (reference)")];
+    for noise in ["0.05", "0.15", "0.30", "0.45"] {
+        let mut s = robustness_base(&format!("signal noise {noise} (model assumes 0.10)"));
+        s.operator.fixed_noise = Some(noise.parse().expect("a number"));
+        out.push(s);
+    }
+    let uninformative = |label: &str, controller: UeeConfig| {
+        let mut s = robustness_base(label);
+        s.operator.ghlt_slope = 0.0;
+        s.conditions = uee_against_mt(controller);
+        s
+    };
+    out.push(uninformative("gaze lead uninformative, controller unaware", UeeConfig::default()));
+    out.push(uninformative("gaze lead uninformative, controller calibrated", ghlt_calibrated()));
+    for p in [0.6, 0.8] {
+        let config = UeeConfig { calibration_prior: Some(p), ..ghlt_calibrated() };
+        out.push(uninformative(&format!("  + session-start calibration prior {p}"), config));
+    }
+    let knob = |label: &str, set: &dyn Fn(&mut uee_embodiment::OperatorSpec)| {
+        let mut s = robustness_base(label);
+        set(&mut s.operator);
+        s
+    };
+    out.push(knob("pupil ignores sensory conflict", &|o| o.pupil_slope = 0.0));
+    out.push(knob("pupil overreacts to conflict (x2)", &|o| o.pupil_slope = 0.8));
+    out.push(knob("operators adapt 2x slower", &|o| o.rate_scale = 0.5));
+    out.push(knob("operators adapt 1.6x faster", &|o| o.rate_scale = 1.6));
+    out.push(knob("operators lapse 2x as often", &|o| o.lapse_scale = 2.0));
+    out.push(knob("operators lapse half as often", &|o| o.lapse_scale = 0.5));
+    let mirrored = |label: &str, drift: f64| {
+        let mut s = robustness_base(label);
+        s.change = Some(crate::scenario::ChangeSpec::Mirror { at: 60 });
+        s.conditions = uee_against_mt(UeeConfig { drift, ..UeeConfig::default() });
+        s
+    };
+    out.push(mirrored("weighting flips at 60 s, no drift", 0.0));
+    for d in [0.005, 0.010, 0.020] {
+        out.push(mirrored(&format!("weighting flips at 60 s, drift {d:.3}"), d));
+        let mut s = robustness_base(&format!("matched model, drift {d:.3} (cost check)"));
+        s.conditions = uee_against_mt(UeeConfig { drift: d, ..UeeConfig::default() });
+        out.push(s);
+    }
+    out
+}
+
+/// Mean belief in the true type at the last step (the type after any change).
+pub fn final_belief(c: &ConditionResult) -> f64 {
+    mean(&c.records.iter().map(|r| r.belief_true.last().copied().unwrap_or(f64::NAN)).collect::<Vec<_>>())
+}
+
+/// `robustness.json`: one entry per scenario, and the mean trajectories of Figure 3B.
+pub fn robustness_json(results: &[ScenarioResult]) -> Value {
+    let entries: Vec<Value> = results
+        .iter()
+        .map(|r| {
+            let (uee, mt) = (condition(r, "UEE"), condition(r, "MT"));
+            let (e_uee, e_mt) = (uee.metric(|o| o.e_last60), mt.metric(|o| o.e_last60));
+            let p = Paired::of(&e_uee, &e_mt);
+            json!({
+                "label": r.label,
+                "UEE": mean(&e_uee),
+                "MT": mean(&e_mt),
+                "diff": p.diff,
+                "ci95": p.ci95,
+                "dz": p.dz,
+                "belief_true_w_end": final_belief(uee),
+            })
+        })
+        .collect();
+    let trajectories: Vec<Value> = results
+        .iter()
+        .map(|r| {
+            let (uee, mt) = (condition(r, "UEE"), condition(r, "MT"));
+            json!({
+                "label": r.label,
+                "UEE_E": mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])),
+                "MT_E": mean_trajectory(mt, |rec, t| f64::from(rec.embodiment[t])),
+                "UEE_belief_true_W": mean_trajectory(uee, |rec, t| rec.belief_true[t]),
+            })
+        })
+        .collect();
+    json!({"scenarios": entries, "trajectories": trajectories})
+}
+
+// ---------------------------------------------------------------------------------------------
+// Out-of-family and population sweep (Figure 4)
+
+/// The balanced fractions of the sweep.
+pub const SWEEP_FRACTIONS: [f64; 6] = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
+
+fn generalization_base(label: &str, population: PopulationDraw, match_name: &str) -> Scenario {
+    let mut operator = uee_embodiment::OperatorSpec::default();
+    operator.match_fn = crate::scenario::named_match(match_name).expect("a known match");
+    Scenario {
+        label: label.into(),
+        seed: 11,
+        operators: 200,
+        steps: SESSION_STEPS,
+        streams: StreamLayout::labelled(),
+        population,
+        operator,
+        change: None,
+        conditions: vec![
+            Condition::uee("UEE", UeeConfig::default()),
+            Condition::new("MT", ControllerSpec::MechanicalTransparency),
+            Condition::new("Oracle", ControllerSpec::Oracle),
+        ],
+        recording: Recording::default(),
+    }
+}
+
+/// The out-of-family populations.
+pub fn out_of_family_scenarios() -> Vec<Scenario> {
+    vec![
+        generalization_base("five types, Gaussian match (in family)", PopulationDraw::UniformTypes, "gaussian"),
+        generalization_base("continuous cue weighting", PopulationDraw::Continuous, "gaussian"),
+        generalization_base("five types, triangular match", PopulationDraw::UniformTypes, "triangular"),
+        generalization_base("five types, match 1.6x wider", PopulationDraw::UniformTypes, "wide"),
+        generalization_base("continuous cue weighting, triangular match", PopulationDraw::Continuous, "triangular"),
+    ]
+}
+
+/// The population sweep over the fraction of balanced operators.
+pub fn sweep_scenarios() -> Vec<Scenario> {
+    SWEEP_FRACTIONS
+        .iter()
+        .map(|&p| {
+            generalization_base(&format!("fraction balanced {p:.1}"), PopulationDraw::balanced_fraction(p), "gaussian")
+        })
+        .collect()
+}
+
+/// The share of the Oracle's gain over MT that the UEE achieves (None when the Oracle gains nothing).
+pub fn share_of_oracle_gain(uee_minus_mt: f64, oracle_minus_mt: f64) -> Option<f64> {
+    (oracle_minus_mt > 1e-9).then(|| uee_minus_mt / oracle_minus_mt)
+}
+
+fn generalization_entry(r: &ScenarioResult) -> Value {
+    let e = |name: &str| condition(r, name).metric(|o| o.e_last60);
+    let (uee, mt, oracle) = (e("UEE"), e("MT"), e("Oracle"));
+    let (u_m, o_m, u_o) = (Paired::of(&uee, &mt), Paired::of(&oracle, &mt), Paired::of(&uee, &oracle));
+    let setting = uee_embodiment::Setting::from_index(r.mechanical_transparency).expect("a setting");
+    json!({
+        "label": r.label,
+        "MT_setting": [setting.gain, setting.mapping],
+        "UEE": mean(&uee),
+        "MT": mean(&mt),
+        "Oracle": mean(&oracle),
+        "UEE_minus_MT": u_m.diff,
+        "UEE_minus_MT_ci": u_m.ci95,
+        "dz_MT": u_m.dz,
+        "Oracle_minus_MT": o_m.diff,
+        "Oracle_minus_MT_ci": o_m.ci95,
+        "UEE_minus_Oracle": u_o.diff,
+        "UEE_minus_Oracle_ci": u_o.ci95,
+        "share_of_oracle_gain": share_of_oracle_gain(u_m.diff, o_m.diff),
+    })
+}
+
+/// `generalization.json`: `{out_of_family: [...], sweep: [...]}`.
+pub fn generalization_json(out_of_family: &[ScenarioResult], sweep: &[ScenarioResult]) -> Value {
+    let sweep: Vec<Value> = sweep
+        .iter()
+        .zip(SWEEP_FRACTIONS)
+        .map(|(r, p)| {
+            let mut v = generalization_entry(r);
+            v["p_balanced"] = json!(p);
+            v
+        })
+        .collect();
+    json!({"out_of_family": out_of_family.iter().map(generalization_entry).collect::<Vec<_>>(), "sweep": sweep})
+}
+
+// ---------------------------------------------------------------------------------------------
+// Information gain
+
+/// The UEE against the expected-utility controller where information might matter.
+pub fn epistemic_scenarios() -> Vec<Scenario> {
+    let pair = |uee: UeeConfig| {
+        vec![Condition::uee("UEE", uee.clone()), Condition::uee("utility_only", UeeConfig { info_gain: false, ..uee })]
+    };
+    let robust = |label: &str, set: &dyn Fn(&mut Scenario), uee: UeeConfig| {
+        let mut s = robustness_base(label);
+        set(&mut s);
+        s.conditions = pair(uee);
+        s.recording = Recording::default();
+        s
+    };
+    let mut continuous = generalization_base("continuous cue weighting", PopulationDraw::Continuous, "gaussian");
+    continuous.conditions = pair(UeeConfig::default());
+    vec![
+        robust("GHLT uninformative, controller calibrated", &|s| s.operator.ghlt_slope = 0.0, ghlt_calibrated()),
+        robust("GHLT uninformative, controller unaware", &|s| s.operator.ghlt_slope = 0.0, UeeConfig::default()),
+        robust("signal noise 0.45", &|s| s.operator.fixed_noise = Some(0.45), UeeConfig::default()),
+        continuous,
+    ]
+}
+
+/// `epistemic.json`.
+pub fn epistemic_json(results: &[ScenarioResult]) -> Value {
+    Value::Array(
+        results
+            .iter()
+            .map(|r| {
+                let (a, b) = (condition(r, "UEE").metric(|o| o.e_last60), condition(r, "utility_only").metric(|o| o.e_last60));
+                let p = Paired::of(&a, &b);
+                json!({"label": r.label, "UEE": mean(&a), "utility_only": mean(&b), "diff": p.diff, "ci95": p.ci95, "n_differing": p.n_differing})
+            })
+            .collect(),
+    )
+}

@@ -241,7 +241,7 @@ impl<'a> Runner<'a> {
                 &scenario.reference_model(),
                 draw.position.value(),
             ))),
-            Prepared::Uee(design) => Box::new(UeeController::new(design)),
+            Prepared::Uee(design) => Box::new(UeeController::for_operator(design, draw.initial_type())),
             Prepared::Bandit(rule) => {
                 let rng = Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, self.hash, i));
                 Box::new(
