@@ -41,14 +41,68 @@ fn main_report(results: &[ScenarioResult]) -> AnalysisOutput {
     }
 }
 
+fn ablation_report(results: &[ScenarioResult]) -> AnalysisOutput {
+    let json = paper::ablation_json(&results[0]);
+    AnalysisOutput { tables: vec![tables::table2(&json)], files: vec![("ablation.json".into(), json)] }
+}
+
+fn robustness_report(results: &[ScenarioResult]) -> AnalysisOutput {
+    let json = paper::robustness_json(results);
+    AnalysisOutput { tables: vec![tables::table3(&json)], files: vec![("robustness.json".into(), json)] }
+}
+
+fn generalization_scenarios() -> Vec<Scenario> {
+    paper::out_of_family_scenarios().into_iter().chain(paper::sweep_scenarios()).collect()
+}
+
+fn generalization_report(results: &[ScenarioResult]) -> AnalysisOutput {
+    let n = paper::out_of_family_scenarios().len();
+    let json = paper::generalization_json(&results[..n], &results[n..]);
+    AnalysisOutput {
+        tables: vec![tables::out_of_family_table(&json), tables::sweep_table(&json)],
+        files: vec![("generalization.json".into(), json)],
+    }
+}
+
+fn epistemic_report(results: &[ScenarioResult]) -> AnalysisOutput {
+    let json = paper::epistemic_json(results);
+    AnalysisOutput { tables: vec![tables::epistemic_table(&json)], files: vec![("epistemic.json".into(), json)] }
+}
+
 /// Every analysis `uee reproduce` knows, in the order it runs them.
 pub fn all() -> Vec<Analysis> {
-    vec![Analysis {
-        name: "main",
-        description: "main experiment: 300 operators x 9 conditions (Table 1, Figure 2)",
-        scenarios: || vec![paper::main_scenario()],
-        report: main_report,
-    }]
+    vec![
+        Analysis {
+            name: "main",
+            description: "main experiment: 300 operators x 9 conditions (Table 1, Figure 2)",
+            scenarios: || vec![paper::main_scenario()],
+            report: main_report,
+        },
+        Analysis {
+            name: "ablation",
+            description: "ablation of preferences, floor and information gain: 300 operators x 9 rows (Table 2)",
+            scenarios: || vec![paper::ablation_scenario()],
+            report: ablation_report,
+        },
+        Analysis {
+            name: "robustness",
+            description: "22 robustness scenarios, 200 operators each, UEE against MT (Table 3, Figure 3)",
+            scenarios: paper::robustness_scenarios,
+            report: robustness_report,
+        },
+        Analysis {
+            name: "generalization",
+            description: "out-of-family populations and the balanced-fraction sweep, 200 operators each (Figure 4)",
+            scenarios: generalization_scenarios,
+            report: generalization_report,
+        },
+        Analysis {
+            name: "epistemic",
+            description: "UEE against the expected-utility controller where information gain might matter",
+            scenarios: paper::epistemic_scenarios,
+            report: epistemic_report,
+        },
+    ]
 }
 
 /// Looks analyses up by name, in the order given; an unknown name is an error listing the known ones.
