@@ -367,8 +367,10 @@ pub fn robustness_json(results: &[ScenarioResult]) -> Value {
 pub const SWEEP_FRACTIONS: [f64; 6] = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
 
 fn generalization_base(label: &str, population: PopulationDraw, match_name: &str) -> Scenario {
-    let mut operator = uee_embodiment::OperatorSpec::default();
-    operator.match_fn = crate::scenario::named_match(match_name).expect("a known match");
+    let operator = uee_embodiment::OperatorSpec {
+        match_fn: crate::scenario::named_match(match_name).expect("a known match"),
+        ..Default::default()
+    };
     Scenario {
         label: label.into(),
         seed: 11,
