@@ -132,6 +132,7 @@ fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list
     };
     let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
     let started = Instant::now();
+    let mut results = analyses::Results::new();
     for analysis in selected {
         let t0 = Instant::now();
         let scenarios = (analysis.scenarios)();
@@ -149,13 +150,14 @@ fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list
             shard: None,
             progress: Some(Arc::new(move || tick.inc(1))),
         };
-        let results = scenarios
+        let own = scenarios
             .iter()
             .map(|s| uee_study::run_scenario(s, &options))
             .collect::<Result<Vec<_>, _>>()
             .with_context(|| format!("analysis {}", analysis.name))?;
         bar.finish_and_clear();
-        let output = (analysis.report)(&results);
+        let output = (analysis.report)(&own, &results);
+        results.insert(analysis.name, own);
         let mut stdout = std::io::stdout().lock();
         for table in &output.tables {
             writeln!(stdout, "{}", table.to_text())?;
@@ -163,13 +165,23 @@ fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list
         for (name, value) in &output.files {
             dir.write_json(name, value)?;
         }
+        for (name, text) in &output.texts {
+            dir.write(name, text.as_bytes())?;
+        }
         writeln!(
             stdout,
             "[{}] {} operators in {:.2} s; wrote {}",
             analysis.name,
             total,
             t0.elapsed().as_secs_f64(),
-            output.files.iter().map(|(n, _)| dir.path().join(n).display().to_string()).collect::<Vec<_>>().join(", ")
+            output
+                .files
+                .iter()
+                .map(|(n, _)| n)
+                .chain(output.texts.iter().map(|(n, _)| n))
+                .map(|n| dir.path().join(n).display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         )?;
         stdout.flush()?;
     }

@@ -30,19 +30,29 @@ impl Table {
         w
     }
 
-    /// Aligned plain text: first column left, the others right.
+    /// Whether a column holds numbers (right-aligned in text): every cell starts with a digit or a sign.
+    fn numeric(&self, col: usize) -> bool {
+        col > 0
+            && self.rows.iter().all(|r| {
+                r.get(col)
+                    .is_none_or(|c| c.is_empty() || c.starts_with(|ch: char| ch.is_ascii_digit() || "+-<".contains(ch)))
+            })
+    }
+
+    /// Aligned plain text: numeric columns right, the others left.
     pub fn to_text(&self) -> String {
         let w = self.widths();
+        let numeric: Vec<bool> = (0..w.len()).map(|c| self.numeric(c)).collect();
         let line = |cells: &[String]| {
             cells
                 .iter()
                 .enumerate()
                 .map(|(i, c)| {
                     let pad = w[i].saturating_sub(c.chars().count());
-                    if i == 0 {
-                        format!("{c}{}", " ".repeat(pad))
-                    } else {
+                    if numeric[i] {
                         format!("{}{c}", " ".repeat(pad))
+                    } else {
+                        format!("{c}{}", " ".repeat(pad))
                     }
                 })
                 .collect::<Vec<_>>()

@@ -163,3 +163,29 @@ pub fn epistemic_table(epistemic: &serde_json::Value) -> Table {
     }
     t
 }
+
+/// The paper-versus-ours table of the numbers in the text.
+pub fn claims_table(claims: &[uee_study::claims::Claim]) -> Table {
+    let agree = claims.iter().filter(|c| c.agrees).count();
+    let compared = claims.iter().filter(|c| c.paper != "-").count();
+    let mut t = Table::new(
+        &format!("The numbers of the text: paper and ours ({agree} of {compared} agree as printed)"),
+        &["Section", "Statement", "Paper", "Ours", ""],
+    );
+    for c in claims {
+        let mark = if c.paper == "-" {
+            ""
+        } else if c.agrees {
+            "="
+        } else {
+            "DIFFERS"
+        };
+        t.row(vec![c.section.to_string(), c.statement.clone(), c.paper.clone(), c.ours.clone(), mark.to_string()]);
+    }
+    let notes: Vec<String> =
+        claims.iter().filter_map(|c| c.note.as_ref().map(|n| format!("- {}: {n}", c.statement))).collect();
+    if !notes.is_empty() {
+        t.note = Some(format!("How ours is computed where the text leaves room:\n{}", notes.join("\n")));
+    }
+    t
+}

@@ -7,6 +7,7 @@
 //!
 //! It does not print or draw: tables, figures and reports are `uee-report`.
 
+pub mod claims;
 pub mod paper;
 mod runner;
 mod scenario;

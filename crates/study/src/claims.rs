@@ -1,0 +1,693 @@
+//! The numbers of the paper's text that the simulation produces, computed from the results, with
+//! the paper's printed value beside ours. Where they differ, the table says so: nothing here is
+//! fitted to the paper.
+
+use serde_json::{json, Value};
+use uee_embodiment::{SessionRecord, TYPE_POSITIONS};
+
+use crate::paper::{belief_at, final_belief, mean_trajectory};
+use crate::stats::{mean, median, Paired};
+use crate::{ConditionResult, ScenarioResult};
+
+/// The results the claims are computed from.
+#[derive(Debug, Clone, Copy)]
+pub struct PaperResults<'a> {
+    pub main: &'a ScenarioResult,
+    pub ablation: &'a ScenarioResult,
+    pub robustness: &'a [ScenarioResult],
+    pub out_of_family: &'a [ScenarioResult],
+    pub sweep: &'a [ScenarioResult],
+    pub epistemic: &'a [ScenarioResult],
+}
+
+/// One number of the text.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Claim {
+    pub section: &'static str,
+    pub statement: String,
+    pub paper: String,
+    pub ours: String,
+    pub agrees: bool,
+    /// Why ours is computed the way it is, where the text leaves room.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// The Oracle settings of the five types (SPEC section 1).
+const TYPE_ORACLE: [usize; 5] = [6, 6, 7, 8, 8];
+
+/// Fixed decimals; a small negative value keeps its sign (`-0.00`), as the paper prints it.
+fn f(x: f64, d: usize) -> String {
+    format!("{x:.d$}")
+}
+
+fn sf(x: f64, d: usize) -> String {
+    let s = f(x, d);
+    if s.starts_with('-') {
+        s
+    } else {
+        format!("+{s}")
+    }
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.0}%", 100.0 * x)
+}
+
+/// `34-38%`, or `34%` when both ends round alike.
+fn pct_range(values: &[f64]) -> String {
+    format!("{}%", range(values, |x| format!("{:.0}", 100.0 * x), "-"))
+}
+
+fn ci(p: &Paired, d: usize) -> String {
+    format!("{} [{}, {}]", f(p.diff, d), f(p.ci95[0], d), f(p.ci95[1], d))
+}
+
+fn sci(p: &Paired, d: usize) -> String {
+    format!("{} [{}, {}]", sf(p.diff, d), sf(p.ci95[0], d), sf(p.ci95[1], d))
+}
+
+fn cond<'a>(r: &'a ScenarioResult, name: &str) -> &'a ConditionResult {
+    r.condition(name).unwrap_or_else(|| panic!("{} has no condition {name}", r.label))
+}
+
+fn scenario<'a>(rs: &'a [ScenarioResult], label: &str) -> &'a ScenarioResult {
+    rs.iter().find(|r| r.label == label).unwrap_or_else(|| panic!("no scenario {label:?}"))
+}
+
+fn e60(c: &ConditionResult) -> Vec<f64> {
+    c.metric(|o| o.e_last60)
+}
+
+fn by_type(values: &[f64], r: &ScenarioResult, w: usize) -> Vec<f64> {
+    values.iter().zip(&r.draws).filter(|(_, d)| d.initial_type() == w).map(|(&v, _)| v).collect()
+}
+
+fn range(values: &[f64], fmt: impl Fn(f64) -> String, sep: &str) -> String {
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if fmt(lo) == fmt(hi) {
+        fmt(lo)
+    } else {
+        format!("{}{sep}{}", fmt(lo), fmt(hi))
+    }
+}
+
+/// A 5-step trailing moving average.
+fn moving_average(x: &[f64]) -> Vec<f64> {
+    (0..x.len()).map(|t| mean(&x[t.saturating_sub(4)..=t])).collect()
+}
+
+/// Every claim, in the order of the text.
+pub fn compute(r: &PaperResults) -> Vec<Claim> {
+    let mut out = Vec::new();
+    let mut claim = |section: &'static str, statement: &str, paper: &str, ours: String, note: Option<&str>| {
+        out.push(Claim {
+            section,
+            statement: statement.to_string(),
+            paper: paper.to_string(),
+            agrees: paper == ours,
+            ours,
+            note: note.map(str::to_string),
+        });
+    };
+    let m = r.main;
+    let uee = cond(m, "UEE");
+    let (mt, yoked, oracle) = (cond(m, "MT"), cond(m, "Yoked"), cond(m, "Oracle"));
+    let s = "Results: finding the setting";
+    for (t, b, c) in [(10, "0.44", "54%"), (30, "0.66", "74%"), (60, "0.80", "85%")] {
+        let (belief, correct) = belief_at(&uee.records, t);
+        claim(s, &format!("belief in the true type after {t} s"), b, f(belief, 2), None);
+        claim(s, &format!("MAP type correct after {t} s"), c, pct(correct), None);
+    }
+    let at30: Vec<&SessionRecord> = uee.records.iter().filter(|rec| rec.map_type[29] != rec.true_type[29]).collect();
+    let neighbours =
+        at30.iter().filter(|rec| (i16::from(rec.map_type[29]) - i16::from(rec.true_type[29])).abs() == 1).count();
+    let same_setting = at30
+        .iter()
+        .filter(|rec| TYPE_ORACLE[usize::from(rec.map_type[29])] == TYPE_ORACLE[usize::from(rec.true_type[29])])
+        .count();
+    claim(s, "MAP errors at 30 s", "79", at30.len().to_string(), None);
+    claim(s, "of them, confusing neighbouring types", "78", neighbours.to_string(), None);
+    claim(s, "of them, confusing types that call for the same setting", "57", same_setting.to_string(), None);
+    let tm = uee.metric(|o| o.t_matched);
+    claim(
+        s,
+        "operators whose mapping settles on the suitable one within 30 s",
+        "89%",
+        pct(mean(&tm.iter().map(|&t| f64::from(u8::from(t <= 30.0))).collect::<Vec<_>>())),
+        None,
+    );
+    let med = |w: usize| median(&by_type(&tm, m, w));
+    claim(
+        s,
+        "median settling time, the two extreme types",
+        "5 s",
+        format!("{} s", range(&[med(0), med(4)], |x| f(x, 0), "-")),
+        None,
+    );
+    claim(s, "median settling time, balanced operators", "10 s", format!("{} s", f(med(2), 0)), None);
+    claim(
+        s,
+        "median settling time, the two mild types",
+        "15 s",
+        format!("{} s", range(&[med(1), med(3)], |x| f(x, 0), "-")),
+        None,
+    );
+    let never: Vec<usize> =
+        tm.iter().zip(&m.draws).filter(|(&t, _)| t >= 120.0).map(|(_, d)| d.initial_type()).collect();
+    claim(
+        s,
+        "operators that never settle (their types)",
+        "1 (mildly proprioceptive)",
+        format!("{} ({})", never.len(), never.iter().map(|&w| TYPE_NAMES[w]).collect::<Vec<_>>().join(", ")),
+        None,
+    );
+
+    let s = "Results: reading the operator";
+    let (e_uee, e_mt, e_y, e_or) = (e60(uee), e60(mt), e60(yoked), e60(oracle));
+    claim(s, "UEE embodiment, last 60 s", "1.68", f(mean(&e_uee), 2), None);
+    claim(s, "MT embodiment, last 60 s", "0.73", f(mean(&e_mt), 2), None);
+    let p = Paired::of(&e_uee, &e_mt);
+    claim(s, "UEE minus MT [95% CI]", "0.95 [0.87, 1.04]", ci(&p, 2), None);
+    claim(s, "UEE minus MT, dz", "1.30", f(p.dz.unwrap_or(f64::NAN), 2), None);
+    claim(s, "Yoked embodiment, last 60 s", "0.78", f(mean(&e_y), 2), None);
+    let p = Paired::of(&e_uee, &e_y);
+    claim(s, "UEE minus Yoked [95% CI]", "0.90 [0.81, 1.00]", ci(&p, 2), None);
+    claim(s, "UEE minus Yoked, dz", "1.07", f(p.dz.unwrap_or(f64::NAN), 2), None);
+    let succ = |c: &ConditionResult| c.metric(|o| o.success);
+    claim(
+        s,
+        "task success UEE / MT / Yoked",
+        "0.90 / 0.82 / 0.82",
+        format!("{} / {} / {}", f(mean(&succ(uee)), 2), f(mean(&succ(mt)), 2), f(mean(&succ(yoked)), 2)),
+        None,
+    );
+    claim(
+        s,
+        "task success dz, UEE vs MT and vs Yoked",
+        "1.14 and 1.01",
+        format!(
+            "{} and {}",
+            f(Paired::of(&succ(uee), &succ(mt)).dz.unwrap_or(f64::NAN), 2),
+            f(Paired::of(&succ(uee), &succ(yoked)).dz.unwrap_or(f64::NAN), 2)
+        ),
+        None,
+    );
+    claim(s, "Yoked minus MT [95% CI]", "0.05 [-0.07, 0.18]", ci(&Paired::of(&e_y, &e_mt), 2), None);
+    for (w, paper) in
+        [(0, "1.86 vs 0.13"), (4, "1.88 vs 0.15"), (1, "1.32 vs 0.83"), (3, "1.42 vs 0.85"), (2, "1.89 vs 1.89")]
+    {
+        let ours = format!("{} vs {}", f(mean(&by_type(&e_uee, m, w)), 2), f(mean(&by_type(&e_mt, m, w)), 2));
+        claim(s, &format!("UEE vs MT, {} operators", TYPE_NAMES[w]), paper, ours, None);
+    }
+
+    let s = "Results: the cost of not knowing";
+    let p = Paired::of(&e_uee, &e_or);
+    claim(s, "UEE minus Oracle, last 60 s [95% CI]", "-0.009 [-0.016, -0.002]", ci(&p, 3), None);
+    claim(s, "UEE minus Oracle, last 60 s, dz", "-0.14", f(p.dz.unwrap_or(f64::NAN), 2), None);
+    let differing: Vec<usize> = uee
+        .records
+        .iter()
+        .zip(&oracle.records)
+        .zip(&m.draws)
+        .filter(|((a, b), _)| a.settings[60..] != b.settings[60..])
+        .map(|(_, d)| d.initial_type())
+        .collect();
+    claim(
+        s,
+        "operators whose UEE choices differ from the Oracle's in the last 60 s",
+        "11 of 300",
+        format!("{} of {}", differing.len(), m.draws.len()),
+        None,
+    );
+    claim(s, "of them, mildly proprioceptive", "7", differing.iter().filter(|&&w| w == 3).count().to_string(), None);
+    let all = |c: &ConditionResult| c.metric(|o| o.e_all);
+    let p = Paired::of(&all(uee), &all(oracle));
+    claim(s, "UEE minus Oracle, whole session [95% CI]", "-0.10 [-0.12, -0.09]", ci(&p, 2), None);
+    claim(s, "UEE minus Oracle, whole session, dz", "-0.81", f(p.dz.unwrap_or(f64::NAN), 2), None);
+    let p = Paired::of(&succ(uee), &succ(oracle));
+    claim(s, "UEE minus Oracle, task success", "-0.009", f(p.diff, 3), None);
+    claim(s, "UEE minus Oracle, task success, dz", "-0.66", f(p.dz.unwrap_or(f64::NAN), 2), None);
+    let cost: Vec<f64> = mean_trajectory(oracle, |rec, t| f64::from(rec.embodiment[t]))
+        .iter()
+        .zip(mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])))
+        .map(|(o, u)| o - u)
+        .collect();
+    let total: f64 = cost.iter().sum();
+    let note = "cost per step = Oracle mean embodiment minus UEE mean embodiment; share = sum over the first steps / sum over the session";
+    claim(
+        s,
+        "share of the whole-session cost paid in the first 30 s",
+        "80%",
+        pct(cost[..30].iter().sum::<f64>() / total),
+        Some(note),
+    );
+    claim(
+        s,
+        "share of the whole-session cost paid in the first 60 s",
+        "96%",
+        pct(cost[..60].iter().sum::<f64>() / total),
+        Some(note),
+    );
+    let gap = |w: usize| mean(&by_type(&all(oracle), m, w)) - mean(&by_type(&all(uee), m, w));
+    claim(s, "whole-session gap to the Oracle, mildly proprioceptive", "0.14", f(gap(3), 2), None);
+    claim(
+        s,
+        "whole-session gap to the Oracle, the other types",
+        "0.07-0.11",
+        range(&[gap(0), gap(1), gap(2), gap(4)], |x| f(x, 2), "-"),
+        None,
+    );
+
+    let s = "Results: model-based inference";
+    let util = cond(m, "UEE_utility");
+    let identical = uee
+        .outcomes
+        .iter()
+        .zip(&util.outcomes)
+        .filter(|(a, b)| a.e_last60 == b.e_last60 && a.success == b.success)
+        .count();
+    claim(
+        s,
+        "operators with identical embodiment and success, UEE vs expected utility",
+        "300 of 300",
+        format!("{identical} of {}", m.draws.len()),
+        None,
+    );
+    let (ucb, ts) = (cond(m, "UCB"), cond(m, "TS"));
+    claim(s, "UCB embodiment, last 60 s", "1.30", f(mean(&e60(ucb)), 2), None);
+    let p = Paired::of(&e_uee, &e60(ucb));
+    claim(
+        s,
+        "UEE minus UCB [95% CI], dz",
+        "0.39 [0.33, 0.45], 0.72",
+        format!("{}, {}", ci(&p, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        None,
+    );
+    claim(s, "Thompson sampling embodiment, last 60 s", "0.85", f(mean(&e60(ts)), 2), None);
+    let p = Paired::of(&e_uee, &e60(ts));
+    claim(
+        s,
+        "UEE minus Thompson [95% CI], dz",
+        "0.83 [0.78, 0.89], 1.70",
+        format!("{}, {}", ci(&p, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        None,
+    );
+    claim(
+        s,
+        "task success UCB and Thompson",
+        "0.80 and 0.75",
+        format!("{} and {}", f(mean(&succ(ucb)), 2), f(mean(&succ(ts)), 2)),
+        None,
+    );
+    let sw = |c: &ConditionResult| mean(&c.metric(|o| o.switches));
+    claim(
+        s,
+        "setting changes per session, UCB and Thompson",
+        "10.3 and 18.5",
+        format!("{} and {}", f(sw(ucb), 1), f(sw(ts), 1)),
+        None,
+    );
+
+    let s = "Results: the naive objective";
+    let naive = cond(m, "NaivePE");
+    let low = naive.metric(|o| o.low_gain);
+    claim(s, "naive PE: time at the lowest gain", "19%", pct(mean(&low)), None);
+    claim(s, "naive PE: task success", "0.74", f(mean(&succ(naive)), 2), None);
+    let p = Paired::of(&succ(uee), &succ(naive));
+    claim(
+        s,
+        "UEE minus naive PE, task success, dz",
+        "0.16, 1.31",
+        format!("{}, {}", f(p.diff, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        None,
+    );
+    let p = Paired::of(&e_uee, &e60(naive));
+    claim(
+        s,
+        "naive PE embodiment, last 60 s, and dz of the UEE's advantage",
+        "1.35, 0.77",
+        format!("{}, {}", f(mean(&e60(naive)), 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        None,
+    );
+    let mild = |v: &[f64]| [mean(&by_type(v, m, 1)), mean(&by_type(v, m, 3))];
+    claim(s, "naive PE, mild types: time at the lowest gain", "34-38%", pct_range(&mild(&low)), None);
+    claim(
+        s,
+        "naive PE, mild types: embodiment, last 60 s",
+        "0.63-0.67",
+        range(&mild(&e60(naive)), |x| f(x, 2), "-"),
+        None,
+    );
+    let mild_success: Vec<f64> =
+        succ(naive).iter().zip(&m.draws).filter(|(_, d)| matches!(d.initial_type(), 1 | 3)).map(|(&v, _)| v).collect();
+    claim(
+        s,
+        "naive PE, mild types: task success (about)",
+        "0.60",
+        f(mean(&mild_success), 2),
+        Some("over the operators of both mild types together"),
+    );
+    for w in 0..5 {
+        claim(
+            s,
+            &format!("naive PE: time at the lowest gain, {} operators", TYPE_NAMES[w]),
+            "-",
+            pct(mean(&by_type(&low, m, w))),
+            Some("not in the text; for reference"),
+        );
+    }
+    let a = r.ablation;
+    let row = |label: &str| cond(a, label);
+    let info = row("No preferences (epistemic only), floor");
+    claim(
+        s,
+        "information only, floor: matched mapping, last 60 s (embodiment)",
+        "55% (0.93)",
+        format!("{} ({})", pct(mean(&info.metric(|o| o.matched_last60))), f(mean(&e60(info)), 2)),
+        None,
+    );
+    claim(
+        s,
+        "information only, no floor: time at the lowest gain",
+        "26%",
+        pct(mean(&row("No preferences, no floor").metric(|o| o.low_gain))),
+        None,
+    );
+    let nf = row("Naive objective + floor");
+    claim(
+        s,
+        "naive objective + floor: mid gain in the last 60 s",
+        "53%",
+        pct(mean(&nf.metric(|o| o.mid_gain_last60))),
+        None,
+    );
+    let full = row("UEE (preferences + floor)");
+    let p = Paired::of(&succ(full), &succ(nf));
+    claim(
+        s,
+        "naive objective + floor: task success vs the UEE's, dz",
+        "0.81 vs 0.90, 1.58",
+        format!("{} vs {}, {}", f(mean(&succ(nf)), 2), f(mean(&succ(full)), 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        None,
+    );
+
+    let s = "Results: the dwell";
+    let nodwell = cond(m, "UEE_nodwell");
+    claim(
+        s,
+        "setting changes without and with the dwell",
+        "3.4 vs 1.5",
+        format!("{} vs {}", f(sw(nodwell), 1), f(sw(uee), 1)),
+        None,
+    );
+    claim(
+        s,
+        "whole-session embodiment without and with the dwell",
+        "1.53 vs 1.51",
+        format!("{} vs {}", f(mean(&all(nodwell)), 2), f(mean(&all(uee)), 2)),
+        None,
+    );
+    claim(
+        s,
+        "whole-session difference [95% CI]",
+        "0.02 [0.01, 0.03]",
+        ci(&Paired::of(&all(nodwell), &all(uee)), 2),
+        None,
+    );
+    claim(s, "last-60-s difference [95% CI]", "0.00 [-0.00, 0.00]", ci(&Paired::of(&e60(nodwell), &e_uee), 2), None);
+
+    let s = "Robustness";
+    let rob = |label: &str| scenario(r.robustness, label);
+    let diff = |res: &ScenarioResult| Paired::of(&e60(cond(res, "UEE")), &e60(cond(res, "MT")));
+    claim(
+        s,
+        "matched model: UEE minus MT [95% CI]",
+        "+0.92 [+0.82, +1.03]",
+        sci(&diff(rob("matched model (reference)")), 2),
+        None,
+    );
+    let n45 = rob("signal noise 0.45 (model assumes 0.10)");
+    claim(
+        s,
+        "noise 0.45: benefit, final belief",
+        "+0.85, 0.60",
+        format!("{}, {}", sf(diff(n45).diff, 2), f(final_belief(cond(n45, "UEE")), 2)),
+        None,
+    );
+    let unaware = rob("gaze lead uninformative, controller unaware");
+    claim(
+        s,
+        "GHLT uninformative, controller unaware: benefit [95% CI]",
+        "+0.06 [+0.01, +0.10]",
+        sci(&diff(unaware), 2),
+        None,
+    );
+    let mixed: Vec<f64> = cond(unaware, "UEE")
+        .records
+        .iter()
+        .map(|rec| mean(&rec.settings[60..].iter().map(|&s| f64::from(u8::from(s % 3 == 1))).collect::<Vec<_>>()))
+        .collect();
+    claim(s, "GHLT unaware: time at the mixed mapping, last 60 s", "90%", pct(mean(&mixed)), None);
+    claim(s, "GHLT unaware: final belief in the true type", "0.27", f(final_belief(cond(unaware, "UEE")), 2), None);
+    let calibrated = rob("gaze lead uninformative, controller calibrated");
+    claim(
+        s,
+        "GHLT uninformative, controller calibrated: benefit [95% CI]",
+        "+0.64 [+0.53, +0.76]",
+        sci(&diff(calibrated), 2),
+        None,
+    );
+    let epi = |label: &str| {
+        let res = scenario(r.epistemic, label);
+        Paired::of(&e60(cond(res, "UEE")), &e60(cond(res, "utility_only")))
+    };
+    let p = epi("GHLT uninformative, controller calibrated");
+    claim(
+        s,
+        "calibrated: UEE minus expected utility [95% CI]",
+        "0.03 [0.004, 0.048]",
+        format!("{} [{}, {}]", f(p.diff, 2), f(p.ci95[0], 3), f(p.ci95[1], 3)),
+        None,
+    );
+    claim(
+        s,
+        "calibrated: operators whose embodiment differs with and without information gain",
+        "23 of 200",
+        format!(
+            "{} of {}",
+            p.n_differing,
+            scenario(r.epistemic, "GHLT uninformative, controller calibrated").draws.len()
+        ),
+        None,
+    );
+    let others = ["GHLT uninformative, controller unaware", "signal noise 0.45", "continuous cue weighting"]
+        .map(|l| epi(l).diff.abs());
+    claim(
+        s,
+        "other scenarios: largest |UEE minus expected utility|",
+        "<= 0.01",
+        format!("<= {}", f((others.iter().copied().fold(0.0, f64::max) * 100.0).ceil() / 100.0, 2)),
+        Some("the text says within +-0.01; ours rounded up to the next hundredth"),
+    );
+    let medians = |res: &ScenarioResult, types: &[usize]| -> Vec<f64> {
+        let t = cond(res, "UEE").metric(|o| o.t_matched);
+        types.iter().map(|&w| median(&by_type(&t, res, w))).collect()
+    };
+    claim(
+        s,
+        "calibrated: median time to settle on the suitable mapping, non-balanced types",
+        "25-115 s",
+        format!("{} s", range(&medians(calibrated, &[0, 1, 3, 4]), |x| f(x, 0), "-")),
+        None,
+    );
+    claim(
+        s,
+        "matched model: the same medians",
+        "5-15 s",
+        format!("{} s", range(&medians(rob("matched model (reference)"), &[0, 1, 2, 3, 4]), |x| f(x, 0), "-")),
+        Some("over all five types"),
+    );
+    let matched = cond(calibrated, "UEE").metric(|o| o.matched_last60);
+    let share = |w: usize| mean(&by_type(&matched, calibrated, w));
+    claim(
+        s,
+        "calibrated: suitable mapping in the last 60 s, mild types",
+        "52% and 76%",
+        format!("{} and {}", pct(share(1)), pct(share(3))),
+        None,
+    );
+    claim(s, "calibrated: the same, other types", "83-91%", pct_range(&[share(0), share(2), share(4)]), None);
+    claim(
+        s,
+        "calibration prior 0.6 and 0.8: benefit",
+        "+0.85 and +0.89",
+        format!(
+            "{} and {}",
+            sf(diff(rob("  + session-start calibration prior 0.6")).diff, 2),
+            sf(diff(rob("  + session-start calibration prior 0.8")).diff, 2)
+        ),
+        None,
+    );
+    let flip = rob("weighting flips at 60 s, no drift");
+    claim(s, "mirrored, no drift: final belief in the new type", "0.15", f(final_belief(cond(flip, "UEE")), 2), None);
+    let ue = mean_trajectory(cond(flip, "UEE"), |rec, t| f64::from(rec.embodiment[t]));
+    let me = mean_trajectory(cond(flip, "MT"), |rec, t| f64::from(rec.embodiment[t]));
+    claim(
+        s,
+        "mirrored, no drift: UEE embodiment at 76 s",
+        "0.10",
+        f(ue[75], 2),
+        Some("mean over operators after 76 steps, no smoothing"),
+    );
+    let below = (60..ue.len()).filter(|&t| ue[t] < me[t]).count();
+    claim(
+        s,
+        "mirrored, no drift: seconds below fixed control",
+        "29",
+        below.to_string(),
+        Some("steps after 60 s at which the UEE's mean embodiment is below MT's"),
+    );
+    claim(s, "mirrored, no drift: benefit [95% CI]", "+0.06 [-0.00, +0.12]", sci(&diff(flip), 2), None);
+    let drifts = ["0.005", "0.010", "0.020"];
+    let flips: Vec<f64> =
+        drifts.iter().map(|d| diff(rob(&format!("weighting flips at 60 s, drift {d}"))).diff).collect();
+    claim(s, "mirrored with drift 0.005-0.02: benefit", "+0.91 to +0.96", range(&flips, |x| sf(x, 2), " to "), None);
+    let recovery: Vec<String> = drifts
+        .iter()
+        .map(|d| {
+            let res = rob(&format!("weighting flips at 60 s, drift {d}"));
+            let ma = moving_average(&mean_trajectory(cond(res, "UEE"), |rec, t| f64::from(rec.embodiment[t])));
+            let pre = mean(&ma[50..60]);
+            let dip = (60..ma.len()).min_by(|&a, &b| ma[a].total_cmp(&ma[b])).unwrap_or(60);
+            (dip..ma.len()).find(|&t| ma[t] >= 0.9 * pre).map_or("never".into(), |t| format!("{}", t + 1 - 60))
+        })
+        .collect();
+    claim(s, "mirrored with drift: seconds after the change to regain 90% of the pre-change level", "about 35", recovery.join(", "), Some("5-s moving average of the UEE's mean embodiment; pre-change level = its mean over 50-60 s; first time after the dip; drift 0.005, 0.010, 0.020"));
+    let costs: Vec<String> =
+        drifts.iter().map(|d| sf(diff(rob(&format!("matched model, drift {d} (cost check)"))).diff, 2)).collect();
+    claim(s, "no change, drift in the model: benefit", "+0.90, +0.89, +0.86", costs.join(", "), None);
+    let beliefs: Vec<f64> = drifts
+        .iter()
+        .map(|d| final_belief(cond(rob(&format!("matched model, drift {d} (cost check)")), "UEE")))
+        .collect();
+    claim(
+        s,
+        "no change, drift in the model: final belief",
+        "0.83 to 0.72",
+        format!("{} to {}", f(beliefs[0], 2), f(beliefs[2], 2)),
+        None,
+    );
+
+    let s = "Out of the model family";
+    let gen = |res: &ScenarioResult| {
+        let (u, t, o) = (e60(cond(res, "UEE")), e60(cond(res, "MT")), e60(cond(res, "Oracle")));
+        (Paired::of(&u, &t), Paired::of(&o, &t), Paired::of(&u, &o))
+    };
+    let oof = |label: &str| gen(scenario(r.out_of_family, label));
+    let share = |(um, om, _): &(Paired, Paired, Paired)| pct(um.diff / om.diff);
+    let fam = oof("five types, Gaussian match (in family)");
+    let cont = oof("continuous cue weighting");
+    claim(
+        s,
+        "in family: UEE minus MT [95% CI]",
+        "+0.96 [0.86, 1.06]",
+        format!("{} [{}, {}]", sf(fam.0.diff, 2), f(fam.0.ci95[0], 2), f(fam.0.ci95[1], 2)),
+        None,
+    );
+    claim(
+        s,
+        "continuous: UEE minus MT [95% CI]",
+        "+0.52 [0.41, 0.63]",
+        format!("{} [{}, {}]", sf(cont.0.diff, 2), f(cont.0.ci95[0], 2), f(cont.0.ci95[1], 2)),
+        None,
+    );
+    claim(
+        s,
+        "gap to the Oracle, in family and continuous [95% CI]",
+        "-0.01 and -0.10 [-0.14, -0.06]",
+        format!("{} and {}", f(fam.2.diff, 2), ci(&cont.2, 2)),
+        None,
+    );
+    claim(
+        s,
+        "share of the Oracle's gain, continuous and in family",
+        "84% and 99%",
+        format!("{} and {}", share(&cont), share(&fam)),
+        None,
+    );
+    claim(s, "continuous: the Oracle's own gain", "+0.62", sf(cont.1.diff, 2), None);
+    let tri = oof("five types, triangular match");
+    claim(
+        s,
+        "triangular match: benefit, share of the Oracle's gain",
+        "+0.95, 97%",
+        format!("{}, {}", sf(tri.0.diff, 2), share(&tri)),
+        None,
+    );
+    let wide = oof("five types, match 1.6x wider");
+    claim(
+        s,
+        "match 1.6x wider: benefit, Oracle's gain",
+        "+0.50, +0.51",
+        format!("{}, {}", sf(wide.0.diff, 2), sf(wide.1.diff, 2)),
+        None,
+    );
+    let ct = oof("continuous cue weighting, triangular match");
+    claim(
+        s,
+        "continuous + triangular: benefit [95% CI], share",
+        "+0.38 [0.28, 0.48], 82%",
+        format!("{} [{}, {}], {}", sf(ct.0.diff, 2), f(ct.0.ci95[0], 2), f(ct.0.ci95[1], 2), share(&ct)),
+        None,
+    );
+
+    let s = "Population variety";
+    let sw = |label: &str| gen(scenario(r.sweep, label));
+    claim(
+        s,
+        "no balanced operators: MT mapping, UEE minus MT [95% CI]",
+        "visual, +0.84 [0.72, 0.96]",
+        {
+            let res = scenario(r.sweep, "fraction balanced 0.0");
+            let p = sw("fraction balanced 0.0").0;
+            let mapping =
+                uee_embodiment::Setting::from_index(res.mechanical_transparency).map_or("?", |s| s.mapping_name());
+            format!("{mapping}, {} [{}, {}]", sf(p.diff, 2), f(p.ci95[0], 2), f(p.ci95[1], 2))
+        },
+        None,
+    );
+    let p = sw("fraction balanced 0.8").0;
+    claim(
+        s,
+        "80% balanced: UEE minus MT [95% CI]",
+        "+0.26 [0.18, 0.34]",
+        format!("{} [{}, {}]", sf(p.diff, 2), f(p.ci95[0], 2), f(p.ci95[1], 2)),
+        None,
+    );
+    let p = sw("fraction balanced 1.0").0;
+    claim(s, "all balanced: UEE minus MT [95% CI]", "-0.02 [-0.04, -0.01]", ci(&p, 2), None);
+    let worst = r.sweep.iter().map(|res| gen(res).2.diff.abs()).fold(0.0, f64::max);
+    claim(
+        s,
+        "largest distance of the UEE from the Oracle over the sweep",
+        "within 0.03",
+        format!("within {}", f((worst * 100.0).ceil() / 100.0, 2)),
+        Some("rounded up to the next hundredth"),
+    );
+    out
+}
+
+const TYPE_NAMES: [&str; 5] =
+    ["vision-dominant", "mildly vision", "balanced", "mildly proprioceptive", "proprioception-dominant"];
+
+/// `claims.json`.
+pub fn claims_json(claims: &[Claim]) -> Value {
+    json!({
+        "n_compared": claims.iter().filter(|c| c.paper != "-").count(),
+        "n_agree": claims.iter().filter(|c| c.agrees).count(),
+        "types": TYPE_POSITIONS.iter().zip(TYPE_NAMES).map(|(p, n)| json!({"position": p, "name": n})).collect::<Vec<_>>(),
+        "claims": claims,
+    })
+}
