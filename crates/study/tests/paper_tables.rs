@@ -51,7 +51,8 @@ fn table3_robustness_as_printed() {
     let json = robustness_json(&run_all(robustness_scenarios()));
     let entries = json["scenarios"].as_array().unwrap();
     // (difference, CI low, CI high, belief) of Table 3 in SPEC order; None where the table prints no CI.
-    let want: [(&str, Option<(&str, &str)>, &str); 22] = [
+    type Row = (&'static str, Option<(&'static str, &'static str)>, &'static str);
+    let want: [Row; 22] = [
         ("+0.92", Some(("+0.82", "+1.03")), "0.93"),
         ("+0.93", Some(("+0.82", "+1.03")), "0.95"),
         ("+0.92", Some(("+0.81", "+1.02")), "0.94"),
