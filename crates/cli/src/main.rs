@@ -1,5 +1,7 @@
 //! `uee`: the thin binary over the study and report crates.
 
+mod live;
+
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -65,6 +67,23 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Csv)]
         format: Format,
     },
+    /// The live controller: one JSON observation per line on stdin, one decision per line on stdout.
+    Control {
+        /// Controller and calibration (TOML); default: the paper's UEE, bins as input.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Session log (JSON lines, flushed per line), for `uee replay`.
+        #[arg(long)]
+        log: Option<PathBuf>,
+        /// What to do with a line that cannot be used.
+        #[arg(long, value_enum, default_value_t = live::OnBadInput::Hold)]
+        on_bad_input: live::OnBadInput,
+    },
+    /// Re-run a `uee control` session log and check every decision is reproduced.
+    Replay {
+        /// The log written by `uee control --log`.
+        log: PathBuf,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -96,6 +115,8 @@ fn main() -> ExitCode {
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
             simulate(&condition, r#type, position, seed, operator, steps as usize, format)
         }
+        Command::Control { config, log, on_bad_input } => live::control(config, log, on_bad_input),
+        Command::Replay { log } => live::replay(&log),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

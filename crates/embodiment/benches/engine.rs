@@ -33,6 +33,17 @@ fn engine(c: &mut Criterion) {
     c.bench_function("predict (prior for the next step)", |b| {
         b.iter(|| agent.predict(black_box(&q), &[8, 0, 8]).unwrap())
     });
+    c.bench_function("live handle_line, 5 lines (one choice step)", |b| {
+        let lines: Vec<String> = (0..5)
+            .map(|t| format!("{{\"t\": {t}, \"pupil\": 1, \"gte\": 1, \"ghlt\": 2, \"lat\": 1, \"task\": 0}}"))
+            .collect();
+        b.iter(|| {
+            let mut live = uee_embodiment::LiveController::new(Default::default()).unwrap();
+            for line in &lines {
+                black_box(live.handle_line(line));
+            }
+        })
+    });
     c.bench_function("UEE session (120 steps)", |b| {
         b.iter(|| {
             let mut op = SyntheticOperator::draw(

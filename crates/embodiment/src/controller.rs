@@ -58,6 +58,7 @@ pub trait Controller {
 /// LAT high) and the pupil (small); the paper's UEE has (2, 1, 0), the naive prediction-error
 /// minimizer (0, 0, 2).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Preferences {
     pub task: f64,
     pub embodiment: f64,

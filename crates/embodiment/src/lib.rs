@@ -26,6 +26,7 @@
 //! ```
 
 mod controller;
+mod live;
 mod operator;
 mod population;
 mod session;
@@ -35,6 +36,7 @@ pub use controller::{
     Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig, UeeController,
     UeeDesign, Yoked,
 };
+pub use live::{BadInput, Calibration, LiveConfig, LiveController, LiveOutput, LiveStep, SignalCalibration};
 pub use operator::{OperatorError, OperatorSpec, Position, SyntheticOperator, TypeSwitch};
 pub use population::{
     long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel,

@@ -52,6 +52,7 @@ impl Default for MatchFunction {
 
 /// Embodiment dynamics: rates of moving up and down, the low-gain penalty `lambda`, the lapse rate.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Rates {
     pub up: f64,
     pub down: f64,
@@ -69,6 +70,7 @@ impl Default for Rates {
 /// How the implicit signals depend on embodiment: noise `eps`, the pupil's conflict slope and
 /// the gaze-hand lead time's cue-weighting slope.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SignalModel {
     pub noise: f64,
     pub pupil_slope: f64,
@@ -84,6 +86,7 @@ impl Default for SignalModel {
 
 /// A full model of one kind of operator: dynamics, signals and match.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PopulationModel {
     pub rates: Rates,
     pub signals: SignalModel,

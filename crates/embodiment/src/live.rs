@@ -1,0 +1,328 @@
+//! The live controller: one observation per second from a real session, one decision back.
+//!
+//! Input is one JSON object per line, either the five bins (`pupil`, `gte`, `ghlt`, `lat` in 0..3,
+//! `task` 0 success or 1 error) or raw signals (`pupil_diameter`, `gaze_entropy`, `gaze_hand_lead`,
+//! `look_ahead_ratio`, `task_success`) mapped to bins by a per-operator [`Calibration`]; an optional
+//! `t` (seconds) must increase. A line that cannot be used is rejected with a message naming the
+//! field and what is allowed, and changes nothing: no belief update, no step counted, the setting
+//! held. The feedback floor and the dwell are properties of the controller, so they hold whatever
+//! the input.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::controller::{Controller, ControllerError, UeeConfig, UeeController, UeeDesign};
+use crate::session::Observation;
+use crate::setting::Setting;
+
+/// How a raw signal maps to [0, 1] and to its bin.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignalCalibration {
+    /// The raw value that maps to 0.
+    pub low: f64,
+    /// The raw value that maps to 1 (may be below `low` for a signal that falls as its latent rises).
+    pub high: f64,
+    /// Bin edges on [0, 1]: below the first is bin 0, below the second bin 1, else bin 2.
+    #[serde(default = "default_thresholds")]
+    pub thresholds: [f64; 2],
+}
+
+fn default_thresholds() -> [f64; 2] {
+    [1.0 / 3.0, 2.0 / 3.0]
+}
+
+impl SignalCalibration {
+    fn check(&self, name: &str) -> Result<(), String> {
+        if !(self.low.is_finite() && self.high.is_finite()) || self.low == self.high {
+            return Err(format!("calibration.{name}: low and high must be finite and differ"));
+        }
+        let [a, b] = self.thresholds;
+        if !(0.0 <= a && a <= b && b <= 1.0) {
+            return Err(format!("calibration.{name}.thresholds must satisfy 0 <= a <= b <= 1, got [{a}, {b}]"));
+        }
+        Ok(())
+    }
+
+    /// The value on [0, 1] (clamped) and its bin.
+    pub fn bin(&self, raw: f64) -> (f64, usize) {
+        let x = ((raw - self.low) / (self.high - self.low)).clamp(0.0, 1.0);
+        let [a, b] = self.thresholds;
+        (
+            x,
+            if x < a {
+                0
+            } else if x < b {
+                1
+            } else {
+                2
+            },
+        )
+    }
+}
+
+/// The per-operator calibration of the four raw signals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    pub pupil_diameter: SignalCalibration,
+    pub gaze_entropy: SignalCalibration,
+    pub gaze_hand_lead: SignalCalibration,
+    pub look_ahead_ratio: SignalCalibration,
+}
+
+/// Everything the live controller is configured with (the paper's UEE by default).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LiveConfig {
+    pub controller: UeeConfig,
+    pub calibration: Option<Calibration>,
+}
+
+impl LiveConfig {
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(c) = &self.calibration {
+            c.pupil_diameter.check("pupil_diameter")?;
+            c.gaze_entropy.check("gaze_entropy")?;
+            c.gaze_hand_lead.check("gaze_hand_lead")?;
+            c.look_ahead_ratio.check("look_ahead_ratio")?;
+        }
+        Ok(())
+    }
+}
+
+/// The decision for one input line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LiveOutput {
+    /// The input's `t`, or the number of accepted inputs before this one when it has none.
+    pub t: f64,
+    /// The setting to apply next, 0..9, and its gain and mapping.
+    pub setting: usize,
+    pub gain: String,
+    pub mapping: String,
+    pub changed: bool,
+    /// Whether the controller chose at this step (every `dwell` accepted inputs).
+    pub choice_step: bool,
+    /// The posterior over embodiment (`E`: low, mid, high) and cue weighting (`W`, by type).
+    pub belief: Option<BTreeMap<String, Vec<f64>>>,
+    /// At choice steps, the negative expected free energy of each admissible setting (the best
+    /// policy starting with it, for multi-step policies), keyed by setting.
+    #[serde(rename = "G", skip_serializing_if = "Option::is_none")]
+    pub g: Option<BTreeMap<String, f64>>,
+    /// Bins used, after calibration.
+    pub bins: Option<[usize; 5]>,
+    /// Set when the line was rejected and the setting held.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// A rejected input line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// What one input line produced: always a decision to report, and the reason if the line was
+/// rejected (the setting then held and nothing else changed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveStep {
+    pub output: LiveOutput,
+    pub rejected: Option<BadInput>,
+}
+
+/// The controller of one live session.
+#[derive(Debug, Clone)]
+pub struct LiveController {
+    config: LiveConfig,
+    design: UeeDesign,
+    uee: UeeController,
+    accepted: usize,
+    last_t: Option<f64>,
+}
+
+const BIN_FIELDS: [&str; 5] = ["pupil", "gte", "ghlt", "lat", "task"];
+const RAW_FIELDS: [&str; 5] = ["pupil_diameter", "gaze_entropy", "gaze_hand_lead", "look_ahead_ratio", "task_success"];
+
+impl LiveController {
+    pub fn new(config: LiveConfig) -> Result<Self, ControllerError> {
+        config.check().map_err(|why| ControllerError::Config { field: "calibration", why })?;
+        let design = config.controller.build()?;
+        let uee = UeeController::new(&design);
+        Ok(Self { config, design, uee, accepted: 0, last_t: None })
+    }
+
+    pub fn config(&self) -> &LiveConfig {
+        &self.config
+    }
+
+    /// The setting in force now.
+    pub fn setting(&self) -> usize {
+        self.uee.setting()
+    }
+
+    /// Accepted inputs so far.
+    pub fn steps(&self) -> usize {
+        self.accepted
+    }
+
+    fn parse(&self, line: &str) -> Result<(Option<f64>, Observation), BadInput> {
+        let value: Value = serde_json::from_str(line).map_err(|e| BadInput(format!("not valid JSON: {e}")))?;
+        let obj = value.as_object().ok_or_else(|| BadInput("expected a JSON object".into()))?;
+        let t = match obj.get("t") {
+            None | Some(Value::Null) => None,
+            Some(v) => {
+                let t = v
+                    .as_f64()
+                    .filter(|t| t.is_finite())
+                    .ok_or_else(|| BadInput(format!("t must be a finite number of seconds, got {v}")))?;
+                if let Some(prev) = self.last_t {
+                    if t <= prev {
+                        return Err(BadInput(format!(
+                            "t = {t} does not advance the clock (the previous input had t = {prev})"
+                        )));
+                    }
+                }
+                Some(t)
+            }
+        };
+        let has_bins = BIN_FIELDS.iter().any(|f| obj.contains_key(*f));
+        let has_raw = RAW_FIELDS.iter().any(|f| obj.contains_key(*f));
+        let allowed = |extra: &[&str]| -> Result<(), BadInput> {
+            for key in obj.keys() {
+                if key != "t" && !extra.contains(&key.as_str()) {
+                    return Err(BadInput(format!("unknown field {key:?}; allowed: t, {}", extra.join(", "))));
+                }
+            }
+            Ok(())
+        };
+        let obs = match (has_bins, has_raw) {
+            (true, true) => return Err(BadInput("give either the five bins or the raw signals, not both".into())),
+            (false, false) => {
+                return Err(BadInput(format!(
+                    "missing observation: give the bins ({}) or the raw signals ({})",
+                    BIN_FIELDS.join(", "),
+                    RAW_FIELDS.join(", ")
+                )))
+            }
+            (true, false) => {
+                allowed(&BIN_FIELDS)?;
+                let mut bins = [0usize; 5];
+                for (k, field) in BIN_FIELDS.iter().enumerate() {
+                    let top = if k == 4 { 1 } else { 2 };
+                    let v = obj
+                        .get(*field)
+                        .ok_or_else(|| BadInput(format!("missing field {field:?} (an integer 0..={top})")))?;
+                    bins[k] = v
+                        .as_u64()
+                        .filter(|&b| b <= top)
+                        .ok_or_else(|| BadInput(format!("{field} must be an integer 0..={top}, got {v}")))?
+                        as usize;
+                }
+                bins
+            }
+            (false, true) => {
+                allowed(&RAW_FIELDS)?;
+                let cal = self.config.calibration.as_ref().ok_or_else(|| {
+                    BadInput("raw signals need a [calibration] section in the config; or send the bins".into())
+                })?;
+                let number = |field: &str| -> Result<f64, BadInput> {
+                    let v = obj.get(field).ok_or_else(|| BadInput(format!("missing field {field:?} (a number)")))?;
+                    v.as_f64()
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| BadInput(format!("{field} must be a finite number, got {v}")))
+                };
+                let task = match obj.get("task_success") {
+                    Some(Value::Bool(b)) => !*b as usize,
+                    Some(v) if v.as_u64() == Some(1) => 0,
+                    Some(v) if v.as_u64() == Some(0) => 1,
+                    Some(v) => return Err(BadInput(format!("task_success must be true/false or 1/0, got {v}"))),
+                    None => return Err(BadInput("missing field \"task_success\" (true/false or 1/0)".into())),
+                };
+                [
+                    cal.pupil_diameter.bin(number("pupil_diameter")?).1,
+                    cal.gaze_entropy.bin(number("gaze_entropy")?).1,
+                    cal.gaze_hand_lead.bin(number("gaze_hand_lead")?).1,
+                    cal.look_ahead_ratio.bin(number("look_ahead_ratio")?).1,
+                    task,
+                ]
+            }
+        };
+        Ok((t, obs))
+    }
+
+    fn belief(&self) -> Option<BTreeMap<String, Vec<f64>>> {
+        self.uee.beliefs().map(|q| BTreeMap::from([("E".to_string(), q[0].to_vec()), ("W".to_string(), q[1].to_vec())]))
+    }
+
+    fn output(
+        &self,
+        t: f64,
+        changed: bool,
+        choice_step: bool,
+        g: Option<BTreeMap<String, f64>>,
+        bins: Option<Observation>,
+        error: Option<String>,
+    ) -> LiveOutput {
+        let s = Setting::from_index(self.setting()).expect("a valid setting");
+        LiveOutput {
+            t,
+            setting: s.index(),
+            gain: s.gain_name().into(),
+            mapping: s.mapping_name().into(),
+            changed,
+            choice_step,
+            belief: self.belief(),
+            g,
+            bins,
+            error,
+        }
+    }
+
+    /// Takes one input line and returns the decision to report; a rejected line leaves the
+    /// controller unchanged and says why.
+    pub fn handle_line(&mut self, line: &str) -> LiveStep {
+        match self.try_line(line) {
+            Ok(output) => LiveStep { output, rejected: None },
+            Err((bad, output)) => LiveStep { output: *output, rejected: Some(bad) },
+        }
+    }
+
+    fn try_line(&mut self, line: &str) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
+        let (t, obs) = match self.parse(line) {
+            Ok(parsed) => parsed,
+            Err(bad) => {
+                let held = self.output(
+                    self.last_t.unwrap_or(self.accepted as f64),
+                    false,
+                    false,
+                    None,
+                    None,
+                    Some(bad.0.clone()),
+                );
+                return Err((bad, Box::new(held)));
+            }
+        };
+        let step = self.accepted;
+        let decision = match self.uee.observe(step, &obs) {
+            Ok(d) => d,
+            Err(e) => {
+                let held = self.output(t.unwrap_or(step as f64), false, false, None, Some(obs), Some(e.to_string()));
+                return Err((BadInput(e.to_string()), Box::new(held)));
+            }
+        };
+        self.accepted += 1;
+        if t.is_some() {
+            self.last_t = t;
+        }
+        let g = decision.evaluation.as_ref().map(|eval| {
+            let mut best: BTreeMap<String, f64> = BTreeMap::new();
+            for (&u, &g) in self.design.first_actions().iter().zip(&eval.g) {
+                let slot = best.entry(u.to_string()).or_insert(f64::NEG_INFINITY);
+                *slot = slot.max(g);
+            }
+            best
+        });
+        Ok(self.output(t.unwrap_or(step as f64), decision.changed, decision.choice_step, g, Some(obs), None))
+    }
+}
