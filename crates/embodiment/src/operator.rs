@@ -8,7 +8,8 @@ use crate::session::Observation;
 use crate::setting::NUM_SETTINGS;
 
 /// Where an operator sits on the cue-weighting axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Position {
     /// One of the five types.
     Type(usize),
@@ -42,7 +43,7 @@ impl Position {
 }
 
 /// A scheduled change of cue weighting: at step `at` the operator becomes `to`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TypeSwitch {
     pub at: usize,
     pub to: Position,

@@ -38,7 +38,7 @@ pub enum SessionError {
 }
 
 /// Everything one session produced, step by step.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SessionRecord {
     /// The setting in force at each step.
     pub settings: Vec<u8>,
@@ -64,7 +64,7 @@ pub struct SessionRecord {
 }
 
 /// The outcome metrics of one session.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SessionOutcome {
     /// Mean embodiment over steps 60..120 (the paper's outcome).
     pub e_last60: f64,

@@ -40,6 +40,7 @@ pub fn main_conditions() -> Vec<Condition> {
 pub fn main_scenario() -> Scenario {
     Scenario {
         label: "main".into(),
+        group: None,
         seed: 2026,
         operators: 300,
         steps: SESSION_STEPS,
@@ -255,6 +256,7 @@ fn uee_against_mt(uee: UeeConfig) -> Vec<Condition> {
 fn robustness_base(label: &str) -> Scenario {
     Scenario {
         label: label.into(),
+        group: None,
         seed: 7,
         operators: 200,
         steps: SESSION_STEPS,
@@ -373,6 +375,7 @@ fn generalization_base(label: &str, population: PopulationDraw, match_name: &str
     };
     Scenario {
         label: label.into(),
+        group: None,
         seed: 11,
         operators: 200,
         steps: SESSION_STEPS,

@@ -48,7 +48,7 @@ impl std::fmt::Debug for RunOptions {
 }
 
 /// Who an operator is: drawn from the population stream before any session.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OperatorDraw {
     pub index: usize,
     pub position: Position,
@@ -68,7 +68,7 @@ impl OperatorDraw {
 }
 
 /// The sessions of one condition, in operator order.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ConditionResult {
     pub name: String,
     pub outcomes: Vec<SessionOutcome>,
@@ -84,9 +84,11 @@ impl ConditionResult {
 }
 
 /// Everything a scenario produced.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScenarioResult {
     pub label: String,
+    /// The scenario's group within its experiment (e.g. `sweep`), if any.
+    pub group: Option<String>,
     pub mechanical_transparency: usize,
     pub draws: Vec<OperatorDraw>,
     pub conditions: Vec<ConditionResult>,
@@ -303,7 +305,18 @@ pub fn simulate_operator(
     Ok((draw, record))
 }
 
-/// Runs a scenario.
+/// One condition's session for one operator, reduced to what the scenario keeps.
+struct Kept {
+    outcome: SessionOutcome,
+    record: Option<SessionRecord>,
+    /// The settings, kept for conditions that a yoked condition replays.
+    schedule: Option<Vec<u8>>,
+}
+
+/// Runs a scenario. Per-step records are kept only when the scenario records something, so memory
+/// grows with the number of operators only by their outcomes (64 bytes per operator and condition).
+/// With a shard, a yoked condition still replays the schedule of operator `i - 1` of the whole
+/// population, running its source for that operator when it belongs to another shard.
 pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<ScenarioResult, StudyError> {
     let recording = scenario.recording;
     let keep_records = recording.mean_trajectories || recording.beliefs || recording.schedules;
@@ -319,9 +332,17 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         }
         b.build().map_err(|e| StudyError::Threads(e.to_string()))?
     };
+    let is_source: Vec<bool> = (0..runner.prepared.len())
+        .map(|j| runner.prepared.iter().any(|p| matches!(p, Prepared::Yoked(s) if *s == j)))
+        .collect();
+    let keep = |k: usize, rec: SessionRecord| Kept {
+        outcome: rec.outcome(),
+        schedule: (is_source[k] && !keep_records).then(|| rec.settings.clone()),
+        record: keep_records.then_some(rec),
+    };
 
     // Pass 1: every condition but the yoked ones.
-    type OperatorRuns = (OperatorDraw, Vec<Option<SessionRecord>>);
+    type OperatorRuns = (OperatorDraw, Vec<Option<Kept>>);
     let first: Vec<OperatorRuns> = pool.install(|| {
         operators
             .par_iter()
@@ -330,53 +351,71 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
                 let runs = (0..runner.prepared.len())
                     .map(|k| match runner.prepared[k] {
                         Prepared::Yoked(_) => Ok(None),
-                        _ => runner.run(k, &draw, None).map(Some),
+                        _ => runner.run(k, &draw, None).map(|rec| Some(keep(k, rec))),
                     })
                     .collect::<Result<Vec<_>, _>>()?;
-                if let Some(progress) = &options.progress {
-                    progress();
-                }
                 Ok((draw, runs))
             })
             .collect::<Result<Vec<_>, _>>()
     })?;
 
-    // Pass 2: yoked conditions replay the source's schedule of the previous operator (cyclically).
-    let n = first.len();
-    let yoked: Vec<Vec<Option<SessionRecord>>> = pool.install(|| {
-        (0..n)
+    // Pass 2: yoked conditions replay their source's schedule of the previous operator.
+    let position: std::collections::HashMap<usize, usize> =
+        operators.iter().enumerate().map(|(pos, &i)| (i, pos)).collect();
+    let total = scenario.operators;
+    let second: Vec<Vec<Option<Kept>>> = pool.install(|| {
+        (0..first.len())
             .into_par_iter()
-            .map(|pos| -> Result<Vec<Option<SessionRecord>>, StudyError> {
+            .map(|pos| -> Result<Vec<Option<Kept>>, StudyError> {
                 let draw = &first[pos].0;
-                let prev = &first[(pos + n - 1) % n].1;
-                (0..runner.prepared.len())
+                let prev = (draw.index + total - 1) % total;
+                let runs = (0..runner.prepared.len())
                     .map(|k| match runner.prepared[k] {
                         Prepared::Yoked(source) => {
-                            let schedule = prev[source].as_ref().map(|r| r.settings.as_slice());
-                            runner.run(k, draw, schedule).map(Some)
+                            let schedule: Vec<u8> = match position.get(&prev).and_then(|&p| first[p].1[source].as_ref()) {
+                                Some(kept) => kept
+                                    .record
+                                    .as_ref()
+                                    .map(|r| r.settings.clone())
+                                    .or_else(|| kept.schedule.clone())
+                                    .unwrap_or_default(),
+                                None => runner.run(source, &runner.draw(prev)?, None)?.settings,
+                            };
+                            runner.run(k, draw, Some(&schedule)).map(|rec| Some(keep(k, rec)))
                         }
                         _ => Ok(None),
                     })
-                    .collect()
+                    .collect::<Result<Vec<_>, _>>()?;
+                if let Some(progress) = &options.progress {
+                    progress();
+                }
+                Ok(runs)
             })
             .collect::<Result<Vec<_>, _>>()
     })?;
 
+    let n = first.len();
     let mut conditions: Vec<ConditionResult> = scenario
         .conditions
         .iter()
         .map(|c| ConditionResult { name: c.name.clone(), outcomes: Vec::with_capacity(n), records: Vec::new() })
         .collect();
     let mut draws = Vec::with_capacity(n);
-    for ((draw, runs), yoked_runs) in first.into_iter().zip(yoked) {
+    for ((draw, runs), yoked_runs) in first.into_iter().zip(second) {
         draws.push(draw);
         for (k, (run, yoked_run)) in runs.into_iter().zip(yoked_runs).enumerate() {
-            let rec = run.or(yoked_run).expect("every condition ran");
-            conditions[k].outcomes.push(rec.outcome());
-            if keep_records {
+            let kept = run.or(yoked_run).expect("every condition ran");
+            conditions[k].outcomes.push(kept.outcome);
+            if let Some(rec) = kept.record {
                 conditions[k].records.push(rec);
             }
         }
     }
-    Ok(ScenarioResult { label: scenario.label.clone(), mechanical_transparency: mt, draws, conditions })
+    Ok(ScenarioResult {
+        label: scenario.label.clone(),
+        group: scenario.group.clone(),
+        mechanical_transparency: mt,
+        draws,
+        conditions,
+    })
 }

@@ -158,6 +158,9 @@ pub struct Recording {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scenario {
     pub label: String,
+    /// A group within the experiment (e.g. `out_of_family`, `sweep`), for its report.
+    #[serde(default)]
+    pub group: Option<String>,
     pub seed: u64,
     pub operators: usize,
     pub steps: usize,
