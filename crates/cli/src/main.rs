@@ -1,19 +1,16 @@
 //! `uee`: the thin binary over the study and report crates.
 
+mod experiments;
 mod live;
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 use uee_embodiment::{Position, Setting};
-use uee_report::{analyses, OutputDir};
-use uee_study::{paper, simulate_operator, RunOptions};
+use uee_study::{paper, simulate_operator};
 
 #[derive(Parser)]
 #[command(
@@ -42,6 +39,30 @@ enum Command {
         /// List the analyses and exit.
         #[arg(long)]
         list: bool,
+    },
+    /// Run an experiment file (TOML; schema in docs/experiments.md): tables printed, results written.
+    Run {
+        /// The experiment file, e.g. experiments/robustness.toml.
+        file: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Worker threads (default: one per core); results do not depend on it.
+        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..))]
+        threads: Option<u16>,
+        /// Run only the K-th of N deterministic slices of the operators (0-based), writing
+        /// shard-K-of-N.json for `uee merge`; e.g. SLURM: --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT.
+        #[arg(long, value_parser = experiments::parse_shard)]
+        shard: Option<experiments::Shard>,
+    },
+    /// Combine the shard files of one experiment into results identical to an unsharded run.
+    Merge {
+        /// Shard files, or folders holding shard-*.json files.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
     },
     /// Run one session of the main experiment and print its per-step trace.
     Simulate {
@@ -111,7 +132,9 @@ fn usage(msg: impl Into<String>) -> anyhow::Error {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Reproduce { only, out, threads, list } => reproduce(only, out, threads, list),
+        Command::Reproduce { only, out, threads, list } => experiments::reproduce(only, out, threads, list),
+        Command::Run { file, out, threads, shard } => experiments::run(file, out, threads, shard),
+        Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
             simulate(&condition, r#type, position, seed, operator, steps as usize, format)
         }
@@ -138,76 +161,6 @@ fn main() -> ExitCode {
             }
         }
     }
-}
-
-fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list: bool) -> Result<()> {
-    if list {
-        for a in analyses::all() {
-            println!("{:<16} {}", a.name, a.description);
-        }
-        return Ok(());
-    }
-    let selected = match only {
-        None => analyses::all(),
-        Some(names) => analyses::select(&names).map_err(usage)?,
-    };
-    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
-    let started = Instant::now();
-    let mut results = analyses::Results::new();
-    for analysis in selected {
-        let t0 = Instant::now();
-        let scenarios = (analysis.scenarios)();
-        let total: usize = scenarios.iter().map(|s| s.operators).sum();
-        let bar = if std::io::stderr().is_terminal() { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
-        bar.set_style(
-            ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} operators ({elapsed})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        bar.set_prefix(analysis.name);
-        let tick = bar.clone();
-        let options = RunOptions {
-            threads: threads.map(usize::from),
-            shard: None,
-            progress: Some(Arc::new(move || tick.inc(1))),
-        };
-        let own = scenarios
-            .iter()
-            .map(|s| uee_study::run_scenario(s, &options))
-            .collect::<Result<Vec<_>, _>>()
-            .with_context(|| format!("analysis {}", analysis.name))?;
-        bar.finish_and_clear();
-        let output = (analysis.report)(&own, &results);
-        results.insert(analysis.name, own);
-        let mut stdout = std::io::stdout().lock();
-        for table in &output.tables {
-            writeln!(stdout, "{}", table.to_text())?;
-        }
-        for (name, value) in &output.files {
-            dir.write_json(name, value)?;
-        }
-        for (name, text) in &output.texts {
-            dir.write(name, text.as_bytes())?;
-        }
-        writeln!(
-            stdout,
-            "[{}] {} operators in {:.2} s; wrote {}",
-            analysis.name,
-            total,
-            t0.elapsed().as_secs_f64(),
-            output
-                .files
-                .iter()
-                .map(|(n, _)| n)
-                .chain(output.texts.iter().map(|(n, _)| n))
-                .map(|n| dir.path().join(n).display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )?;
-        stdout.flush()?;
-    }
-    eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
-    Ok(())
 }
 
 fn simulate(

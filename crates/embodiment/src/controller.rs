@@ -95,7 +95,9 @@ pub struct UeeConfig {
     pub calibration_prior: Option<f64>,
     /// The controller's model of operators.
     pub model: PopulationModel,
-    /// Positions of the cue-weighting types the controller distinguishes.
+    /// Positions of the cue-weighting types the controller distinguishes; in files also an integer
+    /// `n`, for `n` equally spaced positions on [-1, 1].
+    #[serde(deserialize_with = "types_or_grid")]
     pub types: Vec<f64>,
     /// Policies look this many choice periods ahead (each step repeats... one setting per step).
     pub horizon: usize,
@@ -123,6 +125,47 @@ impl Default for UeeConfig {
             gamma: 16.0,
         }
     }
+}
+
+/// `n` equally spaced positions on [-1, 1], as `numpy.linspace(-1, 1, n)`.
+pub fn type_grid(n: usize) -> Vec<f64> {
+    match n {
+        0 => Vec::new(),
+        1 => vec![-1.0],
+        _ => {
+            let step = 2.0 / (n - 1) as f64;
+            (0..n).map(|k| if k == n - 1 { 1.0 } else { k as f64 * step - 1.0 }).collect()
+        }
+    }
+}
+
+fn types_or_grid<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    struct Visitor;
+    impl<'de> serde::de::Visitor<'de> for Visitor {
+        type Value = Vec<f64>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a list of positions in [-1, 1] or a number of equally spaced types (2 or more)")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Vec<f64>, E> {
+            if v < 2 {
+                return Err(E::invalid_value(serde::de::Unexpected::Unsigned(v), &self));
+            }
+            Ok(type_grid(v as usize))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Vec<f64>, E> {
+            u64::try_from(v)
+                .map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &self))
+                .and_then(|v| self.visit_u64(v))
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<f64>, A::Error> {
+            let mut out = Vec::new();
+            while let Some(x) = seq.next_element::<f64>()? {
+                out.push(x);
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_any(Visitor)
 }
 
 fn config_error(field: &'static str, why: impl Into<String>) -> ControllerError {

@@ -33,8 +33,8 @@ mod session;
 mod setting;
 
 pub use controller::{
-    Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig, UeeController,
-    UeeDesign, Yoked,
+    type_grid, Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig,
+    UeeController, UeeDesign, Yoked,
 };
 pub use live::{BadInput, Calibration, LiveConfig, LiveController, LiveOutput, LiveStep, SignalCalibration};
 pub use operator::{OperatorError, OperatorSpec, Position, SyntheticOperator, TypeSwitch};

@@ -1,14 +1,17 @@
-//! The paper's analyses, each a list of scenarios and a report of their results: the tables it
-//! prints and the files it writes.
+//! Reports of experiments: the paper's analyses (each an experiment file with its own report) and
+//! a generic comparison report for any experiment.
 
 use std::collections::BTreeMap;
 
-use serde_json::Value;
-use uee_study::{claims, paper, Scenario, ScenarioResult};
+use serde_json::{json, Map, Value};
+use uee_study::experiment::Experiment;
+use uee_study::paper::{self, METRICS};
+use uee_study::stats::{Paired, Summary};
+use uee_study::{claims, ScenarioResult};
 
 use crate::{tables, Table};
 
-/// What an analysis produced.
+/// What a report produced.
 #[derive(Debug, Clone, Default)]
 pub struct AnalysisOutput {
     pub tables: Vec<Table>,
@@ -18,90 +21,102 @@ pub struct AnalysisOutput {
     pub texts: Vec<(String, String)>,
 }
 
-/// The results of the analyses run so far, by analysis name.
-pub type Results = BTreeMap<&'static str, Vec<ScenarioResult>>;
+/// The results of the experiments run so far, by experiment name.
+pub type Results = BTreeMap<String, Vec<ScenarioResult>>;
 
-/// One of the paper's analyses.
-#[derive(Clone, Copy)]
-pub struct Analysis {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub scenarios: fn() -> Vec<Scenario>,
-    /// Analyses whose results this one reads (they run first).
-    pub requires: &'static [&'static str],
-    /// Builds the output from this analysis' results and those of the analyses it requires.
-    pub report: fn(&[ScenarioResult], &Results) -> AnalysisOutput,
+/// The names `uee reproduce --only` accepts, in the order it runs them.
+pub fn analysis_names() -> Vec<&'static str> {
+    paper::EXPERIMENT_FILES.iter().map(|(n, _)| *n).chain(["claims"]).collect()
 }
 
-impl std::fmt::Debug for Analysis {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Analysis").field("name", &self.name).finish_non_exhaustive()
+/// What `--list` prints: name and description.
+pub fn descriptions() -> Vec<(&'static str, String)> {
+    let mut out: Vec<(&'static str, String)> =
+        paper::EXPERIMENT_FILES.iter().map(|(n, _)| (*n, paper::experiment(n).description)).collect();
+    out.push(("claims", "every number of the Results and Robustness text, the paper's value beside ours".into()));
+    out
+}
+
+/// The analyses to run for the names asked for (claims needs all the others), in order; an
+/// unknown name is an error listing the known ones.
+pub fn select(names: &[String]) -> Result<Vec<&'static str>, String> {
+    let known = analysis_names();
+    let mut wanted: Vec<&str> = Vec::new();
+    for n in names {
+        if !known.contains(&n.as_str()) {
+            return Err(format!("unknown analysis {n:?} in --only; allowed: {}", known.join(", ")));
+        }
+        if n == "claims" {
+            wanted.extend(known.iter().copied());
+        } else {
+            wanted.push(n);
+        }
+    }
+    Ok(known.into_iter().filter(|a| wanted.contains(a)).collect())
+}
+
+/// The report an experiment asks for.
+pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOutput {
+    match experiment.report.as_str() {
+        "main" => {
+            let r = &results[0];
+            AnalysisOutput {
+                tables: vec![tables::table1(r)],
+                files: vec![
+                    ("per_operator.json".into(), paper::per_operator_json(r)),
+                    ("summary.json".into(), paper::main_summary_json(r)),
+                    ("trajectories.json".into(), paper::main_trajectories_json(r)),
+                ],
+                ..Default::default()
+            }
+        }
+        "ablation" => {
+            let json = paper::ablation_json(&results[0]);
+            AnalysisOutput {
+                tables: vec![tables::table2(&json)],
+                files: vec![("ablation.json".into(), json)],
+                ..Default::default()
+            }
+        }
+        "robustness" => {
+            let json = paper::robustness_json(results);
+            AnalysisOutput {
+                tables: vec![tables::table3(&json)],
+                files: vec![("robustness.json".into(), json)],
+                ..Default::default()
+            }
+        }
+        "generalization" => {
+            let json = paper::generalization_json(results);
+            AnalysisOutput {
+                tables: vec![tables::out_of_family_table(&json), tables::sweep_table(&json)],
+                files: vec![("generalization.json".into(), json)],
+                ..Default::default()
+            }
+        }
+        "epistemic" => {
+            let json = paper::epistemic_json(results);
+            AnalysisOutput {
+                tables: vec![tables::epistemic_table(&json)],
+                files: vec![("epistemic.json".into(), json)],
+                ..Default::default()
+            }
+        }
+        _ => comparison_report(experiment, results),
     }
 }
 
-fn main_report(results: &[ScenarioResult], _: &Results) -> AnalysisOutput {
-    let r = &results[0];
-    AnalysisOutput {
-        tables: vec![tables::table1(r)],
-        files: vec![
-            ("per_operator.json".into(), paper::per_operator_json(r)),
-            ("summary.json".into(), paper::main_summary_json(r)),
-            ("trajectories.json".into(), paper::main_trajectories_json(r)),
-        ],
-        ..Default::default()
-    }
-}
-
-fn ablation_report(results: &[ScenarioResult], _: &Results) -> AnalysisOutput {
-    let json = paper::ablation_json(&results[0]);
-    AnalysisOutput {
-        tables: vec![tables::table2(&json)],
-        files: vec![("ablation.json".into(), json)],
-        ..Default::default()
-    }
-}
-
-fn robustness_report(results: &[ScenarioResult], _: &Results) -> AnalysisOutput {
-    let json = paper::robustness_json(results);
-    AnalysisOutput {
-        tables: vec![tables::table3(&json)],
-        files: vec![("robustness.json".into(), json)],
-        ..Default::default()
-    }
-}
-
-fn generalization_scenarios() -> Vec<Scenario> {
-    paper::out_of_family_scenarios().into_iter().chain(paper::sweep_scenarios()).collect()
-}
-
-fn generalization_report(results: &[ScenarioResult], _: &Results) -> AnalysisOutput {
-    let n = paper::out_of_family_scenarios().len();
-    let json = paper::generalization_json(&results[..n], &results[n..]);
-    AnalysisOutput {
-        tables: vec![tables::out_of_family_table(&json), tables::sweep_table(&json)],
-        files: vec![("generalization.json".into(), json)],
-        ..Default::default()
-    }
-}
-
-fn epistemic_report(results: &[ScenarioResult], _: &Results) -> AnalysisOutput {
-    let json = paper::epistemic_json(results);
-    AnalysisOutput {
-        tables: vec![tables::epistemic_table(&json)],
-        files: vec![("epistemic.json".into(), json)],
-        ..Default::default()
-    }
-}
-
-fn claims_report(_: &[ScenarioResult], results: &Results) -> AnalysisOutput {
-    let n = paper::out_of_family_scenarios().len();
+/// The claims, from the results of the five paper experiments.
+pub fn claims_report(results: &Results) -> AnalysisOutput {
     let generalization = &results["generalization"];
+    let group = |g: &str| generalization.iter().filter(|r| r.group.as_deref() == Some(g)).cloned().collect::<Vec<_>>();
+    let (out_of_family, sweep) = (group("out_of_family"), group("sweep"));
     let input = claims::PaperResults {
         main: &results["main"][0],
         ablation: &results["ablation"][0],
         robustness: &results["robustness"],
-        out_of_family: &generalization[..n],
-        sweep: &generalization[n..],
+        out_of_family: &out_of_family,
+        sweep: &sweep,
         epistemic: &results["epistemic"],
     };
     let list = claims::compute(&input);
@@ -113,68 +128,88 @@ fn claims_report(_: &[ScenarioResult], results: &Results) -> AnalysisOutput {
     }
 }
 
-/// Every analysis `uee reproduce` knows, in the order it runs them.
-pub fn all() -> Vec<Analysis> {
-    vec![
-        Analysis {
-            name: "main",
-            description: "main experiment: 300 operators x 9 conditions (Table 1, Figure 2)",
-            scenarios: || vec![paper::main_scenario()],
-            requires: &[],
-            report: main_report,
-        },
-        Analysis {
-            name: "ablation",
-            description: "ablation of preferences, floor and information gain: 300 operators x 9 rows (Table 2)",
-            scenarios: || vec![paper::ablation_scenario()],
-            requires: &[],
-            report: ablation_report,
-        },
-        Analysis {
-            name: "robustness",
-            description: "22 robustness scenarios, 200 operators each, UEE against MT (Table 3, Figure 3)",
-            scenarios: paper::robustness_scenarios,
-            requires: &[],
-            report: robustness_report,
-        },
-        Analysis {
-            name: "generalization",
-            description: "out-of-family populations and the balanced-fraction sweep, 200 operators each (Figure 4)",
-            scenarios: generalization_scenarios,
-            requires: &[],
-            report: generalization_report,
-        },
-        Analysis {
-            name: "epistemic",
-            description: "UEE against the expected-utility controller where information gain might matter",
-            scenarios: paper::epistemic_scenarios,
-            requires: &[],
-            report: epistemic_report,
-        },
-        Analysis {
-            name: "claims",
-            description: "every number of the Results and Robustness text, the paper's value beside ours",
-            scenarios: Vec::new,
-            requires: &["main", "ablation", "robustness", "generalization", "epistemic"],
-            report: claims_report,
-        },
-    ]
-}
-
-/// The analyses to run for the names asked for, with the analyses they require, in the order of
-/// [`all`]; an unknown name is an error listing the known ones.
-pub fn select(names: &[String]) -> Result<Vec<Analysis>, String> {
-    let known = all();
-    let mut wanted: Vec<&str> = Vec::new();
-    for n in names {
-        let a = known.iter().find(|a| a.name == n.as_str()).ok_or_else(|| {
-            format!(
-                "unknown analysis {n:?} in --only; allowed: {}",
-                known.iter().map(|a| a.name).collect::<Vec<_>>().join(", ")
-            )
-        })?;
-        wanted.extend(a.requires);
-        wanted.push(a.name);
+/// Any experiment: per scenario, every condition's outcomes (mean and SD), the paired comparisons
+/// the file asks for, and every operator's outcomes.
+pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOutput {
+    let mut out = AnalysisOutput::default();
+    let mut scenarios = Vec::new();
+    let mut per_operator = Map::new();
+    for r in results {
+        let mut t = Table::new(
+            &format!("{}: {} ({} operators)", experiment.name, r.label, r.draws.len()),
+            &[
+                "Condition",
+                "Embodiment, last 60 s",
+                "Embodiment, session",
+                "Task success",
+                "Setting changes",
+                "Belief in true type, end",
+            ],
+        );
+        let mut conditions = Map::new();
+        let mut ops = Map::new();
+        ops.insert("w".into(), json!(r.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>()));
+        ops.insert("position".into(), json!(r.draws.iter().map(|d| d.position.value()).collect::<Vec<_>>()));
+        for c in &r.conditions {
+            let s = |i: usize| Summary::of(&c.metric(METRICS[i].1));
+            let belief = if c.records.iter().any(|rec| !rec.belief_true.is_empty()) {
+                Some(paper::final_belief(c))
+            } else {
+                None
+            };
+            t.row(vec![
+                c.name.clone(),
+                tables::pm(s(0), 2),
+                tables::pm(s(1), 2),
+                tables::pm(s(2), 2),
+                tables::pm(s(3), 1),
+                belief.map_or("-".into(), |b| format!("{b:.2}")),
+            ]);
+            let mut m = Map::new();
+            let mut om = Map::new();
+            for (key, f) in METRICS {
+                m.insert(key.into(), json!(Summary::of(&c.metric(f))));
+                om.insert(key.into(), json!(c.metric(f)));
+            }
+            m.insert("belief_true_w_end".into(), json!(belief));
+            conditions.insert(c.name.clone(), Value::Object(m));
+            ops.insert(c.name.clone(), Value::Object(om));
+        }
+        let mut comparisons = Vec::new();
+        for (x, y) in &experiment.compare {
+            let (Some(cx), Some(cy)) = (r.condition(x), r.condition(y)) else { continue };
+            for (key, f) in [METRICS[0], METRICS[1], METRICS[2]] {
+                let p = Paired::of(&cx.metric(f), &cy.metric(f));
+                comparisons.push(json!({"x": x, "y": y, "metric": key, "diff": p.diff, "ci95": p.ci95, "dz": p.dz, "n_differing": p.n_differing}));
+                if key == "E" {
+                    t.note.get_or_insert_with(String::new).push_str(&format!(
+                        "{x} minus {y}, embodiment last 60 s: {} (dz {}, {} of {} operators differ)\n",
+                        tables::diff_ci(p.diff, p.ci95, 3),
+                        p.dz.map_or("-".into(), |d| format!("{d:.2}")),
+                        p.n_differing,
+                        r.draws.len()
+                    ));
+                }
+            }
+        }
+        if let Some(n) = t.note.as_mut() {
+            n.pop();
+        }
+        out.tables.push(t);
+        scenarios.push(json!({
+            "label": r.label,
+            "group": r.group,
+            "mechanical_transparency": r.mechanical_transparency,
+            "n_operators": r.draws.len(),
+            "conditions": conditions,
+            "comparisons": comparisons,
+        }));
+        per_operator.insert(r.label.clone(), Value::Object(ops));
     }
-    Ok(known.into_iter().filter(|a| wanted.contains(&a.name)).collect())
+    out.files.push((
+        "results.json".into(),
+        json!({"experiment": experiment.name, "description": experiment.description, "scenarios": scenarios}),
+    ));
+    out.files.push(("per_operator.json".into(), Value::Object(per_operator)));
+    out
 }

@@ -8,14 +8,15 @@
 //! It does not print or draw: tables, figures and reports are `uee-report`.
 
 pub mod claims;
+pub mod experiment;
 pub mod paper;
 mod runner;
 mod scenario;
 pub mod stats;
 
 pub use runner::{
-    draw_operator, run_scenario, shard_operators, simulate_operator, ConditionResult, OperatorDraw, RunOptions,
-    ScenarioResult, StudyError,
+    draw_operator, merge_shards, run_scenario, shard_operators, simulate_operator, ConditionResult, OperatorDraw,
+    RunOptions, ScenarioResult, StudyError,
 };
 pub use scenario::{
     label_hash, named_match, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamKey,

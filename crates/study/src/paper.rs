@@ -1,10 +1,11 @@
 //! The paper's analyses as scenario tables (SPEC section 6) and the summaries each reports.
 
 use serde_json::{json, Map, Value};
-use uee_embodiment::{Preferences, SessionOutcome, UeeConfig, SESSION_STEPS, TYPE_POSITIONS};
+use uee_embodiment::{SessionOutcome, SESSION_STEPS, TYPE_POSITIONS};
 
+use crate::experiment::Experiment;
 use crate::runner::{ConditionResult, ScenarioResult};
-use crate::scenario::{Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout};
+use crate::scenario::Scenario;
 use crate::stats::{mean, Paired, Summary};
 
 /// Reads one outcome metric of a session.
@@ -21,36 +22,51 @@ pub const METRICS: [(&str, Metric); 7] = [
     ("t_matched", |o| o.t_matched),
 ];
 
-/// The nine conditions of the main experiment, in the reference's order.
-pub fn main_conditions() -> Vec<Condition> {
-    vec![
-        Condition::new("MT", ControllerSpec::MechanicalTransparency),
-        Condition::new("Yoked", ControllerSpec::Yoked { source: "UEE".into() }),
-        Condition::uee("UEE", UeeConfig::default()),
-        Condition::new("Oracle", ControllerSpec::Oracle),
-        Condition::uee("NaivePE", UeeConfig::naive_prediction_error()),
-        Condition::uee("UEE_nodwell", UeeConfig { dwell: 1, ..UeeConfig::default() }),
-        Condition::uee("UEE_utility", UeeConfig { info_gain: false, ..UeeConfig::default() }),
-        Condition::new("TS", ControllerSpec::Thompson),
-        Condition::new("UCB", ControllerSpec::Ucb { c: 0.1 }),
-    ]
+/// The paper's analyses as shipped experiment files (`experiments/*.toml`), in the order
+/// `uee reproduce` runs them.
+pub const EXPERIMENT_FILES: [(&str, &str); 5] = [
+    ("main", include_str!("../../../experiments/main.toml")),
+    ("ablation", include_str!("../../../experiments/ablation.toml")),
+    ("robustness", include_str!("../../../experiments/robustness.toml")),
+    ("generalization", include_str!("../../../experiments/generalization.toml")),
+    ("epistemic", include_str!("../../../experiments/epistemic.toml")),
+];
+
+/// One of the paper's analyses, loaded from its shipped file (checked by the tests, so it loads).
+pub fn experiment(name: &str) -> Experiment {
+    let (_, text) =
+        EXPERIMENT_FILES.iter().find(|(n, _)| *n == name).unwrap_or_else(|| panic!("no shipped experiment {name}"));
+    crate::experiment::load(text, &format!("experiments/{name}.toml")).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The main experiment: 300 operators, seed 2026, nine conditions.
 pub fn main_scenario() -> Scenario {
-    Scenario {
-        label: "main".into(),
-        group: None,
-        seed: 2026,
-        operators: 300,
-        steps: SESSION_STEPS,
-        streams: StreamLayout::main(),
-        population: PopulationDraw::UniformTypes,
-        operator: Default::default(),
-        change: None,
-        conditions: main_conditions(),
-        recording: Recording { mean_trajectories: true, beliefs: true, schedules: true },
-    }
+    experiment("main").scenarios.remove(0)
+}
+
+/// The ablation: the main experiment's operators and streams, one UEE variant per row.
+pub fn ablation_scenario() -> Scenario {
+    experiment("ablation").scenarios.remove(0)
+}
+
+/// The 22 robustness scenarios of SPEC section 6, in order.
+pub fn robustness_scenarios() -> Vec<Scenario> {
+    experiment("robustness").scenarios
+}
+
+/// The out-of-family populations.
+pub fn out_of_family_scenarios() -> Vec<Scenario> {
+    experiment("generalization").scenarios.into_iter().filter(|s| s.group.as_deref() == Some("out_of_family")).collect()
+}
+
+/// The population sweep over the fraction of balanced operators.
+pub fn sweep_scenarios() -> Vec<Scenario> {
+    experiment("generalization").scenarios.into_iter().filter(|s| s.group.as_deref() == Some("sweep")).collect()
+}
+
+/// The UEE against the expected-utility controller where information might matter.
+pub fn epistemic_scenarios() -> Vec<Scenario> {
+    experiment("epistemic").scenarios
 }
 
 /// The rows of Table 1, in the paper's order: (condition key, label).
@@ -181,41 +197,6 @@ pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
     })
 }
 
-/// Ablation preferences (used by later analyses too).
-pub fn no_preferences() -> Preferences {
-    Preferences { task: 0.0, embodiment: 0.0, pupil: 0.0 }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Ablation (Table 2)
-
-/// The ablation's rows: (label, the UEE configuration).
-pub fn ablation_rows() -> Vec<(&'static str, UeeConfig)> {
-    let uee = UeeConfig::default;
-    let prefs = |task: f64, embodiment: f64, pupil: f64| Preferences { task, embodiment, pupil };
-    vec![
-        ("UEE (preferences + floor)", uee()),
-        ("UEE preferences, no floor", UeeConfig { feedback_floor: false, ..uee() }),
-        ("UEE without information gain", UeeConfig { info_gain: false, ..uee() }),
-        ("UEE without embodiment preference", UeeConfig { preferences: prefs(2.0, 0.0, 0.0), ..uee() }),
-        ("UEE without task preference", UeeConfig { preferences: prefs(0.0, 1.0, 0.0), ..uee() }),
-        ("No preferences (epistemic only), floor", UeeConfig { preferences: no_preferences(), ..uee() }),
-        ("No preferences, no floor", UeeConfig { preferences: no_preferences(), feedback_floor: false, ..uee() }),
-        ("Naive objective + floor", UeeConfig { feedback_floor: true, ..UeeConfig::naive_prediction_error() }),
-        ("Naive objective, no floor", UeeConfig::naive_prediction_error()),
-    ]
-}
-
-/// The ablation: the main experiment's 300 operators and streams, one condition per row.
-pub fn ablation_scenario() -> Scenario {
-    Scenario {
-        label: "ablation".into(),
-        conditions: ablation_rows().into_iter().map(|(label, c)| Condition::uee(label, c)).collect(),
-        recording: Recording::default(),
-        ..main_scenario()
-    }
-}
-
 fn paired_json(p: &Paired) -> Value {
     json!({"diff": p.diff, "ci95": p.ci95, "dz": p.dz})
 }
@@ -247,81 +228,6 @@ pub fn ablation_json(result: &ScenarioResult) -> Value {
 
 // ---------------------------------------------------------------------------------------------
 // Robustness (Table 3, Figure 3)
-
-/// The two conditions every robustness scenario compares.
-fn uee_against_mt(uee: UeeConfig) -> Vec<Condition> {
-    vec![Condition::uee("UEE", uee), Condition::new("MT", ControllerSpec::MechanicalTransparency)]
-}
-
-fn robustness_base(label: &str) -> Scenario {
-    Scenario {
-        label: label.into(),
-        group: None,
-        seed: 7,
-        operators: 200,
-        steps: SESSION_STEPS,
-        streams: StreamLayout::robustness(),
-        population: PopulationDraw::UniformTypes,
-        operator: Default::default(),
-        change: None,
-        conditions: uee_against_mt(UeeConfig::default()),
-        recording: Recording { mean_trajectories: true, beliefs: false, schedules: false },
-    }
-}
-
-/// The controller calibrated to an uninformative gaze-hand lead time.
-fn ghlt_calibrated() -> UeeConfig {
-    let mut c = UeeConfig::default();
-    c.model.signals.ghlt_slope = 0.0;
-    c
-}
-
-/// The 22 robustness scenarios of SPEC section 6, in order.
-pub fn robustness_scenarios() -> Vec<Scenario> {
-    let mut out = vec![robustness_base("matched model (reference)")];
-    for noise in ["0.05", "0.15", "0.30", "0.45"] {
-        let mut s = robustness_base(&format!("signal noise {noise} (model assumes 0.10)"));
-        s.operator.fixed_noise = Some(noise.parse().expect("a number"));
-        out.push(s);
-    }
-    let uninformative = |label: &str, controller: UeeConfig| {
-        let mut s = robustness_base(label);
-        s.operator.ghlt_slope = 0.0;
-        s.conditions = uee_against_mt(controller);
-        s
-    };
-    out.push(uninformative("gaze lead uninformative, controller unaware", UeeConfig::default()));
-    out.push(uninformative("gaze lead uninformative, controller calibrated", ghlt_calibrated()));
-    for p in [0.6, 0.8] {
-        let config = UeeConfig { calibration_prior: Some(p), ..ghlt_calibrated() };
-        out.push(uninformative(&format!("  + session-start calibration prior {p}"), config));
-    }
-    let knob = |label: &str, set: &dyn Fn(&mut uee_embodiment::OperatorSpec)| {
-        let mut s = robustness_base(label);
-        set(&mut s.operator);
-        s
-    };
-    out.push(knob("pupil ignores sensory conflict", &|o| o.pupil_slope = 0.0));
-    out.push(knob("pupil overreacts to conflict (x2)", &|o| o.pupil_slope = 0.8));
-    out.push(knob("operators adapt 2x slower", &|o| o.rate_scale = 0.5));
-    out.push(knob("operators adapt 1.6x faster", &|o| o.rate_scale = 1.6));
-    out.push(knob("operators lapse 2x as often", &|o| o.lapse_scale = 2.0));
-    out.push(knob("operators lapse half as often", &|o| o.lapse_scale = 0.5));
-    let mirrored = |label: &str, drift: f64| {
-        let mut s = robustness_base(label);
-        s.change = Some(crate::scenario::ChangeSpec::Mirror { at: 60 });
-        s.conditions = uee_against_mt(UeeConfig { drift, ..UeeConfig::default() });
-        s
-    };
-    out.push(mirrored("weighting flips at 60 s, no drift", 0.0));
-    for d in [0.005, 0.010, 0.020] {
-        out.push(mirrored(&format!("weighting flips at 60 s, drift {d:.3}"), d));
-        let mut s = robustness_base(&format!("matched model, drift {d:.3} (cost check)"));
-        s.conditions = uee_against_mt(UeeConfig { drift: d, ..UeeConfig::default() });
-        out.push(s);
-    }
-    out
-}
 
 /// Mean belief in the true type at the last step (the type after any change).
 pub fn final_belief(c: &ConditionResult) -> f64 {
@@ -365,54 +271,6 @@ pub fn robustness_json(results: &[ScenarioResult]) -> Value {
 // ---------------------------------------------------------------------------------------------
 // Out-of-family and population sweep (Figure 4)
 
-/// The balanced fractions of the sweep.
-pub const SWEEP_FRACTIONS: [f64; 6] = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
-
-fn generalization_base(label: &str, population: PopulationDraw, match_name: &str) -> Scenario {
-    let operator = uee_embodiment::OperatorSpec {
-        match_fn: crate::scenario::named_match(match_name).expect("a known match"),
-        ..Default::default()
-    };
-    Scenario {
-        label: label.into(),
-        group: None,
-        seed: 11,
-        operators: 200,
-        steps: SESSION_STEPS,
-        streams: StreamLayout::labelled(),
-        population,
-        operator,
-        change: None,
-        conditions: vec![
-            Condition::uee("UEE", UeeConfig::default()),
-            Condition::new("MT", ControllerSpec::MechanicalTransparency),
-            Condition::new("Oracle", ControllerSpec::Oracle),
-        ],
-        recording: Recording::default(),
-    }
-}
-
-/// The out-of-family populations.
-pub fn out_of_family_scenarios() -> Vec<Scenario> {
-    vec![
-        generalization_base("five types, Gaussian match (in family)", PopulationDraw::UniformTypes, "gaussian"),
-        generalization_base("continuous cue weighting", PopulationDraw::Continuous, "gaussian"),
-        generalization_base("five types, triangular match", PopulationDraw::UniformTypes, "triangular"),
-        generalization_base("five types, match 1.6x wider", PopulationDraw::UniformTypes, "wide"),
-        generalization_base("continuous cue weighting, triangular match", PopulationDraw::Continuous, "triangular"),
-    ]
-}
-
-/// The population sweep over the fraction of balanced operators.
-pub fn sweep_scenarios() -> Vec<Scenario> {
-    SWEEP_FRACTIONS
-        .iter()
-        .map(|&p| {
-            generalization_base(&format!("fraction balanced {p:.1}"), PopulationDraw::balanced_fraction(p), "gaussian")
-        })
-        .collect()
-}
-
 /// The share of the Oracle's gain over MT that the UEE achieves (None when the Oracle gains nothing).
 pub fn share_of_oracle_gain(uee_minus_mt: f64, oracle_minus_mt: f64) -> Option<f64> {
     (oracle_minus_mt > 1e-9).then(|| uee_minus_mt / oracle_minus_mt)
@@ -440,44 +298,26 @@ fn generalization_entry(r: &ScenarioResult) -> Value {
     })
 }
 
-/// `generalization.json`: `{out_of_family: [...], sweep: [...]}`.
-pub fn generalization_json(out_of_family: &[ScenarioResult], sweep: &[ScenarioResult]) -> Value {
-    let sweep: Vec<Value> = sweep
-        .iter()
-        .zip(SWEEP_FRACTIONS)
-        .map(|(r, p)| {
+/// `generalization.json`: `{out_of_family: [...], sweep: [...]}`, by the scenarios' groups.
+pub fn generalization_json(results: &[ScenarioResult]) -> Value {
+    fn group<'a>(results: &'a [ScenarioResult], g: &'static str) -> impl Iterator<Item = &'a ScenarioResult> {
+        results.iter().filter(move |r| r.group.as_deref() == Some(g))
+    }
+    let sweep: Vec<Value> = group(results, "sweep")
+        .map(|r| {
             let mut v = generalization_entry(r);
-            v["p_balanced"] = json!(p);
+            v["p_balanced"] = match r.population.type_weights() {
+                Some(w) => json!(w[2]),
+                None => Value::Null,
+            };
             v
         })
         .collect();
-    json!({"out_of_family": out_of_family.iter().map(generalization_entry).collect::<Vec<_>>(), "sweep": sweep})
+    json!({"out_of_family": group(results, "out_of_family").map(generalization_entry).collect::<Vec<_>>(), "sweep": sweep})
 }
 
 // ---------------------------------------------------------------------------------------------
 // Information gain
-
-/// The UEE against the expected-utility controller where information might matter.
-pub fn epistemic_scenarios() -> Vec<Scenario> {
-    let pair = |uee: UeeConfig| {
-        vec![Condition::uee("UEE", uee.clone()), Condition::uee("utility_only", UeeConfig { info_gain: false, ..uee })]
-    };
-    let robust = |label: &str, set: &dyn Fn(&mut Scenario), uee: UeeConfig| {
-        let mut s = robustness_base(label);
-        set(&mut s);
-        s.conditions = pair(uee);
-        s.recording = Recording::default();
-        s
-    };
-    let mut continuous = generalization_base("continuous cue weighting", PopulationDraw::Continuous, "gaussian");
-    continuous.conditions = pair(UeeConfig::default());
-    vec![
-        robust("GHLT uninformative, controller calibrated", &|s| s.operator.ghlt_slope = 0.0, ghlt_calibrated()),
-        robust("GHLT uninformative, controller unaware", &|s| s.operator.ghlt_slope = 0.0, UeeConfig::default()),
-        robust("signal noise 0.45", &|s| s.operator.fixed_noise = Some(0.45), UeeConfig::default()),
-        continuous,
-    ]
-}
 
 /// `epistemic.json`.
 pub fn epistemic_json(results: &[ScenarioResult]) -> Value {

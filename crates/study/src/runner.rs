@@ -89,6 +89,7 @@ pub struct ScenarioResult {
     pub label: String,
     /// The scenario's group within its experiment (e.g. `sweep`), if any.
     pub group: Option<String>,
+    pub population: PopulationDraw,
     pub mechanical_transparency: usize,
     pub draws: Vec<OperatorDraw>,
     pub conditions: Vec<ConditionResult>,
@@ -126,7 +127,9 @@ pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, Rand
         Generator::from_entropy(&entropy(&scenario.streams.population, scenario.seed, scenario.label_hash(), i));
     let position = match &scenario.population {
         PopulationDraw::UniformTypes => Position::Type(r.integers(5)? as usize),
-        PopulationDraw::WeightedTypes { weights } => Position::Type(r.choice_p(weights)?),
+        PopulationDraw::WeightedTypes { .. } | PopulationDraw::BalancedFraction { .. } => {
+            Position::Type(r.choice_p(&scenario.population.type_weights().expect("typed population"))?)
+        }
         PopulationDraw::Continuous => Position::Continuous(r.uniform(-1.0, 1.0)),
     };
     let switch = match scenario.change {
@@ -372,7 +375,8 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
                 let runs = (0..runner.prepared.len())
                     .map(|k| match runner.prepared[k] {
                         Prepared::Yoked(source) => {
-                            let schedule: Vec<u8> = match position.get(&prev).and_then(|&p| first[p].1[source].as_ref()) {
+                            let schedule: Vec<u8> = match position.get(&prev).and_then(|&p| first[p].1[source].as_ref())
+                            {
                                 Some(kept) => kept
                                     .record
                                     .as_ref()
@@ -414,8 +418,59 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     Ok(ScenarioResult {
         label: scenario.label.clone(),
         group: scenario.group.clone(),
+        population: scenario.population.clone(),
         mechanical_transparency: mt,
         draws,
+        conditions,
+    })
+}
+
+/// Combines the results of shards of one scenario into the result of the whole scenario: the
+/// operators in index order, each exactly once.
+pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<ScenarioResult, String> {
+    let first = parts.first().ok_or("no shards to merge")?;
+    let mut order: Vec<(usize, usize, usize)> = Vec::new(); // (operator, part, position)
+    for (p, part) in parts.iter().enumerate() {
+        if part.label != scenario.label || part.conditions.len() != scenario.conditions.len() {
+            return Err(format!("a shard of {:?} does not belong to scenario {:?}", part.label, scenario.label));
+        }
+        order.extend(part.draws.iter().enumerate().map(|(pos, d)| (d.index, p, pos)));
+    }
+    order.sort_unstable();
+    for (want, &(got, _, _)) in order.iter().enumerate() {
+        if got != want {
+            return Err(if got < want {
+                format!("scenario {:?}: operator {got} is in more than one shard", scenario.label)
+            } else {
+                format!("scenario {:?}: operator {want} is in no shard", scenario.label)
+            });
+        }
+    }
+    if order.len() != scenario.operators {
+        return Err(format!(
+            "scenario {:?}: the shards hold {} of its {} operators",
+            scenario.label,
+            order.len(),
+            scenario.operators
+        ));
+    }
+    let conditions = (0..first.conditions.len())
+        .map(|k| ConditionResult {
+            name: first.conditions[k].name.clone(),
+            outcomes: order.iter().map(|&(_, p, pos)| parts[p].conditions[k].outcomes[pos]).collect(),
+            records: if parts.iter().all(|part| part.conditions[k].records.is_empty()) {
+                Vec::new()
+            } else {
+                order.iter().map(|&(_, p, pos)| parts[p].conditions[k].records[pos].clone()).collect()
+            },
+        })
+        .collect();
+    Ok(ScenarioResult {
+        label: first.label.clone(),
+        group: first.group.clone(),
+        population: first.population.clone(),
+        mechanical_transparency: first.mechanical_transparency,
+        draws: order.iter().map(|&(_, p, pos)| parts[p].draws[pos]).collect(),
         conditions,
     })
 }

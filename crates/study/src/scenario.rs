@@ -7,8 +7,8 @@ use uee_embodiment::{
 };
 
 /// One element of a stream's entropy list: `rng(seed, i, 0)` is `[Seed, Operator, Const(0)]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// In files: `"seed"`, `"label_hash"`, `"operator"` or a non-negative integer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StreamKey {
     /// The scenario's seed.
     Seed,
@@ -20,8 +20,49 @@ pub enum StreamKey {
     Const(u64),
 }
 
-/// The entropy lists of the three streams each operator uses.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+impl serde::Serialize for StreamKey {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Seed => s.serialize_str("seed"),
+            Self::LabelHash => s.serialize_str("label_hash"),
+            Self::Operator => s.serialize_str("operator"),
+            Self::Const(c) => s.serialize_u64(*c),
+        }
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for StreamKey {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = StreamKey;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"seed\", \"label_hash\", \"operator\" or a non-negative integer")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<StreamKey, E> {
+                match v {
+                    "seed" => Ok(StreamKey::Seed),
+                    "label_hash" => Ok(StreamKey::LabelHash),
+                    "operator" => Ok(StreamKey::Operator),
+                    other => Err(E::invalid_value(serde::de::Unexpected::Str(other), &self)),
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<StreamKey, E> {
+                Ok(StreamKey::Const(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<StreamKey, E> {
+                u64::try_from(v)
+                    .map(StreamKey::Const)
+                    .map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &self))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
+/// The entropy lists of the three streams each operator uses. In files: a preset name (`"main"`,
+/// `"robustness"`, `"labelled"`) or a table `{ population = [...], operator = [...], bandit = [...] }`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct StreamLayout {
     /// Draws the operator's type or position (and a mirrored type).
     pub population: Vec<StreamKey>,
@@ -63,39 +104,99 @@ impl StreamLayout {
     }
 }
 
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StreamTable {
+    population: Vec<StreamKey>,
+    operator: Vec<StreamKey>,
+    #[serde(default = "default_bandit_keys")]
+    bandit: Vec<StreamKey>,
+}
+
+fn default_bandit_keys() -> Vec<StreamKey> {
+    StreamLayout::main().bandit
+}
+
+impl StreamLayout {
+    /// A preset by name.
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "main" => Some(Self::main()),
+            "robustness" => Some(Self::robustness()),
+            "labelled" => Some(Self::labelled()),
+            _ => None,
+        }
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for StreamLayout {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = StreamLayout;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"main\", \"robustness\", \"labelled\" or a table { population, operator, bandit }")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<StreamLayout, E> {
+                StreamLayout::preset(v).ok_or_else(|| E::invalid_value(serde::de::Unexpected::Str(v), &self))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<StreamLayout, A::Error> {
+                let t: StreamTable =
+                    serde::Deserialize::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(StreamLayout { population: t.population, operator: t.operator, bandit: t.bandit })
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
 /// How each operator's cue weighting is drawn from its population stream.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PopulationDraw {
     /// One of the five types, `integers(5)`.
     UniformTypes,
     /// A type with the given weights, `choice(5, p = weights)`.
     WeightedTypes { weights: Vec<f64> },
+    /// A fraction `p` balanced, the rest split evenly over the other four types (the sweep):
+    /// `choice(5, p = ((1-p)/4, (1-p)/4, p, (1-p)/4, (1-p)/4))`.
+    BalancedFraction { p: f64 },
     /// A position on [-1, 1], `uniform(-1, 1)`.
     Continuous,
 }
 
 impl PopulationDraw {
-    /// The population as weighted positions, for the Mechanical Transparency setting: the five
-    /// types with their weights, or a grid of 41 equally spaced positions for continuous operators.
-    pub fn weighted_positions(&self) -> Vec<(f64, f64)> {
+    /// The type weights of a typed population (None for continuous positions).
+    pub fn type_weights(&self) -> Option<Vec<f64>> {
         match self {
-            Self::UniformTypes => TYPE_POSITIONS.iter().map(|&p| (p, 1.0 / 5.0)).collect(),
-            Self::WeightedTypes { weights } => TYPE_POSITIONS.iter().zip(weights).map(|(&p, &w)| (p, w)).collect(),
-            Self::Continuous => (0..41).map(|k| (-1.0 + 2.0 * k as f64 / 40.0, 1.0 / 41.0)).collect(),
+            Self::UniformTypes => Some(vec![0.2; 5]),
+            Self::WeightedTypes { weights } => Some(weights.clone()),
+            Self::BalancedFraction { p } => {
+                let q = (1.0 - p) / 4.0;
+                Some(vec![q, q, *p, q, q])
+            }
+            Self::Continuous => None,
         }
     }
 
-    /// The sweep's population: a fraction `p` balanced, the rest split evenly over the other types.
+    /// The population as weighted positions, for the Mechanical Transparency setting: the five
+    /// types with their weights, or a grid of 41 equally spaced positions for continuous operators.
+    pub fn weighted_positions(&self) -> Vec<(f64, f64)> {
+        match self.type_weights() {
+            Some(w) => TYPE_POSITIONS.iter().zip(w).map(|(&p, w)| (p, w)).collect(),
+            None => uee_embodiment::type_grid(41).into_iter().map(|p| (p, 1.0 / 41.0)).collect(),
+        }
+    }
+
+    /// The sweep's population with a fraction `p` balanced.
     pub fn balanced_fraction(p: f64) -> Self {
-        let q = (1.0 - p) / 4.0;
-        Self::WeightedTypes { weights: vec![q, q, p, q, q] }
+        Self::BalancedFraction { p }
     }
 }
 
 /// A change of cue weighting during the session.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ChangeSpec {
     /// At step `at` each type becomes its mirror `4 - w`; balanced operators become a random
     /// extreme, `choice([0, 4])` drawn next from the population stream.
@@ -145,6 +246,7 @@ impl Condition {
 
 /// What a run keeps beyond the per-operator outcomes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Recording {
     /// Per-step mean embodiment, success and belief in the true type (small: steps x conditions).
     pub mean_trajectories: bool,

@@ -1,0 +1,236 @@
+//! `uee reproduce`, `uee run` and `uee merge`: experiments from files, run whole or in shards.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Value};
+use uee_report::analyses::{self, AnalysisOutput, Results};
+use uee_report::OutputDir;
+use uee_study::experiment::{self, Experiment};
+use uee_study::{paper, RunOptions, ScenarioResult};
+
+use crate::usage;
+
+/// `K/N`: the K-th (0-based) of N slices of the operators.
+#[derive(Clone, Copy, Debug)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+pub fn parse_shard(s: &str) -> Result<Shard, String> {
+    let (k, n) = s.split_once('/').ok_or_else(|| format!("{s:?}: expected K/N, e.g. 0/4 (K from 0 to N-1)"))?;
+    let k: usize = k.trim().parse().map_err(|_| format!("{s:?}: K must be a whole number"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("{s:?}: N must be a whole number"))?;
+    if n == 0 || k >= n {
+        return Err(format!("{s:?}: needs 0 <= K < N"));
+    }
+    Ok(Shard { k, n })
+}
+
+fn progress_bar(name: &str, total: usize) -> ProgressBar {
+    let bar = if std::io::stderr().is_terminal() { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>14} [{bar:40}] {pos}/{len} operators ({elapsed})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(name.to_string());
+    bar
+}
+
+/// Runs every scenario of an experiment (or one shard of each).
+fn run_experiment(exp: &Experiment, threads: Option<u16>, shard: Option<Shard>) -> Result<Vec<ScenarioResult>> {
+    let total: usize =
+        exp.scenarios.iter().map(|s| uee_study::shard_operators(s.operators, shard.map(|sh| (sh.k, sh.n))).len()).sum();
+    let bar = progress_bar(&exp.name, total);
+    let tick = bar.clone();
+    let options = RunOptions {
+        threads: threads.map(usize::from),
+        shard: shard.map(|s| (s.k, s.n)),
+        progress: Some(Arc::new(move || tick.inc(1))),
+    };
+    let results = exp
+        .scenarios
+        .iter()
+        .map(|s| uee_study::run_scenario(s, &options))
+        .collect::<Result<Vec<_>, _>>()
+        .with_context(|| format!("experiment {}", exp.name))?;
+    bar.finish_and_clear();
+    Ok(results)
+}
+
+/// Prints the tables and writes the files of a report.
+fn emit(dir: &OutputDir, name: &str, output: &AnalysisOutput, seconds: f64, operators: usize) -> Result<()> {
+    let mut stdout = std::io::stdout().lock();
+    for table in &output.tables {
+        writeln!(stdout, "{}", table.to_text())?;
+    }
+    let mut written = Vec::new();
+    for (file, value) in &output.files {
+        written.push(dir.write_json(file, value)?);
+    }
+    for (file, text) in &output.texts {
+        written.push(dir.write(file, text.as_bytes())?);
+    }
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    writeln!(stdout, "[{name}] {operators} operators in {seconds:.2} s; wrote {}", names.join(", "))?;
+    stdout.flush()?;
+    Ok(())
+}
+
+fn operators(results: &[ScenarioResult]) -> usize {
+    results.iter().map(|r| r.draws.len()).sum()
+}
+
+pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list: bool) -> Result<()> {
+    if list {
+        for (name, description) in analyses::descriptions() {
+            println!("{name:<16} {description}");
+        }
+        return Ok(());
+    }
+    let selected = match only {
+        None => analyses::analysis_names(),
+        Some(names) => analyses::select(&names).map_err(usage)?,
+    };
+    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
+    let started = Instant::now();
+    let mut results = Results::new();
+    for name in selected {
+        let t0 = Instant::now();
+        if name == "claims" {
+            emit(&dir, name, &analyses::claims_report(&results), t0.elapsed().as_secs_f64(), 0)?;
+            continue;
+        }
+        let exp = paper::experiment(name);
+        let own = run_experiment(&exp, threads, None)?;
+        emit(&dir, name, &analyses::report(&exp, &own), t0.elapsed().as_secs_f64(), operators(&own))?;
+        results.insert(name.to_string(), own);
+    }
+    eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn load_file(path: &Path) -> Result<(Experiment, String)> {
+    let text = std::fs::read_to_string(path).map_err(|e| usage(format!("{}: {e}", path.display())))?;
+    let exp = experiment::load(&text, &path.display().to_string()).map_err(|e| usage(e.to_string()))?;
+    Ok((exp, text))
+}
+
+pub fn run(file: PathBuf, out: PathBuf, threads: Option<u16>, shard: Option<Shard>) -> Result<()> {
+    let (exp, text) = load_file(&file)?;
+    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
+    let t0 = Instant::now();
+    let results = run_experiment(&exp, threads, shard)?;
+    match shard {
+        Some(s) => {
+            let name = format!("shard-{}-of-{}.json", s.k, s.n);
+            let value = json!({
+                "uee_version": env!("CARGO_PKG_VERSION"),
+                "experiment_file": file.display().to_string(),
+                "experiment_source": text,
+                "shard": [s.k, s.n],
+                "results": results,
+            });
+            let path = dir.write(&name, serde_json::to_string(&value)?.as_bytes())?;
+            println!(
+                "[{}] shard {}/{}: {} operators in {:.2} s; wrote {}",
+                exp.name,
+                s.k,
+                s.n,
+                operators(&results),
+                t0.elapsed().as_secs_f64(),
+                path.display()
+            );
+        }
+        None => {
+            emit(&dir, &exp.name, &analyses::report(&exp, &results), t0.elapsed().as_secs_f64(), operators(&results))?
+        }
+    }
+    Ok(())
+}
+
+/// Shard files given directly or found in folders.
+fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.file_name().is_some_and(|n| {
+                        n.to_string_lossy().starts_with("shard-") && n.to_string_lossy().ends_with(".json")
+                    })
+                })
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                return Err(usage(format!("{}: no shard-*.json files in this folder", p.display())));
+            }
+            files.extend(found);
+        } else if p.is_file() {
+            files.push(p.clone());
+        } else {
+            return Err(usage(format!("{}: no such file or folder", p.display())));
+        }
+    }
+    Ok(files)
+}
+
+pub fn merge(inputs: Vec<PathBuf>, out: PathBuf) -> Result<()> {
+    let files = shard_files(&inputs)?;
+    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
+    let mut source: Option<String> = None;
+    let mut parts: Vec<Vec<ScenarioResult>> = Vec::new();
+    let mut seen = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+        let v: Value =
+            serde_json::from_str(&text).map_err(|e| usage(format!("{}: not a shard file: {e}", f.display())))?;
+        let src = v["experiment_source"]
+            .as_str()
+            .ok_or_else(|| usage(format!("{}: not a shard file (no experiment_source)", f.display())))?;
+        match &source {
+            None => source = Some(src.to_string()),
+            Some(s) if s != src => bail!(usage(format!(
+                "{}: a shard of a different experiment file than {}",
+                f.display(),
+                files[0].display()
+            ))),
+            _ => {}
+        }
+        seen.push(v["shard"].clone());
+        let results: Vec<ScenarioResult> = serde_json::from_value(v["results"].clone())
+            .map_err(|e| usage(format!("{}: bad results: {e}", f.display())))?;
+        parts.push(results);
+    }
+    let source = source.expect("at least one shard");
+    let exp = experiment::load(&source, "the shards' experiment").map_err(|e| usage(e.to_string()))?;
+    let t0 = Instant::now();
+    let merged = exp
+        .scenarios
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let pieces: Vec<ScenarioResult> = parts
+                .iter()
+                .map(|p| p.get(i).cloned().ok_or_else(|| format!("a shard lacks scenario {:?}", s.label)))
+                .collect::<Result<_, _>>()?;
+            uee_study::merge_shards(s, &pieces)
+        })
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(|e| {
+            usage(format!(
+                "merging {} shard files ({}): {e}",
+                files.len(),
+                seen.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+    emit(&dir, &exp.name, &analyses::report(&exp, &merged), t0.elapsed().as_secs_f64(), operators(&merged))
+}

@@ -1,0 +1,482 @@
+//! Experiments as files (TOML): the schema of `docs/experiments.md`, loaded into [`Scenario`]s and
+//! validated before anything runs. Every error names the file, the line, the key and what is
+//! allowed.
+//!
+//! A file has an `[experiment]` header, `[defaults]` that every `[[scenario]]` starts from, and
+//! named `[controllers.NAME]`. A scenario's own keys override the defaults (tables merge key by
+//! key), and its `[scenario.controllers.NAME]` tables override the named controllers for that
+//! scenario only.
+
+use std::borrow::Cow;
+use std::ops::Range;
+
+use serde::Deserialize;
+use toml::de::{DeTable, DeValue, ValueDeserializer};
+use toml::Spanned;
+use uee_embodiment::{MatchFunction, OperatorSpec, UeeConfig};
+
+use crate::scenario::{ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout};
+
+/// A loaded experiment.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Experiment {
+    pub name: String,
+    pub description: String,
+    /// How its results are reported: `main`, `ablation`, `robustness`, `generalization`,
+    /// `epistemic` (the paper's) or `comparison` (any experiment).
+    pub report: String,
+    /// Paired comparisons `[x, y]` for the `comparison` report.
+    pub compare: Vec<(String, String)>,
+    pub scenarios: Vec<Scenario>,
+}
+
+/// A problem in an experiment file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{origin}{}: {key}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct ExperimentError {
+    pub origin: String,
+    pub line: Option<usize>,
+    pub key: String,
+    pub message: String,
+}
+
+/// The reports an experiment may ask for.
+pub const REPORTS: [&str; 6] = ["main", "ablation", "robustness", "generalization", "epistemic", "comparison"];
+
+struct Ctx<'a> {
+    text: &'a str,
+    origin: &'a str,
+}
+
+impl Ctx<'_> {
+    fn line(&self, span: &Range<usize>) -> usize {
+        self.text[..span.start.min(self.text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    }
+
+    fn error(&self, span: Option<&Range<usize>>, key: &str, message: impl Into<String>) -> ExperimentError {
+        ExperimentError {
+            origin: self.origin.to_string(),
+            line: span.map(|s| self.line(s)),
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// Deserializes a value, reporting the innermost span the deserializer knows, else the value's.
+    fn de<T: for<'de> Deserialize<'de>>(&self, value: &Spanned<DeValue<'_>>, key: &str) -> Result<T, ExperimentError> {
+        let owned = Spanned::new(value.span(), value.get_ref().clone());
+        T::deserialize(ValueDeserializer::from(owned)).map_err(|e| {
+            let span = e.span().unwrap_or_else(|| value.span());
+            self.error(Some(&span), key, e.message().to_string())
+        })
+    }
+}
+
+fn key_str<'a>(k: &'a Spanned<Cow<'_, str>>) -> &'a str {
+    k.get_ref().as_ref()
+}
+
+fn get<'a, 'i>(table: &'a DeTable<'i>, name: &str) -> Option<&'a Spanned<DeValue<'i>>> {
+    table.iter().find(|(k, _)| key_str(k) == name).map(|(_, v)| v)
+}
+
+/// A copy of the table without one key.
+fn without<'i>(table: &DeTable<'i>, name: &str) -> DeTable<'i> {
+    let mut out = DeTable::new();
+    for (k, v) in table.iter().filter(|(k, _)| key_str(k) != name) {
+        out.insert(k.clone(), v.clone());
+    }
+    out
+}
+
+/// Deep merge: tables merge key by key; anything else in `over` replaces `base`.
+fn merge<'i>(base: &DeTable<'i>, over: &DeTable<'i>) -> DeTable<'i> {
+    let mut out = base.clone();
+    for (k, v) in over.iter() {
+        let existing = out.iter_mut().find(|(ok, _)| key_str(ok) == key_str(k)).map(|(_, ov)| ov);
+        match (existing, v.get_ref()) {
+            (Some(slot), DeValue::Table(t)) if matches!(slot.get_ref(), DeValue::Table(_)) => {
+                let DeValue::Table(b) = slot.get_ref() else { unreachable!() };
+                let merged = merge(b, t);
+                *slot = Spanned::new(v.span(), DeValue::Table(merged));
+            }
+            (Some(slot), _) => *slot = v.clone(),
+            (None, _) => {
+                out.insert(k.clone(), v.clone());
+            }
+        }
+    }
+    out
+}
+
+fn as_table<'a, 'i>(ctx: &Ctx, v: &'a Spanned<DeValue<'i>>, key: &str) -> Result<&'a DeTable<'i>, ExperimentError> {
+    match v.get_ref() {
+        DeValue::Table(t) => Ok(t),
+        _ => Err(ctx.error(Some(&v.span()), key, "must be a table")),
+    }
+}
+
+/// The span of the value at a dotted path in a table, if present.
+fn span_at(table: &DeTable<'_>, path: &[&str]) -> Option<Range<usize>> {
+    let (first, rest) = path.split_first()?;
+    let v = get(table, first)?;
+    if rest.is_empty() {
+        return Some(v.span());
+    }
+    match v.get_ref() {
+        DeValue::Table(t) => span_at(t, rest).or(Some(v.span())),
+        _ => Some(v.span()),
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Header {
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default = "default_report")]
+    report: String,
+    #[serde(default)]
+    compare: Vec<(String, String)>,
+}
+
+fn default_report() -> String {
+    "comparison".into()
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFields {
+    label: String,
+    #[serde(default)]
+    group: Option<String>,
+    seed: u64,
+    operators: usize,
+    #[serde(default = "default_steps")]
+    steps: usize,
+    #[serde(default = "default_streams")]
+    streams: StreamLayout,
+    #[serde(default = "default_population")]
+    population: PopulationDraw,
+    #[serde(default)]
+    operator: OperatorSpec,
+    #[serde(default)]
+    change: Option<ChangeSpec>,
+    conditions: Vec<String>,
+    #[serde(default)]
+    record: Recording,
+}
+
+fn default_steps() -> usize {
+    uee_embodiment::SESSION_STEPS
+}
+
+fn default_streams() -> StreamLayout {
+    StreamLayout::main()
+}
+
+fn default_population() -> PopulationDraw {
+    PopulationDraw::UniformTypes
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoFields {}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FixedFields {
+    setting: usize,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct YokedFields {
+    source: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UcbFields {
+    #[serde(default = "default_ucb_c")]
+    c: f64,
+}
+
+fn default_ucb_c() -> f64 {
+    0.1
+}
+
+const KINDS: &str = "uee, mechanical_transparency, oracle, fixed, yoked, thompson, ucb";
+
+fn controller(ctx: &Ctx, name: &str, value: &Spanned<DeValue<'_>>) -> Result<ControllerSpec, ExperimentError> {
+    let key = format!("controllers.{name}");
+    let table = as_table(ctx, value, &key)?;
+    let kind_value = get(table, "kind")
+        .ok_or_else(|| ctx.error(Some(&value.span()), &key, format!("needs a kind: one of {KINDS}")))?;
+    let kind = match kind_value.get_ref() {
+        DeValue::String(s) => s.to_string(),
+        _ => {
+            return Err(ctx.error(Some(&kind_value.span()), &format!("{key}.kind"), format!("must be one of {KINDS}")))
+        }
+    };
+    let rest = Spanned::new(value.span(), DeValue::Table(without(table, "kind")));
+    Ok(match kind.as_str() {
+        "uee" => ControllerSpec::Uee(Box::new(ctx.de::<UeeConfig>(&rest, &key)?)),
+        "mechanical_transparency" | "oracle" | "thompson" => {
+            ctx.de::<NoFields>(&rest, &key)?;
+            match kind.as_str() {
+                "mechanical_transparency" => ControllerSpec::MechanicalTransparency,
+                "oracle" => ControllerSpec::Oracle,
+                _ => ControllerSpec::Thompson,
+            }
+        }
+        "fixed" => ControllerSpec::Fixed { setting: ctx.de::<FixedFields>(&rest, &key)?.setting },
+        "yoked" => ControllerSpec::Yoked { source: ctx.de::<YokedFields>(&rest, &key)?.source },
+        "ucb" => ControllerSpec::Ucb { c: ctx.de::<UcbFields>(&rest, &key)?.c },
+        other => {
+            return Err(ctx.error(
+                Some(&kind_value.span()),
+                &format!("{key}.kind"),
+                format!("unknown kind {other:?}; allowed: {KINDS}"),
+            ))
+        }
+    })
+}
+
+/// Semantic checks of a built scenario: (path within the scenario, message).
+fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
+    let at = |p: &[&str], m: String| Err((p.iter().map(|x| x.to_string()).collect(), m));
+    if s.operators == 0 {
+        return at(&["operators"], "must be at least 1 (an empty population)".into());
+    }
+    if s.steps == 0 {
+        return at(&["steps"], "must be at least 1".into());
+    }
+    if s.conditions.is_empty() {
+        return at(&["conditions"], "needs at least one condition".into());
+    }
+    if let PopulationDraw::BalancedFraction { p } = s.population {
+        if !(0.0..=1.0).contains(&p) {
+            return at(&["population", "p"], format!("a fraction must lie in [0, 1], got {p}"));
+        }
+    }
+    if let PopulationDraw::WeightedTypes { weights } = &s.population {
+        if weights.len() != 5 {
+            return at(&["population", "weights"], format!("needs 5 weights (one per type), got {}", weights.len()));
+        }
+        if let Some(w) = weights.iter().find(|w| !(w.is_finite() && (0.0..=1.0).contains(*w))) {
+            return at(&["population", "weights"], format!("probabilities must lie in [0, 1], got {w}"));
+        }
+        let total: f64 = weights.iter().sum();
+        if (total - 1.0).abs() > 1e-8 {
+            return at(&["population", "weights"], format!("must sum to 1, got {total}"));
+        }
+    }
+    let o = &s.operator;
+    for (name, v) in [("rate_scale", o.rate_scale), ("lapse_scale", o.lapse_scale)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return at(&["operator", name], format!("must be a non-negative number, got {v}"));
+        }
+    }
+    for (name, v) in [
+        ("up", o.rates.up),
+        ("down", o.rates.down),
+        ("low_gain_penalty", o.rates.low_gain_penalty),
+        ("lapse", o.rates.lapse),
+    ] {
+        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+            return at(&["operator", "rates", name], format!("must be a rate in [0, 1], got {v}"));
+        }
+    }
+    if let Some(eps) = o.fixed_noise {
+        if !(0.0..=1.0).contains(&eps) {
+            return at(&["operator", "fixed_noise"], format!("must be a probability in [0, 1], got {eps}"));
+        }
+    }
+    for (name, v) in [("pupil_slope", o.pupil_slope), ("ghlt_slope", o.ghlt_slope)] {
+        if !v.is_finite() {
+            return at(&["operator", name], format!("must be a finite number, got {v}"));
+        }
+    }
+    match o.match_fn {
+        MatchFunction::Gaussian { sigma } if !(sigma.is_finite() && sigma > 0.0) => {
+            return at(&["operator", "match_fn", "sigma"], format!("must be positive, got {sigma}"))
+        }
+        MatchFunction::Triangular { width } if !(width.is_finite() && width > 0.0) => {
+            return at(&["operator", "match_fn", "width"], format!("must be positive, got {width}"))
+        }
+        _ => {}
+    }
+    if let Some(ChangeSpec::Mirror { at: t }) = s.change {
+        if t >= s.steps {
+            return at(&["change", "at"], format!("must be a step before the end ({}), got {t}", s.steps));
+        }
+    }
+    Ok(())
+}
+
+/// Loads an experiment from TOML text; `origin` names it in errors (a path).
+pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
+    let ctx = Ctx { text, origin };
+    let root = DeTable::parse(text).map_err(|e| {
+        let span = e.span();
+        ctx.error(span.as_ref(), "syntax", e.message().to_string())
+    })?;
+    let root_span = root.span();
+    let root = root.into_inner();
+    for (k, _) in root.iter() {
+        if !["experiment", "defaults", "controllers", "scenario"].contains(&key_str(k)) {
+            return Err(ctx.error(
+                Some(&k.span()),
+                key_str(k),
+                "unknown key; allowed at the top: experiment, defaults, controllers, scenario",
+            ));
+        }
+    }
+    let header_value = get(&root, "experiment")
+        .ok_or_else(|| ctx.error(Some(&root_span), "experiment", "missing [experiment] table with at least a name"))?;
+    let header: Header = ctx.de(header_value, "experiment")?;
+    if !REPORTS.contains(&header.report.as_str()) {
+        let span = span_at(as_table(&ctx, header_value, "experiment")?, &["report"]);
+        return Err(ctx.error(
+            span.as_ref(),
+            "experiment.report",
+            format!("unknown report {:?}; allowed: {}", header.report, REPORTS.join(", ")),
+        ));
+    }
+    let empty = DeTable::new();
+    let defaults = match get(&root, "defaults") {
+        Some(v) => as_table(&ctx, v, "defaults")?.clone(),
+        None => empty.clone(),
+    };
+    let controllers = match get(&root, "controllers") {
+        Some(v) => as_table(&ctx, v, "controllers")?.clone(),
+        None => empty.clone(),
+    };
+    let scenario_values: Vec<Spanned<DeValue>> = match get(&root, "scenario").map(|v| (v.span(), v.get_ref())) {
+        Some((_, DeValue::Array(items))) => items.iter().cloned().collect(),
+        Some((span, _)) => return Err(ctx.error(Some(&span), "scenario", "must be an array of tables: [[scenario]]")),
+        None => {
+            return Err(ctx.error(Some(&root_span), "scenario", "no [[scenario]]: an experiment needs at least one"))
+        }
+    };
+
+    let mut scenarios = Vec::with_capacity(scenario_values.len());
+    for (n, value) in scenario_values.iter().enumerate() {
+        let key = format!("scenario[{n}]");
+        let own = as_table(&ctx, value, &key)?;
+        let merged = merge(&defaults, &without(own, "controllers"));
+        let scenario_controllers = match get(own, "controllers") {
+            Some(v) => merge(&controllers, as_table(&ctx, v, &format!("{key}.controllers"))?),
+            None => controllers.clone(),
+        };
+        let f: ScenarioFields = ctx.de(&Spanned::new(value.span(), DeValue::Table(merged.clone())), &key)?;
+        let label = f.label.clone();
+        let key = format!("scenario {label:?}");
+        let mut conditions = Vec::with_capacity(f.conditions.len());
+        for (c, name) in f.conditions.iter().enumerate() {
+            let spec = match get(&scenario_controllers, name) {
+                Some(v) => controller(&ctx, name, v)?,
+                None => {
+                    let span = span_at(&merged, &["conditions"]);
+                    let known: Vec<&str> = scenario_controllers.iter().map(|(k, _)| key_str(k)).collect();
+                    return Err(ctx.error(
+                        span.as_ref(),
+                        &format!("{key}: conditions[{c}]"),
+                        format!("no controller named {name:?}; defined: {}", known.join(", ")),
+                    ));
+                }
+            };
+            if let ControllerSpec::Yoked { source } = &spec {
+                if !f.conditions.contains(source) || source == name {
+                    let span = span_at(&scenario_controllers, &[name, "source"]);
+                    return Err(ctx.error(
+                        span.as_ref(),
+                        &format!("controllers.{name}.source"),
+                        format!(
+                            "replays {source:?}, which is not another condition of {key}; its conditions: {}",
+                            f.conditions.join(", ")
+                        ),
+                    ));
+                }
+            }
+            if let ControllerSpec::Uee(config) = &spec {
+                if let Err(e) = config.build() {
+                    let (path, why) = match &e {
+                        uee_embodiment::ControllerError::Config { field, why } => {
+                            (vec![name.as_str(), *field], why.clone())
+                        }
+                        other => (vec![name.as_str()], other.to_string()),
+                    };
+                    let span = span_at(&scenario_controllers, &path);
+                    return Err(ctx.error(span.as_ref(), &format!("controllers.{}", path.join(".")), why));
+                }
+            }
+            if let ControllerSpec::Fixed { setting } = &spec {
+                if *setting >= uee_embodiment::NUM_SETTINGS {
+                    let span = span_at(&scenario_controllers, &[name, "setting"]);
+                    return Err(ctx.error(
+                        span.as_ref(),
+                        &format!("controllers.{name}.setting"),
+                        format!("must be a setting 0..9, got {setting}"),
+                    ));
+                }
+            }
+            conditions.push(Condition { name: name.clone(), controller: spec });
+        }
+        if let Some((i, name)) = f.conditions.iter().enumerate().find(|(i, c)| f.conditions[..*i].contains(c)) {
+            let span = span_at(&merged, &["conditions"]);
+            return Err(ctx.error(
+                span.as_ref(),
+                &format!("{key}: conditions[{i}]"),
+                format!("{name:?} is listed twice"),
+            ));
+        }
+        let scenario = Scenario {
+            label: f.label,
+            group: f.group,
+            seed: f.seed,
+            operators: f.operators,
+            steps: f.steps,
+            streams: f.streams,
+            population: f.population,
+            operator: f.operator,
+            change: f.change,
+            conditions,
+            recording: f.record,
+        };
+        if let Err((path, why)) = check_scenario(&scenario) {
+            let p: Vec<&str> = path.iter().map(String::as_str).collect();
+            let span = span_at(&merged, &p).unwrap_or(value.span());
+            return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));
+        }
+        if scenarios.iter().any(|s: &Scenario| s.label == scenario.label) {
+            return Err(ctx.error(
+                span_at(own, &["label"]).as_ref(),
+                &format!("{key}.label"),
+                "is used by another scenario",
+            ));
+        }
+        scenarios.push(scenario);
+    }
+    for (x, y) in &header.compare {
+        for name in [x, y] {
+            if !scenarios.iter().all(|s| s.condition_index(name).is_some()) {
+                let span = span_at(as_table(&ctx, header_value, "experiment")?, &["compare"]);
+                return Err(ctx.error(
+                    span.as_ref(),
+                    "experiment.compare",
+                    format!("{name:?} is not a condition of every scenario"),
+                ));
+            }
+        }
+    }
+    Ok(Experiment {
+        name: header.name,
+        description: header.description,
+        report: header.report,
+        compare: header.compare,
+        scenarios,
+    })
+}
