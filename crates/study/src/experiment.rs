@@ -62,14 +62,28 @@ impl Ctx<'_> {
         }
     }
 
-    /// Deserializes a value, reporting the innermost span the deserializer knows, else the value's.
+    /// Deserializes a value, reporting the innermost span the deserializer knows (and the key
+    /// whose value it is), else the value's.
     fn de<T: for<'de> Deserialize<'de>>(&self, value: &Spanned<DeValue<'_>>, key: &str) -> Result<T, ExperimentError> {
         let owned = Spanned::new(value.span(), value.get_ref().clone());
         T::deserialize(ValueDeserializer::from(owned)).map_err(|e| {
             let span = e.span().unwrap_or_else(|| value.span());
-            self.error(Some(&span), key, e.message().to_string())
+            let key = match path_of_span(value, &span) {
+                Some(path) if !path.is_empty() => format!("{key}: {path}"),
+                _ => key.to_string(),
+            };
+            self.error(Some(&span), &key, plain(e.message()))
         })
     }
+}
+
+/// Serde's type names in words a user knows.
+fn plain(message: &str) -> String {
+    message
+        .replace("expected usize", "expected a non-negative integer")
+        .replace("expected u64", "expected a non-negative integer")
+        .replace("expected f64", "expected a number")
+        .replace("expected a boolean", "expected true or false")
 }
 
 fn key_str<'a>(k: &'a Spanned<Cow<'_, str>>) -> &'a str {
@@ -114,6 +128,23 @@ fn as_table<'a, 'i>(ctx: &Ctx, v: &'a Spanned<DeValue<'i>>, key: &str) -> Result
         DeValue::Table(t) => Ok(t),
         _ => Err(ctx.error(Some(&v.span()), key, "must be a table")),
     }
+}
+
+/// The dotted path of the key or value with this span inside a value, if any.
+fn path_of_span(value: &Spanned<DeValue<'_>>, span: &Range<usize>) -> Option<String> {
+    if let DeValue::Table(t) = value.get_ref() {
+        for (k, v) in t.iter() {
+            if &k.span() == span || &v.span() == span {
+                return Some(key_str(k).to_string());
+            }
+            if v.span().start <= span.start && span.end <= v.span().end {
+                if let Some(inner) = path_of_span(v, span) {
+                    return Some(format!("{}.{inner}", key_str(k)));
+                }
+            }
+        }
+    }
+    None
 }
 
 /// The span of the value at a dotted path in a table, if present.

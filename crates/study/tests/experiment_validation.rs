@@ -1,0 +1,126 @@
+//! Experiment files are checked before anything runs; each error names the line, the key and
+//! what is allowed.
+
+use uee_study::experiment::load;
+
+const BASE: &str = r#"[experiment]
+name = "t"
+
+[defaults]
+seed = 1
+operators = 10
+conditions = ["UEE", "MT"]
+
+[controllers.UEE]
+kind = "uee"
+
+[controllers.MT]
+kind = "mechanical_transparency"
+
+[[scenario]]
+label = "a"
+"#;
+
+/// The error for BASE with `extra` appended to the scenario (or replacing lines, via `edit`).
+fn error(text: &str) -> String {
+    match load(text, "t.toml") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).expect("needle in text") + 1
+}
+
+fn expect(text: &str, needle: &str, words: &[&str]) {
+    let e = error(text);
+    let line = line_of(text, needle);
+    assert!(e.starts_with(&format!("t.toml:{line}: ")), "expected line {line}: {e}");
+    for w in words {
+        assert!(e.contains(w), "{e:?} lacks {w:?}");
+    }
+}
+
+#[test]
+fn the_base_file_loads() {
+    let exp = load(BASE, "t.toml").unwrap();
+    assert_eq!(exp.scenarios.len(), 1);
+    assert_eq!(exp.scenarios[0].operators, 10);
+    assert_eq!(exp.report, "comparison");
+}
+
+#[test]
+fn unknown_keys_are_named() {
+    expect(&format!("{BASE}operatros = 5\n"), "operatros", &["operatros", "operators"]);
+    expect(&format!("{BASE}operator = {{ rate_scal = 0.5 }}\n"), "rate_scal", &["rate_scal", "rate_scale"]);
+    let text = BASE.replace("kind = \"uee\"", "kind = \"uee\"\nfeedback_flor = false");
+    expect(&text, "feedback_flor", &["feedback_flor", "feedback_floor"]);
+    expect(&format!("{BASE}\n[bogus]\nx = 1\n"), "[bogus]", &["bogus", "allowed at the top"]);
+}
+
+#[test]
+fn wrong_types_are_named() {
+    expect(&format!("{BASE}operators = \"many\"\n"), "\"many\"", &["operators", "integer"]);
+    let text = BASE.replace("kind = \"uee\"", "kind = \"uee\"\ndwell = 2.5");
+    expect(&text, "dwell = 2.5", &["integer"]);
+}
+
+#[test]
+fn out_of_range_values_are_rejected_with_what_is_allowed() {
+    expect(&format!("{BASE}operator = {{ fixed_noise = 1.5 }}\n"), "fixed_noise", &["fixed_noise", "[0, 1]", "1.5"]);
+    expect(&format!("{BASE}operator = {{ rate_scale = -1.0 }}\n"), "rate_scale", &["rate_scale", "non-negative"]);
+    expect(&format!("{BASE}operators = 0\n"), "operators = 0", &["operators", "empty population"]);
+    expect(
+        &format!("{BASE}population = {{ kind = \"weighted_types\", weights = [0.5, 0.5, 0.5, 0.0, 0.0] }}\n"),
+        "weighted_types",
+        &["weights", "sum to 1"],
+    );
+    expect(
+        &format!("{BASE}population = {{ kind = \"balanced_fraction\", p = 1.2 }}\n"),
+        "balanced_fraction",
+        &["p", "[0, 1]"],
+    );
+    let text = BASE.replace("kind = \"uee\"", "kind = \"uee\"\ndwell = 0");
+    expect(&text, "dwell = 0", &["dwell", "at least 1"]);
+    let text = BASE.replace("kind = \"uee\"", "kind = \"uee\"\ndrift = 2.0");
+    expect(&text, "drift = 2.0", &["drift", "[0, 1]"]);
+    expect(&format!("{BASE}change = {{ kind = \"mirror\", at = 500 }}\n"), "mirror", &["change.at", "before the end"]);
+}
+
+#[test]
+fn references_between_tables_are_checked() {
+    let text = BASE.replace("conditions = [\"UEE\", \"MT\"]", "conditions = [\"UEE\", \"MTT\"]");
+    expect(&text, "conditions =", &["MTT", "defined: UEE, MT"]);
+    let text =
+        format!("{BASE}conditions = [\"UEE\", \"Y\"]\ncontrollers.Y = {{ kind = \"yoked\", source = \"Oracle\" }}\n");
+    expect(&text, "controllers.Y", &["Oracle", "not another condition"]);
+    let text = BASE.replace("kind = \"mechanical_transparency\"", "kind = \"mechanical_transparencyy\"");
+    expect(&text, "mechanical_transparencyy", &["unknown kind", "uee, mechanical_transparency"]);
+}
+
+#[test]
+fn syntax_errors_have_lines() {
+    let text = format!("{BASE}seed = \n");
+    let e = error(&text);
+    let last = text.lines().count();
+    assert!(e.starts_with(&format!("t.toml:{last}: syntax")), "{e}");
+}
+
+#[test]
+fn scenario_overrides_merge_over_defaults_and_controllers() {
+    let text = format!(
+        "{BASE}operator = {{ ghlt_slope = 0.0 }}\ncontrollers.UEE.model.signals.ghlt_slope = 0.0\n\n[[scenario]]\nlabel = \"b\"\noperators = 3\n"
+    );
+    let exp = load(&text, "t.toml").unwrap();
+    let (a, b) = (&exp.scenarios[0], &exp.scenarios[1]);
+    assert_eq!(a.operator.ghlt_slope, 0.0);
+    assert_eq!(a.operator.pupil_slope, 0.4, "the rest of the operator keeps its defaults");
+    assert_eq!(b.operator.ghlt_slope, 0.35, "overrides belong to their scenario only");
+    assert_eq!((a.operators, b.operators), (10, 3));
+    let uee = |s: &uee_study::Scenario| match &s.conditions[0].controller {
+        uee_study::ControllerSpec::Uee(c) => c.model.signals.ghlt_slope,
+        _ => unreachable!(),
+    };
+    assert_eq!((uee(a), uee(b)), (0.0, 0.35));
+}
