@@ -52,6 +52,10 @@ pub trait Controller {
     fn beliefs(&self) -> Option<&Beliefs> {
         None
     }
+    /// The cue-weighting positions its type belief is over (the five types unless it models others).
+    fn type_positions(&self) -> &[f64] {
+        &TYPE_POSITIONS
+    }
 }
 
 /// The UEE's preferences: log-preferences for task success, the embodiment signals (GTE low,
@@ -308,6 +312,7 @@ impl UeeConfig {
         let first_actions = sequences.iter().map(|seq| seq[0]).collect();
         Ok(UeeDesign {
             agent: Arc::new(agent),
+            types: self.types.clone(),
             first_actions,
             dwell: self.dwell,
             start_setting: self.start_setting,
@@ -320,6 +325,7 @@ impl UeeConfig {
 #[derive(Debug, Clone)]
 pub struct UeeDesign {
     agent: Arc<Agent>,
+    types: Vec<f64>,
     first_actions: Vec<usize>,
     dwell: usize,
     start_setting: usize,
@@ -426,6 +432,10 @@ impl Controller for UeeController {
 
     fn beliefs(&self) -> Option<&Beliefs> {
         self.posterior.as_ref()
+    }
+
+    fn type_positions(&self) -> &[f64] {
+        &self.design.types
     }
 }
 

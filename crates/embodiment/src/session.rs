@@ -51,6 +51,10 @@ pub struct SessionRecord {
     pub matched: Vec<bool>,
     /// The operator's (reported) type at each step.
     pub true_type: Vec<u8>,
+    /// The true type among the controller's types, the one `belief_true` and `map_type` refer to
+    /// (the five types' index unless the controller models other types; empty unless recorded).
+    #[serde(default)]
+    pub belief_type: Vec<u8>,
     /// The controller's belief in the true type (empty unless recorded).
     pub belief_true: Vec<f64>,
     /// The controller's MAP type, the first maximal (empty unless recorded).
@@ -112,6 +116,9 @@ pub fn run_session(
         }
         if options.record_beliefs {
             if let Some(q) = controller.type_belief() {
+                // The truth among the controller's own types: the nearest (first on ties).
+                let w = nearest(controller.type_positions(), operator.position().value()).unwrap_or(w);
+                rec.belief_type.push(w as u8);
                 rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));
                 let mut map = 0;
                 for k in 1..q.len() {
@@ -125,6 +132,17 @@ pub fn run_session(
     }
     rec.final_setting = controller.setting() as u8;
     Ok(rec)
+}
+
+/// The index of the position nearest to `x`, the first on ties.
+fn nearest(positions: &[f64], x: f64) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (k, p) in positions.iter().enumerate() {
+        if best.is_none_or(|b| (x - p).abs() < (x - positions[b]).abs()) {
+            best = Some(k);
+        }
+    }
+    best
 }
 
 fn mean<I: Iterator<Item = f64>>(values: I) -> f64 {

@@ -135,17 +135,27 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
     let mut scenarios = Vec::new();
     let mut per_operator = Map::new();
     for r in results {
-        let mut t = Table::new(
-            &format!("{}: {} ({} operators)", experiment.name, r.label, r.draws.len()),
-            &[
-                "Condition",
-                "Embodiment, last 60 s",
-                "Embodiment, session",
-                "Task success",
-                "Setting changes",
-                "Belief in true type, end",
-            ],
-        );
+        let mut header = vec![
+            "Condition",
+            "Embodiment, last 60 s",
+            "Embodiment, session",
+            "Task success",
+            "Setting changes",
+            "Belief in true type, end",
+        ];
+        let gains = match (&experiment.baseline, &experiment.oracle) {
+            (Some(b), Some(o)) => match (r.condition(b), r.condition(o)) {
+                (Some(cb), Some(co)) => {
+                    header.extend(["Gain over baseline [95% CI]", "Share of Oracle gain"]);
+                    let base = cb.metric(METRICS[0].1);
+                    let ceiling = Paired::of(&co.metric(METRICS[0].1), &base).diff;
+                    Some((base, ceiling))
+                }
+                _ => None,
+            },
+            _ => None,
+        };
+        let mut t = Table::new(&format!("{}: {} ({} operators)", experiment.name, r.label, r.draws.len()), &header);
         let mut conditions = Map::new();
         let mut ops = Map::new();
         ops.insert("w".into(), json!(r.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>()));
@@ -157,15 +167,24 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
             } else {
                 None
             };
-            t.row(vec![
+            let mut row = vec![
                 c.name.clone(),
                 tables::pm(s(0), 2),
                 tables::pm(s(1), 2),
                 tables::pm(s(2), 2),
                 tables::pm(s(3), 1),
                 belief.map_or("-".into(), |b| format!("{b:.2}")),
-            ]);
+            ];
             let mut m = Map::new();
+            if let Some((base, ceiling)) = &gains {
+                let p = Paired::of(&c.metric(METRICS[0].1), base);
+                let share = uee_study::paper::share_of_oracle_gain(p.diff, *ceiling);
+                row.push(tables::diff_ci(p.diff, p.ci95, 3));
+                row.push(share.map_or("-".into(), |x| format!("{:.0}%", 100.0 * x)));
+                m.insert("gain_over_baseline".into(), json!({"diff": p.diff, "ci95": p.ci95, "dz": p.dz}));
+                m.insert("share_of_oracle_gain".into(), json!(share));
+            }
+            t.row(row);
             let mut om = Map::new();
             for (key, f) in METRICS {
                 m.insert(key.into(), json!(Summary::of(&c.metric(f))));

@@ -120,12 +120,12 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         claim(s, &format!("belief in the true type after {t} s"), b, f(belief, 2), None);
         claim(s, &format!("MAP type correct after {t} s"), c, pct(correct), None);
     }
-    let at30: Vec<&SessionRecord> = uee.records.iter().filter(|rec| rec.map_type[29] != rec.true_type[29]).collect();
+    let at30: Vec<&SessionRecord> = uee.records.iter().filter(|rec| rec.map_type[29] != rec.belief_type[29]).collect();
     let neighbours =
-        at30.iter().filter(|rec| (i16::from(rec.map_type[29]) - i16::from(rec.true_type[29])).abs() == 1).count();
+        at30.iter().filter(|rec| (i16::from(rec.map_type[29]) - i16::from(rec.belief_type[29])).abs() == 1).count();
     let same_setting = at30
         .iter()
-        .filter(|rec| TYPE_ORACLE[usize::from(rec.map_type[29])] == TYPE_ORACLE[usize::from(rec.true_type[29])])
+        .filter(|rec| TYPE_ORACLE[usize::from(rec.map_type[29])] == TYPE_ORACLE[usize::from(rec.belief_type[29])])
         .count();
     claim(s, "MAP errors at 30 s", "79", at30.len().to_string(), None);
     claim(s, "of them, confusing neighbouring types", "78", neighbours.to_string(), None);

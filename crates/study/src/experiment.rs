@@ -27,6 +27,10 @@ pub struct Experiment {
     pub report: String,
     /// Paired comparisons `[x, y]` for the `comparison` report.
     pub compare: Vec<(String, String)>,
+    /// For the `comparison` report: the condition gains are measured against (e.g. `MT`) and the
+    /// one whose gain is the ceiling (e.g. `Oracle`); each condition's share of it is reported.
+    pub baseline: Option<String>,
+    pub oracle: Option<String>,
     pub scenarios: Vec<Scenario>,
 }
 
@@ -170,6 +174,10 @@ struct Header {
     report: String,
     #[serde(default)]
     compare: Vec<(String, String)>,
+    #[serde(default)]
+    baseline: Option<String>,
+    #[serde(default)]
+    oracle: Option<String>,
 }
 
 fn default_report() -> String {
@@ -491,14 +499,15 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         }
         scenarios.push(scenario);
     }
-    for (x, y) in &header.compare {
+    let named = header.baseline.iter().chain(header.oracle.iter());
+    for (x, y) in header.compare.iter().map(|(x, y)| (x, y)).chain(named.map(|n| (n, n))) {
         for name in [x, y] {
             if !scenarios.iter().all(|s| s.condition_index(name).is_some()) {
                 let span = span_at(as_table(&ctx, header_value, "experiment")?, &["compare"]);
                 return Err(ctx.error(
                     span.as_ref(),
                     "experiment.compare",
-                    format!("{name:?} is not a condition of every scenario"),
+                    format!("{name:?} (in compare, baseline or oracle) is not a condition of every scenario"),
                 ));
             }
         }
@@ -508,6 +517,8 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         description: header.description,
         report: header.report,
         compare: header.compare,
+        baseline: header.baseline,
+        oracle: header.oracle,
         scenarios,
     })
 }

@@ -112,7 +112,7 @@ pub fn per_operator_json(result: &ScenarioResult) -> Value {
 pub fn belief_at(records: &[uee_embodiment::SessionRecord], seconds: usize) -> (f64, f64) {
     let t = seconds.min(SESSION_STEPS) - 1;
     let belief: Vec<f64> = records.iter().map(|r| r.belief_true[t]).collect();
-    let correct: Vec<f64> = records.iter().map(|r| f64::from(u8::from(r.map_type[t] == r.true_type[t]))).collect();
+    let correct: Vec<f64> = records.iter().map(|r| f64::from(u8::from(r.map_type[t] == r.belief_type[t]))).collect();
     (mean(&belief), mean(&correct))
 }
 
@@ -193,7 +193,7 @@ pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
     json!({
         "mean_embodiment": embodiment,
         "uee_belief_true_W": uee.records.iter().map(|r| r.belief_true.clone()).collect::<Vec<_>>(),
-        "uee_map_correct": uee.records.iter().map(|r| r.map_type.iter().zip(&r.true_type).map(|(a, b)| a == b).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "uee_map_correct": uee.records.iter().map(|r| r.map_type.iter().zip(&r.belief_type).map(|(a, b)| a == b).collect::<Vec<_>>()).collect::<Vec<_>>(),
     })
 }
 

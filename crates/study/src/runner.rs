@@ -311,7 +311,7 @@ pub fn simulate_operator(
 /// One condition's session for one operator, reduced to what the scenario keeps.
 struct Kept {
     outcome: SessionOutcome,
-    record: Option<SessionRecord>,
+    record: Option<Box<SessionRecord>>,
     /// The settings, kept for conditions that a yoked condition replays.
     schedule: Option<Vec<u8>>,
 }
@@ -341,7 +341,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     let keep = |k: usize, rec: SessionRecord| Kept {
         outcome: rec.outcome(),
         schedule: (is_source[k] && !keep_records).then(|| rec.settings.clone()),
-        record: keep_records.then_some(rec),
+        record: keep_records.then(|| Box::new(rec)),
     };
 
     // Pass 1: every condition but the yoked ones.
@@ -366,15 +366,15 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     let position: std::collections::HashMap<usize, usize> =
         operators.iter().enumerate().map(|(pos, &i)| (i, pos)).collect();
     let total = scenario.operators;
-    let second: Vec<Vec<Option<Kept>>> = pool.install(|| {
+    let second: Vec<Vec<(usize, Kept)>> = pool.install(|| {
         (0..first.len())
             .into_par_iter()
-            .map(|pos| -> Result<Vec<Option<Kept>>, StudyError> {
+            .map(|pos| -> Result<Vec<(usize, Kept)>, StudyError> {
                 let draw = &first[pos].0;
                 let prev = (draw.index + total - 1) % total;
                 let runs = (0..runner.prepared.len())
-                    .map(|k| match runner.prepared[k] {
-                        Prepared::Yoked(source) => {
+                    .filter_map(|k| match runner.prepared[k] {
+                        Prepared::Yoked(source) => Some((|| {
                             let schedule: Vec<u8> = match position.get(&prev).and_then(|&p| first[p].1[source].as_ref())
                             {
                                 Some(kept) => kept
@@ -385,9 +385,9 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
                                     .unwrap_or_default(),
                                 None => runner.run(source, &runner.draw(prev)?, None)?.settings,
                             };
-                            runner.run(k, draw, Some(&schedule)).map(|rec| Some(keep(k, rec)))
-                        }
-                        _ => Ok(None),
+                            runner.run(k, draw, Some(&schedule)).map(|rec| (k, keep(k, rec)))
+                        })()),
+                        _ => None,
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 if let Some(progress) = &options.progress {
@@ -405,13 +405,16 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         .map(|c| ConditionResult { name: c.name.clone(), outcomes: Vec::with_capacity(n), records: Vec::new() })
         .collect();
     let mut draws = Vec::with_capacity(n);
-    for ((draw, runs), yoked_runs) in first.into_iter().zip(second) {
+    for ((draw, mut runs), yoked_runs) in first.into_iter().zip(second) {
         draws.push(draw);
-        for (k, (run, yoked_run)) in runs.into_iter().zip(yoked_runs).enumerate() {
-            let kept = run.or(yoked_run).expect("every condition ran");
+        for (k, kept) in yoked_runs {
+            runs[k] = Some(kept);
+        }
+        for (k, run) in runs.into_iter().enumerate() {
+            let kept = run.expect("every condition ran");
             conditions[k].outcomes.push(kept.outcome);
             if let Some(rec) = kept.record {
-                conditions[k].records.push(rec);
+                conditions[k].records.push(*rec);
             }
         }
     }
