@@ -64,6 +64,58 @@ fn run_experiment(exp: &Experiment, threads: Option<u16>, shard: Option<Shard>) 
     Ok(results)
 }
 
+/// The date and time now, UTC, as `YYYY-MM-DD HH:MM:SS UTC`.
+fn now_utc() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil from days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+/// Writes the figures (SVG and PNG under `figures/`) and the self-contained `report.html`.
+fn write_report(
+    dir: &OutputDir,
+    title: &str,
+    params: Vec<(String, String)>,
+    tables: &[uee_report::Table],
+    figures: &[uee_report::figures::Figure],
+) -> Result<()> {
+    let mut written = 0;
+    for f in figures {
+        dir.write(&format!("figures/{}.svg", f.name), f.svg.as_bytes())?;
+        dir.write(&format!("figures/{}.png", f.name), &f.png)?;
+        written += 2;
+    }
+    let page = uee_report::html::report(title, &params, tables, figures);
+    let path = dir.write("report.html", page.as_bytes())?;
+    println!(
+        "[report] {} figures ({written} files) under {}; wrote {}",
+        figures.len(),
+        dir.path().join("figures").display(),
+        path.display()
+    );
+    Ok(())
+}
+
+fn run_params(command: String, threads: Option<u16>, seconds: f64) -> Vec<(String, String)> {
+    vec![
+        ("command".into(), command),
+        ("uee version".into(), env!("CARGO_PKG_VERSION").into()),
+        ("generated".into(), now_utc()),
+        ("threads".into(), threads.map_or("one per core".into(), |t| t.to_string())),
+        ("wall time".into(), format!("{seconds:.2} s")),
+    ]
+}
+
 /// Prints the tables and writes the files of a report.
 fn emit(dir: &OutputDir, name: &str, output: &AnalysisOutput, seconds: f64, operators: usize) -> Result<()> {
     let mut stdout = std::io::stdout().lock();
@@ -101,17 +153,26 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
     let started = Instant::now();
     let mut results = Results::new();
+    let mut all_tables = Vec::new();
+    let names = selected.join(",");
     for name in selected {
         let t0 = Instant::now();
-        if name == "claims" {
-            emit(&dir, name, &analyses::claims_report(&results), t0.elapsed().as_secs_f64(), 0)?;
-            continue;
-        }
-        let exp = paper::experiment(name);
-        let own = run_experiment(&exp, threads, None)?;
-        emit(&dir, name, &analyses::report(&exp, &own), t0.elapsed().as_secs_f64(), operators(&own))?;
-        results.insert(name.to_string(), own);
+        let output = if name == "claims" {
+            analyses::claims_report(&results)
+        } else {
+            let exp = paper::experiment(name);
+            let own = run_experiment(&exp, threads, None)?;
+            let output = analyses::report(&exp, &own);
+            results.insert(name.to_string(), own);
+            output
+        };
+        let n = results.get(name).map_or(0, |r| operators(r));
+        emit(&dir, name, &output, t0.elapsed().as_secs_f64(), n)?;
+        all_tables.extend(output.tables);
     }
+    let figures = uee_report::figures::draw_all(&results).map_err(|e| anyhow::anyhow!("drawing the figures: {e}"))?;
+    let params = run_params(format!("uee reproduce --only {names}"), threads, started.elapsed().as_secs_f64());
+    write_report(&dir, "UEE: reproduction of the paper's analyses", params, &all_tables, &figures)?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     Ok(())
 }
@@ -232,5 +293,37 @@ pub fn merge(inputs: Vec<PathBuf>, out: PathBuf) -> Result<()> {
                 seen.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
             ))
         })?;
-    emit(&dir, &exp.name, &analyses::report(&exp, &merged), t0.elapsed().as_secs_f64(), operators(&merged))
+    finish(&dir, &exp, &merged, format!("uee merge ({} shard files)", files.len()), None, t0)
+}
+
+/// The report of a whole experiment: tables, files, figures and the HTML page.
+fn finish(
+    dir: &OutputDir,
+    exp: &Experiment,
+    results: &[ScenarioResult],
+    command: String,
+    threads: Option<u16>,
+    t0: Instant,
+) -> Result<()> {
+    let output = analyses::report(exp, results);
+    emit(dir, &exp.name, &output, t0.elapsed().as_secs_f64(), operators(results))?;
+    let figures = if exp.report == "comparison" {
+        uee_report::figures::draw_comparison(&exp.name, results)
+    } else {
+        // The paper's reports: the figures their results feed, keyed by report.
+        let mut by_report = Results::new();
+        by_report.insert(exp.report.clone(), results.to_vec());
+        uee_report::figures::draw_all(&by_report).map(|f| {
+            let keep: &[&str] = match exp.report.as_str() {
+                "main" => &["fig2"],
+                "robustness" => &["fig3"],
+                "generalization" => &["fig4"],
+                _ => &[],
+            };
+            f.into_iter().filter(|fig| keep.iter().any(|k| fig.name.starts_with(k))).collect()
+        })
+    }
+    .map_err(|e| anyhow::anyhow!("drawing the figures: {e}"))?;
+    let params = run_params(command, threads, t0.elapsed().as_secs_f64());
+    write_report(dir, &format!("UEE experiment: {}", exp.name), params, &output.tables, &figures)
 }

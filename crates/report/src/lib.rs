@@ -5,6 +5,8 @@
 //! interrupted run never leaves a half-written result.
 
 pub mod analyses;
+pub mod figures;
+pub mod html;
 mod output;
 mod table;
 pub mod tables;
