@@ -5,22 +5,9 @@
 use serde_json::Value;
 use uee_aif::{Agent, AgentOptions, Beliefs, ModelBuilder, Policy};
 
-fn load(text: &str) -> Value {
-    serde_json::from_str(text).unwrap()
-}
-
-fn flat(v: &Value, out: &mut Vec<f64>) {
-    match v {
-        Value::Array(items) => items.iter().for_each(|x| flat(x, out)),
-        x => out.push(x.as_f64().unwrap()),
-    }
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    let mut out = Vec::new();
-    flat(v, &mut out);
-    out
-}
+#[path = "../../../tests/support/golden.rs"]
+mod golden;
+use golden::{floats, load};
 
 /// The agent of one trace: `allowed` settings, preferences (c_t, c_e, c_p), information gain.
 fn agent(model: &Value, allowed: &[usize], c: (f64, f64, f64), info_gain: bool) -> Agent {

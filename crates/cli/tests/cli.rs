@@ -1,21 +1,7 @@
 //! The binary as a user meets it: outputs, exit codes, messages.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn uee(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_uee")).args(args).output().expect("the binary runs")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("uee-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{stderr, temp, uee};
 
 #[test]
 fn reproduce_main_prints_table_1_and_writes_identical_files_for_any_thread_count() {

@@ -1,18 +1,11 @@
 //! `uee run`, `--shard` and `uee merge`: experiment files give the numbers of `uee reproduce`,
 //! and shards merge into results identical to an unsharded run.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-fn uee(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_uee")).args(args).output().expect("the binary runs")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("uee-run-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+mod common;
+use common::{temp, uee};
 
 fn experiment(name: &str) -> String {
     format!("{}/../../experiments/{name}.toml", env!("CARGO_MANIFEST_DIR"))

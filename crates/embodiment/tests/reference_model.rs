@@ -8,25 +8,12 @@ use uee_embodiment::{
 };
 use uee_rng::Generator;
 
-fn load(text: &str) -> Value {
-    serde_json::from_str(text).unwrap()
-}
+#[path = "../../../tests/support/golden.rs"]
+mod golden;
+use golden::{floats, load};
 
 fn model_json() -> Value {
     load(include_str!("../../../tests/golden/model.json"))
-}
-
-fn flat(v: &Value, out: &mut Vec<f64>) {
-    match v {
-        Value::Array(items) => items.iter().for_each(|x| flat(x, out)),
-        x => out.push(x.as_f64().unwrap()),
-    }
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    let mut out = Vec::new();
-    flat(v, &mut out);
-    out
 }
 
 fn match_named(name: &str) -> MatchFunction {

@@ -219,6 +219,17 @@ fn panel_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, letter: &str, 
         .map_err(e)
 }
 
+/// The label of the category whose unit cell is centred at `v` (ticks sit at every half unit);
+/// `reversed` counts categories from the top of a vertical axis.
+fn centre_label(labels: &[String], v: f64, reversed: bool) -> String {
+    if (v - v.floor() - 0.5).abs() > 1e-9 {
+        return String::new();
+    }
+    let k = v.floor() as usize;
+    let k = if reversed { labels.len().checked_sub(k + 1) } else { Some(k) };
+    k.and_then(|k| labels.get(k).cloned()).unwrap_or_default()
+}
+
 /// Viridis, interpolated between anchors: colour-blind safe and readable in grey.
 fn viridis(t: f64) -> RGBColor {
     const A: [(f64, (u8, u8, u8)); 5] = [
@@ -583,14 +594,7 @@ impl Plot for Grouped {
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(self.categories.len() * 2 + 1)
-            .x_label_formatter(&move |x| {
-                let k = x.floor() as usize;
-                if (x - x.floor() - 0.5).abs() < 1e-9 {
-                    cats.get(k).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&move |x| centre_label(&cats, *x, false))
             .y_desc(self.y_desc)
             .label_style(caption_font(14))
             .axis_desc_style(caption_font(16))
@@ -653,14 +657,7 @@ impl Plot for Forest {
             .configure_mesh()
             .disable_y_mesh()
             .y_labels(self.rows.len() * 2 + 1)
-            .y_label_formatter(&move |y| {
-                let k = y.floor() as usize;
-                if (y - y.floor() - 0.5).abs() < 1e-9 {
-                    labels.get(labels.len().saturating_sub(k + 1)).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .y_label_formatter(&move |y| centre_label(&labels, *y, true))
             .x_desc(self.x_desc)
             .label_style(caption_font(14))
             .axis_desc_style(caption_font(16))
