@@ -4,6 +4,8 @@
 //! Okabe-Ito colour-blind-safe palette, and tells conditions apart by line style and marker as
 //! well as by colour. Text is set in DejaVu Sans, embedded, so PNGs render the same everywhere.
 
+use std::borrow::Cow;
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -51,23 +53,28 @@ enum Marker {
 }
 
 /// How a condition looks in every figure.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 struct Look {
     color: RGBColor,
     dashed: bool,
     marker: Marker,
-    label: &'static str,
+    label: Cow<'static, str>,
 }
 
 /// Looks for conditions the paper does not name: the palette in turn, alternating line styles.
-fn generic_look(k: usize, label: &'static str) -> Look {
+fn generic_look(k: usize, label: String) -> Look {
     const COLORS: [RGBColor; 7] = [BLUE, ORANGE, GREEN, VERMILLION, PURPLE, SKY, BLACK_];
     const MARKERS: [Marker; 5] = [Marker::Circle, Marker::Square, Marker::Triangle, Marker::Diamond, Marker::Cross];
-    Look { color: COLORS[k % COLORS.len()], dashed: k % 2 == 1, marker: MARKERS[k % MARKERS.len()], label }
+    Look {
+        color: COLORS[k % COLORS.len()],
+        dashed: k % 2 == 1,
+        marker: MARKERS[k % MARKERS.len()],
+        label: label.into(),
+    }
 }
 
 fn look(name: &str) -> Look {
-    let l = |color, dashed, marker, label| Look { color, dashed, marker, label };
+    let l = |color, dashed, marker, label: &'static str| Look { color, dashed, marker, label: label.into() };
     match name {
         "MT" => l(GREY, true, Marker::Square, "Mechanical Transparency"),
         "Yoked" => l(PURPLE, true, Marker::Diamond, "Yoked"),
@@ -183,7 +190,7 @@ fn draw_legend<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, corner: (i32, 
             root.draw(&PathElement::new(vec![(x0 + 8 + a, y), (x0 + 8 + b, y)], s)).map_err(e)?;
         }
         root.draw(&mark(l.marker, (x0 + 21, y), 4, l.color, true)).map_err(e)?;
-        root.draw(&Text::new(l.label, (x0 + 40, y - 8), caption_font(14))).map_err(e)?;
+        root.draw(&Text::new(l.label.as_ref(), (x0 + 40, y - 8), caption_font(14))).map_err(e)?;
     }
     Ok(())
 }
@@ -461,10 +468,10 @@ impl Plot for Band {
         chart
             .draw_series(LineSeries::new(self.mean.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v)), style(&l, 3)))
             .map_err(e)?;
-        let chance = Look { color: GREY, dashed: true, marker: Marker::Cross, label: "chance" };
+        let chance = Look { color: GREY, dashed: true, marker: Marker::Cross, label: "chance (1/5)".into() };
         chart.draw_series(DashedLineSeries::new(vec![(0.0, 0.2), (n, 0.2)], 8, 6, style(&chance, 2))).map_err(e)?;
-        let uee = Look { label: "UEE: belief in the true type", ..l };
-        draw_legend(root, (560, 430), &[uee, Look { label: "chance (1/5)", ..chance }])?;
+        let uee = Look { label: "UEE: belief in the true type".into(), ..l };
+        draw_legend(root, (560, 430), &[uee, chance])?;
         Ok(())
     }
 }
@@ -525,7 +532,7 @@ impl Plot for Curves {
                 root.draw(&mark(l.marker, chart.backend_coord(p), 4, l.color, true)).map_err(e)?;
             }
         }
-        let looks: Vec<Look> = self.series.iter().map(|s| s.0).collect();
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
         draw_legend(root, self.legend_at.unwrap_or((600, 540 - 22 * looks.len() as i32 - 80)), &looks)?;
         Ok(())
     }
@@ -561,7 +568,7 @@ impl Plot for Scatter {
             chart.draw_series(std::iter::once(PathElement::new(vec![(x.0, y.1), (x.0, y.2)], s))).map_err(e)?;
             root.draw(&mark(l.marker, chart.backend_coord(&(x.0, y.0)), 6, l.color, true)).map_err(e)?;
         }
-        let looks: Vec<Look> = self.points.iter().map(|p| p.0).collect();
+        let looks: Vec<Look> = self.points.iter().map(|p| p.0.clone()).collect();
         draw_legend(root, (640, 300), &looks)?;
         Ok(())
     }
@@ -619,7 +626,7 @@ impl Plot for Grouped {
                 root.draw(&mark(l.marker, chart.backend_coord(&(k as f64 + off, v.0)), 6, l.color, true)).map_err(e)?;
             }
         }
-        let looks: Vec<Look> = self.series.iter().map(|s| s.0).collect();
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
         draw_legend(root, self.legend_at, &looks)?;
         Ok(())
     }
@@ -675,14 +682,15 @@ impl Plot for Forest {
         for (k, (_, values)) in self.rows.iter().enumerate() {
             let y0 = n - k as f64 - 0.5;
             let m = values.len() as f64;
-            for (j, &(l, mean, a, b)) in values.iter().enumerate() {
+            for (j, (l, mean, a, b)) in values.iter().enumerate() {
+                let (mean, a, b) = (*mean, *a, *b);
                 let y = y0 + (j as f64 - (m - 1.0) / 2.0) * 0.3;
                 chart.draw_series(std::iter::once(PathElement::new(vec![(a, y), (b, y)], style(&l, 2)))).map_err(e)?;
                 // Filled where the CI excludes zero, open where it does not.
                 let excludes = a > 0.0 || b < 0.0;
                 root.draw(&mark(l.marker, chart.backend_coord(&(mean, y)), 6, l.color, excludes)).map_err(e)?;
-                if m > 1.0 && labelled.insert(l.label) {
-                    legend.push(l);
+                if m > 1.0 && labelled.insert(l.label.clone()) {
+                    legend.push(l.clone());
                 }
             }
         }
@@ -732,7 +740,7 @@ impl Plot for Sweep {
                 root.draw(&mark(l.marker, chart.backend_coord(p), 6, l.color, true)).map_err(e)?;
             }
         }
-        let looks: Vec<Look> = self.series.iter().map(|s| s.0).collect();
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
         draw_legend(root, (100, 420), &looks)?;
         Ok(())
     }
@@ -827,7 +835,7 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
             .filter_map(|r| {
                 let (u, m) = (condition(r, "UEE")?, condition(r, "MT")?);
                 let p = Paired::of(&e60(u), &e60(m));
-                Some((r.label.clone(), vec![(uee, p.diff, p.ci95[0], p.ci95[1])]))
+                Some((r.label.clone(), vec![(uee.clone(), p.diff, p.ci95[0], p.ci95[1])]))
             })
             .collect();
         let reference = rows.first().map(|r| r.1[0].1);
@@ -847,7 +855,7 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
                     let series = vec![
                         (look("MT"), moving_average(&embodiment_trajectory(mt))),
                         (
-                            Look { label: "UEE, no drift in the model", ..look("UEE") },
+                            Look { label: "UEE, no drift in the model".into(), ..look("UEE") },
                             moving_average(&embodiment_trajectory(u0)),
                         ),
                         (
@@ -855,7 +863,7 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
                                 color: GREEN,
                                 dashed: true,
                                 marker: Marker::Triangle,
-                                label: "UEE, drift 0.010 in the model",
+                                label: "UEE, drift 0.010 in the model".into(),
                             },
                             moving_average(&embodiment_trajectory(u1)),
                         ),
@@ -924,15 +932,13 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
 /// for every scenario, and embodiment over time where trajectories were recorded.
 pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
     let Some(first) = results.first() else { return Ok(Vec::new()) };
-    // Labels must live as long as the looks; the figures are few, so leaking them is harmless.
-    let leak = |s: &str| -> &'static str { Box::leak(s.to_string().into_boxed_str()) };
-    let looks: Vec<Look> = first.conditions.iter().enumerate().map(|(k, c)| generic_look(k, leak(&c.name))).collect();
+    let looks: Vec<Look> = first.conditions.iter().enumerate().map(|(k, c)| generic_look(k, c.name.clone())).collect();
     let series = looks
         .iter()
         .enumerate()
         .map(|(k, l)| {
             (
-                *l,
+                l.clone(),
                 results
                     .iter()
                     .map(|r| r.conditions.get(k).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&e60(c))))
@@ -960,8 +966,12 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
         if r.conditions.iter().any(|c| c.records.is_empty()) {
             continue;
         }
-        let series =
-            r.conditions.iter().zip(&looks).map(|(c, l)| (*l, moving_average(&embodiment_trajectory(c)))).collect();
+        let series = r
+            .conditions
+            .iter()
+            .zip(&looks)
+            .map(|(c, l)| (l.clone(), moving_average(&embodiment_trajectory(c))))
+            .collect();
         out.push(render(
             &format!("{name}_scenario{i}_embodiment_over_time"),
             &format!("{name}: {}", r.label),
