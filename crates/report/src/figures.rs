@@ -685,7 +685,7 @@ impl Plot for Forest {
             for (j, (l, mean, a, b)) in values.iter().enumerate() {
                 let (mean, a, b) = (*mean, *a, *b);
                 let y = y0 + (j as f64 - (m - 1.0) / 2.0) * 0.3;
-                chart.draw_series(std::iter::once(PathElement::new(vec![(a, y), (b, y)], style(&l, 2)))).map_err(e)?;
+                chart.draw_series(std::iter::once(PathElement::new(vec![(a, y), (b, y)], style(l, 2)))).map_err(e)?;
                 // Filled where the CI excludes zero, open where it does not.
                 let excludes = a > 0.0 || b < 0.0;
                 root.draw(&mark(l.marker, chart.backend_coord(&(mean, y)), 6, l.color, excludes)).map_err(e)?;
