@@ -251,7 +251,8 @@ impl LiveController {
         Ok((t, obs))
     }
 
-    fn belief(&self) -> Option<BTreeMap<String, Vec<f64>>> {
+    /// The current posterior over embodiment (`E`) and cue weighting (`W`), once there is one.
+    pub fn belief(&self) -> Option<BTreeMap<String, Vec<f64>>> {
         self.uee.beliefs().map(|q| BTreeMap::from([("E".to_string(), q[0].to_vec()), ("W".to_string(), q[1].to_vec())]))
     }
 
