@@ -453,6 +453,7 @@ impl Plot for Band {
         chart
             .configure_mesh()
             .x_desc("time (s)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc("posterior probability of the true type")
             .label_style(caption_font(15))
             .axis_desc_style(caption_font(16))
@@ -500,6 +501,7 @@ impl Plot for Curves {
         chart
             .configure_mesh()
             .x_desc("time (s)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc(self.y_desc)
             .label_style(caption_font(15))
             .axis_desc_style(caption_font(16))

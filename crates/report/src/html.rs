@@ -16,7 +16,7 @@ th, td { border-bottom: 1px solid #ddd; padding: .25em .6em; text-align: left; v
 th { background: #f3f3f3; }
 td:not(:first-child) { font-variant-numeric: tabular-nums; }
 p.note { font-size: .85em; color: #444; white-space: pre-line; }
-figure { margin: 2em 0; } figure svg { max-width: 100%; height: auto; border: 1px solid #eee; }
+figure { margin: 2em 0; } figure svg { width: 100%; max-width: 900px; height: auto; border: 1px solid #eee; }
 figcaption { font-size: .9em; color: #333; } dl { display: grid; grid-template-columns: max-content auto; gap: .2em 1em; }
 dt { font-weight: bold; } nav a { margin-right: 1em; }
 "#;
