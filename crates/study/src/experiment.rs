@@ -47,6 +47,19 @@ pub struct ExperimentError {
 /// The reports an experiment may ask for.
 pub const REPORTS: [&str; 6] = ["main", "ablation", "robustness", "generalization", "epistemic", "comparison"];
 
+/// The conditions each of the paper's reports reads (every scenario must have them).
+const REPORT_NEEDS: [(&str, &[&str]); 4] = [
+    ("main", &["MT", "Yoked", "UEE", "Oracle", "NaivePE", "UEE_nodwell", "UEE_utility", "TS", "UCB"]),
+    ("robustness", &["UEE", "MT"]),
+    ("generalization", &["UEE", "MT", "Oracle"]),
+    ("epistemic", &["UEE", "utility_only"]),
+];
+
+/// Upper limits that keep a typo from asking for more memory than any machine has.
+const MAX_OPERATORS: usize = 100_000_000;
+const MAX_STEPS: usize = 1_000_000;
+const MAX_TYPES: usize = 1_000;
+
 struct Ctx<'a> {
     text: &'a str,
     origin: &'a str,
@@ -289,8 +302,21 @@ fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
     if s.operators == 0 {
         return at(&["operators"], "must be at least 1 (an empty population)".into());
     }
-    if s.steps == 0 {
-        return at(&["steps"], "must be at least 1".into());
+    if s.operators > MAX_OPERATORS {
+        return at(&["operators"], format!("must be at most {MAX_OPERATORS} per run; split larger runs with --shard"));
+    }
+    if s.steps == 0 || s.steps > MAX_STEPS {
+        return at(&["steps"], format!("must be 1 to {MAX_STEPS}, got {}", s.steps));
+    }
+    for c in &s.conditions {
+        if let ControllerSpec::Uee(config) = &c.controller {
+            if config.types.len() > MAX_TYPES {
+                return at(
+                    &["conditions"],
+                    format!("controller {:?} has {} types; at most {MAX_TYPES}", c.name, config.types.len()),
+                );
+            }
+        }
     }
     if s.conditions.is_empty() {
         return at(&["conditions"], "needs at least one condition".into());
@@ -498,6 +524,18 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
             ));
         }
         scenarios.push(scenario);
+    }
+    if let Some((report, needs)) = REPORT_NEEDS.iter().find(|(r, _)| *r == header.report) {
+        for s in &scenarios {
+            if let Some(missing) = needs.iter().find(|n| s.condition_index(n).is_none()) {
+                let span = span_at(as_table(&ctx, header_value, "experiment")?, &["report"]);
+                return Err(ctx.error(
+                    span.as_ref(),
+                    "experiment.report",
+                    format!("the {report:?} report needs the conditions {}; scenario {:?} has no {missing:?} (use report = \"comparison\" for other conditions)", needs.join(", "), s.label),
+                ));
+            }
+        }
     }
     let named = header.baseline.iter().chain(header.oracle.iter());
     for (x, y) in header.compare.iter().map(|(x, y)| (x, y)).chain(named.map(|n| (n, n))) {

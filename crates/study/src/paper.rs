@@ -1,7 +1,7 @@
 //! The paper's analyses as scenario tables (SPEC section 6) and the summaries each reports.
 
 use serde_json::{json, Map, Value};
-use uee_embodiment::{SessionOutcome, SESSION_STEPS, TYPE_POSITIONS};
+use uee_embodiment::{SessionOutcome, TYPE_POSITIONS};
 
 use crate::experiment::Experiment;
 use crate::runner::{ConditionResult, ScenarioResult};
@@ -109,10 +109,14 @@ pub fn per_operator_json(result: &ScenarioResult) -> Value {
 }
 
 /// Belief in the true type and MAP accuracy at given times (seconds, i.e. after that many steps).
+/// Sessions shorter than `seconds` count at their last step; without recorded beliefs both are NaN.
 pub fn belief_at(records: &[uee_embodiment::SessionRecord], seconds: usize) -> (f64, f64) {
-    let t = seconds.min(SESSION_STEPS) - 1;
-    let belief: Vec<f64> = records.iter().map(|r| r.belief_true[t]).collect();
-    let correct: Vec<f64> = records.iter().map(|r| f64::from(u8::from(r.map_type[t] == r.belief_type[t]))).collect();
+    let at = |r: &uee_embodiment::SessionRecord| seconds.clamp(1, r.belief_true.len().max(1)) - 1;
+    let with_beliefs: Vec<&uee_embodiment::SessionRecord> =
+        records.iter().filter(|r| !r.belief_true.is_empty()).collect();
+    let belief: Vec<f64> = with_beliefs.iter().map(|r| r.belief_true[at(r)]).collect();
+    let correct: Vec<f64> =
+        with_beliefs.iter().map(|r| f64::from(u8::from(r.map_type[at(r)] == r.belief_type[at(r)]))).collect();
     (mean(&belief), mean(&correct))
 }
 

@@ -124,3 +124,79 @@ fn scenario_overrides_merge_over_defaults_and_controllers() {
     };
     assert_eq!((uee(a), uee(b)), (0.0, 0.35));
 }
+
+#[test]
+fn the_paper_reports_name_the_conditions_they_need() {
+    let text = BASE.replace("name = \"t\"", "name = \"t\"\nreport = \"generalization\"");
+    expect(&text, "report = ", &["generalization", "Oracle", "comparison"]);
+    let text = BASE.replace("name = \"t\"", "name = \"t\"\nreport = \"robustness\"");
+    assert!(load(&text, "t.toml").is_ok(), "UEE and MT are enough for the robustness report");
+}
+
+#[test]
+fn absurd_sizes_are_refused_before_allocating() {
+    expect(&format!("{BASE}operators = 1000000000000\n"), "operators = 1000000000000", &["at most", "--shard"]);
+    expect(&format!("{BASE}steps = 0\n"), "steps = 0", &["steps", "1 to"]);
+}
+
+mod never_panics {
+    use proptest::prelude::*;
+    use uee_study::experiment::load;
+
+    /// Lines a user might write, valid or not.
+    fn line() -> impl Strategy<Value = String> {
+        let key = prop_oneof![
+            Just("seed"),
+            Just("operators"),
+            Just("steps"),
+            Just("streams"),
+            Just("population"),
+            Just("operator"),
+            Just("change"),
+            Just("conditions"),
+            Just("label"),
+            Just("kind"),
+            Just("dwell"),
+            Just("types"),
+            Just("horizon"),
+            Just("controllers.UEE.drift"),
+            Just("operator.fixed_noise"),
+            Just("bogus"),
+        ];
+        let value = prop_oneof![
+            Just("1".to_string()),
+            Just("-1".to_string()),
+            Just("0".to_string()),
+            Just("1e400".to_string()),
+            Just("nan".to_string()),
+            Just("\"main\"".to_string()),
+            Just("\"x\"".to_string()),
+            Just("[]".to_string()),
+            Just("[\"UEE\", \"UEE\"]".to_string()),
+            Just("{ kind = \"mirror\", at = 3 }".to_string()),
+            Just("{ kind = \"weighted_types\", weights = [1.0] }".to_string()),
+            Just("{}".to_string()),
+            Just("true".to_string()),
+            Just("99999999999999999999".to_string()),
+            "[ -~]{0,12}",
+        ];
+        prop_oneof![
+            4 => (key, value).prop_map(|(k, v)| format!("{k} = {v}")),
+            1 => Just("[[scenario]]".to_string()),
+            1 => Just("[defaults]".to_string()),
+            1 => Just("[controllers.UEE]".to_string()),
+            1 => "[ -~]{0,30}",
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn any_file_loads_or_is_refused_with_a_message(lines in prop::collection::vec(line(), 0..25)) {
+            let text = format!("[experiment]\nname = \"p\"\n[[scenario]]\nlabel = \"a\"\nseed = 1\noperators = 2\nconditions = [\"UEE\"]\n[controllers.UEE]\nkind = \"uee\"\n{}\n", lines.join("\n"));
+            if let Err(e) = load(&text, "p.toml") {
+                prop_assert!(e.to_string().starts_with("p.toml"), "{}", e);
+            }
+        }
+    }
+}
