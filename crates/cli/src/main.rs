@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
-use uee_embodiment::{Position, Setting};
+use uee_embodiment::{CueWeighting, Setting};
 use uee_study::{paper, simulate_operator};
 
 #[derive(Parser)]
@@ -183,8 +183,8 @@ fn simulate(
         )));
     }
     let position = match (ty, position) {
-        (Some(w), _) => Some(Position::Type(usize::from(w))),
-        (None, Some(p)) if (-1.0..=1.0).contains(&p) => Some(Position::Continuous(p)),
+        (Some(w), _) => Some(CueWeighting::Type(usize::from(w))),
+        (None, Some(p)) if (-1.0..=1.0).contains(&p) => Some(CueWeighting::Continuous(p)),
         (None, Some(p)) => return Err(usage(format!("--position {p} is outside [-1, 1]"))),
         (None, None) => None,
     };

@@ -3,7 +3,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use uee_embodiment::{
-    run_session, Controller, OperatorSpec, Position, SessionOptions, SyntheticOperator, UeeConfig, UeeController,
+    run_session, Controller, CueWeighting, OperatorSpec, SessionOptions, SyntheticOperator, UeeConfig, UeeController,
 };
 use uee_rng::Generator;
 
@@ -13,7 +13,7 @@ fn engine(c: &mut Criterion) {
     // A realistic belief: operator 0 of the main experiment after 30 steps.
     let mut op = SyntheticOperator::draw(
         &OperatorSpec::default(),
-        Some(Position::Type(4)),
+        Some(CueWeighting::Type(4)),
         Generator::from_entropy(&[2026, 0, 0]),
     )
     .unwrap();
@@ -48,7 +48,7 @@ fn engine(c: &mut Criterion) {
         b.iter(|| {
             let mut op = SyntheticOperator::draw(
                 &OperatorSpec::default(),
-                Some(Position::Type(4)),
+                Some(CueWeighting::Type(4)),
                 Generator::from_entropy(&[2026, 0, 0]),
             )
             .unwrap();

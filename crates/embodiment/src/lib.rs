@@ -15,10 +15,10 @@
 //! It does not know about experiments, populations of operators or statistics: that is `uee-study`.
 //!
 //! ```
-//! use uee_embodiment::{run_session, OperatorSpec, Position, SyntheticOperator, UeeConfig, UeeController};
+//! use uee_embodiment::{run_session, OperatorSpec, CueWeighting, SyntheticOperator, UeeConfig, UeeController};
 //! use uee_rng::Generator;
 //! let spec = OperatorSpec::default();
-//! let mut op = SyntheticOperator::draw(&spec, Some(Position::Type(4)), Generator::from_entropy(&[2026, 0, 0])).unwrap();
+//! let mut op = SyntheticOperator::draw(&spec, Some(CueWeighting::Type(4)), Generator::from_entropy(&[2026, 0, 0])).unwrap();
 //! let design = UeeConfig::default().build().unwrap();
 //! let mut uee = UeeController::new(&design);
 //! let record = run_session(&mut op, &mut uee, 120, &Default::default()).unwrap();
@@ -37,7 +37,7 @@ pub use controller::{
     UeeController, UeeDesign, Yoked,
 };
 pub use live::{BadInput, Calibration, LiveConfig, LiveController, LiveOutput, LiveStep, SignalCalibration};
-pub use operator::{OperatorError, OperatorSpec, Position, SyntheticOperator, TypeSwitch};
+pub use operator::{CueWeighting, OperatorError, OperatorSpec, SyntheticOperator, TypeSwitch};
 pub use population::{
     long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel,
     TYPE_POSITIONS,

@@ -7,17 +7,18 @@ use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, S
 use crate::session::Observation;
 use crate::setting::NUM_SETTINGS;
 
-/// Where an operator sits on the cue-weighting axis.
+/// An operator's visuo-proprioceptive cue weighting: where it sits on the axis from
+/// vision-dominant (-1) to proprioception-dominant (+1).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Position {
+pub enum CueWeighting {
     /// One of the five types.
     Type(usize),
     /// Anywhere on [-1, 1].
     Continuous(f64),
 }
 
-impl Position {
+impl CueWeighting {
     pub fn value(self) -> f64 {
         match self {
             Self::Type(w) => TYPE_POSITIONS[w],
@@ -46,7 +47,7 @@ impl Position {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TypeSwitch {
     pub at: usize,
-    pub to: Position,
+    pub to: CueWeighting,
 }
 
 /// What is fixed about a population of operators; the rest is drawn per operator.
@@ -98,7 +99,7 @@ pub enum OperatorError {
 /// Everything an operator does at one position, tabulated once.
 #[derive(Debug, Clone)]
 struct PositionTables {
-    position: Position,
+    position: CueWeighting,
     /// `[s][e]` -> next-level distribution.
     transition: [[[f64; 3]; 3]; NUM_SETTINGS],
     /// `[s][e][modality]` -> bin distribution, for pupil, GTE, GHLT, LAT.
@@ -107,7 +108,7 @@ struct PositionTables {
 }
 
 impl PositionTables {
-    fn new(own: &PopulationModel, position: Position) -> Result<Self, OperatorError> {
+    fn new(own: &PopulationModel, position: CueWeighting) -> Result<Self, OperatorError> {
         let pos = position.value();
         let mut transition = [[[0.0; 3]; 3]; NUM_SETTINGS];
         let mut signals = [[[[0.0; 3]; 4]; 3]; NUM_SETTINGS];
@@ -145,10 +146,10 @@ pub struct SyntheticOperator {
     t: usize,
 }
 
-fn check_position(p: Position) -> Result<Position, OperatorError> {
+fn check_position(p: CueWeighting) -> Result<CueWeighting, OperatorError> {
     match p {
-        Position::Type(w) if w >= TYPE_POSITIONS.len() => Err(OperatorError::BadType(w)),
-        Position::Continuous(x) if !(-1.0..=1.0).contains(&x) => Err(OperatorError::BadPosition(x)),
+        CueWeighting::Type(w) if w >= TYPE_POSITIONS.len() => Err(OperatorError::BadType(w)),
+        CueWeighting::Continuous(x) if !(-1.0..=1.0).contains(&x) => Err(OperatorError::BadPosition(x)),
         p => Ok(p),
     }
 }
@@ -157,22 +158,22 @@ impl SyntheticOperator {
     /// Draws an operator from `rng` (SPEC section 3): the type if not `given`, then
     /// `f_up, f_down ~ U(0.7, 1.3)`, `f_lapse ~ U(0.5, 1.5)`, and the noise `~ U(0.05, 0.25)`
     /// unless the spec fixes it. The operator keeps the stream for its steps.
-    pub fn draw(spec: &OperatorSpec, given: Option<Position>, mut rng: Generator) -> Result<Self, OperatorError> {
+    pub fn draw(spec: &OperatorSpec, given: Option<CueWeighting>, mut rng: Generator) -> Result<Self, OperatorError> {
         for (name, value) in [("rate_scale", spec.rate_scale), ("lapse_scale", spec.lapse_scale)] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(OperatorError::BadParameter { name, value, why: "must be finite and non-negative" });
             }
         }
         let position = match given {
-            Some(Position::Type(w)) => check_position(Position::Type(w))?,
+            Some(CueWeighting::Type(w)) => check_position(CueWeighting::Type(w))?,
             // A continuous operator is given a position but no type, so the reference draws a
             // type from the operator's stream as for any operator without one, and ignores it.
             // Matching its streams means drawing it too (checked against the golden streams).
-            Some(Position::Continuous(p)) => {
+            Some(CueWeighting::Continuous(p)) => {
                 rng.integers(TYPE_POSITIONS.len() as i64)?;
-                check_position(Position::Continuous(p))?
+                check_position(CueWeighting::Continuous(p))?
             }
-            None => Position::Type(rng.integers(TYPE_POSITIONS.len() as i64)? as usize),
+            None => CueWeighting::Type(rng.integers(TYPE_POSITIONS.len() as i64)? as usize),
         };
         let f_up = rng.uniform(0.7, 1.3);
         let f_down = rng.uniform(0.7, 1.3);
@@ -214,7 +215,7 @@ impl SyntheticOperator {
     }
 
     /// The current position.
-    pub fn position(&self) -> Position {
+    pub fn position(&self) -> CueWeighting {
         self.tables[self.current].position
     }
 

@@ -3,8 +3,8 @@
 
 use serde_json::Value;
 use uee_embodiment::{
-    long_run_embodiment, mechanical_transparency, oracle_setting, run_session, Controller, MatchFunction, OperatorSpec,
-    PopulationModel, Position, SessionOptions, SyntheticOperator, UeeConfig, UeeController, TYPE_POSITIONS,
+    long_run_embodiment, mechanical_transparency, oracle_setting, run_session, Controller, CueWeighting, MatchFunction,
+    OperatorSpec, PopulationModel, SessionOptions, SyntheticOperator, UeeConfig, UeeController, TYPE_POSITIONS,
 };
 use uee_rng::Generator;
 
@@ -88,7 +88,7 @@ fn operators_draw_the_reference_parameters() {
         assert_eq!(w as u64, case["w"].as_u64().unwrap());
         let op = SyntheticOperator::draw(
             &OperatorSpec::default(),
-            Some(Position::Type(w)),
+            Some(CueWeighting::Type(w)),
             Generator::from_entropy(&[2026, i, 0]),
         )
         .unwrap();
@@ -119,7 +119,7 @@ fn sessions_reproduce_the_reference_traces() {
         assert_eq!(w as u64, trace["w"].as_u64().unwrap());
         let mut op = SyntheticOperator::draw(
             &OperatorSpec::default(),
-            Some(Position::Type(w)),
+            Some(CueWeighting::Type(w)),
             Generator::from_entropy(&[2026, i, 0]),
         )
         .unwrap();
@@ -144,7 +144,7 @@ fn sessions_reproduce_the_reference_traces() {
         // The same session through the runner.
         let mut op = SyntheticOperator::draw(
             &OperatorSpec::default(),
-            Some(Position::Type(w)),
+            Some(CueWeighting::Type(w)),
             Generator::from_entropy(&[2026, i, 0]),
         )
         .unwrap();

@@ -6,9 +6,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use uee_embodiment::{
-    run_session, Bandit, BanditRule, Controller, FixedSetting, OperatorError, Position, SessionError, SessionOptions,
-    SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeController, UeeDesign, Yoked, FEEDBACK_FLOOR,
-    MECHANICAL_TRANSPARENCY,
+    run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError, SessionError,
+    SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeController, UeeDesign, Yoked,
+    FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -51,7 +51,7 @@ impl std::fmt::Debug for RunOptions {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct OperatorDraw {
     pub index: usize,
-    pub position: Position,
+    pub position: CueWeighting,
     pub switch: Option<TypeSwitch>,
 }
 
@@ -126,19 +126,19 @@ pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, Rand
     let mut r =
         Generator::from_entropy(&entropy(&scenario.streams.population, scenario.seed, scenario.label_hash(), i));
     let position = match &scenario.population {
-        PopulationDraw::UniformTypes => Position::Type(r.integers(5)? as usize),
+        PopulationDraw::UniformTypes => CueWeighting::Type(r.integers(5)? as usize),
         PopulationDraw::WeightedTypes { .. } | PopulationDraw::BalancedFraction { .. } => {
-            Position::Type(r.choice_p(&scenario.population.type_weights().expect("typed population"))?)
+            CueWeighting::Type(r.choice_p(&scenario.population.type_weights().expect("typed population"))?)
         }
-        PopulationDraw::Continuous => Position::Continuous(r.uniform(-1.0, 1.0)),
+        PopulationDraw::Continuous => CueWeighting::Continuous(r.uniform(-1.0, 1.0)),
     };
     let switch = match scenario.change {
         None => None,
         Some(ChangeSpec::Mirror { at }) => {
             let to = match position {
-                Position::Type(2) => Position::Type(*r.choice(&[0usize, 4])?),
-                Position::Type(w) => Position::Type(4 - w),
-                Position::Continuous(p) => Position::Continuous(-p),
+                CueWeighting::Type(2) => CueWeighting::Type(*r.choice(&[0usize, 4])?),
+                CueWeighting::Type(w) => CueWeighting::Type(4 - w),
+                CueWeighting::Continuous(p) => CueWeighting::Continuous(-p),
             };
             Some(TypeSwitch { at, to })
         }
@@ -283,7 +283,7 @@ pub fn simulate_operator(
     scenario: &Scenario,
     condition: &str,
     operator: usize,
-    position: Option<Position>,
+    position: Option<CueWeighting>,
 ) -> Result<(OperatorDraw, SessionRecord), StudyError> {
     let k = scenario.condition_index(condition).ok_or_else(|| StudyError::Config {
         scenario: scenario.label.clone(),

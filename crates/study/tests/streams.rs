@@ -3,7 +3,7 @@
 //! and the UEE's settings, embodiment and final belief.
 
 use serde_json::Value;
-use uee_embodiment::Position;
+use uee_embodiment::CueWeighting;
 use uee_study::paper::{out_of_family_scenarios, robustness_scenarios, sweep_scenarios};
 use uee_study::{draw_operator, label_hash, simulate_operator};
 
@@ -22,8 +22,8 @@ fn first_operators_of_selected_scenarios() {
             assert_eq!(label_hash(label), h.as_u64().unwrap(), "{label}");
         }
         match draw.position {
-            Position::Type(w) => assert_eq!(w as u64, case["w"].as_u64().unwrap(), "{label} op {i} type"),
-            Position::Continuous(p) => assert_eq!(p, case["w_pos"].as_f64().unwrap(), "{label} op {i} position"),
+            CueWeighting::Type(w) => assert_eq!(w as u64, case["w"].as_u64().unwrap(), "{label} op {i} type"),
+            CueWeighting::Continuous(p) => assert_eq!(p, case["w_pos"].as_f64().unwrap(), "{label} op {i} position"),
         }
         if let Some(new_w) = case.get("new_w") {
             assert_eq!(draw.final_type() as u64, new_w.as_u64().unwrap(), "{label} op {i} mirrored type");
