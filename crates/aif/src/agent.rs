@@ -129,6 +129,15 @@ pub struct Agent {
     ln_policy_prior: Vec<f64>,
     groups: Vec<Group>,
     modalities: Vec<Precomputed>,
+    /// For each factor's transition: the sizes of the factors it depends on, and their product.
+    transition_dims: Vec<(Vec<usize>, usize)>,
+}
+
+/// Reusable buffers for the joint weights, so that hot loops do not allocate.
+#[derive(Default)]
+struct Scratch {
+    weights: Vec<(usize, f64)>,
+    next: Vec<(usize, f64)>,
 }
 
 impl Agent {
@@ -194,7 +203,16 @@ impl Agent {
             let ln_c = c.into_iter().map(ln_plus).collect();
             modalities.push(Precomputed { log_a, entropy_term, ln_c, columns });
         }
-        Ok(Self { model, options, ln_policy_prior, groups, modalities })
+        let transition_dims = model
+            .transitions
+            .iter()
+            .map(|t| {
+                let dims: Vec<usize> = t.factors.iter().map(|&g| model.factors[g].num_states).collect();
+                let columns = dims.iter().product();
+                (dims, columns)
+            })
+            .collect();
+        Ok(Self { model, options, ln_policy_prior, groups, modalities, transition_dims })
     }
 
     pub fn model(&self) -> &Model {
@@ -286,7 +304,8 @@ impl Agent {
 
         // The first free energy has no accuracy term (SPEC section 2, step 2).
         let mut f_prev = complexity(&q);
-        self.conditional_expectations(&log_likelihood, &q, &mut q_l);
+        let (mut index, mut excl) = (Vec::new(), Vec::new());
+        self.conditional_expectations(&log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
         let (mut delta, mut k) = (1.0f64, 0usize);
         let opts = self.options.inference;
         while k < opts.num_iter && delta >= opts.tolerance {
@@ -296,7 +315,7 @@ impl Agent {
                 }
                 softmax(qf);
             }
-            let accuracy = self.conditional_expectations(&log_likelihood, &q, &mut q_l);
+            let accuracy = self.conditional_expectations(&log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
             let f_now = complexity(&q) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
@@ -306,7 +325,13 @@ impl Agent {
     }
 
     /// Fills `q_l[f] = sum_g E_q[L_g | f]` and returns the accuracy `sum_g E_q[L_g]`.
-    fn conditional_expectations(&self, log_likelihood: &[Vec<f64>], q: &[Vec<f64>], q_l: &mut [Vec<f64>]) -> f64 {
+    fn conditional_expectations(
+        &self,
+        log_likelihood: &[Vec<f64>],
+        q: &[Vec<f64>],
+        q_l: &mut [Vec<f64>],
+        (index, excl): (&mut Vec<usize>, &mut Vec<f64>),
+    ) -> f64 {
         for v in q_l.iter_mut() {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
@@ -317,8 +342,10 @@ impl Agent {
             let n_last = g.dims[k - 1];
             let q_last = &q[last];
             let outer_count = g.columns / n_last;
-            let mut index = vec![0usize; k - 1];
-            let mut excl = vec![0.0f64; k - 1];
+            index.clear();
+            index.resize(k - 1, 0);
+            excl.clear();
+            excl.resize(k - 1, 0.0);
             for o in 0..outer_count {
                 let row = &l[o * n_last..(o + 1) * n_last];
                 let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();
@@ -372,26 +399,24 @@ impl Agent {
                 });
             }
         }
-        Ok(self.predict_unchecked(q, actions))
+        Ok(self.predict_unchecked(q, actions, &mut Scratch::default()))
     }
 
-    fn predict_unchecked(&self, q: &Beliefs, actions: &[usize]) -> Beliefs {
-        let mut weights = Vec::new();
+    fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {
         let factors = self
             .model
             .transitions
             .iter()
+            .zip(&self.transition_dims)
             .zip(&self.model.factors)
             .zip(actions)
-            .map(|((t, factor), &a)| {
-                let dims: Vec<usize> = t.factors.iter().map(|&g| self.model.factors[g].num_states).collect();
-                let columns: usize = dims.iter().product();
+            .map(|(((t, (dims, columns)), factor), &a)| {
                 let controls = factor.num_controls;
-                joint_weights(&dims, &t.factors, &q.factors, &mut weights);
+                joint_weights(dims, &t.factors, &q.factors, scratch);
                 (0..factor.num_states)
                     .map(|i| {
                         let base = i * columns;
-                        weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum()
+                        scratch.weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum()
                     })
                     .collect()
             })
@@ -405,15 +430,16 @@ impl Agent {
         let n = self.options.policies.len();
         let mut eval =
             PolicyEvaluation { g: vec![0.0; n], utility: vec![0.0; n], info_gain: vec![0.0; n], q_pi: vec![0.0; n] };
-        let mut weights = Vec::new();
+        let mut scratch = Scratch::default();
         let mut qo = Vec::new();
         let mut qo_masked = Vec::new();
         for (k, policy) in self.options.policies.iter().enumerate() {
             let mut state = q.clone();
             for actions in &policy.steps {
-                state = self.predict_unchecked(&state, actions);
+                state = self.predict_unchecked(&state, actions, &mut scratch);
                 for g in &self.groups {
-                    joint_weights(&g.dims, &g.factors, &state.factors, &mut weights);
+                    joint_weights(&g.dims, &g.factors, &state.factors, &mut scratch);
+                    let weights = &scratch.weights;
                     for &m in &g.members {
                         let a = &self.model.modalities[m].likelihood;
                         let pre = &self.modalities[m];
@@ -423,7 +449,7 @@ impl Agent {
                         qo_masked.clear();
                         qo_masked.resize(outcomes, 0.0);
                         let mut expected_entropy = 0.0;
-                        for &(c, w) in &weights {
+                        for &(c, w) in weights {
                             let masked = w > LOG_EPS;
                             if masked {
                                 expected_entropy += w * pre.entropy_term[c];
@@ -462,10 +488,10 @@ impl Agent {
 /// The non-zero entries of the outer product of the beliefs over `factors`, in C order, as
 /// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
 /// leaves every sum unchanged.
-fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], out: &mut Vec<(usize, f64)>) {
+fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
+    let Scratch { weights: out, next } = scratch;
     out.clear();
     out.push((0, 1.0));
-    let mut next = Vec::new();
     for (&f, &n) in factors.iter().zip(dims) {
         next.clear();
         for &(c, w) in out.iter() {
@@ -478,6 +504,6 @@ fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], out: &mut Ve
                 }
             }
         }
-        std::mem::swap(out, &mut next);
+        std::mem::swap(out, next);
     }
 }
