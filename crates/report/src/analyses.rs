@@ -133,7 +133,6 @@ pub fn claims_report(results: &Results) -> AnalysisOutput {
 pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOutput {
     let mut out = AnalysisOutput::default();
     let mut scenarios = Vec::new();
-    let mut per_operator = Map::new();
     for r in results {
         let mut header = vec![
             "Condition",
@@ -157,9 +156,6 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
         };
         let mut t = Table::new(&format!("{}: {} ({} operators)", experiment.name, r.label, r.draws.len()), &header);
         let mut conditions = Map::new();
-        let mut ops = Map::new();
-        ops.insert("w".into(), json!(r.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>()));
-        ops.insert("position".into(), json!(r.draws.iter().map(|d| d.position.value()).collect::<Vec<_>>()));
         for c in &r.conditions {
             let s = |i: usize| Summary::of(&c.metric(METRICS[i].1));
             let belief = if c.records.iter().any(|rec| !rec.belief_true.is_empty()) {
@@ -185,14 +181,11 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
                 m.insert("share_of_oracle_gain".into(), json!(share));
             }
             t.row(row);
-            let mut om = Map::new();
             for (key, f) in METRICS {
                 m.insert(key.into(), json!(Summary::of(&c.metric(f))));
-                om.insert(key.into(), json!(c.metric(f)));
             }
             m.insert("belief_true_w_end".into(), json!(belief));
             conditions.insert(c.name.clone(), Value::Object(m));
-            ops.insert(c.name.clone(), Value::Object(om));
         }
         let mut comparisons = Vec::new();
         for (x, y) in &experiment.compare {
@@ -223,12 +216,52 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
             "conditions": conditions,
             "comparisons": comparisons,
         }));
-        per_operator.insert(r.label.clone(), Value::Object(ops));
     }
     out.files.push((
         "results.json".into(),
         json!({"experiment": experiment.name, "description": experiment.description, "scenarios": scenarios}),
     ));
-    out.files.push(("per_operator.json".into(), Value::Object(per_operator)));
+    // Every operator's outcomes, serialized straight from the results: no JSON tree in memory,
+    // which matters for large populations.
+    let text = serde_json::to_string_pretty(&PerOperator(results)).expect("numbers serialize") + "\n";
+    out.texts.push(("per_operator.json".into(), text));
     out
+}
+
+/// `per_operator.json` of the comparison report: `{label: {w, position, condition: {metric: [...]}}}`.
+struct PerOperator<'a>(&'a [ScenarioResult]);
+
+struct ScenarioOperators<'a>(&'a ScenarioResult);
+
+struct ConditionOperators<'a>(&'a uee_study::ConditionResult);
+
+impl serde::Serialize for PerOperator<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(self.0.iter().map(|r| (&r.label, ScenarioOperators(r))))
+    }
+}
+
+impl serde::Serialize for ScenarioOperators<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let r = self.0;
+        let mut m = s.serialize_map(Some(2 + r.conditions.len()))?;
+        m.serialize_entry("w", &r.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>())?;
+        m.serialize_entry("position", &r.draws.iter().map(|d| d.position.value()).collect::<Vec<_>>())?;
+        for c in &r.conditions {
+            m.serialize_entry(&c.name, &ConditionOperators(c))?;
+        }
+        m.end()
+    }
+}
+
+impl serde::Serialize for ConditionOperators<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(METRICS.len()))?;
+        for (key, f) in METRICS {
+            m.serialize_entry(key, &self.0.metric(f))?;
+        }
+        m.end()
+    }
 }
