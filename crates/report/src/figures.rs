@@ -6,6 +6,8 @@
 
 use std::borrow::Cow;
 
+use plotters::chart::MeshStyle;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -237,6 +239,18 @@ fn centre_label(labels: &[String], v: f64, reversed: bool) -> String {
     k.and_then(|k| labels.get(k).cloned()).unwrap_or_default()
 }
 
+/// The house style of every chart's mesh: label and axis fonts, faint minor lines.
+fn house_style<'a, 'b, 'c, X, Y, XT, YT, DB>(
+    m: &'c mut MeshStyle<'a, 'b, X, Y, DB>,
+) -> &'c mut MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: Ranged<ValueType = XT> + ValueFormatter<XT>,
+    Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
+    DB: DrawingBackend,
+{
+    m.label_style(caption_font(14)).axis_desc_style(caption_font(16)).light_line_style(RGBColor(235, 235, 235))
+}
+
 /// Viridis, interpolated between anchors: colour-blind safe and readable in grey.
 fn viridis(t: f64) -> RGBColor {
     const A: [(f64, (u8, u8, u8)); 5] = [
@@ -450,16 +464,15 @@ impl Plot for Band {
             .y_label_area_size(60)
             .build_cartesian_2d(0f64..n, 0f64..1f64)
             .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_desc("posterior probability of the true type")
-            .label_style(caption_font(15))
-            .axis_desc_style(caption_font(16))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(e)?;
+        house_style(
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .y_desc("posterior probability of the true type"),
+        )
+        .draw()
+        .map_err(e)?;
         let upper = self.hi.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v));
         let lower = self.lo.iter().enumerate().rev().map(|(t, &v)| (t as f64 + 1.0, v));
         chart
@@ -498,16 +511,11 @@ impl Plot for Curves {
             .y_label_area_size(60)
             .build_cartesian_2d(0f64..n, 0f64..2f64)
             .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_desc(self.y_desc)
-            .label_style(caption_font(15))
-            .axis_desc_style(caption_font(16))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(e)?;
+        house_style(
+            chart.configure_mesh().x_desc("time (s)").x_label_formatter(&|x| format!("{x:.0}")).y_desc(self.y_desc),
+        )
+        .draw()
+        .map_err(e)?;
         if let Some((a, b)) = self.shade {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
@@ -555,13 +563,7 @@ impl Plot for Scatter {
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, 0f64..2f64)
             .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("task success rate")
-            .y_desc("embodiment, last 60 s")
-            .label_style(caption_font(15))
-            .axis_desc_style(caption_font(16))
-            .light_line_style(RGBColor(235, 235, 235))
+        house_style(chart.configure_mesh().x_desc("task success rate").y_desc("embodiment, last 60 s"))
             .draw()
             .map_err(e)?;
         for (l, x, y) in &self.points {
@@ -599,17 +601,16 @@ impl Plot for Grouped {
             .build_cartesian_2d(0f64..n, self.y_range.0..self.y_range.1)
             .map_err(e)?;
         let cats = self.categories.clone();
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(self.categories.len() * 2 + 1)
-            .x_label_formatter(&move |x| centre_label(&cats, *x, false))
-            .y_desc(self.y_desc)
-            .label_style(caption_font(14))
-            .axis_desc_style(caption_font(16))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(e)?;
+        house_style(
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(self.categories.len() * 2 + 1)
+                .x_label_formatter(&move |x| centre_label(&cats, *x, false))
+                .y_desc(self.y_desc),
+        )
+        .draw()
+        .map_err(e)?;
         if self.zero_line {
             chart
                 .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (n, 0.0)], BLACK_.stroke_width(1))))
@@ -662,17 +663,16 @@ impl Plot for Forest {
             .y_label_area_size(370)
             .build_cartesian_2d(lo..hi, 0f64..n)
             .map_err(e)?;
-        chart
-            .configure_mesh()
-            .disable_y_mesh()
-            .y_labels(self.rows.len() * 2 + 1)
-            .y_label_formatter(&move |y| centre_label(&labels, *y, true))
-            .x_desc(self.x_desc)
-            .label_style(caption_font(14))
-            .axis_desc_style(caption_font(16))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(e)?;
+        house_style(
+            chart
+                .configure_mesh()
+                .disable_y_mesh()
+                .y_labels(self.rows.len() * 2 + 1)
+                .y_label_formatter(&move |y| centre_label(&labels, *y, true))
+                .x_desc(self.x_desc),
+        )
+        .draw()
+        .map_err(e)?;
         chart
             .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, n)], BLACK_.stroke_width(1))))
             .map_err(e)?;
@@ -716,13 +716,7 @@ impl Plot for Sweep {
             .y_label_area_size(60)
             .build_cartesian_2d(-0.05f64..1.05f64, 0f64..2f64)
             .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("fraction of balanced operators")
-            .y_desc("embodiment, last 60 s")
-            .label_style(caption_font(15))
-            .axis_desc_style(caption_font(16))
-            .light_line_style(RGBColor(235, 235, 235))
+        house_style(chart.configure_mesh().x_desc("fraction of balanced operators").y_desc("embodiment, last 60 s"))
             .draw()
             .map_err(e)?;
         for (j, (l, values)) in self.series.iter().enumerate() {
