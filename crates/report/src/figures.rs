@@ -178,9 +178,11 @@ fn draw_legend<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, corner: (i32, 
     if items.is_empty() {
         return Ok(());
     }
-    let row = 22;
-    let width = 44 + 9 * items.iter().map(|l| l.label.chars().count()).max().unwrap_or(0) as i32;
-    let (x0, y0) = corner;
+    let row = 24;
+    let width = 48 + 10 * items.iter().map(|l| l.label.chars().count()).max().unwrap_or(0) as i32;
+    // Keep the box inside the figure.
+    let (w, _) = root.dim_in_pixel();
+    let (x0, y0) = (corner.0.min(w as i32 - width - 6).max(4), corner.1);
     let h = row * items.len() as i32 + 10;
     root.draw(&Rectangle::new([(x0, y0), (x0 + width, y0 + h)], WHITE.mix(0.92).filled())).map_err(e)?;
     root.draw(&Rectangle::new([(x0, y0), (x0 + width, y0 + h)], BLACK_.stroke_width(1))).map_err(e)?;
@@ -219,8 +221,9 @@ fn embodiment_trajectory(c: &ConditionResult) -> Vec<f64> {
     mean_trajectory(c, |r: &SessionRecord, t| f64::from(r.embodiment[t]))
 }
 
+/// Text at a nominal size, scaled so that at the 15.5 cm print width a nominal 14 is about 8 pt.
 fn caption_font<'a>(size: i32) -> TextStyle<'a> {
-    (FONT, size).into_font().into()
+    (FONT, f64::from(size) * 1.15).into_font().into()
 }
 
 fn panel_title<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, letter: &str, title: &str) -> R {
@@ -660,7 +663,7 @@ impl Plot for Forest {
         let labels: Vec<String> = self.rows.iter().map(|r| r.0.trim().to_string()).collect();
         let mut chart = ChartBuilder::on(&area)
             .x_label_area_size(45)
-            .y_label_area_size(370)
+            .y_label_area_size(420)
             .build_cartesian_2d(lo..hi, 0f64..n)
             .map_err(e)?;
         house_style(
@@ -820,7 +823,7 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
                 "fig2d_embodiment_by_type",
                 "Figure 2D. Embodiment by type",
                 "Embodiment in the last 60 s by the operator's type (number of operators in brackets), means and 95% CIs.",
-                &Grouped { letter: "D", title: "Embodiment (last 60 s) by cue-weighting type".into(), categories, series, y_range: (0.0, 2.0), y_desc: "embodiment, last 60 s", zero_line: false, legend_at: (700, 300) },
+                &Grouped { letter: "D", title: "Embodiment (last 60 s) by cue-weighting type".into(), categories, series, y_range: (0.0, 2.0), y_desc: "embodiment, last 60 s", zero_line: false, legend_at: (640, 200) },
             )?);
         }
     }
@@ -868,7 +871,7 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
                         "fig3b_mirror_at_60s",
                         "Figure 3B. Cue weighting mirrored at 60 s",
                         "Mean embodiment across operators (5-s moving average) when each operator's cue weighting is mirrored at 60 s (dashed line), for Mechanical Transparency and the UEE without and with drift in its model.",
-                        &Curves { letter: "B", title: "Embodiment when cue weighting is mirrored at 60 s".into(), series, shade: None, vline: Some(60.0), y_desc: "embodiment level (0-2)", legend_at: Some((170, 390)) },
+                        &Curves { letter: "B", title: "Embodiment when cue weighting is mirrored at 60 s".into(), series, shade: None, vline: Some(60.0), y_desc: "embodiment level (0-2)", legend_at: Some((100, 395)) },
                     )?);
                 }
             }
