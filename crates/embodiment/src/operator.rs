@@ -229,17 +229,8 @@ impl SyntheticOperator {
         self.tables[self.current].oracle
     }
 
-    /// The initial position's Oracle setting.
-    pub fn initial_oracle(&self) -> usize {
-        self.tables[0].oracle
-    }
-
     pub fn embodiment(&self) -> usize {
         self.embodiment
-    }
-
-    pub fn time(&self) -> usize {
-        self.t
     }
 
     /// One second under setting `s`: apply a scheduled switch, move embodiment, emit the bins.

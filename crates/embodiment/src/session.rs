@@ -42,8 +42,6 @@ pub enum SessionError {
 pub struct SessionRecord {
     /// The setting in force at each step.
     pub settings: Vec<u8>,
-    /// The setting the controller named after the last step (its last choice).
-    pub final_setting: u8,
     /// Embodiment after each step's move.
     pub embodiment: Vec<u8>,
     pub success: Vec<bool>,
@@ -130,7 +128,6 @@ pub fn run_session(
             }
         }
     }
-    rec.final_setting = controller.setting() as u8;
     Ok(rec)
 }
 

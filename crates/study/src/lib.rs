@@ -19,6 +19,5 @@ pub use runner::{
     RunOptions, ScenarioResult, StudyError,
 };
 pub use scenario::{
-    label_hash, named_match, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamKey,
-    StreamLayout,
+    label_hash, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamKey, StreamLayout,
 };

@@ -201,10 +201,6 @@ pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
     })
 }
 
-fn paired_json(p: &Paired) -> Value {
-    json!({"diff": p.diff, "ci95": p.ci95, "dz": p.dz})
-}
-
 /// `ablation.json`: an object keyed by the row labels.
 pub fn ablation_json(result: &ScenarioResult) -> Value {
     let full = &result.conditions[0];
@@ -222,8 +218,8 @@ pub fn ablation_json(result: &ScenarioResult) -> Value {
             "matched_last60": mean(&c.metric(|o| o.matched_last60)),
         });
         if k > 0 {
-            row["E_minus_full"] = paired_json(&Paired::of(&e, &full.metric(|o| o.e_last60)));
-            row["succ_minus_full"] = paired_json(&Paired::of(&succ, &full.metric(|o| o.success)));
+            row["E_minus_full"] = json!(Paired::of(&e, &full.metric(|o| o.e_last60)));
+            row["succ_minus_full"] = json!(Paired::of(&succ, &full.metric(|o| o.success)));
         }
         out.insert(c.name.clone(), row);
     }

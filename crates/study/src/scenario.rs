@@ -2,9 +2,7 @@
 //! controllers they meet (SPEC section 6). One [`Scenario`] is one population run under a list of
 //! conditions; an analysis is a list of scenarios.
 
-use uee_embodiment::{
-    mechanical_transparency, MatchFunction, OperatorSpec, PopulationModel, Rates, UeeConfig, TYPE_POSITIONS,
-};
+use uee_embodiment::{mechanical_transparency, OperatorSpec, PopulationModel, Rates, UeeConfig, TYPE_POSITIONS};
 
 /// One element of a stream's entropy list: `rng(seed, i, 0)` is `[Seed, Operator, Const(0)]`.
 /// In files: `"seed"`, `"label_hash"`, `"operator"` or a non-negative integer.
@@ -187,11 +185,6 @@ impl PopulationDraw {
             None => uee_embodiment::type_grid(41).into_iter().map(|p| (p, 1.0 / 41.0)).collect(),
         }
     }
-
-    /// The sweep's population with a fraction `p` balanced.
-    pub fn balanced_fraction(p: f64) -> Self {
-        Self::BalancedFraction { p }
-    }
 }
 
 /// A change of cue weighting during the session.
@@ -299,14 +292,4 @@ impl Scenario {
 /// `crc32(label, UTF-8) % 1_000_000`, the label's share of the out-of-family streams.
 pub fn label_hash(label: &str) -> u64 {
     u64::from(crc32fast::hash(label.as_bytes())) % 1_000_000
-}
-
-/// The paper's operator match functions by name.
-pub fn named_match(name: &str) -> Option<MatchFunction> {
-    match name {
-        "gaussian" => Some(MatchFunction::PAPER),
-        "wide" => Some(MatchFunction::Gaussian { sigma: 0.8 }),
-        "triangular" => Some(MatchFunction::Triangular { width: 1.0 }),
-        _ => None,
-    }
 }
