@@ -178,7 +178,7 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
 }
 
 fn load_file(path: &Path) -> Result<(Experiment, String)> {
-    let text = std::fs::read_to_string(path).map_err(|e| usage(format!("{}: {e}", path.display())))?;
+    let text = crate::read_text(path)?;
     let exp = experiment::load(&text, &path.display().to_string()).map_err(|e| usage(e.to_string()))?;
     Ok((exp, text))
 }

@@ -1,15 +1,26 @@
 //! `uee control` and `uee replay`: the live controller over stdin/stdout with a session log.
+//!
+//! Every way a session ends writes a closing summary (to the log where it can still be written,
+//! and to stderr): end of input, SIGINT, SIGTERM, SIGHUP, stdout closed, a log write failure,
+//! a bad line in stop mode, an input read error. Signals are handled on a thread of their own
+//! that never waits on stdout: each line's record is written (under the session's lock) before
+//! its decision is written to stdout (outside it). See docs/live.md.
 
-use std::fs::File;
-use std::io::{BufRead, BufWriter, Write};
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::os::fd::AsFd;
+use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex, MutexGuard};
 
-use anyhow::{anyhow, bail, Context, Result};
-use serde_json::{json, Value};
-use uee_embodiment::{LiveConfig, LiveController};
+use anyhow::{anyhow, Context, Result};
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
+use uee_embodiment::{
+    read_line, verify_log, ControllerError, Ending, LiveConfig, LiveController, LiveSession, ReplayError, Summary,
+};
 
-use crate::usage;
+use crate::{read_text, usage, Exit};
 
 /// What to do with a line that cannot be used.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -20,170 +31,200 @@ pub enum OnBadInput {
     Stop,
 }
 
-/// Reads a live configuration file (TOML); errors name the line and the key.
-pub fn load_config(path: Option<&Path>) -> Result<LiveConfig> {
-    let Some(path) = path else { return Ok(LiveConfig::default()) };
-    let text = std::fs::read_to_string(path).map_err(|e| usage(format!("--config {}: {e}", path.display())))?;
-    let config: LiveConfig = toml::from_str(&text).map_err(|e| usage(format!("--config {}: {e}", path.display())))?;
-    config.check().map_err(|e| usage(format!("--config {}: {e}", path.display())))?;
-    Ok(config)
+/// Reads a live configuration file (TOML) and builds its controller; errors name the file, the
+/// line and the key.
+pub fn load_config(path: Option<&Path>) -> Result<(LiveConfig, LiveController)> {
+    let Some(path) = path else {
+        let config = LiveConfig::default();
+        let controller = LiveController::new(config.clone()).map_err(|e| anyhow!("the default configuration: {e}"))?;
+        return Ok((config, controller));
+    };
+    let shown = path.display();
+    let text = read_text(path)?;
+    let config: LiveConfig = toml::from_str(&text).map_err(|e| usage(format!("{shown}: {e}")))?;
+    let controller = LiveController::new(config.clone()).map_err(|e| match &e {
+        ControllerError::Config { field, why } => {
+            let mut key: Vec<&str> = if *field == "calibration" { vec![] } else { vec!["controller"] };
+            key.extend(field.split('.'));
+            let line = uee_study::experiment::line_of_key(&text, &key).map(|l| format!(":{l}")).unwrap_or_default();
+            usage(format!("{shown}{line}: {}: {why}", key.join(".")))
+        }
+        other => usage(format!("{shown}: {other}")),
+    })?;
+    Ok((config, controller))
 }
 
-/// The session log: JSON lines, flushed per line, and the counts for its closing summary.
-struct SessionLog {
-    out: Option<BufWriter<File>>,
-    lines: usize,
-    accepted: usize,
-    rejected: usize,
-    changes: usize,
-    setting: usize,
-    closed: bool,
+/// The (device, inode) of an open file.
+fn identity(file: &impl AsFd) -> Option<(u64, u64)> {
+    let file = File::from(file.as_fd().try_clone_to_owned().ok()?);
+    file.metadata().ok().map(|m| (m.dev(), m.ino()))
 }
 
-impl SessionLog {
-    fn record(&mut self, value: &Value) -> Result<()> {
-        if let Some(out) = self.out.as_mut() {
-            writeln!(out, "{value}")?;
-            out.flush()?;
-        }
-        Ok(())
-    }
-
-    fn close(&mut self, ended: &str) -> Result<()> {
-        if self.closed {
-            return Ok(());
-        }
-        self.closed = true;
-        let summary = json!({
-            "kind": "summary",
-            "ended": ended,
-            "lines": self.lines,
-            "accepted": self.accepted,
-            "rejected": self.rejected,
-            "changes": self.changes,
-            "final_setting": self.setting,
+/// Opens the session log: a new file, or with `overwrite` an existing one that is neither this
+/// session's input nor its output.
+fn open_log(path: &Path, overwrite: bool) -> Result<File> {
+    let shown = path.display();
+    if !overwrite {
+        return OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                usage(format!("--log {shown} exists; pass --overwrite to replace it, or choose another file"))
+            } else {
+                usage(format!("--log {shown}: {e}"))
+            }
         });
-        self.record(&summary)?;
-        eprintln!(
-            "uee control: {ended}: {} lines, {} accepted, {} rejected, {} setting changes, final setting {}",
-            self.lines, self.accepted, self.rejected, self.changes, self.setting
-        );
-        Ok(())
     }
+    let file = OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map_err(|e| usage(format!("--log {shown}: {e}")))?;
+    let me = identity(&file);
+    for (name, other) in [("input", identity(&std::io::stdin())), ("output", identity(&std::io::stdout()))] {
+        if me.is_some() && me == other {
+            return Err(usage(format!("--log {shown} is this session's own {name}; choose another file")));
+        }
+    }
+    file.set_len(0).map_err(|e| usage(format!("--log {shown}: {e}")))?;
+    Ok(file)
 }
 
-pub fn control(config: Option<PathBuf>, log: Option<PathBuf>, on_bad_input: OnBadInput) -> Result<()> {
-    let config = load_config(config.as_deref())?;
-    let mut controller = LiveController::new(config.clone()).map_err(|e| usage(e.to_string()))?;
-    let out = match &log {
-        Some(path) => {
-            Some(BufWriter::new(File::create(path).map_err(|e| usage(format!("--log {}: {e}", path.display())))?))
+fn lock(session: &Mutex<LiveSession>) -> MutexGuard<'_, LiveSession> {
+    session.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+fn report(summary: &Summary) {
+    eprintln!(
+        "uee control: session ended ({}): {}: {} lines, {} accepted, {} rejected, {} setting changes, {} decisions delivered, final setting {}",
+        serde_json::to_value(summary.ended).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(),
+        summary.detail,
+        summary.lines,
+        summary.accepted,
+        summary.rejected,
+        summary.changes,
+        summary.delivered,
+        summary.final_setting
+    );
+}
+
+/// Ends the session with a summary in the log (where it can be written) and on stderr.
+fn end(session: &mut LiveSession, ended: Ending, detail: String) {
+    let (summary, written) = session.close(ended, detail);
+    if let Err(e) = written {
+        eprintln!("uee control: the closing summary is not in the log: {e}");
+    }
+    report(&summary);
+}
+
+/// Ends the session on SIGINT, SIGTERM or SIGHUP, whatever the main thread is blocked on.
+fn handle_signals(session: Arc<Mutex<LiveSession>>) -> Result<()> {
+    // A log past the file-size limit must fail its write (EFBIG), not kill the process.
+    signal_hook::flag::register(SIGXFSZ, Arc::new(AtomicBool::new(false))).context("installing a SIGXFSZ handler")?;
+    let mut signals =
+        signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]).context("installing the signal handlers")?;
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            let (ended, name) = match signal {
+                SIGINT => (Ending::Interrupted, "SIGINT"),
+                SIGTERM => (Ending::Terminated, "SIGTERM"),
+                _ => (Ending::Hangup, "SIGHUP"),
+            };
+            // The lock is held to the exit: no record can follow the summary.
+            let mut s = lock(&session);
+            end(&mut s, ended, format!("{name} received"));
+            std::process::exit(128 + signal);
         }
+    });
+    Ok(())
+}
+
+pub struct ControlArgs {
+    pub config: Option<PathBuf>,
+    pub log: Option<PathBuf>,
+    pub overwrite: bool,
+    pub on_bad_input: OnBadInput,
+}
+
+pub fn control(args: ControlArgs) -> Result<()> {
+    let (_, controller) = load_config(args.config.as_deref())?;
+    let log = match &args.log {
+        Some(path) => Some((open_log(path, args.overwrite)?, path.as_path())),
         None => None,
     };
-    let state = Arc::new(Mutex::new(SessionLog {
-        out,
-        lines: 0,
-        accepted: 0,
-        rejected: 0,
-        changes: 0,
-        setting: controller.setting(),
-        closed: false,
-    }));
-    state.lock().expect("log lock").record(&json!({
-        "kind": "header",
-        "uee_version": env!("CARGO_PKG_VERSION"),
-        "config": config,
-    }))?;
-    {
-        let state = Arc::clone(&state);
-        ctrlc::set_handler(move || {
-            if let Ok(mut s) = state.lock() {
-                let _ = s.close("interrupted");
+    let session = Arc::new(Mutex::new(LiveSession::new(controller, log)?));
+    handle_signals(Arc::clone(&session))?;
+    // Decisions go to fd 1 unbuffered, one write per line, outside the session's lock.
+    let mut stdout = File::from(std::io::stdout().as_fd().try_clone_to_owned().context("opening stdout")?);
+    let mut stdin = std::io::stdin().lock();
+    let mut n = 0usize;
+    loop {
+        let line = match read_line(&mut stdin) {
+            Ok(Some(line)) => line,
+            Ok(None) => break,
+            Err(e) => {
+                let why = format!("reading input line {}: {e}", n + 1);
+                end(&mut lock(&session), Ending::InputFailed, why.clone());
+                return Err(Exit::new(1, why).into());
             }
-            std::process::exit(130);
-        })
-        .context("installing the Ctrl-C handler")?;
-    }
-
-    let stdin = std::io::stdin();
-    let mut stdout = std::io::stdout().lock();
-    for (k, line) in stdin.lock().lines().enumerate() {
-        let n = k + 1;
-        let line = line.with_context(|| format!("reading input line {n}"))?;
-        if line.trim().is_empty() {
+        };
+        n += 1;
+        if line.is_blank() {
             continue;
         }
-        let step = controller.handle_line(&line);
-        let mut s = state.lock().expect("log lock");
-        s.lines += 1;
-        let (output, error) = (step.output, step.rejected.map(|bad| bad.0));
-        if error.is_none() {
-            s.accepted += 1;
-            s.changes += usize::from(output.changed);
-        } else {
-            s.rejected += 1;
+        let step = {
+            let mut s = lock(&session);
+            match s.step(n, &line) {
+                Ok(step) => step,
+                Err(e) => {
+                    let why = format!("{e}; the session stopped at input line {n}, whose decision was not delivered");
+                    end(&mut s, Ending::LogFailed, why.clone());
+                    return Err(Exit::new(1, why).into());
+                }
+            }
+        };
+        let mut text = serde_json::to_vec(&step.output)?;
+        text.push(b'\n');
+        if let Err(e) = stdout.write_all(&text) {
+            let why = format!("writing the decision for input line {n} to stdout: {e}; it was not delivered");
+            end(&mut lock(&session), Ending::OutputClosed, why.clone());
+            return Err(Exit::new(1, why).into());
         }
-        s.setting = output.setting;
-        let out_value = serde_json::to_value(&output)?;
-        s.record(&json!({"kind": "step", "line": n, "input": line, "accepted": error.is_none(), "output": out_value}))?;
-        writeln!(stdout, "{out_value}")?;
-        stdout.flush()?;
-        if let Some(why) = error {
-            eprintln!("uee control: input line {n}: {why}");
-            if on_bad_input == OnBadInput::Stop {
-                s.close(&format!("stopped on bad input at line {n}"))?;
-                bail!("stopped on bad input at line {n}: {why}");
+        lock(&session).delivered();
+        if let Some(bad) = step.rejected {
+            eprintln!("uee control: input line {n}: {bad}");
+            if args.on_bad_input == OnBadInput::Stop {
+                let why = format!("stopped on bad input at line {n}: {bad}");
+                end(&mut lock(&session), Ending::StoppedOnBadInput, why.clone());
+                return Err(Exit::new(1, why).into());
             }
         }
     }
-    state.lock().expect("log lock").close("end of input")?;
+    end(&mut lock(&session), Ending::EndOfInput, "end of input".into());
     Ok(())
 }
 
-/// Re-runs a session log and checks every decision; the first difference is an error.
+/// Re-runs a session log and checks everything it holds. Exit 1 on the first difference, 3 when
+/// the log verifies but is incomplete (no summary, or a torn last record).
 pub fn replay(path: &Path) -> Result<()> {
-    let file = File::open(path).map_err(|e| usage(format!("{}: {e}", path.display())))?;
-    let mut controller: Option<LiveController> = None;
-    let mut replayed = 0usize;
-    for (k, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let n = k + 1;
-        let line = line.with_context(|| format!("{} line {n}", path.display()))?;
-        let record: Value =
-            serde_json::from_str(&line).map_err(|e| anyhow!("{} line {n}: not a log record: {e}", path.display()))?;
-        match record["kind"].as_str() {
-            Some("header") => {
-                let config: LiveConfig = serde_json::from_value(record["config"].clone())
-                    .map_err(|e| anyhow!("{} line {n}: bad config in the header: {e}", path.display()))?;
-                controller =
-                    Some(LiveController::new(config).map_err(|e| anyhow!("{} line {n}: {e}", path.display()))?);
+    let shown = path.display();
+    let file = File::open(path).map_err(|e| usage(format!("{shown}: {e}")))?;
+    match verify_log(std::io::BufReader::new(file)) {
+        Ok(v) => {
+            if v.uee_version != env!("CARGO_PKG_VERSION") {
+                eprintln!(
+                    "uee replay: note: the log was written by uee {}, this is uee {}",
+                    v.uee_version,
+                    env!("CARGO_PKG_VERSION")
+                );
             }
-            Some("step") => {
-                let c = controller
-                    .as_mut()
-                    .ok_or_else(|| anyhow!("{} line {n}: a step before the header", path.display()))?;
-                let input = record["input"]
-                    .as_str()
-                    .ok_or_else(|| anyhow!("{} line {n}: step without input", path.display()))?;
-                let output = c.handle_line(input).output;
-                let got = serde_json::to_value(&output)?;
-                if got != record["output"] {
-                    bail!(
-                        "{} line {n} (input line {}): the logged decision is not reproduced\n  logged:   {}\n  replayed: {got}",
-                        path.display(),
-                        record["line"],
-                        record["output"]
-                    );
-                }
-                replayed += 1;
-            }
-            Some("summary") => {}
-            _ => bail!("{} line {n}: unknown record kind {}", path.display(), record["kind"]),
+            println!(
+                "{shown}: {} inputs replayed, every decision and the summary reproduced; the session ended: {}",
+                v.replayed, v.summary.detail
+            );
+            Ok(())
         }
+        Err(e @ ReplayError::Incomplete { .. }) => Err(Exit::new(3, format!("{shown}: {e}")).into()),
+        Err(e @ ReplayError::Read(_)) => Err(usage(format!("{shown}: {e}"))),
+        Err(e) => Err(Exit::new(1, format!("{shown}: {e}")).into()),
     }
-    if controller.is_none() {
-        bail!("{}: no header record; is this a `uee control --log` file?", path.display());
-    }
-    println!("{}: {replayed} inputs replayed, every decision reproduced", path.display());
-    Ok(())
 }

@@ -93,9 +93,12 @@ enum Command {
         /// Controller and calibration (TOML); default: the paper's UEE, bins as input.
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Session log (JSON lines, flushed per line), for `uee replay`.
+        /// Session log (JSON lines, written per line), for `uee replay`; must not exist yet.
         #[arg(long)]
         log: Option<PathBuf>,
+        /// Replace an existing --log file.
+        #[arg(long, requires = "log")]
+        overwrite: bool,
         /// What to do with a line that cannot be used.
         #[arg(long, value_enum, default_value_t = live::OnBadInput::Hold)]
         on_bad_input: live::OnBadInput,
@@ -129,6 +132,39 @@ fn usage(msg: impl Into<String>) -> anyhow::Error {
     UsageError(msg.into()).into()
 }
 
+/// An error reported with its own exit code (e.g. `uee replay`'s 3 for an incomplete log).
+#[derive(Debug)]
+struct Exit {
+    code: u8,
+    message: String,
+}
+
+impl Exit {
+    fn new(code: u8, message: impl Into<String>) -> Self {
+        Self { code, message: message.into() }
+    }
+}
+
+impl std::fmt::Display for Exit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Exit {}
+
+/// A text file given by the user; an error names the file and, for bytes that are not UTF-8,
+/// the line.
+fn read_text(path: &std::path::Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| usage(format!("{}: {e}", path.display())))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        usage(format!("{}:{line}: not UTF-8 text (byte 0x{:02X} at offset {at})", path.display(), bytes[at]))
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -138,7 +174,9 @@ fn main() -> ExitCode {
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
             simulate(&condition, r#type, position, seed, operator, steps as usize, format)
         }
-        Command::Control { config, log, on_bad_input } => live::control(config, log, on_bad_input),
+        Command::Control { config, log, overwrite, on_bad_input } => {
+            live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
+        }
         Command::Replay { log } => live::replay(&log),
     };
     match result {
@@ -154,7 +192,9 @@ fn main() -> ExitCode {
         Err(e) => {
             let _ = std::io::stdout().flush();
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<UsageError>().is_some() {
+            if let Some(exit) = e.downcast_ref::<Exit>() {
+                ExitCode::from(exit.code)
+            } else if e.downcast_ref::<UsageError>().is_some() {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)

@@ -11,11 +11,17 @@ fn uee() -> Command {
 }
 
 fn temp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("uee-live-{name}-{}", std::process::id()))
+    let p = std::env::temp_dir().join(format!("uee-live-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_file(&p);
+    p
 }
 
 /// Runs `uee control` with the given input lines; returns (exit code, output lines, stderr).
 fn control(args: &[&str], input: &str) -> (Option<i32>, Vec<Value>, String) {
+    control_bytes(args, input.as_bytes())
+}
+
+fn control_bytes(args: &[&str], input: &[u8]) -> (Option<i32>, Vec<Value>, String) {
     let mut child = uee()
         .arg("control")
         .args(args)
@@ -24,8 +30,14 @@ fn control(args: &[&str], input: &str) -> (Option<i32>, Vec<Value>, String) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    // Fed from a thread: a long input must not wait on a full stdout pipe.
+    let mut stdin = child.stdin.take().unwrap();
+    let input = input.to_vec();
+    let feeder = std::thread::spawn(move || {
+        let _ = stdin.write_all(&input);
+    });
     let out = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
     let lines = String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     (out.status.code(), lines, String::from_utf8_lossy(&out.stderr).into_owned())
 }
@@ -193,4 +205,260 @@ fn interrupt_writes_the_closing_summary() {
     assert_eq!(last["accepted"], 1);
     drop(stdin);
     let _ = std::fs::remove_file(&log);
+}
+
+const GOOD: &str = "\"pupil\": 2, \"gte\": 2, \"ghlt\": 1, \"lat\": 1, \"task\": 0";
+
+fn records(path: &PathBuf) -> Vec<Value> {
+    std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+fn replay(path: &PathBuf) -> (Option<i32>, String) {
+    let out = uee().args(["replay", path.to_str().unwrap()]).output().unwrap();
+    (out.status.code(), format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr)))
+}
+
+#[test]
+fn a_line_that_is_not_utf8_is_a_rejected_line_and_the_session_goes_on() {
+    let log = temp("utf8.log");
+    let mut input = format!("{{{GOOD}}}\n").into_bytes();
+    input.extend_from_slice(b"{\"pupil\": 2, \xff\xfe}\n");
+    input.extend_from_slice(format!("{{{GOOD}}}\n").as_bytes());
+    let (code, out, err) = control_bytes(&["--log", log.to_str().unwrap()], &input);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.len(), 3);
+    assert!(out[1]["error"].as_str().unwrap().contains("not UTF-8"), "{}", out[1]);
+    assert!(out[2]["error"].is_null());
+    let recs = records(&log);
+    assert_eq!(recs[2]["input_hex"], "7b22707570696c223a20322c20fffe7d");
+    assert_eq!(recs[2]["accepted"], false);
+    assert_eq!(recs.last().unwrap()["accepted"], 2);
+    assert_eq!(replay(&log).0, Some(0));
+}
+
+#[test]
+fn duplicate_keys_are_rejected() {
+    let (code, out, _) = control(&[], "{\"t\":1,\"pupil\":7,\"pupil\":0,\"gte\":2,\"ghlt\":1,\"lat\":1,\"task\":0}\n");
+    assert_eq!(code, Some(0));
+    assert!(out[0]["error"].as_str().unwrap().contains("\"pupil\" is given twice"), "{}", out[0]);
+}
+
+#[test]
+fn the_dwell_is_measured_in_t_and_timed_sessions_need_t() {
+    // Lines a millisecond apart: changes are still at least `dwell` (5) seconds apart.
+    let input: String = (0..20_000).map(|k| format!("{{\"t\": {}, {GOOD}}}\n", k as f64 * 0.001)).collect();
+    let (code, out, err) = control(&[], &input);
+    assert_eq!(code, Some(0), "{err}");
+    let choices: Vec<f64> =
+        out.iter().filter(|o| o["choice_step"] == true).map(|o| o["t"].as_f64().unwrap()).collect();
+    assert_eq!(choices.len(), 4, "choices at {choices:?}");
+    assert!((choices[0] - 4.0).abs() < 1e-6 && (choices[1] - 9.0).abs() < 1e-6, "{choices:?}");
+    // A line without t in a timed session, and one with t in an untimed session, are rejected.
+    let (_, out, _) = control(&[], &format!("{{\"t\": 0, {GOOD}}}\n{{{GOOD}}}\n{{\"t\": 1, {GOOD}}}\n"));
+    assert!(out[1]["error"].as_str().unwrap().contains("missing t"), "{}", out[1]);
+    assert_eq!(out[1]["t"], 0.0, "the clock never goes backwards");
+    assert!(out[2]["error"].is_null());
+    let (_, out, _) = control(&[], &format!("{{{GOOD}}}\n{{\"t\": 5, {GOOD}}}\n"));
+    assert!(out[1]["error"].as_str().unwrap().contains("unexpected t"), "{}", out[1]);
+}
+
+#[test]
+fn an_over_long_line_is_rejected_and_replayed() {
+    let log = temp("long.log");
+    let input = format!("{{{GOOD}}}\n{}\n{{{GOOD}}}\n", "x".repeat(200_000));
+    let (code, out, err) = control(&["--log", log.to_str().unwrap()], &input);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out[1]["error"].as_str().unwrap().contains("200000 bytes"), "{}", out[1]);
+    assert_eq!(records(&log)[2]["too_long"], 200_000);
+    assert_eq!(replay(&log).0, Some(0));
+}
+
+/// Starts `uee control --log LOG`, feeds one good line and waits for its decision.
+fn started(log: &PathBuf) -> (std::process::Child, std::process::ChildStdin, BufReader<std::process::ChildStdout>) {
+    let mut child = uee()
+        .args(["control", "--log", log.to_str().unwrap()])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "{{{GOOD}}}").unwrap();
+    stdin.flush().unwrap();
+    let mut reader = BufReader::new(child.stdout.take().unwrap());
+    let mut first = String::new();
+    reader.read_line(&mut first).unwrap();
+    assert!(first.contains("\"setting\":7"));
+    (child, stdin, reader)
+}
+
+fn kill(child: &std::process::Child, signal: &str) {
+    assert!(Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap().success());
+}
+
+#[test]
+fn sigterm_and_sighup_write_the_closing_summary() {
+    for (signal, code, ended) in [("TERM", 143, "terminated"), ("HUP", 129, "hangup")] {
+        let log = temp(&format!("{signal}.log"));
+        let (mut child, stdin, _out) = started(&log);
+        kill(&child, signal);
+        assert_eq!(child.wait().unwrap().code(), Some(code));
+        let last = records(&log).pop().unwrap();
+        assert_eq!((last["kind"].as_str(), last["ended"].as_str()), (Some("summary"), Some(ended)));
+        assert_eq!(replay(&log).0, Some(0));
+        drop(stdin);
+    }
+}
+
+#[test]
+fn ctrl_c_ends_the_session_while_stdout_is_blocked() {
+    let log = temp("blocked.log");
+    let (mut child, mut stdin, out) = started(&log);
+    // Nobody reads stdout any more: once the pipe is full, writing a decision blocks.
+    let feeder = std::thread::spawn(move || {
+        for _ in 0..20_000 {
+            if writeln!(stdin, "{{{GOOD}}}").is_err() {
+                break;
+            }
+        }
+    });
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let n = std::fs::read_to_string(&log).unwrap().lines().count();
+        if n > 300 || t0.elapsed().as_secs() > 20 {
+            break;
+        }
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    kill(&child, "INT");
+    let started = std::time::Instant::now();
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    assert!(started.elapsed().as_secs() < 5);
+    let recs = records(&log);
+    let last = recs.last().unwrap();
+    assert_eq!(last["ended"], "interrupted");
+    assert!(last["delivered"].as_u64().unwrap() < last["lines"].as_u64().unwrap(), "{last}");
+    assert_eq!(replay(&log).0, Some(0));
+    drop(out);
+    let _ = feeder.join();
+}
+
+#[test]
+fn a_closed_stdout_ends_the_session_with_a_message_and_a_summary() {
+    let log = temp("closed.log");
+    let (mut child, mut stdin, out) = started(&log);
+    drop(out);
+    for _ in 0..3 {
+        let _ = writeln!(stdin, "{{{GOOD}}}");
+    }
+    drop(stdin);
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(output.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("not delivered"));
+    let last = records(&log).pop().unwrap();
+    assert_eq!(last["ended"], "output_closed");
+    assert_eq!(last["delivered"].as_u64().unwrap() + 1, last["lines"].as_u64().unwrap());
+    assert_eq!(replay(&log).0, Some(0));
+}
+
+#[test]
+fn a_full_log_keeps_whole_records_names_its_path_and_replays_as_incomplete() {
+    let log = temp("full.log");
+    let input: String = (0..50).map(|_| format!("{{{GOOD}}}\n")).collect();
+    // A 4 KiB file-size limit: the log's writes fail part-way (EFBIG), as on a full disk.
+    let mut child = Command::new("sh")
+        .args(["-c", &format!("ulimit -f 4; exec {} control --log {}", env!("CARGO_BIN_EXE_uee"), log.display())])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    let output = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{err}");
+    assert!(err.contains(&format!("writing the session log {}", log.display())), "{err}");
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.ends_with('\n'));
+    let recs = records(&log);
+    let delivered = String::from_utf8_lossy(&output.stdout).lines().count();
+    assert_eq!(delivered, recs.len() - 1, "every delivered decision is logged, and only those");
+    let (code, msg) = replay(&log);
+    assert_eq!(code, Some(3), "{msg}");
+    assert!(msg.contains("incomplete"), "{msg}");
+}
+
+#[test]
+fn the_log_is_never_overwritten_unless_asked_and_never_its_own_input() {
+    let log = temp("exists.log");
+    std::fs::write(&log, "precious\n").unwrap();
+    let (code, _, err) = control(&["--log", log.to_str().unwrap()], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("exists") && err.contains("--overwrite"), "{err}");
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), "precious\n");
+    let own = uee()
+        .args(["control", "--overwrite", "--log", log.to_str().unwrap()])
+        .stdin(std::fs::File::open(&log).unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(own.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&own.stderr).contains("own input"));
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), "precious\n");
+    let (code, _, err) = control(&["--overwrite", "--log", log.to_str().unwrap()], &format!("{{{GOOD}}}\n"));
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(records(&log).len(), 3);
+}
+
+#[test]
+fn replay_checks_everything_the_log_holds() {
+    let log = temp("tamper.log");
+    let input = format!("{{{GOOD}}}\n{{\"pupil\": 9}}\n{{{GOOD}}}\n");
+    control(&["--log", log.to_str().unwrap()], &input);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let variant = |name: &str, body: String| {
+        let p = temp(name);
+        std::fs::write(&p, body).unwrap();
+        replay(&p)
+    };
+    let cases = [
+        ("summary", text.replacen("\"rejected\":1", "\"rejected\":0", 1), 1, "summary"),
+        ("accepted", text.replacen("\"accepted\":false", "\"accepted\":true", 1), 1, "acceptance"),
+        ("line", text.replacen("\"line\":3", "\"line\":2", 1), 1, "does not follow"),
+        ("cut", lines[..3].join("\n") + "\n", 3, "no closing summary"),
+        ("torn", text[..text.len() - 20].to_string(), 3, "cut off"),
+        ("two", format!("{text}{text}"), 1, "more than one session"),
+        ("header", lines[0].to_string() + "\n", 3, "no closing summary"),
+        ("extra", format!("{text}{}\n", lines[1]), 1, "after the closing summary"),
+        ("field", text.replacen("\"kind\":\"step\"", "\"kind\":\"step\",\"x\":1", 1), 1, "not a session log record"),
+    ];
+    for (name, body, code, needle) in cases {
+        let (got, msg) = variant(name, body);
+        assert_eq!(got, Some(code), "{name}: {msg}");
+        assert!(msg.contains(needle), "{name}: {msg}");
+    }
+}
+
+#[test]
+fn configs_that_would_break_the_floor_or_freeze_the_choice_are_refused() {
+    let cfg = temp("unsafe.toml");
+    for (body, needle) in [
+        ("[controller]\nstart_setting = 1\n", "controller.start_setting"),
+        ("[controller]\ndwell = 5\ngamma = 1e308\n", "controller.gamma"),
+        ("[controller]\ncalibration_prior = 0.6\n", "controller.calibration_prior"),
+        ("[controller]\n\n[controller.preferences]\ntask = 1e300\n", "controller.preferences.task"),
+    ] {
+        std::fs::write(&cfg, body).unwrap();
+        let (code, out, err) = control(&["--config", cfg.to_str().unwrap()], &format!("{{{GOOD}}}\n"));
+        assert_eq!(code, Some(2), "{body}: {err}");
+        assert!(out.is_empty());
+        let key = needle.rsplit('.').next().unwrap();
+        let line = body.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+        assert!(err.contains(&format!(":{line}: {needle}")), "{body}: {err}");
+    }
+    std::fs::write(&cfg, b"[controller]\n# caf\xe9\ndwell = 5\n").unwrap();
+    let (code, _, err) = control(&["--config", cfg.to_str().unwrap()], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains(":2: not UTF-8"), "{err}");
 }

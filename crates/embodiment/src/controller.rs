@@ -23,6 +23,13 @@ pub enum ControllerError {
     Random(#[from] RandomError),
     #[error("the replayed schedule has {len} steps; step {t} was asked for")]
     ScheduleTooShort { len: usize, t: usize },
+    /// The engine produced a non-finite posterior or policy evaluation; the setting was held.
+    #[error("step {t}: the {what} is not finite (the setting was held); check the controller's parameters")]
+    NonFinite { t: usize, what: &'static str },
+    /// A setting outside the admissible ones was about to be applied (never expected: the floor
+    /// is checked at construction; this is the last line of defence).
+    #[error("step {t}: setting {setting} is not admissible (the setting was held)")]
+    Inadmissible { t: usize, setting: usize },
 }
 
 /// What a controller did after an observation.
@@ -109,6 +116,11 @@ pub struct UeeConfig {
     pub start_setting: usize,
     pub gamma: f64,
 }
+
+/// The largest policy precision and preference magnitude accepted: beyond them `gamma * G`
+/// overflows on ordinary models and the policy weights stop being numbers.
+pub const MAX_GAMMA: f64 = 1e6;
+pub const MAX_PREFERENCE: f64 = 1e3;
 
 impl Default for UeeConfig {
     fn default() -> Self {
@@ -276,6 +288,30 @@ impl UeeConfig {
         if self.start_setting >= NUM_SETTINGS {
             return Err(config_error("start_setting", format!("must be a setting 0..9, got {}", self.start_setting)));
         }
+        if self.feedback_floor && !FEEDBACK_FLOOR.contains(&self.start_setting) {
+            return Err(config_error(
+                "start_setting",
+                format!(
+                    "setting {} has low gain, below the feedback floor; with feedback_floor = true it must be {} to {}",
+                    self.start_setting,
+                    FEEDBACK_FLOOR.start(),
+                    FEEDBACK_FLOOR.end()
+                ),
+            ));
+        }
+        if !(self.gamma.is_finite() && (0.0..=MAX_GAMMA).contains(&self.gamma)) {
+            return Err(config_error("gamma", format!("must be a number from 0 to {MAX_GAMMA:e}, got {:?}", self.gamma)));
+        }
+        let Preferences { task, embodiment, pupil } = self.preferences;
+        for (name, v) in [("preferences.task", task), ("preferences.embodiment", embodiment), ("preferences.pupil", pupil)]
+        {
+            if !(v.is_finite() && v.abs() <= MAX_PREFERENCE) {
+                return Err(config_error(name, format!("must be a number from -{MAX_PREFERENCE} to {MAX_PREFERENCE}, got {v:?}")));
+            }
+        }
+        if self.embodiment_prior.iter().any(|p| !(p.is_finite() && *p >= 0.0)) {
+            return Err(config_error("embodiment_prior", "entries must be finite and non-negative"));
+        }
         if let Some(prior) = &self.start_prior {
             if prior.len() != self.types.len() {
                 return Err(config_error(
@@ -312,6 +348,7 @@ impl UeeConfig {
         let first_actions = sequences.iter().map(|seq| seq[0]).collect();
         Ok(UeeDesign {
             agent: Arc::new(agent),
+            admissible,
             types: self.types.clone(),
             first_actions,
             dwell: self.dwell,
@@ -325,6 +362,8 @@ impl UeeConfig {
 #[derive(Debug, Clone)]
 pub struct UeeDesign {
     agent: Arc<Agent>,
+    /// The settings it may apply (the feedback floor, when on); checked at every change.
+    admissible: Vec<usize>,
     types: Vec<f64>,
     first_actions: Vec<usize>,
     dwell: usize,
@@ -344,6 +383,11 @@ impl UeeDesign {
 
     pub fn dwell(&self) -> usize {
         self.dwell
+    }
+
+    /// The settings this controller may apply.
+    pub fn admissible(&self) -> &[usize] {
+        &self.admissible
     }
 
     /// Whether controllers need to be told their operator's type (a calibration prior).
@@ -401,29 +445,55 @@ impl UeeController {
     }
 }
 
-impl Controller for UeeController {
-    fn setting(&self) -> usize {
-        self.setting
-    }
-
-    fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError> {
+impl UeeController {
+    /// Takes the bins observed at step `t` and, when `choice_step`, chooses the next setting. The
+    /// live controller decides the choice steps from its clock; sessions every `dwell` steps.
+    /// Nothing changes when it fails: a non-finite posterior or evaluation is an error, never a
+    /// silently frozen choice, and a setting outside the admissible ones is never applied.
+    pub fn observe_choosing(
+        &mut self,
+        t: usize,
+        obs: &Observation,
+        choice_step: bool,
+    ) -> Result<Decision, ControllerError> {
         let agent = &self.design.agent;
         let prior = match &self.posterior {
             None => self.initial.clone(),
             Some(q) => agent.predict(q, &[self.setting, 0, self.setting])?,
         };
         let q = agent.infer_states(obs, &prior)?;
+        if q.factors.iter().flatten().any(|p| !p.is_finite()) {
+            return Err(ControllerError::NonFinite { t, what: "posterior over states" });
+        }
         let before = self.setting;
-        let choice_step = t % self.design.dwell == self.design.dwell - 1;
+        let mut next = self.setting;
         let evaluation = if choice_step {
             let eval = agent.infer_policies(&q)?;
-            self.setting = choose(&eval.q_pi, &self.design.first_actions, self.setting);
+            if eval.g.iter().chain(&eval.q_pi).any(|x| !x.is_finite()) {
+                return Err(ControllerError::NonFinite { t, what: "expected free energy or policy posterior" });
+            }
+            next = choose(&eval.q_pi, &self.design.first_actions, self.setting);
             Some(eval)
         } else {
             None
         };
+        if !self.design.admissible.contains(&next) {
+            return Err(ControllerError::Inadmissible { t, setting: next });
+        }
+        self.setting = next;
         self.posterior = Some(q);
         Ok(Decision { setting: self.setting, changed: self.setting != before, choice_step, evaluation })
+    }
+}
+
+impl Controller for UeeController {
+    fn setting(&self) -> usize {
+        self.setting
+    }
+
+    fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError> {
+        let choice_step = t % self.design.dwell == self.design.dwell - 1;
+        self.observe_choosing(t, obs, choice_step)
     }
 
     fn type_belief(&self) -> Option<&[f64]> {
@@ -527,6 +597,11 @@ impl Bandit {
         }
         if every == 0 {
             return Err(config_error("every", "must be at least 1"));
+        }
+        if let BanditRule::Ucb { c } = rule {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(config_error("c", format!("must be a non-negative number, got {c}")));
+            }
         }
         let current = arms
             .iter()

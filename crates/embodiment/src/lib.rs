@@ -34,9 +34,13 @@ mod setting;
 
 pub use controller::{
     type_grid, Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig,
-    UeeController, UeeDesign, Yoked,
+    UeeController, UeeDesign, Yoked, MAX_GAMMA, MAX_PREFERENCE,
 };
-pub use live::{BadInput, Calibration, LiveConfig, LiveController, LiveOutput, LiveStep, SignalCalibration};
+pub use live::{
+    from_hex, read_line, to_hex, verify_log, BadInput, Calibration, Ending, Line, LiveConfig, LiveController,
+    LiveOutput, LiveSession, LiveStep, LogError, LogRecord, ReplayError, SignalCalibration, StepRecord, Summary,
+    Verified, MAX_LINE_BYTES,
+};
 pub use operator::{CueWeighting, OperatorError, OperatorSpec, SyntheticOperator, TypeSwitch};
 pub use population::{
     long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel,

@@ -285,7 +285,14 @@ fn controller(ctx: &Ctx, name: &str, value: &Spanned<DeValue<'_>>) -> Result<Con
         }
         "fixed" => ControllerSpec::Fixed { setting: ctx.de::<FixedFields>(&rest, &key)?.setting },
         "yoked" => ControllerSpec::Yoked { source: ctx.de::<YokedFields>(&rest, &key)?.source },
-        "ucb" => ControllerSpec::Ucb { c: ctx.de::<UcbFields>(&rest, &key)?.c },
+        "ucb" => {
+            let c = ctx.de::<UcbFields>(&rest, &key)?.c;
+            if !(c.is_finite() && c >= 0.0) {
+                let span = span_at(table, &["c"]);
+                return Err(ctx.error(span.as_ref(), &format!("{key}.c"), format!("must be a non-negative number, got {c}")));
+            }
+            ControllerSpec::Ucb { c }
+        }
         other => {
             return Err(ctx.error(
                 Some(&kind_value.span()),
@@ -379,6 +386,14 @@ fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
         }
     }
     Ok(())
+}
+
+/// The line (1-based) of the value at a dotted key path in TOML text, or of the deepest table
+/// on the path that exists; `None` if the text does not parse or the first key is absent.
+pub fn line_of_key(text: &str, path: &[&str]) -> Option<usize> {
+    let root = DeTable::parse(text).ok()?;
+    let span = span_at(root.get_ref(), path)?;
+    Some(Ctx { text, origin: "" }.line(&span))
 }
 
 /// Loads an experiment from TOML text; `origin` names it in errors (a path).

@@ -2,17 +2,29 @@
 //!
 //! Input is one JSON object per line, either the five bins (`pupil`, `gte`, `ghlt`, `lat` in 0..3,
 //! `task` 0 success or 1 error) or raw signals (`pupil_diameter`, `gaze_entropy`, `gaze_hand_lead`,
-//! `look_ahead_ratio`, `task_success`) mapped to bins by a per-operator [`Calibration`]; an optional
-//! `t` (seconds) must increase. A line that cannot be used is rejected with a message naming the
-//! field and what is allowed, and changes nothing: no belief update, no step counted, the setting
-//! held. The feedback floor and the dwell are properties of the controller, so they hold whatever
-//! the input.
+//! `look_ahead_ratio`, `task_success`) mapped to bins by a per-operator [`Calibration`]. A line that
+//! cannot be used (whatever its bytes) is rejected with a message naming the field and what is
+//! allowed, and changes nothing: no belief update, no step counted, the setting held.
+//!
+//! The clock: a session is *timed* when its first accepted line carries `t` (seconds); every line
+//! after it must then carry a `t` greater than the last accepted one, and the dwell is measured in
+//! `t` (a new setting at least `dwell` seconds after the last choice; one model step is one
+//! second). A session whose first accepted line has no `t` is *untimed*: lines must not carry `t`,
+//! and the dwell counts accepted lines. The feedback floor and the dwell are properties of the
+//! controller, so they hold whatever the input.
+
+mod input;
+mod log;
+
+pub use input::{from_hex, read_line, to_hex, Line, MAX_LINE_BYTES};
+pub use log::{verify_log, Ending, LiveSession, LogError, LogRecord, ReplayError, StepRecord, Summary, Verified};
 
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use self::input::Members;
 use crate::controller::{Controller, ControllerError, UeeConfig, UeeController, UeeDesign};
 use crate::session::Observation;
 use crate::setting::Setting;
@@ -82,7 +94,20 @@ pub struct LiveConfig {
 }
 
 impl LiveConfig {
-    pub fn check(&self) -> Result<(), String> {
+    /// Checks what [`UeeConfig::build`] does not: the calibration, and keys that mean nothing live.
+    pub fn check(&self) -> Result<(), ControllerError> {
+        if self.controller.calibration_prior.is_some() {
+            return Err(ControllerError::Config {
+                field: "calibration_prior",
+                why: "centres the prior on the operator's true type, which a live session does not know; \
+                      give start_prior instead"
+                    .into(),
+            });
+        }
+        self.check_calibration().map_err(|why| ControllerError::Config { field: "calibration", why })
+    }
+
+    fn check_calibration(&self) -> Result<(), String> {
         if let Some(c) = &self.calibration {
             c.pupil_diameter.check("pupil_diameter")?;
             c.gaze_entropy.check("gaze_entropy")?;
@@ -95,6 +120,7 @@ impl LiveConfig {
 
 /// The decision for one input line.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LiveOutput {
     /// The input's `t`, or the number of accepted inputs before this one when it has none.
     pub t: f64,
@@ -131,6 +157,21 @@ pub struct LiveStep {
     pub rejected: Option<BadInput>,
 }
 
+/// The session's clock, fixed by its first accepted line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Clock {
+    /// No line accepted yet.
+    Unset,
+    /// Lines carry `t`; the next choice is due at `next_choice` seconds.
+    Timed { last_t: f64, next_choice: f64 },
+    /// Lines carry no `t`; the dwell counts accepted lines.
+    Untimed,
+}
+
+/// Slack for times written in decimal (0.1 * 50 is not exactly 5): a choice due at 5 s is taken
+/// at t = 4.999999999999.
+const CLOCK_SLACK: f64 = 1e-9;
+
 /// The controller of one live session.
 #[derive(Debug, Clone)]
 pub struct LiveController {
@@ -138,7 +179,7 @@ pub struct LiveController {
     design: UeeDesign,
     uee: UeeController,
     accepted: usize,
-    last_t: Option<f64>,
+    clock: Clock,
 }
 
 const BIN_FIELDS: [&str; 5] = ["pupil", "gte", "ghlt", "lat", "task"];
@@ -146,10 +187,10 @@ const RAW_FIELDS: [&str; 5] = ["pupil_diameter", "gaze_entropy", "gaze_hand_lead
 
 impl LiveController {
     pub fn new(config: LiveConfig) -> Result<Self, ControllerError> {
-        config.check().map_err(|why| ControllerError::Config { field: "calibration", why })?;
+        config.check()?;
         let design = config.controller.build()?;
         let uee = UeeController::new(&design);
-        Ok(Self { config, design, uee, accepted: 0, last_t: None })
+        Ok(Self { config, design, uee, accepted: 0, clock: Clock::Unset })
     }
 
     pub fn config(&self) -> &LiveConfig {
@@ -166,31 +207,56 @@ impl LiveController {
         self.accepted
     }
 
-    fn parse(&self, line: &str) -> Result<(Option<f64>, Observation), BadInput> {
-        let value: Value = serde_json::from_str(line).map_err(|e| BadInput(format!("not valid JSON: {e}")))?;
-        let obj = value.as_object().ok_or_else(|| BadInput("expected a JSON object".into()))?;
+    /// The session's time now: the last accepted `t`, or the count of accepted lines.
+    fn now(&self) -> f64 {
+        match self.clock {
+            Clock::Timed { last_t, .. } => last_t,
+            _ => self.accepted as f64,
+        }
+    }
+
+    fn parse_time(&self, obj: &Members) -> Result<Option<f64>, BadInput> {
         let t = match obj.get("t") {
             None | Some(Value::Null) => None,
-            Some(v) => {
-                let t = v
-                    .as_f64()
+            Some(v) => Some(
+                v.as_f64()
                     .filter(|t| t.is_finite())
-                    .ok_or_else(|| BadInput(format!("t must be a finite number of seconds, got {v}")))?;
-                if let Some(prev) = self.last_t {
-                    if t <= prev {
-                        return Err(BadInput(format!(
-                            "t = {t} does not advance the clock (the previous input had t = {prev})"
-                        )));
-                    }
-                }
-                Some(t)
+                    .ok_or_else(|| BadInput(format!("t must be a finite number of seconds, got {v}")))?,
+            ),
+        };
+        match (self.clock, t) {
+            (Clock::Timed { last_t, .. }, Some(t)) if t <= last_t => Err(BadInput(format!(
+                "t = {t} does not advance the clock (the last accepted input had t = {last_t})"
+            ))),
+            (Clock::Timed { last_t, .. }, None) => Err(BadInput(format!(
+                "missing t: this session is timed (its first accepted input had t); the last accepted t was {last_t}"
+            ))),
+            (Clock::Untimed, Some(_)) => Err(BadInput(
+                "unexpected t: this session is untimed (its first accepted input had no t); send no t".into(),
+            )),
+            _ => Ok(t),
+        }
+    }
+
+    fn parse(&self, line: &Line) -> Result<(Option<f64>, Observation), BadInput> {
+        let bytes = match line {
+            Line::Bytes(b) => b,
+            Line::TooLong { bytes } => {
+                return Err(BadInput(format!("line of {bytes} bytes; at most {MAX_LINE_BYTES} bytes are taken")))
             }
         };
+        let line = input::text(bytes).map_err(BadInput)?;
+        let obj: Members = serde_json::from_str(line).map_err(|e| match serde_json::from_str::<Value>(line) {
+            Ok(v) if !v.is_object() => BadInput("expected a JSON object".into()),
+            Ok(_) => BadInput(format!("bad JSON object: {e}")),
+            Err(e) => BadInput(format!("not valid JSON: {e}")),
+        })?;
+        let t = self.parse_time(&obj)?;
         let has_bins = BIN_FIELDS.iter().any(|f| obj.contains_key(*f));
         let has_raw = RAW_FIELDS.iter().any(|f| obj.contains_key(*f));
         let allowed = |extra: &[&str]| -> Result<(), BadInput> {
             for key in obj.keys() {
-                if key != "t" && !extra.contains(&key.as_str()) {
+                if key != "t" && !extra.contains(&key) {
                     return Err(BadInput(format!("unknown field {key:?}; allowed: t, {}", extra.join(", "))));
                 }
             }
@@ -280,42 +346,57 @@ impl LiveController {
         }
     }
 
-    /// Takes one input line and returns the decision to report; a rejected line leaves the
-    /// controller unchanged and says why.
+    /// Takes one input line (text) and returns the decision to report; a rejected line leaves
+    /// the controller unchanged and says why.
     pub fn handle_line(&mut self, line: &str) -> LiveStep {
+        self.handle(&Line::Bytes(line.as_bytes().to_vec()))
+    }
+
+    /// Takes one input line as read from the wire, whatever its bytes.
+    pub fn handle(&mut self, line: &Line) -> LiveStep {
         match self.try_line(line) {
             Ok(output) => LiveStep { output, rejected: None },
             Err((bad, output)) => LiveStep { output: *output, rejected: Some(bad) },
         }
     }
 
-    fn try_line(&mut self, line: &str) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
+    /// Whether the line just parsed is a choice step, and the clock after it. Timed: the first
+    /// choice is due `dwell - 1` seconds after the first line (as at step `dwell - 1` of a
+    /// session), each next one `dwell` seconds after the last choice.
+    fn schedule(&self, t: Option<f64>) -> (bool, Clock) {
+        let dwell = self.design.dwell();
+        match t {
+            Some(t) => {
+                let due = match self.clock {
+                    Clock::Timed { next_choice, .. } => next_choice,
+                    _ => t + (dwell - 1) as f64,
+                };
+                let choice = t >= due - CLOCK_SLACK;
+                (choice, Clock::Timed { last_t: t, next_choice: if choice { t + dwell as f64 } else { due } })
+            }
+            None => (self.accepted % dwell == dwell - 1, Clock::Untimed),
+        }
+    }
+
+    fn try_line(&mut self, line: &Line) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
         let (t, obs) = match self.parse(line) {
             Ok(parsed) => parsed,
             Err(bad) => {
-                let held = self.output(
-                    self.last_t.unwrap_or(self.accepted as f64),
-                    false,
-                    false,
-                    None,
-                    None,
-                    Some(bad.0.clone()),
-                );
+                let held = self.output(self.now(), false, false, None, None, Some(bad.0.clone()));
                 return Err((bad, Box::new(held)));
             }
         };
         let step = self.accepted;
-        let decision = match self.uee.observe(step, &obs) {
+        let (choice_step, clock) = self.schedule(t);
+        let decision = match self.uee.observe_choosing(step, &obs, choice_step) {
             Ok(d) => d,
             Err(e) => {
-                let held = self.output(t.unwrap_or(step as f64), false, false, None, Some(obs), Some(e.to_string()));
+                let held = self.output(self.now(), false, false, None, Some(obs), Some(e.to_string()));
                 return Err((BadInput(e.to_string()), Box::new(held)));
             }
         };
         self.accepted += 1;
-        if t.is_some() {
-            self.last_t = t;
-        }
+        self.clock = clock;
         let g = decision.evaluation.as_ref().map(|eval| {
             let mut best: BTreeMap<String, f64> = BTreeMap::new();
             for (&u, &g) in self.design.first_actions().iter().zip(&eval.g) {

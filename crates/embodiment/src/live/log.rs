@@ -1,0 +1,412 @@
+//! The session log of a live session, and its verification by replay.
+//!
+//! A log is JSON lines: a [`LogRecord::Header`] (version and configuration), one
+//! [`LogRecord::Step`] per input line (the input, whether it was accepted, the decision), and a
+//! closing [`LogRecord::Summary`] that says how the session ended. Records are written whole: a
+//! write that fails half-way is cut back to the last whole record, so a log never ends in a torn
+//! line. [`verify_log`] re-runs a log and checks every record, the summary's counts included.
+
+use std::fs::File;
+use std::io::{BufRead, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::input::{from_hex, to_hex, Line};
+use super::{LiveConfig, LiveController, LiveOutput, LiveStep};
+
+/// The first record: what the session ran with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Header {
+    pub uee_version: String,
+    pub config: LiveConfig,
+}
+
+/// One input line and the decision it produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepRecord {
+    /// The line's number in the input (blank lines count, and are not logged).
+    pub line: usize,
+    /// The line as text, when it is UTF-8 ...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input: Option<String>,
+    /// ... its bytes in hexadecimal when it is not ...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_hex: Option<String>,
+    /// ... or only its length, for a line over the limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub too_long: Option<usize>,
+    pub accepted: bool,
+    pub output: LiveOutput,
+}
+
+impl StepRecord {
+    fn new(line: usize, input: &Line, step: &LiveStep) -> Self {
+        let (text, hex, too_long) = match input {
+            Line::Bytes(b) => match std::str::from_utf8(b) {
+                Ok(t) => (Some(t.to_string()), None, None),
+                Err(_) => (None, Some(to_hex(b)), None),
+            },
+            Line::TooLong { bytes } => (None, None, Some(*bytes)),
+        };
+        Self {
+            line,
+            input: text,
+            input_hex: hex,
+            too_long,
+            accepted: step.rejected.is_none(),
+            output: step.output.clone(),
+        }
+    }
+
+    /// The input line this record holds.
+    pub fn input_line(&self) -> Result<Line, String> {
+        match (&self.input, &self.input_hex, self.too_long) {
+            (Some(t), None, None) => Ok(Line::Bytes(t.as_bytes().to_vec())),
+            (None, Some(h), None) => from_hex(h).map(Line::Bytes).ok_or_else(|| "input_hex is not hexadecimal".into()),
+            (None, None, Some(bytes)) => Ok(Line::TooLong { bytes }),
+            _ => Err("a step holds exactly one of input, input_hex and too_long".into()),
+        }
+    }
+}
+
+/// How a session ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ending {
+    /// The input ended.
+    EndOfInput,
+    /// SIGINT (Ctrl-C).
+    Interrupted,
+    /// SIGTERM.
+    Terminated,
+    /// SIGHUP (the terminal went away).
+    Hangup,
+    /// The reader of the decisions closed its end (the last decision was not delivered).
+    OutputClosed,
+    /// A rejected line with `--on-bad-input stop`.
+    StoppedOnBadInput,
+    /// Reading the input failed.
+    InputFailed,
+    /// Writing the session log failed (this summary is written only if the log recovers).
+    LogFailed,
+}
+
+/// The last record: how the session ended and its counts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Summary {
+    pub ended: Ending,
+    /// What happened, in words.
+    pub detail: String,
+    /// Input lines taken (blank lines are not counted).
+    pub lines: usize,
+    pub accepted: usize,
+    pub rejected: usize,
+    pub changes: usize,
+    pub final_setting: usize,
+    /// Decisions written to the reader; `lines - delivered` were decided but not delivered.
+    pub delivered: usize,
+}
+
+/// A record of a session log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum LogRecord {
+    Header(Header),
+    Step(StepRecord),
+    Summary(Summary),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    #[error("writing the session log {path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+    #[error("the session has ended")]
+    Closed,
+}
+
+/// A log file written in whole records.
+#[derive(Debug)]
+struct LogFile {
+    file: File,
+    path: PathBuf,
+    /// Bytes of whole records written.
+    len: u64,
+}
+
+impl LogFile {
+    fn append(&mut self, record: &LogRecord) -> Result<(), LogError> {
+        let mut bytes = serde_json::to_vec(record).map_err(|e| self.error(e.into()))?;
+        bytes.push(b'\n');
+        if let Err(e) = self.file.write_all(&bytes) {
+            // Cut a half-written record back off, so that the log holds whole records only.
+            let _ = self.file.set_len(self.len);
+            let _ = self.file.seek(SeekFrom::Start(self.len));
+            return Err(self.error(e));
+        }
+        self.len += bytes.len() as u64;
+        Ok(())
+    }
+
+    fn error(&self, source: std::io::Error) -> LogError {
+        LogError::Write { path: self.path.clone(), source }
+    }
+}
+
+/// A live session: the controller, its log and its counts. Every input line is logged before its
+/// decision is handed out, and the counts of the summary are those of the logged records.
+#[derive(Debug)]
+pub struct LiveSession {
+    controller: LiveController,
+    log: Option<LogFile>,
+    lines: usize,
+    accepted: usize,
+    rejected: usize,
+    changes: usize,
+    delivered: usize,
+    summary: Option<Summary>,
+}
+
+impl LiveSession {
+    /// A session logging to `log` (an empty file opened for writing; the header is written now).
+    pub fn new(controller: LiveController, log: Option<(File, &Path)>) -> Result<Self, LogError> {
+        let mut session = Self {
+            log: log.map(|(file, path)| LogFile { file, path: path.to_path_buf(), len: 0 }),
+            controller,
+            lines: 0,
+            accepted: 0,
+            rejected: 0,
+            changes: 0,
+            delivered: 0,
+            summary: None,
+        };
+        let header = LogRecord::Header(Header {
+            uee_version: env!("CARGO_PKG_VERSION").to_string(),
+            config: session.controller.config().clone(),
+        });
+        session.record(&header)?;
+        Ok(session)
+    }
+
+    pub fn controller(&self) -> &LiveController {
+        &self.controller
+    }
+
+    fn record(&mut self, record: &LogRecord) -> Result<(), LogError> {
+        match self.log.as_mut() {
+            Some(log) => log.append(record),
+            None => Ok(()),
+        }
+    }
+
+    /// Takes input line number `n`: decides, logs, counts. On a log failure the decision must
+    /// not be delivered (it is in no record), and the session should end.
+    pub fn step(&mut self, n: usize, line: &Line) -> Result<LiveStep, LogError> {
+        if self.summary.is_some() {
+            return Err(LogError::Closed);
+        }
+        // A step that cannot be logged did not happen: the controller goes back to its state before.
+        let before = self.log.is_some().then(|| self.controller.clone());
+        let step = self.controller.handle(line);
+        if let Err(e) = self.record(&LogRecord::Step(StepRecord::new(n, line, &step))) {
+            if let Some(before) = before {
+                self.controller = before;
+            }
+            return Err(e);
+        }
+        self.lines += 1;
+        if step.rejected.is_none() {
+            self.accepted += 1;
+            self.changes += usize::from(step.output.changed);
+        } else {
+            self.rejected += 1;
+        }
+        Ok(step)
+    }
+
+    /// Notes that the last decision reached its reader.
+    pub fn delivered(&mut self) {
+        self.delivered += 1;
+    }
+
+    /// Whether the session has ended.
+    pub fn is_closed(&self) -> bool {
+        self.summary.is_some()
+    }
+
+    /// Ends the session: writes the summary where the log can still be written. Ending twice
+    /// keeps the first summary.
+    pub fn close(&mut self, ended: Ending, detail: impl Into<String>) -> (Summary, Result<(), LogError>) {
+        if let Some(s) = &self.summary {
+            return (s.clone(), Ok(()));
+        }
+        let summary = Summary {
+            ended,
+            detail: detail.into(),
+            lines: self.lines,
+            accepted: self.accepted,
+            rejected: self.rejected,
+            changes: self.changes,
+            final_setting: self.controller.setting(),
+            delivered: self.delivered,
+        };
+        self.summary = Some(summary.clone());
+        let written = self.record(&LogRecord::Summary(summary.clone()));
+        (summary, written)
+    }
+}
+
+/// What a verified log held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verified {
+    pub uee_version: String,
+    /// Step records replayed, every decision reproduced.
+    pub replayed: usize,
+    pub summary: Summary,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error("reading the log: {0}")]
+    Read(#[from] std::io::Error),
+    #[error("line {line}: not a session log record: {why}")]
+    NotARecord { line: usize, why: String },
+    #[error("line {line}: {why}")]
+    Inconsistent { line: usize, why: String },
+    #[error(
+        "line {line} (input line {input_line}): the logged {what} is not reproduced\n  logged:   {logged}\n  replayed: {replayed}"
+    )]
+    NotReproduced { line: usize, input_line: usize, what: &'static str, logged: String, replayed: String },
+    #[error("line {line}: a second header: the log holds more than one session (split it at this line)")]
+    MoreThanOneSession { line: usize },
+    /// Every record there is verifies, but the session did not end cleanly.
+    #[error("incomplete log: {why}; the {replayed} steps it holds were replayed and every decision reproduced")]
+    Incomplete { replayed: usize, why: String },
+}
+
+/// Re-runs a session log and checks everything it holds: the header builds the controller, each
+/// step's acceptance and decision are reproduced, line numbers increase, and the summary's counts
+/// are those of the steps. A log that verifies but has no summary is [`ReplayError::Incomplete`].
+pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
+    let mut controller: Option<(LiveController, String)> = None;
+    let (mut replayed, mut accepted, mut rejected, mut changes, mut last_line) = (0, 0, 0, 0, 0);
+    let mut summary: Option<Summary> = None;
+    let mut buf = Vec::new();
+    let mut n = 0usize;
+    loop {
+        buf.clear();
+        if reader.read_until(b'\n', &mut buf)? == 0 {
+            break;
+        }
+        n += 1;
+        let whole = buf.last() == Some(&b'\n');
+        let record: LogRecord = match serde_json::from_slice(&buf) {
+            Ok(r) => r,
+            Err(_) if !whole && controller.is_some() => {
+                return Err(ReplayError::Incomplete {
+                    replayed,
+                    why: format!("line {n}, the last, is cut off (a torn record)"),
+                })
+            }
+            Err(e) => return Err(ReplayError::NotARecord { line: n, why: e.to_string() }),
+        };
+        if summary.is_some() {
+            return Err(match record {
+                LogRecord::Header(_) => ReplayError::MoreThanOneSession { line: n },
+                _ => ReplayError::Inconsistent { line: n, why: "a record after the closing summary".into() },
+            });
+        }
+        match record {
+            LogRecord::Header(h) => {
+                if controller.is_some() {
+                    return Err(ReplayError::MoreThanOneSession { line: n });
+                }
+                let c = LiveController::new(h.config).map_err(|e| ReplayError::Inconsistent {
+                    line: n,
+                    why: format!("the header's configuration does not build: {e}"),
+                })?;
+                controller = Some((c, h.uee_version));
+            }
+            LogRecord::Step(step) => {
+                let (c, _) = controller
+                    .as_mut()
+                    .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a step before the header".into() })?;
+                if step.line <= last_line {
+                    return Err(ReplayError::Inconsistent {
+                        line: n,
+                        why: format!("input line {} does not follow input line {last_line}", step.line),
+                    });
+                }
+                last_line = step.line;
+                let input = step.input_line().map_err(|why| ReplayError::Inconsistent { line: n, why })?;
+                let got = c.handle(&input);
+                if got.rejected.is_none() != step.accepted {
+                    return Err(ReplayError::NotReproduced {
+                        line: n,
+                        input_line: step.line,
+                        what: "acceptance",
+                        logged: step.accepted.to_string(),
+                        replayed: got.rejected.is_none().to_string(),
+                    });
+                }
+                if got.output != step.output {
+                    let json = |o: &LiveOutput| serde_json::to_string(o).unwrap_or_default();
+                    return Err(ReplayError::NotReproduced {
+                        line: n,
+                        input_line: step.line,
+                        what: "decision",
+                        logged: json(&step.output),
+                        replayed: json(&got.output),
+                    });
+                }
+                replayed += 1;
+                if step.accepted {
+                    accepted += 1;
+                    changes += usize::from(step.output.changed);
+                } else {
+                    rejected += 1;
+                }
+            }
+            LogRecord::Summary(s) => {
+                let (c, _) = controller.as_ref().ok_or_else(|| ReplayError::Inconsistent {
+                    line: n,
+                    why: "a summary before the header".into(),
+                })?;
+                let expected = [replayed, accepted, rejected, changes, c.setting()];
+                let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting];
+                let names = ["lines", "accepted", "rejected", "changes", "final_setting"];
+                for k in 0..names.len() {
+                    if expected[k] != got[k] {
+                        return Err(ReplayError::NotReproduced {
+                            line: n,
+                            input_line: last_line,
+                            what: "summary",
+                            logged: format!("{} = {}", names[k], got[k]),
+                            replayed: format!("{} = {}", names[k], expected[k]),
+                        });
+                    }
+                }
+                if s.delivered > s.lines {
+                    return Err(ReplayError::Inconsistent {
+                        line: n,
+                        why: format!("the summary says {} decisions were delivered of {} lines", s.delivered, s.lines),
+                    });
+                }
+                summary = Some(s);
+            }
+        }
+    }
+    let Some((_, uee_version)) = controller else {
+        return Err(ReplayError::NotARecord { line: n.max(1), why: "no header record: not a `uee control` log".into() });
+    };
+    match summary {
+        Some(summary) => Ok(Verified { uee_version, replayed, summary }),
+        None => Err(ReplayError::Incomplete {
+            replayed,
+            why: "no closing summary (the session was killed, or the log was cut)".into(),
+        }),
+    }
+}
