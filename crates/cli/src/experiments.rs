@@ -5,15 +5,16 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::{json, Value};
 use uee_report::analyses::{self, AnalysisOutput, Results};
 use uee_report::OutputDir;
 use uee_study::experiment::{self, Experiment};
+use uee_study::shards::{self, ShardHeader};
+use uee_study::work::Work;
 use uee_study::{paper, RunOptions, ScenarioResult};
 
-use crate::usage;
+use crate::{read_text, usage};
 
 /// `K/N`: the K-th (0-based) of N slices of the operators.
 #[derive(Clone, Copy, Debug)]
@@ -83,7 +84,7 @@ fn now_utc() -> String {
 
 /// Writes the figures (SVG and PNG under `figures/`) and the self-contained `report.html`.
 fn write_report(
-    dir: &OutputDir,
+    dir: &mut OutputDir,
     title: &str,
     params: Vec<(String, String)>,
     tables: &[uee_report::Table],
@@ -117,7 +118,7 @@ fn run_params(command: String, threads: Option<u16>, seconds: f64) -> Vec<(Strin
 }
 
 /// Prints the tables and writes the files of a report.
-fn emit(dir: &OutputDir, name: &str, output: &AnalysisOutput, seconds: f64, operators: usize) -> Result<()> {
+fn emit(dir: &mut OutputDir, name: &str, output: &AnalysisOutput, seconds: f64, operators: usize) -> Result<()> {
     let mut stdout = std::io::stdout().lock();
     for table in &output.tables {
         writeln!(stdout, "{}", table.to_text())?;
@@ -150,7 +151,7 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
         None => analyses::analysis_names(),
         Some(names) => analyses::select(&names).map_err(usage)?,
     };
-    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
+    let mut dir = output_dir(&out)?;
     let started = Instant::now();
     let mut results = Results::new();
     let mut all_tables = Vec::new();
@@ -167,38 +168,62 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
             output
         };
         let n = results.get(name).map_or(0, |r| operators(r));
-        emit(&dir, name, &output, t0.elapsed().as_secs_f64(), n)?;
+        emit(&mut dir, name, &output, t0.elapsed().as_secs_f64(), n)?;
         all_tables.extend(output.tables);
     }
     let figures = uee_report::figures::draw_all(&results).map_err(|e| anyhow::anyhow!("drawing the figures: {e}"))?;
     let params = run_params(format!("uee reproduce --only {names}"), threads, started.elapsed().as_secs_f64());
-    write_report(&dir, "UEE: reproduction of the paper's analyses", params, &all_tables, &figures)?;
+    write_report(&mut dir, "UEE: reproduction of the paper's analyses", params, &all_tables, &figures)?;
+    dir.commit()?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     Ok(())
 }
 
 fn load_file(path: &Path) -> Result<(Experiment, String)> {
-    let text = crate::read_text(path)?;
+    let text = read_text(path)?;
     let exp = experiment::load(&text, &path.display().to_string()).map_err(|e| usage(e.to_string()))?;
     Ok((exp, text))
 }
 
-pub fn run(file: PathBuf, out: PathBuf, threads: Option<u16>, shard: Option<Shard>) -> Result<()> {
+/// The output folder, checked before any work; its files appear together on commit.
+fn output_dir(out: &Path) -> Result<OutputDir> {
+    OutputDir::create(out).map_err(|e| usage(format!("--out: {e}")))
+}
+
+pub struct RunArgs {
+    pub file: PathBuf,
+    pub out: PathBuf,
+    pub threads: Option<u16>,
+    pub shard: Option<Shard>,
+    pub allow_large: bool,
+}
+
+pub fn run(args: RunArgs) -> Result<()> {
+    let RunArgs { file, out, threads, shard, allow_large } = args;
     let (exp, text) = load_file(&file)?;
-    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
+    let work = Work::of(&exp, shard.map(|s| (s.k, s.n)));
+    if let (Some(why), false) = (work.over_bounds(), allow_large) {
+        return Err(usage(format!(
+            "{}: {} scenarios, {} sessions: {why}; split it with --shard K/N, or pass --allow-large",
+            file.display(),
+            work.scenarios,
+            work.sessions
+        )));
+    }
+    let mut dir = output_dir(&out)?;
     let t0 = Instant::now();
     let results = run_experiment(&exp, threads, shard)?;
     match shard {
         Some(s) => {
             let name = format!("shard-{}-of-{}.json", s.k, s.n);
-            let value = json!({
-                "uee_version": env!("CARGO_PKG_VERSION"),
-                "experiment_file": file.display().to_string(),
-                "experiment_source": text,
-                "shard": [s.k, s.n],
-                "results": results,
-            });
-            let path = dir.write(&name, serde_json::to_string(&value)?.as_bytes())?;
+            let header = ShardHeader {
+                uee_version: env!("CARGO_PKG_VERSION").into(),
+                experiment_file: file.display().to_string(),
+                experiment_source: text,
+                shard: (s.k, s.n),
+            };
+            let path = dir.write(&name, shards::write_shard(&header, &results)?.as_bytes())?;
+            dir.commit()?;
             println!(
                 "[{}] shard {}/{}: {} operators in {:.2} s; wrote {}",
                 exp.name,
@@ -210,7 +235,8 @@ pub fn run(file: PathBuf, out: PathBuf, threads: Option<u16>, shard: Option<Shar
             );
         }
         None => {
-            emit(&dir, &exp.name, &analyses::report(&exp, &results), t0.elapsed().as_secs_f64(), operators(&results))?
+            emit(&mut dir, &exp.name, &analyses::report(&exp, &results), t0.elapsed().as_secs_f64(), operators(&results))?;
+            dir.commit()?;
         }
     }
     Ok(())
@@ -225,9 +251,10 @@ fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
                 .with_context(|| format!("reading {}", p.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| {
-                    f.file_name().is_some_and(|n| {
-                        n.to_string_lossy().starts_with("shard-") && n.to_string_lossy().ends_with(".json")
-                    })
+                    f.is_file()
+                        && f.file_name().is_some_and(|n| {
+                            n.to_string_lossy().starts_with("shard-") && n.to_string_lossy().ends_with(".json")
+                        })
                 })
                 .collect();
             found.sort();
@@ -246,59 +273,25 @@ fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 
 pub fn merge(inputs: Vec<PathBuf>, out: PathBuf) -> Result<()> {
     let files = shard_files(&inputs)?;
-    let dir = OutputDir::create(&out).map_err(|e| usage(e.to_string()))?;
-    let mut source: Option<String> = None;
-    let mut parts: Vec<Vec<ScenarioResult>> = Vec::new();
-    let mut seen = Vec::new();
-    for f in &files {
-        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
-        let v: Value =
-            serde_json::from_str(&text).map_err(|e| usage(format!("{}: not a shard file: {e}", f.display())))?;
-        let src = v["experiment_source"]
-            .as_str()
-            .ok_or_else(|| usage(format!("{}: not a shard file (no experiment_source)", f.display())))?;
-        match &source {
-            None => source = Some(src.to_string()),
-            Some(s) if s != src => bail!(usage(format!(
-                "{}: a shard of a different experiment file than {}",
-                f.display(),
-                files[0].display()
-            ))),
-            _ => {}
-        }
-        seen.push(v["shard"].clone());
-        let results: Vec<ScenarioResult> = serde_json::from_value(v["results"].clone())
-            .map_err(|e| usage(format!("{}: bad results: {e}", f.display())))?;
-        parts.push(results);
-    }
-    let source = source.expect("at least one shard");
-    let exp = experiment::load(&source, "the shards' experiment").map_err(|e| usage(e.to_string()))?;
     let t0 = Instant::now();
-    let merged = exp
-        .scenarios
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let pieces: Vec<ScenarioResult> = parts
-                .iter()
-                .map(|p| p.get(i).cloned().ok_or_else(|| format!("a shard lacks scenario {:?}", s.label)))
-                .collect::<Result<_, _>>()?;
-            uee_study::merge_shards(s, &pieces)
-        })
-        .collect::<Result<Vec<_>, String>>()
-        .map_err(|e| {
-            usage(format!(
-                "merging {} shard files ({}): {e}",
-                files.len(),
-                seen.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
-            ))
-        })?;
-    finish(&dir, &exp, &merged, format!("uee merge ({} shard files)", files.len()), None, t0)
+    let mut read = Vec::with_capacity(files.len());
+    for f in &files {
+        let text = read_text(f)?;
+        read.push(shards::read_shard(&text, &f.display().to_string()).map_err(|e| usage(e.to_string()))?);
+    }
+    let (exp, merged) = shards::merge(&read, env!("CARGO_PKG_VERSION"))
+        .map_err(|e| usage(format!("merging {} shard files: {e}", files.len())))?;
+    drop(read);
+    // Every check has passed: only now is anything created.
+    let mut dir = output_dir(&out)?;
+    finish(&mut dir, &exp, &merged, format!("uee merge ({} shard files)", files.len()), None, t0)?;
+    dir.commit()?;
+    Ok(())
 }
 
 /// The report of a whole experiment: tables, files, figures and the HTML page.
 fn finish(
-    dir: &OutputDir,
+    dir: &mut OutputDir,
     exp: &Experiment,
     results: &[ScenarioResult],
     command: String,

@@ -33,8 +33,8 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "results")]
         out: PathBuf,
-        /// Worker threads (default: one per core); results do not depend on it.
-        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..))]
+        /// Worker threads, 1 to 256 (default: one per core); results do not depend on it.
+        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..=256))]
         threads: Option<u16>,
         /// List the analyses and exit.
         #[arg(long)]
@@ -47,13 +47,16 @@ enum Command {
         /// Output folder.
         #[arg(long, default_value = "results")]
         out: PathBuf,
-        /// Worker threads (default: one per core); results do not depend on it.
-        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..))]
+        /// Worker threads, 1 to 256 (default: one per core); results do not depend on it.
+        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..=256))]
         threads: Option<u16>,
         /// Run only the K-th of N deterministic slices of the operators (0-based), writing
         /// shard-K-of-N.json for `uee merge`; e.g. SLURM: --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT.
         #[arg(long, value_parser = experiments::parse_shard)]
         shard: Option<experiments::Shard>,
+        /// Run even when the estimated work (operator-steps, memory) is over the documented bounds.
+        #[arg(long)]
+        allow_large: bool,
     },
     /// Combine the shard files of one experiment into results identical to an unsharded run.
     Merge {
@@ -169,7 +172,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Reproduce { only, out, threads, list } => experiments::reproduce(only, out, threads, list),
-        Command::Run { file, out, threads, shard } => experiments::run(file, out, threads, shard),
+        Command::Run { file, out, threads, shard, allow_large } => {
+            experiments::run(experiments::RunArgs { file, out, threads, shard, allow_large })
+        }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
             simulate(&condition, r#type, position, seed, operator, steps as usize, format)

@@ -42,15 +42,60 @@ fn shards_merge_into_the_unsharded_results() {
     for f in ["per_operator.json", "summary.json", "trajectories.json"] {
         same(&whole, &merged, f);
     }
-    // A missing shard is named, not merged.
+    // Refused, naming the problem, and nothing is created.
+    let one = std::fs::read_to_string(shards.join("shard-1-of-3.json")).unwrap();
+    let fresh = temp("merge-refused");
+    let refused = |needle: &str| {
+        let o = uee(&["merge", shards.to_str().unwrap(), "--out", fresh.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{needle}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(needle), "{needle}: {e}");
+        assert!(!fresh.exists(), "{needle}: the output folder was created");
+    };
+    let edited = one.replacen("\"e_last60\":1.", "\"e_last60\":2.", 1);
+    assert_ne!(edited, one);
+    std::fs::write(shards.join("shard-1-of-3.json"), &edited).unwrap();
+    refused("do not match their checksum");
+    std::fs::write(shards.join("shard-1-of-3.json"), one.replacen("\"uee_version\":\"", "\"uee_version\":\"0.0.0-", 1))
+        .unwrap();
+    refused("written by uee 0.0.0-");
+    std::fs::write(shards.join("shard-1-of-3.json"), &one).unwrap();
+    std::fs::copy(shards.join("shard-0-of-3.json"), shards.join("shard-0-of-3-again.json")).unwrap();
+    refused("are both shard 0/3");
+    std::fs::remove_file(shards.join("shard-0-of-3-again.json")).unwrap();
     std::fs::remove_file(shards.join("shard-1-of-3.json")).unwrap();
-    let o = uee(&["merge", shards.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    refused("shard 1/3 is missing");
+}
+
+#[test]
+fn unsafe_or_endless_experiments_are_refused_before_any_work() {
+    let dir = temp("refused");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("x.toml");
+    let out = dir.join("out");
+    let base = "[experiment]\nname = \"x\"\n\n[defaults]\nseed = 1\noperators = 10\nconditions = [\"A\"]\n\n[[scenario]]\nlabel = \"a\"\n\n[controllers.A]\n";
+    for (body, needle) in [
+        ("kind = \"uee\"\nstart_setting = 0\n", "x.toml:14: controllers.A.start_setting"),
+        ("kind = \"uee\"\ngamma = 1e308\n", "controllers.A.gamma"),
+        ("kind = \"ucb\"\nc = nan\n", "controllers.A.c: must be a non-negative number"),
+    ] {
+        std::fs::write(&file, format!("{base}{body}")).unwrap();
+        let o = uee(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{body}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(needle), "{body}: {e}");
+        assert!(!out.exists());
+    }
+    let huge = base.replace("operators = 10", "operators = 100000000\nsteps = 1000000");
+    std::fs::write(&file, format!("{huge}kind = \"mechanical_transparency\"\n")).unwrap();
+    let o = uee(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("operator 1 is in no shard"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("operator-steps") && e.contains("--allow-large"), "{e}");
+    assert!(!out.exists());
+    let o = uee(&["reproduce", "--only", "main", "--threads", "65535", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1..=256"));
 }
 
 #[test]

@@ -59,6 +59,10 @@ const REPORT_NEEDS: [(&str, &[&str]); 4] = [
 const MAX_OPERATORS: usize = 100_000_000;
 const MAX_STEPS: usize = 1_000_000;
 const MAX_TYPES: usize = 1_000;
+/// An experiment file's size and its number of scenarios: beyond them the file alone would take
+/// gigabytes to hold.
+pub const MAX_FILE_BYTES: usize = 4 << 20;
+pub const MAX_SCENARIOS: usize = 100_000;
 
 struct Ctx<'a> {
     text: &'a str,
@@ -399,6 +403,13 @@ pub fn line_of_key(text: &str, path: &[&str]) -> Option<usize> {
 /// Loads an experiment from TOML text; `origin` names it in errors (a path).
 pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
     let ctx = Ctx { text, origin };
+    if text.len() > MAX_FILE_BYTES {
+        return Err(ctx.error(
+            None,
+            "file",
+            format!("{} bytes; an experiment file may have at most {MAX_FILE_BYTES} bytes", text.len()),
+        ));
+    }
     let root = DeTable::parse(text).map_err(|e| {
         let span = e.span();
         ctx.error(span.as_ref(), "syntax", e.message().to_string())
@@ -442,6 +453,13 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         }
     };
 
+    if scenario_values.len() > MAX_SCENARIOS {
+        return Err(ctx.error(
+            None,
+            "scenario",
+            format!("{} scenarios; an experiment may have at most {MAX_SCENARIOS}", scenario_values.len()),
+        ));
+    }
     let mut scenarios = Vec::with_capacity(scenario_values.len());
     for (n, value) in scenario_values.iter().enumerate() {
         let key = format!("scenario[{n}]");

@@ -12,7 +12,9 @@ pub mod experiment;
 pub mod paper;
 mod runner;
 mod scenario;
+pub mod shards;
 pub mod stats;
+pub mod work;
 
 pub use runner::{
     draw_operator, merge_shards, run_scenario, shard_operators, simulate_operator, ConditionResult, OperatorDraw,

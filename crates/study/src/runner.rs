@@ -429,45 +429,78 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
 }
 
 /// Combines the results of shards of one scenario into the result of the whole scenario: the
-/// operators in index order, each exactly once.
+/// operators in index order, each exactly once, conditions matched by name.
 pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<ScenarioResult, String> {
     let first = parts.first().ok_or("no shards to merge")?;
+    let label = &scenario.label;
+    // For each part, the position of each of the scenario's conditions in it.
+    let mut columns: Vec<Vec<usize>> = Vec::with_capacity(parts.len());
     let mut order: Vec<(usize, usize, usize)> = Vec::new(); // (operator, part, position)
     for (p, part) in parts.iter().enumerate() {
-        if part.label != scenario.label || part.conditions.len() != scenario.conditions.len() {
-            return Err(format!("a shard of {:?} does not belong to scenario {:?}", part.label, scenario.label));
+        if part.label != *label || part.conditions.len() != scenario.conditions.len() {
+            return Err(format!("a shard of {:?} does not belong to scenario {label:?}", part.label));
         }
+        let cols = scenario
+            .conditions
+            .iter()
+            .map(|c| {
+                part.conditions.iter().position(|pc| pc.name == c.name).ok_or_else(|| {
+                    format!("scenario {label:?}: a shard has no condition {:?}", c.name)
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = part.draws.len();
+        for c in &part.conditions {
+            if c.outcomes.len() != n || !(c.records.is_empty() || c.records.len() == n) {
+                return Err(format!(
+                    "scenario {label:?}, condition {:?}: a shard holds {n} operators but {} outcomes and {} records",
+                    c.name,
+                    c.outcomes.len(),
+                    c.records.len()
+                ));
+            }
+        }
+        columns.push(cols);
         order.extend(part.draws.iter().enumerate().map(|(pos, d)| (d.index, p, pos)));
     }
     order.sort_unstable();
     for (want, &(got, _, _)) in order.iter().enumerate() {
         if got != want {
             return Err(if got < want {
-                format!("scenario {:?}: operator {got} is in more than one shard", scenario.label)
+                format!("scenario {label:?}: operator {got} is in more than one shard")
             } else {
-                format!("scenario {:?}: operator {want} is in no shard", scenario.label)
+                format!("scenario {label:?}: operator {want} is in no shard")
             });
         }
     }
     if order.len() != scenario.operators {
         return Err(format!(
-            "scenario {:?}: the shards hold {} of its {} operators",
-            scenario.label,
+            "scenario {label:?}: the shards hold {} of its {} operators",
             order.len(),
             scenario.operators
         ));
     }
-    let conditions = (0..first.conditions.len())
-        .map(|k| ConditionResult {
-            name: first.conditions[k].name.clone(),
-            outcomes: order.iter().map(|&(_, p, pos)| parts[p].conditions[k].outcomes[pos]).collect(),
-            records: if parts.iter().all(|part| part.conditions[k].records.is_empty()) {
-                Vec::new()
-            } else {
-                order.iter().map(|&(_, p, pos)| parts[p].conditions[k].records[pos].clone()).collect()
-            },
+    let conditions = scenario
+        .conditions
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let col = |p: usize| &parts[p].conditions[columns[p][k]];
+            let recorded = (0..parts.len()).filter(|&p| !col(p).records.is_empty()).count();
+            if recorded != 0 && recorded != parts.len() {
+                return Err(format!("scenario {label:?}, condition {:?}: some shards hold records, some not", c.name));
+            }
+            Ok(ConditionResult {
+                name: c.name.clone(),
+                outcomes: order.iter().map(|&(_, p, pos)| col(p).outcomes[pos]).collect(),
+                records: if recorded == 0 {
+                    Vec::new()
+                } else {
+                    order.iter().map(|&(_, p, pos)| col(p).records[pos].clone()).collect()
+                },
+            })
         })
-        .collect();
+        .collect::<Result<Vec<_>, String>>()?;
     Ok(ScenarioResult {
         label: first.label.clone(),
         group: first.group.clone(),
