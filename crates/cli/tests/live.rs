@@ -95,7 +95,7 @@ fn bad_lines_are_held_named_and_logged_and_the_log_replays() {
         (2, "\"task\""),
         (3, "pupil must be an integer 0..=2"),
         (4, "not valid JSON"),
-        (5, "does not advance"),
+        (5, "0 or more"),
         (6, "unknown field \"mood\""),
     ] {
         assert!(err.contains(&format!("input line {line}: ")), "{err}");

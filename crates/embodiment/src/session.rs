@@ -17,8 +17,14 @@ pub const TASK: usize = 4;
 /// The paper's session length, in one-second steps.
 pub const SESSION_STEPS: usize = 120;
 
-/// The first step of the outcome window (the last 60 s).
-const OUTCOME_WINDOW_START: usize = 60;
+/// The outcome window: the last 60 s of a session (steps 60..120 of the paper's), or the whole
+/// session when it is shorter.
+pub const OUTCOME_WINDOW: usize = 60;
+
+/// The steps of the outcome window of a session of `steps` steps.
+pub fn outcome_window(steps: usize) -> std::ops::Range<usize> {
+    steps.saturating_sub(OUTCOME_WINDOW)..steps
+}
 
 /// What a session records beyond settings, embodiment and success.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -68,7 +74,8 @@ pub struct SessionRecord {
 /// The outcome metrics of one session.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SessionOutcome {
-    /// Mean embodiment over steps 60..120 (the paper's outcome).
+    /// Mean embodiment over the last 60 steps (60..120, the paper's outcome; the whole session
+    /// when shorter).
     pub e_last60: f64,
     pub e_all: f64,
     pub success: f64,
@@ -155,7 +162,7 @@ impl SessionRecord {
     /// The outcome metrics (SPEC section 5).
     pub fn outcome(&self) -> SessionOutcome {
         let n = self.settings.len();
-        let window = OUTCOME_WINDOW_START.min(n)..n;
+        let window = outcome_window(n);
         let e = |r: std::ops::Range<usize>| mean(self.embodiment[r].iter().map(|&e| f64::from(e)));
         let switches = (1..n).filter(|&t| self.settings[t] != self.settings[t - 1]).count();
         let t_matched = self.matched.iter().rposition(|&m| !m).map_or(0, |t| t + 1);
@@ -171,5 +178,34 @@ impl SessionRecord {
             matched_last60: mean(self.matched[window].iter().map(|&m| f64::from(u8::from(m)))),
             t_matched: t_matched as f64,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(steps: usize) -> SessionRecord {
+        SessionRecord {
+            settings: (0..steps).map(|t| (t % 9) as u8).collect(),
+            embodiment: (0..steps).map(|t| (t % 3) as u8).collect(),
+            success: vec![true; steps],
+            matched: vec![true; steps],
+            true_type: vec![0; steps],
+            ..SessionRecord::default()
+        }
+    }
+
+    #[test]
+    fn the_outcome_window_is_the_last_60_steps_or_the_whole_of_a_short_session() {
+        assert_eq!(outcome_window(120), 60..120);
+        assert_eq!(outcome_window(240), 180..240);
+        assert_eq!(outcome_window(30), 0..30);
+        let short = record(30).outcome();
+        assert!(short.e_last60.is_finite() && short.mid_gain_last60.is_finite() && short.matched_last60.is_finite());
+        assert_eq!(short.e_last60, short.e_all);
+        let long = record(240);
+        let e: f64 = long.embodiment[180..].iter().map(|&e| f64::from(e)).sum::<f64>() / 60.0;
+        assert_eq!(long.outcome().e_last60, e);
     }
 }

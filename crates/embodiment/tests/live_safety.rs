@@ -1,55 +1,139 @@
-//! Whatever arrives on the wire, the live controller keeps the feedback floor and the dwell, and a
-//! rejected line changes nothing.
+//! Whatever arrives on the wire, the live controller keeps the feedback floor and the dwell, its
+//! clock never goes backwards, and a rejected line changes nothing. Tens of thousands of
+//! generated lines: valid observations, near misses, JSON of every shape, and raw bytes.
 
 use proptest::prelude::*;
-use uee_embodiment::{LiveConfig, LiveController, UeeConfig, FEEDBACK_FLOOR};
+use uee_embodiment::{Line, LiveConfig, LiveController, UeeConfig, FEEDBACK_FLOOR, MAX_LINE_BYTES};
 
-/// A line: a valid observation, or one of many kinds of garbage.
-fn line() -> impl Strategy<Value = String> {
+const KEYS: [&str; 13] = [
+    "pupil",
+    "gte",
+    "ghlt",
+    "lat",
+    "task",
+    "t",
+    "pupil_diameter",
+    "gaze_entropy",
+    "gaze_hand_lead",
+    "look_ahead_ratio",
+    "task_success",
+    "mood",
+    "",
+];
+
+fn json_value() -> impl Strategy<Value = String> {
     prop_oneof![
-        4 => (0u8..3, 0u8..3, 0u8..3, 0u8..3, 0u8..2).prop_map(|(p, g, h, l, t)| format!(
-            "{{\"pupil\": {p}, \"gte\": {g}, \"ghlt\": {h}, \"lat\": {l}, \"task\": {t}}}"
-        )),
-        1 => (0u8..10, -5i32..5).prop_map(|(p, t)| format!("{{\"pupil\": {p}, \"gte\": 1, \"ghlt\": 1, \"lat\": 1, \"task\": {t}}}")),
-        1 => "[ -~]{0,40}",
-        1 => Just("{\"pupil\": 1.5, \"gte\": 1, \"ghlt\": 1, \"lat\": 1, \"task\": 0}".to_string()),
-        1 => Just("{\"pupil_diameter\": 3.0}".to_string()),
+        3 => (0u8..4).prop_map(|v| v.to_string()),
+        1 => (-3i64..10).prop_map(|v| v.to_string()),
+        1 => any::<f64>().prop_map(|v| if v.is_finite() { format!("{v:?}") } else { "1e999".into() }),
         1 => Just("null".to_string()),
+        1 => Just("true".to_string()),
+        1 => Just("\"1\"".to_string()),
+        1 => Just("[1, 2]".to_string()),
+        1 => Just("{\"a\": 1}".to_string()),
+        1 => Just("18446744073709551616".to_string()),
     ]
 }
 
+/// One line, as bytes, with the `t` it carries (if it is a timed valid-looking line).
+fn line() -> impl Strategy<Value = Vec<u8>> {
+    let bins = (0u8..3, 0u8..3, 0u8..3, 0u8..3, 0u8..2);
+    prop_oneof![
+        // Valid bins, without t.
+        6 => bins.clone().prop_map(|(p, g, h, l, t)| format!(
+            "{{\"pupil\": {p}, \"gte\": {g}, \"ghlt\": {h}, \"lat\": {l}, \"task\": {t}}}"
+        ).into_bytes()),
+        // Valid bins with a t that usually advances (by a millisecond to a few seconds).
+        6 => (bins, 0.0f64..3.0).prop_map(|((p, g, h, l, t), dt)| format!(
+            "{{\"t\": {dt}, \"pupil\": {p}, \"gte\": {g}, \"ghlt\": {h}, \"lat\": {l}, \"task\": {t}}}"
+        ).into_bytes()),
+        // Objects of random keys and values, duplicates included.
+        3 => prop::collection::vec((prop::sample::select(&KEYS[..]), json_value()), 0..8).prop_map(|kv| {
+            let body: Vec<String> = kv.iter().map(|(k, v)| format!("\"{k}\": {v}")).collect();
+            format!("{{{}}}", body.join(", ")).into_bytes()
+        }),
+        // Arbitrary bytes, invalid UTF-8 included.
+        2 => prop::collection::vec(any::<u8>(), 0..60),
+        1 => "[ -~]{0,40}".prop_map(String::into_bytes),
+        1 => Just(b"null".to_vec()),
+    ]
+}
+
+/// Lines with `t` are made relative to the running clock, so that most advance.
+fn timed(bytes: Vec<u8>, clock: &mut f64) -> Vec<u8> {
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    match text.strip_prefix("{\"t\": ").and_then(|r| r.split_once(',')) {
+        Some((dt, rest)) if bytes.is_ascii() => {
+            let dt: f64 = dt.parse().unwrap_or(1.0);
+            *clock += dt - 0.2;
+            format!("{{\"t\": {clock:?},{rest}").into_bytes()
+        }
+        _ => bytes,
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    // 2,000 sessions of up to 120 lines: about 120,000 lines, in about a second.
+    #![proptest_config(ProptestConfig::with_cases(2_000))]
 
     #[test]
-    fn floor_and_dwell_hold_for_any_input(lines in prop::collection::vec(line(), 1..80), dwell in 1usize..7) {
+    fn floor_dwell_and_clock_hold_for_any_input(raw in prop::collection::vec(line(), 1..120), dwell in 1usize..7) {
         let config = LiveConfig { controller: UeeConfig { dwell, ..UeeConfig::default() }, calibration: None };
         let mut live = LiveController::new(config).unwrap();
+        let mut clock = 0.0;
         let mut accepted = 0usize;
         let mut setting = live.setting();
-        for l in &lines {
+        let mut last_t = f64::NEG_INFINITY;
+        let mut timed_session: Option<bool> = None;
+        let mut last_change_t: Option<f64> = None;
+        let mut first_t: Option<f64> = None;
+        for bytes in raw {
+            let line = Line::Bytes(timed(bytes, &mut clock));
             let (steps_before, belief_before) = (live.steps(), live.belief());
-            let step = live.handle_line(l);
-            prop_assert!(FEEDBACK_FLOOR.contains(&step.output.setting), "setting {} below the floor", step.output.setting);
+            let step = live.handle(&line);
+            let out = &step.output;
+            prop_assert!(FEEDBACK_FLOOR.contains(&out.setting), "setting {} below the floor", out.setting);
+            prop_assert!(out.t >= last_t || last_t == f64::NEG_INFINITY, "the clock went back: {} after {}", out.t, last_t);
+            prop_assert!(out.t.is_finite());
+            last_t = last_t.max(out.t);
             match &step.rejected {
                 Some(_) => {
-                    prop_assert_eq!(step.output.setting, setting);
-                    prop_assert!(!step.output.changed && !step.output.choice_step);
+                    prop_assert_eq!(out.setting, setting);
+                    prop_assert!(!out.changed && !out.choice_step);
                     prop_assert_eq!(live.steps(), steps_before);
-                    prop_assert_eq!(&step.output.belief, &belief_before);
+                    prop_assert_eq!(&out.belief, &belief_before);
                     prop_assert_eq!(live.belief(), belief_before);
                 }
                 None => {
-                    let choice = accepted % dwell == dwell - 1;
-                    prop_assert_eq!(step.output.choice_step, choice);
-                    if step.output.setting != setting {
-                        prop_assert!(choice, "the setting changed off a dwell boundary");
+                    let has_t = String::from_utf8_lossy(match &line { Line::Bytes(b) => b, _ => unreachable!() }).contains("\"t\"");
+                    let is_timed = *timed_session.get_or_insert(has_t);
+                    if is_timed {
+                        let first = *first_t.get_or_insert(out.t);
+                        if out.choice_step {
+                            // The first choice once dwell - 1 seconds have passed, then every dwell seconds.
+                            let since = last_change_t.map_or(out.t - first + 1.0, |c| out.t - c);
+                            prop_assert!(since >= dwell as f64 - 1e-6, "a choice {since} s after the last");
+                            last_change_t = Some(out.t);
+                        }
+                    } else {
+                        prop_assert_eq!(out.choice_step, accepted % dwell == dwell - 1);
+                    }
+                    if out.setting != setting {
+                        prop_assert!(out.choice_step, "the setting changed off a choice step");
                     }
                     accepted += 1;
                 }
             }
-            setting = step.output.setting;
+            setting = out.setting;
         }
         prop_assert_eq!(live.steps(), accepted);
     }
+}
+
+#[test]
+fn an_over_long_line_changes_nothing() {
+    let mut live = LiveController::new(LiveConfig::default()).unwrap();
+    let step = live.handle(&Line::TooLong { bytes: MAX_LINE_BYTES + 1 });
+    assert!(step.rejected.unwrap().0.contains("at most"));
+    assert_eq!(live.steps(), 0);
 }

@@ -211,7 +211,10 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         .iter()
         .zip(&oracle.records)
         .zip(&m.draws)
-        .filter(|((a, b), _)| a.settings[60..] != b.settings[60..])
+        .filter(|((a, b), _)| {
+            let w = uee_embodiment::outcome_window(a.settings.len());
+            a.settings[w.clone()] != b.settings[w]
+        })
         .map(|(_, d)| d.initial_type())
         .collect();
     claim(

@@ -160,6 +160,13 @@ mod never_panics {
             Just("types"),
             Just("horizon"),
             Just("controllers.UEE.drift"),
+            Just("controllers.UEE.start_setting"),
+            Just("controllers.UEE.gamma"),
+            Just("controllers.UEE.feedback_floor"),
+            Just("controllers.UEE.preferences.task"),
+            Just("start_setting"),
+            Just("gamma"),
+            Just("c"),
             Just("operator.fixed_noise"),
             Just("bogus"),
         ];
@@ -177,6 +184,11 @@ mod never_panics {
             Just("{ kind = \"weighted_types\", weights = [1.0] }".to_string()),
             Just("{}".to_string()),
             Just("true".to_string()),
+            Just("false".to_string()),
+            Just("\"ucb\"".to_string()),
+            Just("1e308".to_string()),
+            Just("inf".to_string()),
+            (0u8..12).prop_map(|s| s.to_string()),
             Just("99999999999999999999".to_string()),
             "[ -~]{0,12}",
         ];
@@ -190,12 +202,27 @@ mod never_panics {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(256))]
+        // Tens of thousands of generated files, in a few seconds.
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
         #[test]
         fn any_file_loads_or_is_refused_with_a_message(lines in prop::collection::vec(line(), 0..25)) {
             let text = format!("[experiment]\nname = \"p\"\n[[scenario]]\nlabel = \"a\"\nseed = 1\noperators = 2\nconditions = [\"UEE\"]\n[controllers.UEE]\nkind = \"uee\"\n{}\n", lines.join("\n"));
-            if let Err(e) = load(&text, "p.toml") {
-                prop_assert!(e.to_string().starts_with("p.toml"), "{}", e);
+            match load(&text, "p.toml") {
+                Err(e) => prop_assert!(e.to_string().starts_with("p.toml"), "{}", e),
+                // What loads is safe: a floored UEE starts at and may choose only floored settings.
+                Ok(exp) => for s in &exp.scenarios {
+                    for c in &s.conditions {
+                        if let uee_study::ControllerSpec::Uee(config) = &c.controller {
+                            let design = config.build();
+                            prop_assert!(design.is_ok());
+                            if config.feedback_floor {
+                                prop_assert!(uee_embodiment::FEEDBACK_FLOOR.contains(&config.start_setting));
+                                prop_assert!(design.unwrap().admissible().iter().all(|a| uee_embodiment::FEEDBACK_FLOOR.contains(a)));
+                            }
+                            prop_assert!(config.gamma.is_finite());
+                        }
+                    }
+                },
             }
         }
     }

@@ -6,7 +6,7 @@
 //! cannot be used (whatever its bytes) is rejected with a message naming the field and what is
 //! allowed, and changes nothing: no belief update, no step counted, the setting held.
 //!
-//! The clock: a session is *timed* when its first accepted line carries `t` (seconds); every line
+//! The clock: a session is *timed* when its first accepted line carries `t` (seconds, 0 or more); every line
 //! after it must then carry a `t` greater than the last accepted one, and the dwell is measured in
 //! `t` (a new setting at least `dwell` seconds after the last choice; one model step is one
 //! second). A session whose first accepted line has no `t` is *untimed*: lines must not carry `t`,
@@ -220,8 +220,8 @@ impl LiveController {
             None | Some(Value::Null) => None,
             Some(v) => Some(
                 v.as_f64()
-                    .filter(|t| t.is_finite())
-                    .ok_or_else(|| BadInput(format!("t must be a finite number of seconds, got {v}")))?,
+                    .filter(|t| t.is_finite() && *t >= 0.0)
+                    .ok_or_else(|| BadInput(format!("t must be a finite number of seconds, 0 or more, got {v}")))?,
             ),
         };
         match (self.clock, t) {
