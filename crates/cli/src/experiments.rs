@@ -235,7 +235,13 @@ pub fn run(args: RunArgs) -> Result<()> {
             );
         }
         None => {
-            emit(&mut dir, &exp.name, &analyses::report(&exp, &results), t0.elapsed().as_secs_f64(), operators(&results))?;
+            emit(
+                &mut dir,
+                &exp.name,
+                &analyses::report(&exp, &results),
+                t0.elapsed().as_secs_f64(),
+                operators(&results),
+            )?;
             dir.commit()?;
         }
     }

@@ -1,7 +1,7 @@
 //! `uee control` and `uee replay` as a study would use them.
 
 use std::io::{BufRead, BufReader, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use serde_json::Value;
@@ -95,7 +95,7 @@ fn bad_lines_are_held_named_and_logged_and_the_log_replays() {
         (2, "\"task\""),
         (3, "pupil must be an integer 0..=2"),
         (4, "not valid JSON"),
-        (5, "0 or more"),
+        (5, "t must be a number of seconds from 0"),
         (6, "unknown field \"mood\""),
     ] {
         assert!(err.contains(&format!("input line {line}: ")), "{err}");
@@ -209,11 +209,11 @@ fn interrupt_writes_the_closing_summary() {
 
 const GOOD: &str = "\"pupil\": 2, \"gte\": 2, \"ghlt\": 1, \"lat\": 1, \"task\": 0";
 
-fn records(path: &PathBuf) -> Vec<Value> {
+fn records(path: &Path) -> Vec<Value> {
     std::fs::read_to_string(path).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect()
 }
 
-fn replay(path: &PathBuf) -> (Option<i32>, String) {
+fn replay(path: &Path) -> (Option<i32>, String) {
     let out = uee().args(["replay", path.to_str().unwrap()]).output().unwrap();
     (out.status.code(), format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr)))
 }
@@ -249,8 +249,7 @@ fn the_dwell_is_measured_in_t_and_timed_sessions_need_t() {
     let input: String = (0..20_000).map(|k| format!("{{\"t\": {}, {GOOD}}}\n", k as f64 * 0.001)).collect();
     let (code, out, err) = control(&[], &input);
     assert_eq!(code, Some(0), "{err}");
-    let choices: Vec<f64> =
-        out.iter().filter(|o| o["choice_step"] == true).map(|o| o["t"].as_f64().unwrap()).collect();
+    let choices: Vec<f64> = out.iter().filter(|o| o["choice_step"] == true).map(|o| o["t"].as_f64().unwrap()).collect();
     assert_eq!(choices.len(), 4, "choices at {choices:?}");
     assert!((choices[0] - 4.0).abs() < 1e-6 && (choices[1] - 9.0).abs() < 1e-6, "{choices:?}");
     // A line without t in a timed session, and one with t in an untimed session, are rejected.
@@ -274,7 +273,7 @@ fn an_over_long_line_is_rejected_and_replayed() {
 }
 
 /// Starts `uee control --log LOG`, feeds one good line and waits for its decision.
-fn started(log: &PathBuf) -> (std::process::Child, std::process::ChildStdin, BufReader<std::process::ChildStdout>) {
+fn started(log: &Path) -> (std::process::Child, std::process::ChildStdin, BufReader<std::process::ChildStdout>) {
     let mut child = uee()
         .args(["control", "--log", log.to_str().unwrap()])
         .stdin(Stdio::piped())
@@ -347,7 +346,7 @@ fn ctrl_c_ends_the_session_while_stdout_is_blocked() {
 #[test]
 fn a_closed_stdout_ends_the_session_with_a_message_and_a_summary() {
     let log = temp("closed.log");
-    let (mut child, mut stdin, out) = started(&log);
+    let (child, mut stdin, out) = started(&log);
     drop(out);
     for _ in 0..3 {
         let _ = writeln!(stdin, "{{{GOOD}}}");

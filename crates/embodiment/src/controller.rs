@@ -300,13 +300,20 @@ impl UeeConfig {
             ));
         }
         if !(self.gamma.is_finite() && (0.0..=MAX_GAMMA).contains(&self.gamma)) {
-            return Err(config_error("gamma", format!("must be a number from 0 to {MAX_GAMMA:e}, got {:?}", self.gamma)));
+            return Err(config_error(
+                "gamma",
+                format!("must be a number from 0 to {MAX_GAMMA:e}, got {:?}", self.gamma),
+            ));
         }
         let Preferences { task, embodiment, pupil } = self.preferences;
-        for (name, v) in [("preferences.task", task), ("preferences.embodiment", embodiment), ("preferences.pupil", pupil)]
+        for (name, v) in
+            [("preferences.task", task), ("preferences.embodiment", embodiment), ("preferences.pupil", pupil)]
         {
             if !(v.is_finite() && v.abs() <= MAX_PREFERENCE) {
-                return Err(config_error(name, format!("must be a number from -{MAX_PREFERENCE} to {MAX_PREFERENCE}, got {v:?}")));
+                return Err(config_error(
+                    name,
+                    format!("must be a number from -{MAX_PREFERENCE} to {MAX_PREFERENCE}, got {v:?}"),
+                ));
             }
         }
         if self.embodiment_prior.iter().any(|p| !(p.is_finite() && *p >= 0.0)) {

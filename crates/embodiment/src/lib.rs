@@ -47,7 +47,7 @@ pub use population::{
     TYPE_POSITIONS,
 };
 pub use session::{
-    outcome_window, run_session, Observation, SessionError, SessionOptions, SessionOutcome, SessionRecord, GHLT, GTE, LAT, PUPIL,
-    SESSION_STEPS, TASK,
+    outcome_window, run_session, Observation, SessionError, SessionOptions, SessionOutcome, SessionRecord, GHLT, GTE,
+    LAT, PUPIL, SESSION_STEPS, TASK,
 };
 pub use setting::{Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};

@@ -112,7 +112,9 @@ proptest! {
                         if out.choice_step {
                             // The first choice once dwell - 1 seconds have passed, then every dwell seconds.
                             let since = last_change_t.map_or(out.t - first + 1.0, |c| out.t - c);
-                            prop_assert!(since >= dwell as f64 - 1e-6, "a choice {since} s after the last");
+                            // (Up to the rounding of t itself: a few units in its last place.)
+                            let slack = 1e-6 + out.t * 1e-14;
+                            prop_assert!(since >= dwell as f64 - slack, "a choice {since} s after the last");
                             last_change_t = Some(out.t);
                         }
                     } else {

@@ -293,7 +293,11 @@ fn controller(ctx: &Ctx, name: &str, value: &Spanned<DeValue<'_>>) -> Result<Con
             let c = ctx.de::<UcbFields>(&rest, &key)?.c;
             if !(c.is_finite() && c >= 0.0) {
                 let span = span_at(table, &["c"]);
-                return Err(ctx.error(span.as_ref(), &format!("{key}.c"), format!("must be a non-negative number, got {c}")));
+                return Err(ctx.error(
+                    span.as_ref(),
+                    &format!("{key}.c"),
+                    format!("must be a non-negative number, got {c}"),
+                ));
             }
             ControllerSpec::Ucb { c }
         }

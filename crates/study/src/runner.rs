@@ -444,9 +444,10 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
             .conditions
             .iter()
             .map(|c| {
-                part.conditions.iter().position(|pc| pc.name == c.name).ok_or_else(|| {
-                    format!("scenario {label:?}: a shard has no condition {:?}", c.name)
-                })
+                part.conditions
+                    .iter()
+                    .position(|pc| pc.name == c.name)
+                    .ok_or_else(|| format!("scenario {label:?}: a shard has no condition {:?}", c.name))
             })
             .collect::<Result<Vec<_>, _>>()?;
         let n = part.draws.len();

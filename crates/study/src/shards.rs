@@ -135,7 +135,10 @@ pub fn merge(shards: &[Shard], ours: &str) -> Result<(Experiment, Vec<ScenarioRe
     let exp = experiment::load(&first.header.experiment_source, &first.header.experiment_file)?;
     let foreign = |s: &&Shard| s.results.iter().any(|r| exp.scenarios.iter().all(|e| e.label != r.label));
     if let Some(s) = shards.iter().find(foreign) {
-        return Err(ShardError::Content { file: s.file.clone(), why: "holds a scenario the experiment does not have".into() });
+        return Err(ShardError::Content {
+            file: s.file.clone(),
+            why: "holds a scenario the experiment does not have".into(),
+        });
     }
     let mut merged = Vec::with_capacity(exp.scenarios.len());
     for scenario in &exp.scenarios {
@@ -143,7 +146,8 @@ pub fn merge(shards: &[Shard], ours: &str) -> Result<(Experiment, Vec<ScenarioRe
         for s in shards {
             let content = |why: String| ShardError::Content { file: s.file.clone(), why };
             let mut matching = s.results.iter().filter(|r| r.label == scenario.label);
-            let part = matching.next().ok_or_else(|| content(format!("no results of scenario {:?}", scenario.label)))?;
+            let part =
+                matching.next().ok_or_else(|| content(format!("no results of scenario {:?}", scenario.label)))?;
             if matching.next().is_some() {
                 return Err(content(format!("scenario {:?} appears twice", scenario.label)));
             }
@@ -162,7 +166,9 @@ pub fn merge(shards: &[Shard], ours: &str) -> Result<(Experiment, Vec<ScenarioRe
             }
             parts.push(part.clone());
         }
-        merged.push(merge_shards(scenario, &parts).map_err(|why| ShardError::Content { file: "the shards".into(), why })?);
+        merged.push(
+            merge_shards(scenario, &parts).map_err(|why| ShardError::Content { file: "the shards".into(), why })?,
+        );
     }
     Ok((exp, merged))
 }

@@ -126,7 +126,7 @@ pub fn to_hex(bytes: &[u8]) -> String {
 
 /// The bytes of a hexadecimal string, if it is one.
 pub fn from_hex(text: &str) -> Option<Vec<u8>> {
-    if text.len() % 2 != 0 {
+    if !text.len().is_multiple_of(2) {
         return None;
     }
     (0..text.len()).step_by(2).map(|k| text.get(k..k + 2).and_then(|h| u8::from_str_radix(h, 16).ok())).collect()

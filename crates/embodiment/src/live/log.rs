@@ -371,10 +371,9 @@ pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
                 }
             }
             LogRecord::Summary(s) => {
-                let (c, _) = controller.as_ref().ok_or_else(|| ReplayError::Inconsistent {
-                    line: n,
-                    why: "a summary before the header".into(),
-                })?;
+                let (c, _) = controller
+                    .as_ref()
+                    .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a summary before the header".into() })?;
                 let expected = [replayed, accepted, rejected, changes, c.setting()];
                 let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting];
                 let names = ["lines", "accepted", "rejected", "changes", "final_setting"];
@@ -400,7 +399,10 @@ pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
         }
     }
     let Some((_, uee_version)) = controller else {
-        return Err(ReplayError::NotARecord { line: n.max(1), why: "no header record: not a `uee control` log".into() });
+        return Err(ReplayError::NotARecord {
+            line: n.max(1),
+            why: "no header record: not a `uee control` log".into(),
+        });
     };
     match summary {
         Some(summary) => Ok(Verified { uee_version, replayed, summary }),

@@ -6,7 +6,8 @@
 //! cannot be used (whatever its bytes) is rejected with a message naming the field and what is
 //! allowed, and changes nothing: no belief update, no step counted, the setting held.
 //!
-//! The clock: a session is *timed* when its first accepted line carries `t` (seconds, 0 or more); every line
+//! The clock: a session is *timed* when its first accepted line carries `t` (seconds, 0 to
+//! [`MAX_T`]); every line
 //! after it must then carry a `t` greater than the last accepted one, and the dwell is measured in
 //! `t` (a new setting at least `dwell` seconds after the last choice; one model step is one
 //! second). A session whose first accepted line has no `t` is *untimed*: lines must not carry `t`,
@@ -168,6 +169,9 @@ enum Clock {
     Untimed,
 }
 
+/// The largest `t` taken (seconds): Unix time fits; beyond it a second is lost to rounding.
+pub const MAX_T: f64 = 1e12;
+
 /// Slack for times written in decimal (0.1 * 50 is not exactly 5): a choice due at 5 s is taken
 /// at t = 4.999999999999.
 const CLOCK_SLACK: f64 = 1e-9;
@@ -220,14 +224,14 @@ impl LiveController {
             None | Some(Value::Null) => None,
             Some(v) => Some(
                 v.as_f64()
-                    .filter(|t| t.is_finite() && *t >= 0.0)
-                    .ok_or_else(|| BadInput(format!("t must be a finite number of seconds, 0 or more, got {v}")))?,
+                    .filter(|t| (0.0..=MAX_T).contains(t))
+                    .ok_or_else(|| BadInput(format!("t must be a number of seconds from 0 to {MAX_T:e}, got {v}")))?,
             ),
         };
         match (self.clock, t) {
-            (Clock::Timed { last_t, .. }, Some(t)) if t <= last_t => Err(BadInput(format!(
-                "t = {t} does not advance the clock (the last accepted input had t = {last_t})"
-            ))),
+            (Clock::Timed { last_t, .. }, Some(t)) if t <= last_t => {
+                Err(BadInput(format!("t = {t} does not advance the clock (the last accepted input had t = {last_t})")))
+            }
             (Clock::Timed { last_t, .. }, None) => Err(BadInput(format!(
                 "missing t: this session is timed (its first accepted input had t); the last accepted t was {last_t}"
             ))),
@@ -252,8 +256,8 @@ impl LiveController {
             Err(e) => BadInput(format!("not valid JSON: {e}")),
         })?;
         let t = self.parse_time(&obj)?;
-        let has_bins = BIN_FIELDS.iter().any(|f| obj.contains_key(*f));
-        let has_raw = RAW_FIELDS.iter().any(|f| obj.contains_key(*f));
+        let has_bins = BIN_FIELDS.iter().any(|f| obj.contains_key(f));
+        let has_raw = RAW_FIELDS.iter().any(|f| obj.contains_key(f));
         let allowed = |extra: &[&str]| -> Result<(), BadInput> {
             for key in obj.keys() {
                 if key != "t" && !extra.contains(&key) {
@@ -277,7 +281,7 @@ impl LiveController {
                 for (k, field) in BIN_FIELDS.iter().enumerate() {
                     let top = if k == 4 { 1 } else { 2 };
                     let v = obj
-                        .get(*field)
+                        .get(field)
                         .ok_or_else(|| BadInput(format!("missing field {field:?} (an integer 0..={top})")))?;
                     bins[k] = v
                         .as_u64()
