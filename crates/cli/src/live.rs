@@ -11,11 +11,10 @@ use std::io::Write;
 use std::os::fd::AsFd;
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use anyhow::{anyhow, Context, Result};
-use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 use uee_embodiment::{
     read_line, verify_log, ControllerError, Ending, LiveConfig, LiveController, LiveSession, ReplayError, Summary,
 };
@@ -118,8 +117,6 @@ fn end(session: &mut LiveSession, ended: Ending, detail: String) {
 
 /// Ends the session on SIGINT, SIGTERM or SIGHUP, whatever the main thread is blocked on.
 fn handle_signals(session: Arc<Mutex<LiveSession>>) -> Result<()> {
-    // A log past the file-size limit must fail its write (EFBIG), not kill the process.
-    signal_hook::flag::register(SIGXFSZ, Arc::new(AtomicBool::new(false))).context("installing a SIGXFSZ handler")?;
     let mut signals =
         signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]).context("installing the signal handlers")?;
     std::thread::spawn(move || {

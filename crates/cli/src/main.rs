@@ -6,6 +6,8 @@ mod live;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -170,6 +172,9 @@ fn read_text(path: &std::path::Path) -> Result<String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // A write past the file-size limit must fail as an error (EFBIG) that names its file, not
+    // kill the process half-way through a result set or a session log.
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGXFSZ, Arc::new(AtomicBool::new(false)));
     let result = match cli.command {
         Command::Reproduce { only, out, threads, list } => experiments::reproduce(only, out, threads, list),
         Command::Run { file, out, threads, shard, allow_large } => {

@@ -83,3 +83,38 @@ fn simulate_rejects_bad_arguments_by_name() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--position"));
 }
+
+#[test]
+fn a_result_set_that_cannot_be_written_whole_leaves_the_last_one_as_it_was() {
+    let dir = temp("whole-set");
+    let o = uee(&["reproduce", "--only", "main", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before: Vec<(std::path::PathBuf, Vec<u8>)> = ["per_operator.json", "summary.json", "trajectories.json"]
+        .iter()
+        .map(|f| (dir.join(f), std::fs::read(dir.join(f)).unwrap()))
+        .collect();
+    // A file-size limit of 512 KiB (sh counts 512-byte blocks) or 1 MiB: per_operator.json
+    // (620 kB) or trajectories.json (1.4 MB) cannot be written, as on a full disk.
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            &format!(
+                "ulimit -f 1024; exec {} reproduce --only main --threads 1 --out {}",
+                env!("CARGO_BIN_EXE_uee"),
+                dir.display()
+            ),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains(".json: File too large"), "{}", stderr(&o));
+    for (path, bytes) in &before {
+        assert!(std::fs::read(path).unwrap() == *bytes, "{} changed", path.display());
+    }
+    let debris: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(debris.is_empty(), "left behind: {:?}", debris.iter().map(|e| e.file_name()).collect::<Vec<_>>());
+}

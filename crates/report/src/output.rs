@@ -10,14 +10,16 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    #[error("output folder {path}: cannot create it: {source}")]
-    Create { path: PathBuf, source: std::io::Error },
-    #[error("output folder {path}: not writable: {source}")]
-    NotWritable { path: PathBuf, source: std::io::Error },
-    #[error("writing {path}: {source}")]
-    Write { path: PathBuf, source: std::io::Error },
-    #[error("encoding {path}: {source}")]
-    Json { path: PathBuf, source: serde_json::Error },
+    // The causes are part of the message (not `source`s), so that a report of the error chain
+    // does not say them twice.
+    #[error("output folder {path}: cannot create it: {why}")]
+    Create { path: PathBuf, why: std::io::Error },
+    #[error("output folder {path}: not writable: {why}")]
+    NotWritable { path: PathBuf, why: std::io::Error },
+    #[error("writing {path}: {why}")]
+    Write { path: PathBuf, why: std::io::Error },
+    #[error("encoding {path}: {why}")]
+    Json { path: PathBuf, why: serde_json::Error },
 }
 
 const STAGING_PREFIX: &str = ".uee-partial-";
@@ -53,7 +55,7 @@ impl OutputDir {
     pub fn create(root: impl AsRef<Path>) -> Result<Self, OutputError> {
         let root = root.as_ref().to_path_buf();
         let made_root = !root.exists();
-        fs::create_dir_all(&root).map_err(|source| OutputError::Create { path: root.clone(), source })?;
+        fs::create_dir_all(&root).map_err(|why| OutputError::Create { path: root.clone(), why })?;
         remove_stale_staging(&root);
         let staging = root.join(format!("{STAGING_PREFIX}{}", std::process::id()));
         let dir = Self { root, staging, made_root, files: Vec::new(), committed: false };
@@ -62,7 +64,7 @@ impl OutputDir {
         fs::create_dir_all(&dir.staging)
             .and_then(|()| fs::write(&probe, b""))
             .and_then(|()| fs::remove_file(&probe))
-            .map_err(|source| OutputError::NotWritable { path: dir.root.clone(), source })?;
+            .map_err(|why| OutputError::NotWritable { path: dir.root.clone(), why })?;
         Ok(dir)
     }
 
@@ -83,9 +85,9 @@ impl OutputDir {
             f.write_all(bytes)?;
             f.sync_all()
         })();
-        if let Err(source) = result {
+        if let Err(why) = result {
             let _ = fs::remove_file(&staged);
-            return Err(OutputError::Write { path: target, source });
+            return Err(OutputError::Write { path: target, why });
         }
         if !self.files.iter().any(|f| f == relative) {
             self.files.push(relative.to_string());
@@ -100,7 +102,7 @@ impl OutputDir {
         value: &T,
     ) -> Result<PathBuf, OutputError> {
         let mut text = serde_json::to_string_pretty(value)
-            .map_err(|source| OutputError::Json { path: self.root.join(relative), source })?;
+            .map_err(|why| OutputError::Json { path: self.root.join(relative), why })?;
         text.push('\n');
         self.write(relative, text.as_bytes())
     }
@@ -110,7 +112,7 @@ impl OutputDir {
         let mut placed = Vec::with_capacity(self.files.len());
         for relative in &self.files {
             let target = self.root.join(relative);
-            let io = |source| OutputError::Write { path: target.clone(), source };
+            let io = |why| OutputError::Write { path: target.clone(), why };
             if let Some(parent) = target.parent() {
                 fs::create_dir_all(parent).map_err(io)?;
             }

@@ -122,8 +122,8 @@ pub enum LogRecord {
 
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("writing the session log {path}: {source}")]
-    Write { path: PathBuf, source: std::io::Error },
+    #[error("writing the session log {path}: {why}")]
+    Write { path: PathBuf, why: std::io::Error },
     #[error("the session has ended")]
     Closed,
 }
@@ -151,8 +151,8 @@ impl LogFile {
         Ok(())
     }
 
-    fn error(&self, source: std::io::Error) -> LogError {
-        LogError::Write { path: self.path.clone(), source }
+    fn error(&self, why: std::io::Error) -> LogError {
+        LogError::Write { path: self.path.clone(), why }
     }
 }
 
