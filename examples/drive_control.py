@@ -19,6 +19,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--uee", default="target/release/uee")
     ap.add_argument("--sessions", type=int, default=5, help="operators 0..N-1 of the main experiment")
+    ap.add_argument("--log-dir", help="write each session's log there (operator-K.log) and replay it")
     args = ap.parse_args()
 
     latencies = []
@@ -28,7 +29,8 @@ def main():
             check=True, capture_output=True, text=True,
         )
         steps = [json.loads(line) for line in sim.stdout.splitlines()]
-        ctl = subprocess.Popen([args.uee, "control"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+        log = ["--log", f"{args.log_dir}/operator-{operator}.log", "--overwrite"] if args.log_dir else []
+        ctl = subprocess.Popen([args.uee, "control", *log], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
         for k, step in enumerate(steps):
             line = json.dumps({"t": step["t"], **step["bins"]})
             t0 = time.perf_counter()
@@ -40,7 +42,10 @@ def main():
             if decision["setting"] != expected:
                 raise SystemExit(f"operator {operator} step {k}: live chose {decision['setting']}, simulation {expected}")
         ctl.stdin.close()
-        ctl.wait()
+        if ctl.wait() != 0:
+            raise SystemExit(f"operator {operator}: uee control exited with {ctl.returncode}")
+        if args.log_dir:
+            subprocess.run([args.uee, "replay", log[1]], check=True, capture_output=True)
     latencies.sort()
     pick = lambda q: latencies[min(len(latencies) - 1, int(q * len(latencies)))] * 1e3
     print(f"{args.sessions} sessions, {len(latencies)} lines: every decision equals the simulated UEE's")
