@@ -177,36 +177,6 @@ fn a_bad_config_names_the_key_and_line() {
     let _ = std::fs::remove_file(&cfg);
 }
 
-#[test]
-fn interrupt_writes_the_closing_summary() {
-    let log = temp("int.log");
-    let mut child = uee()
-        .args(["control", "--log", log.to_str().unwrap()])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdin = child.stdin.take().unwrap();
-    writeln!(stdin, "{{\"pupil\": 2, \"gte\": 2, \"ghlt\": 1, \"lat\": 1, \"task\": 0}}").unwrap();
-    stdin.flush().unwrap();
-    let mut reader = BufReader::new(child.stdout.take().unwrap());
-    let mut first = String::new();
-    reader.read_line(&mut first).unwrap();
-    assert!(first.contains("\"setting\":7"));
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(status.success());
-    let code = child.wait().unwrap().code();
-    assert_eq!(code, Some(130));
-    let text = std::fs::read_to_string(&log).unwrap();
-    let last: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-    assert_eq!(last["kind"], "summary");
-    assert_eq!(last["ended"], "interrupted");
-    assert_eq!(last["accepted"], 1);
-    drop(stdin);
-    let _ = std::fs::remove_file(&log);
-}
-
 const GOOD: &str = "\"pupil\": 2, \"gte\": 2, \"ghlt\": 1, \"lat\": 1, \"task\": 0";
 
 fn records(path: &Path) -> Vec<Value> {
@@ -296,14 +266,15 @@ fn kill(child: &std::process::Child, signal: &str) {
 }
 
 #[test]
-fn sigterm_and_sighup_write_the_closing_summary() {
-    for (signal, code, ended) in [("TERM", 143, "terminated"), ("HUP", 129, "hangup")] {
+fn sigint_sigterm_and_sighup_write_the_closing_summary() {
+    for (signal, code, ended) in [("INT", 130, "interrupted"), ("TERM", 143, "terminated"), ("HUP", 129, "hangup")] {
         let log = temp(&format!("{signal}.log"));
         let (mut child, stdin, _out) = started(&log);
         kill(&child, signal);
         assert_eq!(child.wait().unwrap().code(), Some(code));
         let last = records(&log).pop().unwrap();
         assert_eq!((last["kind"].as_str(), last["ended"].as_str()), (Some("summary"), Some(ended)));
+        assert_eq!((last["accepted"].as_u64(), last["delivered"].as_u64()), (Some(1), Some(1)));
         assert_eq!(replay(&log).0, Some(0));
         drop(stdin);
     }
