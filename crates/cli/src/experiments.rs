@@ -196,12 +196,42 @@ pub struct RunArgs {
     pub threads: Option<u16>,
     pub shard: Option<Shard>,
     pub allow_large: bool,
+    pub dry_run: bool,
+}
+
+/// `--dry-run`: the expanded scenarios and the work they ask for, nothing run or written.
+fn dry_run(exp: &Experiment, work: &Work) -> Result<()> {
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "experiment {:?}: {} scenarios", exp.name, exp.scenarios.len())?;
+    for (k, s) in exp.scenarios.iter().enumerate() {
+        let conditions: Vec<&str> = s.conditions.iter().map(|c| c.name.as_str()).collect();
+        writeln!(
+            stdout,
+            "{k:>6}  {}  ({} operators x {} steps; {})",
+            s.label,
+            s.operators,
+            s.steps,
+            conditions.join(", ")
+        )?;
+    }
+    writeln!(
+        stdout,
+        "total: {} sessions, {} operator-steps, about {} MiB of results in memory{}",
+        work.sessions,
+        work.operator_steps,
+        work.memory_bytes >> 20,
+        work.over_bounds().map_or(String::new(), |why| format!("; over the bounds: {why}"))
+    )?;
+    Ok(())
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
-    let RunArgs { file, out, threads, shard, allow_large } = args;
+    let RunArgs { file, out, threads, shard, allow_large, dry_run: dry } = args;
     let (exp, text) = load_file(&file)?;
     let work = Work::of(&exp, shard.map(|s| (s.k, s.n)));
+    if dry {
+        return dry_run(&exp, &work);
+    }
     if let (Some(why), false) = (work.over_bounds(), allow_large) {
         return Err(usage(format!(
             "{}: {} scenarios, {} sessions: {why}; split it with --shard K/N, or pass --allow-large",
@@ -235,13 +265,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             );
         }
         None => {
-            emit(
-                &mut dir,
-                &exp.name,
-                &analyses::report(&exp, &results),
-                t0.elapsed().as_secs_f64(),
-                operators(&results),
-            )?;
+            finish(&mut dir, &exp, &results, format!("uee run {}", file.display()), threads, t0)?;
             dir.commit()?;
         }
     }
@@ -307,7 +331,11 @@ fn finish(
     let output = analyses::report(exp, results);
     emit(dir, &exp.name, &output, t0.elapsed().as_secs_f64(), operators(results))?;
     let figures = if exp.report == "comparison" {
-        uee_report::figures::draw_comparison(&exp.name, results)
+        uee_report::figures::draw_comparison(&exp.name, results).and_then(|mut f| {
+            let rows = uee_report::sweep::rows(exp, results);
+            f.extend(uee_report::figures::draw_sweep(&exp.name, &rows)?);
+            Ok(f)
+        })
     } else {
         // The paper's reports: the figures their results feed, keyed by report.
         let mut by_report = Results::new();

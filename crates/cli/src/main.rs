@@ -59,6 +59,9 @@ enum Command {
         /// Run even when the estimated work (operator-steps, memory) is over the documented bounds.
         #[arg(long)]
         allow_large: bool,
+        /// List the scenarios (a sweep expanded) and the work they ask for; run nothing.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// Combine the shard files of one experiment into results identical to an unsharded run.
     Merge {
@@ -177,8 +180,8 @@ fn main() -> ExitCode {
     let _ = signal_hook::flag::register(signal_hook::consts::SIGXFSZ, Arc::new(AtomicBool::new(false)));
     let result = match cli.command {
         Command::Reproduce { only, out, threads, list } => experiments::reproduce(only, out, threads, list),
-        Command::Run { file, out, threads, shard, allow_large } => {
-            experiments::run(experiments::RunArgs { file, out, threads, shard, allow_large })
+        Command::Run { file, out, threads, shard, allow_large, dry_run } => {
+            experiments::run(experiments::RunArgs { file, out, threads, shard, allow_large, dry_run })
         }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {

@@ -221,6 +221,12 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
         "results.json".into(),
         json!({"experiment": experiment.name, "description": experiment.description, "scenarios": scenarios}),
     ));
+    let rows = crate::sweep::rows(experiment, results);
+    if let Some(t) = crate::sweep::table(experiment, &rows) {
+        out.tables.push(t);
+        let text = serde_json::to_string_pretty(&rows).expect("numbers serialize") + "\n";
+        out.texts.push(("sweep.json".into(), text));
+    }
     // Every operator's outcomes, serialized straight from the results: no JSON tree in memory,
     // which matters for large populations.
     let text = serde_json::to_string_pretty(&PerOperator(results)).expect("numbers serialize") + "\n";

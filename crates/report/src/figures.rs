@@ -704,28 +704,65 @@ impl Plot for Forest {
     }
 }
 
-/// Lines over a numeric x with 95% CIs (the sweep).
+/// Lines over a numeric x with 95% CIs (the population sweep, any experiment's sweep).
 struct Sweep {
+    letter: &'static str,
+    title: String,
+    x_desc: String,
+    y_desc: String,
     x: Vec<f64>,
     series: Vec<(Look, Vec<Ci>)>,
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+    legend_at: (i32, i32),
+}
+
+impl Sweep {
+    /// The paper's Figure 4A axes: fraction in [0, 1], embodiment in [0, 2].
+    fn population(x: Vec<f64>, series: Vec<(Look, Vec<Ci>)>) -> Self {
+        Self {
+            letter: "A",
+            title: "Embodiment (last 60 s) as the fraction of balanced operators varies".into(),
+            x_desc: "fraction of balanced operators".into(),
+            y_desc: "embodiment, last 60 s".into(),
+            x,
+            series,
+            x_range: (-0.05, 1.05),
+            y_range: (0.0, 2.0),
+            legend_at: (100, 420),
+        }
+    }
+}
+
+/// A range around the finite values, padded by a twentieth (and 0.5 when they are all equal).
+fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { (hi - lo) / 20.0 } else { 0.5 };
+    (lo - pad, hi + pad)
 }
 
 impl Plot for Sweep {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
-        panel_title(root, "A", "Embodiment (last 60 s) as the fraction of balanced operators varies")?;
+        panel_title(root, self.letter, &self.title)?;
         let area = root.margin(40, 10, 10, 20);
         let mut chart = ChartBuilder::on(&area)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d(-0.05f64..1.05f64, 0f64..2f64)
+            .build_cartesian_2d(self.x_range.0..self.x_range.1, self.y_range.0..self.y_range.1)
             .map_err(e)?;
-        house_style(chart.configure_mesh().x_desc("fraction of balanced operators").y_desc("embodiment, last 60 s"))
+        house_style(chart.configure_mesh().x_desc(self.x_desc.as_str()).y_desc(self.y_desc.as_str()))
             .draw()
             .map_err(e)?;
+        let width = self.x_range.1 - self.x_range.0;
         for (j, (l, values)) in self.series.iter().enumerate() {
-            let dx = (j as f64 - 1.0) * 0.008;
-            let pts: Vec<(f64, f64)> = self.x.iter().zip(values).map(|(&x, v)| (x + dx, v.0)).collect();
-            for (&x, v) in self.x.iter().zip(values) {
+            let dx = (j as f64 - (self.series.len() as f64 - 1.0) / 2.0) * 0.007 * width;
+            let pts: Vec<(f64, f64)> =
+                self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()).map(|(&x, v)| (x + dx, v.0)).collect();
+            for (&x, v) in self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()) {
                 chart
                     .draw_series(std::iter::once(PathElement::new(vec![(x + dx, v.1), (x + dx, v.2)], style(l, 2))))
                     .map_err(e)?;
@@ -740,7 +777,7 @@ impl Plot for Sweep {
             }
         }
         let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
-        draw_legend(root, (100, 420), &looks)?;
+        draw_legend(root, self.legend_at, &looks)?;
         Ok(())
     }
 }
@@ -897,7 +934,7 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
                 "fig4a_population_sweep",
                 "Figure 4A. Population variety",
                 "Embodiment in the last 60 s (mean and 95% CI, 200 operators per point) as the fraction of balanced operators varies, the rest split evenly over the other four types; Mechanical Transparency is recomputed for each population.",
-                &Sweep { x, series },
+                &Sweep::population(x, series),
             )?);
         }
         let oof: Vec<&ScenarioResult> = gen.iter().filter(|r| r.group.as_deref() == Some("out_of_family")).collect();
@@ -985,6 +1022,67 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
                 legend_at: None,
             },
         )?);
+    }
+    Ok(out)
+}
+
+/// The figures of an experiment's `[sweep]`: the first compared pair's difference and, with a
+/// baseline and an Oracle, the first condition's share of the Oracle's gain, over the first
+/// numeric swept key, one line per value of the other keys.
+pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Figure>, String> {
+    let mut out = Vec::new();
+    let Some(first) = rows.first() else { return Ok(out) };
+    let mut figure = |file: &str, title: String, y_desc: String, lines: crate::sweep::SweepLines| -> R {
+        let series: Vec<(Look, Vec<Ci>)> =
+            lines.lines.iter().enumerate().map(|(k, (label, v))| (generic_look(k, label.clone()), v.clone())).collect();
+        let y_range = padded(series.iter().flat_map(|(_, v)| v.iter().flat_map(|c| [c.1, c.2])).chain([0.0]));
+        let x_range = padded(lines.x.iter().copied());
+        out.push(render(
+            &format!("{name}_{file}"),
+            &format!("{name}: {title}"),
+            &format!("{title} (means and 95% CIs) over {}; one line per value of the other swept keys.", lines.x_key),
+            &Sweep {
+                letter: "",
+                title,
+                x_desc: lines.x_key.clone(),
+                y_desc,
+                x: lines.x,
+                series,
+                x_range,
+                y_range,
+                legend_at: (520, 400),
+            },
+        )?);
+        Ok(())
+    };
+    if let Some(c) = first.comparisons.first() {
+        let (x, y) = (c.x.clone(), c.y.clone());
+        let diff = |r: &crate::sweep::SweepRow| {
+            r.comparisons.iter().find(|d| d.x == x && d.y == y).map(|d| (d.diff.diff, d.diff.ci95[0], d.diff.ci95[1]))
+        };
+        if let Some(lines) = crate::sweep::lines(rows, diff) {
+            figure(
+                "sweep_difference",
+                format!("{x} minus {y}, embodiment in the last 60 s"),
+                format!("{x} - {y}"),
+                lines,
+            )?;
+        }
+    }
+    if let Some(s) = first.share_of_oracle_gain.first() {
+        let cond = s.condition.clone();
+        let share = |r: &crate::sweep::SweepRow| {
+            let v = r.share_of_oracle_gain.iter().find(|s| s.condition == cond)?.share?;
+            Some((v, v, v))
+        };
+        if let Some(lines) = crate::sweep::lines(rows, share) {
+            figure(
+                "sweep_share",
+                format!("{cond}: share of the Oracle's gain"),
+                "share of the Oracle's gain".into(),
+                lines,
+            )?;
+        }
     }
     Ok(out)
 }

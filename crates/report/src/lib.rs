@@ -8,6 +8,7 @@ pub mod analyses;
 pub mod figures;
 pub mod html;
 mod output;
+pub mod sweep;
 mod table;
 pub mod tables;
 

@@ -15,6 +15,9 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 use toml::Spanned;
 use uee_embodiment::{MatchFunction, OperatorSpec, UeeConfig};
 
+mod sweep;
+pub use sweep::SweptValue;
+
 use crate::scenario::{ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout};
 
 /// A loaded experiment.
@@ -421,11 +424,11 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
     let root_span = root.span();
     let root = root.into_inner();
     for (k, _) in root.iter() {
-        if !["experiment", "defaults", "controllers", "scenario"].contains(&key_str(k)) {
+        if !["experiment", "defaults", "controllers", "scenario", "sweep"].contains(&key_str(k)) {
             return Err(ctx.error(
                 Some(&k.span()),
                 key_str(k),
-                "unknown key; allowed at the top: experiment, defaults, controllers, scenario",
+                "unknown key; allowed at the top: experiment, defaults, controllers, scenario, sweep",
             ));
         }
     }
@@ -464,103 +467,124 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
             format!("{} scenarios; an experiment may have at most {MAX_SCENARIOS}", scenario_values.len()),
         ));
     }
-    let mut scenarios = Vec::with_capacity(scenario_values.len());
+    let sweep = match get(&root, "sweep") {
+        Some(v) => {
+            let parsed = sweep::parse(&ctx, v, &controllers)?;
+            sweep::check_size(&ctx, v.span(), scenario_values.len(), parsed.points())?;
+            Some(parsed)
+        }
+        None => None,
+    };
+    let range_texts = sweep.as_ref().map(|s| s.range_texts()).unwrap_or_default();
+    let axes = sweep.as_ref().map(|s| s.axes(&ctx, &range_texts)).unwrap_or_default();
+    let combinations = sweep.as_ref().map_or_else(|| vec![Vec::new()], |s| s.combinations());
+    let mut scenarios = Vec::with_capacity(scenario_values.len() * combinations.len());
     for (n, value) in scenario_values.iter().enumerate() {
         let key = format!("scenario[{n}]");
-        let own = as_table(&ctx, value, &key)?;
-        let merged = merge(&defaults, &without(own, "controllers"));
-        let scenario_controllers = match get(own, "controllers") {
-            Some(v) => merge(&controllers, as_table(&ctx, v, &format!("{key}.controllers"))?),
-            None => controllers.clone(),
-        };
-        let f: ScenarioFields = ctx.de(&Spanned::new(value.span(), DeValue::Table(merged.clone())), &key)?;
-        let label = f.label.clone();
-        let key = format!("scenario {label:?}");
-        let mut conditions = Vec::with_capacity(f.conditions.len());
-        for (c, name) in f.conditions.iter().enumerate() {
-            let spec = match get(&scenario_controllers, name) {
-                Some(v) => controller(&ctx, name, v)?,
-                None => {
-                    let span = span_at(&merged, &["conditions"]);
-                    let known: Vec<&str> = scenario_controllers.iter().map(|(k, _)| key_str(k)).collect();
-                    return Err(ctx.error(
-                        span.as_ref(),
-                        &format!("{key}: conditions[{c}]"),
-                        format!("no controller named {name:?}; defined: {}", known.join(", ")),
-                    ));
-                }
+        let base = as_table(&ctx, value, &key)?;
+        for point in &combinations {
+            let (own, swept) = sweep::apply(base, &axes, point);
+            let own = &own;
+            let merged = merge(&defaults, &without(own, "controllers"));
+            let scenario_controllers = match get(own, "controllers") {
+                Some(v) => merge(&controllers, as_table(&ctx, v, &format!("{key}.controllers"))?),
+                None => controllers.clone(),
             };
-            if let ControllerSpec::Yoked { source } = &spec {
-                if !f.conditions.contains(source) || source == name {
-                    let span = span_at(&scenario_controllers, &[name, "source"]);
-                    return Err(ctx.error(
-                        span.as_ref(),
-                        &format!("controllers.{name}.source"),
-                        format!(
-                            "replays {source:?}, which is not another condition of {key}; its conditions: {}",
-                            f.conditions.join(", ")
-                        ),
-                    ));
+            let f: ScenarioFields = ctx.de(&Spanned::new(value.span(), DeValue::Table(merged.clone())), &key)?;
+            let label = if swept.is_empty() {
+                f.label.clone()
+            } else {
+                let point: Vec<String> = swept.iter().map(|v| format!("{}={}", v.key, v.value)).collect();
+                format!("{} [{}]", f.label, point.join(", "))
+            };
+            let key = format!("scenario {label:?}");
+            let mut conditions = Vec::with_capacity(f.conditions.len());
+            for (c, name) in f.conditions.iter().enumerate() {
+                let spec = match get(&scenario_controllers, name) {
+                    Some(v) => controller(&ctx, name, v)?,
+                    None => {
+                        let span = span_at(&merged, &["conditions"]);
+                        let known: Vec<&str> = scenario_controllers.iter().map(|(k, _)| key_str(k)).collect();
+                        return Err(ctx.error(
+                            span.as_ref(),
+                            &format!("{key}: conditions[{c}]"),
+                            format!("no controller named {name:?}; defined: {}", known.join(", ")),
+                        ));
+                    }
+                };
+                if let ControllerSpec::Yoked { source } = &spec {
+                    if !f.conditions.contains(source) || source == name {
+                        let span = span_at(&scenario_controllers, &[name, "source"]);
+                        return Err(ctx.error(
+                            span.as_ref(),
+                            &format!("controllers.{name}.source"),
+                            format!(
+                                "replays {source:?}, which is not another condition of {key}; its conditions: {}",
+                                f.conditions.join(", ")
+                            ),
+                        ));
+                    }
                 }
-            }
-            if let ControllerSpec::Uee(config) = &spec {
-                if let Err(e) = config.build() {
-                    let (path, why) = match &e {
-                        uee_embodiment::ControllerError::Config { field, why } => {
-                            (vec![name.as_str(), *field], why.clone())
-                        }
-                        other => (vec![name.as_str()], other.to_string()),
-                    };
-                    let span = span_at(&scenario_controllers, &path);
-                    return Err(ctx.error(span.as_ref(), &format!("controllers.{}", path.join(".")), why));
+                if let ControllerSpec::Uee(config) = &spec {
+                    if let Err(e) = config.build() {
+                        let (path, why) = match &e {
+                            uee_embodiment::ControllerError::Config { field, why } => {
+                                (vec![name.as_str(), *field], why.clone())
+                            }
+                            other => (vec![name.as_str()], other.to_string()),
+                        };
+                        let span = span_at(&scenario_controllers, &path);
+                        return Err(ctx.error(span.as_ref(), &format!("controllers.{}", path.join(".")), why));
+                    }
                 }
-            }
-            if let ControllerSpec::Fixed { setting } = &spec {
-                if *setting >= uee_embodiment::NUM_SETTINGS {
-                    let span = span_at(&scenario_controllers, &[name, "setting"]);
-                    return Err(ctx.error(
-                        span.as_ref(),
-                        &format!("controllers.{name}.setting"),
-                        format!("must be a setting 0..9, got {setting}"),
-                    ));
+                if let ControllerSpec::Fixed { setting } = &spec {
+                    if *setting >= uee_embodiment::NUM_SETTINGS {
+                        let span = span_at(&scenario_controllers, &[name, "setting"]);
+                        return Err(ctx.error(
+                            span.as_ref(),
+                            &format!("controllers.{name}.setting"),
+                            format!("must be a setting 0..9, got {setting}"),
+                        ));
+                    }
                 }
+                conditions.push(Condition { name: name.clone(), controller: spec });
             }
-            conditions.push(Condition { name: name.clone(), controller: spec });
+            if let Some((i, name)) = f.conditions.iter().enumerate().find(|(i, c)| f.conditions[..*i].contains(c)) {
+                let span = span_at(&merged, &["conditions"]);
+                return Err(ctx.error(
+                    span.as_ref(),
+                    &format!("{key}: conditions[{i}]"),
+                    format!("{name:?} is listed twice"),
+                ));
+            }
+            let scenario = Scenario {
+                label,
+                sweep: swept,
+                group: f.group,
+                seed: f.seed,
+                operators: f.operators,
+                steps: f.steps,
+                streams: f.streams,
+                population: f.population,
+                operator: f.operator,
+                change: f.change,
+                conditions,
+                recording: f.record,
+            };
+            if let Err((path, why)) = check_scenario(&scenario) {
+                let p: Vec<&str> = path.iter().map(String::as_str).collect();
+                let span = span_at(&merged, &p).unwrap_or(value.span());
+                return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));
+            }
+            if scenarios.iter().any(|s: &Scenario| s.label == scenario.label) {
+                return Err(ctx.error(
+                    span_at(own, &["label"]).as_ref(),
+                    &format!("{key}.label"),
+                    "is used by another scenario",
+                ));
+            }
+            scenarios.push(scenario);
         }
-        if let Some((i, name)) = f.conditions.iter().enumerate().find(|(i, c)| f.conditions[..*i].contains(c)) {
-            let span = span_at(&merged, &["conditions"]);
-            return Err(ctx.error(
-                span.as_ref(),
-                &format!("{key}: conditions[{i}]"),
-                format!("{name:?} is listed twice"),
-            ));
-        }
-        let scenario = Scenario {
-            label: f.label,
-            group: f.group,
-            seed: f.seed,
-            operators: f.operators,
-            steps: f.steps,
-            streams: f.streams,
-            population: f.population,
-            operator: f.operator,
-            change: f.change,
-            conditions,
-            recording: f.record,
-        };
-        if let Err((path, why)) = check_scenario(&scenario) {
-            let p: Vec<&str> = path.iter().map(String::as_str).collect();
-            let span = span_at(&merged, &p).unwrap_or(value.span());
-            return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));
-        }
-        if scenarios.iter().any(|s: &Scenario| s.label == scenario.label) {
-            return Err(ctx.error(
-                span_at(own, &["label"]).as_ref(),
-                &format!("{key}.label"),
-                "is used by another scenario",
-            ));
-        }
-        scenarios.push(scenario);
     }
     if let Some((report, needs)) = REPORT_NEEDS.iter().find(|(r, _)| *r == header.report) {
         for s in &scenarios {

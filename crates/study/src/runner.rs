@@ -87,6 +87,9 @@ impl ConditionResult {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScenarioResult {
     pub label: String,
+    /// The point of the experiment's sweep (empty outside a sweep).
+    #[serde(default)]
+    pub sweep: Vec<crate::experiment::SweptValue>,
     /// The scenario's group within its experiment (e.g. `sweep`), if any.
     pub group: Option<String>,
     pub population: PopulationDraw,
@@ -420,6 +423,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     }
     Ok(ScenarioResult {
         label: scenario.label.clone(),
+        sweep: scenario.sweep.clone(),
         group: scenario.group.clone(),
         population: scenario.population.clone(),
         mechanical_transparency: mt,
@@ -504,6 +508,7 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
         .collect::<Result<Vec<_>, String>>()?;
     Ok(ScenarioResult {
         label: first.label.clone(),
+        sweep: first.sweep.clone(),
         group: first.group.clone(),
         population: first.population.clone(),
         mechanical_transparency: first.mechanical_transparency,

@@ -253,6 +253,9 @@ pub struct Recording {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scenario {
     pub label: String,
+    /// The point of the experiment's sweep this scenario is (empty outside a sweep).
+    #[serde(default)]
+    pub sweep: Vec<crate::experiment::SweptValue>,
     /// A group within the experiment (e.g. `out_of_family`, `sweep`), for its report.
     #[serde(default)]
     pub group: Option<String>,

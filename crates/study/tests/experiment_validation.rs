@@ -227,3 +227,68 @@ mod never_panics {
         }
     }
 }
+
+mod sweeps {
+    use uee_study::experiment::load;
+    use uee_study::ControllerSpec;
+
+    const HEAD: &str = "[experiment]\nname = \"s\"\n\n[defaults]\nseed = 1\noperators = 4\nconditions = [\"UEE\", \"MT\"]\n\n[controllers.UEE]\nkind = \"uee\"\n[controllers.MT]\nkind = \"mechanical_transparency\"\n\n[[scenario]]\nlabel = \"a\"\n\n[[scenario]]\nlabel = \"b\"\noperators = 6\n\n";
+
+    #[test]
+    fn a_grid_expands_every_scenario_at_every_point() {
+        let text = format!(
+            "{HEAD}[sweep]\n\"operator.fixed_noise\" = [0.1, 0.3]\ncontrollers.UEE.drift = {{ from = 0.0, to = 0.02, steps = 3 }}\n"
+        );
+        let exp = load(&text, "s.toml").unwrap();
+        assert_eq!(exp.scenarios.len(), 2 * 2 * 3);
+        let s = &exp.scenarios[4];
+        assert_eq!(s.label, "a [operator.fixed_noise=0.3, controllers.UEE.drift=0.01]");
+        assert_eq!(s.operator.fixed_noise, Some(0.3));
+        let ControllerSpec::Uee(uee) = &s.conditions[0].controller else { panic!() };
+        assert_eq!(uee.drift, 0.01);
+        assert_eq!(s.sweep[1].number, Some(0.01));
+        // The other keys keep the scenario's own values.
+        assert_eq!(exp.scenarios[6].operators, 6);
+        assert!(exp.scenarios[6].label.starts_with("b ["));
+    }
+
+    #[test]
+    fn zip_pairs_the_values_and_needs_equal_lengths() {
+        let text = format!("{HEAD}[sweep]\ncombine = \"zip\"\n\"operator.fixed_noise\" = [0.1, 0.3]\n\"controllers.UEE.drift\" = [0.0, 0.01]\n");
+        let exp = load(&text, "s.toml").unwrap();
+        assert_eq!(exp.scenarios.len(), 4);
+        assert_eq!(exp.scenarios[1].label, "a [operator.fixed_noise=0.3, controllers.UEE.drift=0.01]");
+        let text = format!("{HEAD}[sweep]\ncombine = \"zip\"\n\"operator.fixed_noise\" = [0.1, 0.3]\n\"controllers.UEE.drift\" = [0.0]\n");
+        let e = load(&text, "s.toml").unwrap_err().to_string();
+        assert!(e.contains(":24:") && e.contains("same number"), "{e}");
+    }
+
+    #[test]
+    fn bad_sweeps_name_the_line_and_key() {
+        for (sweep, needle) in [
+            ("\"operater.fixed_noise\" = [0.1]\n", "s.toml:22: sweep.operater.fixed_noise: unknown key \"operater\""),
+            ("\"controllers.UCB.c\" = [0.1]\n", "s.toml:22: sweep.controllers.UCB.c: controllers.NAME.KEY"),
+            ("\"operator.fixed_noise\" = 0.1\n", "s.toml:22: sweep.operator.fixed_noise: a swept key takes a list"),
+            ("\"operator.fixed_noise\" = { from = 0, to = 1 }\n", "a range needs steps"),
+            (
+                "\"operator.fixed_noise\" = [0.1, 7.0]\n",
+                "s.toml:22: scenario \"a [operator.fixed_noise=7.0]\": operator.fixed_noise",
+            ),
+            ("\"operator.noize\" = [0.1]\n", "s.toml:22"),
+            ("combine = \"cross\"\n\"seed\" = [1]\n", "sweep.combine"),
+            ("\"seed\" = { from = 1, to = 2, steps = 100001 }\n", "steps: must be a whole number from 2 to"),
+        ] {
+            let e = load(&format!("{HEAD}[sweep]\n{sweep}"), "s.toml").unwrap_err().to_string();
+            assert!(e.contains(needle), "{sweep}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_sweep_too_large_is_refused_before_it_is_expanded() {
+        let values: Vec<String> = (0..400).map(|k| k.to_string()).collect();
+        let list = values.join(", ");
+        let text = format!("{HEAD}[sweep]\nseed = [{list}]\noperators = [{list}]\n");
+        let e = load(&text, "s.toml").unwrap_err().to_string();
+        assert!(e.contains("at most 100000"), "{e}");
+    }
+}
