@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # A one-node SLURM cluster on this machine, from Debian's packages, for the tests and for trying
-# `uee slurm` on a laptop: munged, slurmctld and slurmd, bound to the loopback address only.
+# `uee slurm` on a laptop: munged, slurmctld and slurmd. Run it in a network namespace of its own
+# (`unshare -n`, as tests/slurm/sweep-on-cluster.sh does) and the daemons are reachable on
+# loopback only.
 #
 #   tests/slurm/cluster.sh install      # apt-get install slurmd slurmctld slurm-client munge (root)
 #   tests/slurm/cluster.sh start DIR    # config, state, logs and pid files under DIR
@@ -40,7 +42,6 @@ SlurmdUser=root
 AuthType=auth/munge
 AuthInfo=socket=$dir/munge/munge.socket
 CredType=cred/munge
-CommunicationParameters=NoInAddrAny
 SlurmctldPort=46817
 SlurmdPort=46818
 StateSaveLocation=$dir/state
@@ -72,6 +73,8 @@ CONF
   # Wait until the node takes jobs.
   for _ in $(seq 1 60); do
     if sinfo -h -o '%T' 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then
+      # The daemons' pids, for stop (and for a test to check they are gone).
+      cat "$dir/munge/munged.pid" "$dir/slurmctld.pid" "$dir/slurmd.pid" > "$dir/pids"
       echo "cluster up: export SLURM_CONF=$dir/slurm.conf"
       exit 0
     fi
@@ -83,13 +86,12 @@ CONF
   ;;
 stop)
   dir=$(realpath -m "${2:?stop needs a folder}")
-  for pidfile in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid"; do
-    if [ -f "$pidfile" ]; then
-      pid=$(cat "$pidfile")
-      kill "$pid" 2>/dev/null || true
-      for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-      kill -9 "$pid" 2>/dev/null || true
-    fi
+  # slurmd, slurmctld, then munged; from the pids recorded at start, else the pid files.
+  pids=$(tac "$dir/pids" 2>/dev/null || cat "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid" 2>/dev/null || true)
+  for pid in $pids; do
+    kill "$pid" 2>/dev/null || true
+    for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$pid" 2>/dev/null || true
   done
   ;;
 *)

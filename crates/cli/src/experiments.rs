@@ -179,7 +179,7 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     Ok(())
 }
 
-fn load_file(path: &Path) -> Result<(Experiment, String)> {
+pub(crate) fn load_file(path: &Path) -> Result<(Experiment, String)> {
     let text = read_text(path)?;
     let exp = experiment::load(&text, &path.display().to_string()).map_err(|e| usage(e.to_string()))?;
     Ok((exp, text))
@@ -273,7 +273,7 @@ pub fn run(args: RunArgs) -> Result<()> {
 }
 
 /// Shard files given directly or found in folders.
-fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub(crate) fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for p in inputs {
         if p.is_dir() {
@@ -309,9 +309,8 @@ pub fn merge(inputs: Vec<PathBuf>, out: PathBuf) -> Result<()> {
         let text = read_text(f)?;
         read.push(shards::read_shard(&text, &f.display().to_string()).map_err(|e| usage(e.to_string()))?);
     }
-    let (exp, merged) = shards::merge(&read, env!("CARGO_PKG_VERSION"))
+    let (exp, merged) = shards::merge(read, env!("CARGO_PKG_VERSION"))
         .map_err(|e| usage(format!("merging {} shard files: {e}", files.len())))?;
-    drop(read);
     // Every check has passed: only now is anything created.
     let mut dir = output_dir(&out)?;
     finish(&mut dir, &exp, &merged, format!("uee merge ({} shard files)", files.len()), None, t0)?;

@@ -2,6 +2,7 @@
 
 mod experiments;
 mod live;
+mod slurm;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -62,6 +63,32 @@ enum Command {
         /// List the scenarios (a sweep expanded) and the work they ask for; run nothing.
         #[arg(long)]
         dry_run: bool,
+    },
+    /// Write (and with --submit, submit) a SLURM job array of shards and a merge job after it.
+    Slurm {
+        /// The experiment file.
+        file: PathBuf,
+        /// Array tasks (shards); raised when one task's results would not fit --mem.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        tasks: u32,
+        /// Folder for the job scripts (slurm/), the shards (shards/) and the merged results (results/).
+        #[arg(long, default_value = "uee-slurm")]
+        out: PathBuf,
+        /// SLURM partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task, as SLURM writes it (e.g. 2:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// Memory per task, e.g. 4G (default: twice the estimate, at least 512M).
+        #[arg(long, value_parser = slurm::parse_mem)]
+        mem: Option<u64>,
+        /// CPUs (threads) per task.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=256))]
+        cpus: u16,
+        /// Submit the array and the merge job with sbatch and print their ids.
+        #[arg(long)]
+        submit: bool,
     },
     /// Combine the shard files of one experiment into results identical to an unsharded run.
     Merge {
@@ -183,6 +210,16 @@ fn main() -> ExitCode {
         Command::Run { file, out, threads, shard, allow_large, dry_run } => {
             experiments::run(experiments::RunArgs { file, out, threads, shard, allow_large, dry_run })
         }
+        Command::Slurm { file, tasks, out, partition, time, mem, cpus, submit } => slurm::slurm(slurm::SlurmArgs {
+            file,
+            tasks: tasks as usize,
+            out,
+            partition,
+            time,
+            mem_mib: mem,
+            cpus,
+            submit,
+        }),
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
             simulate(&condition, r#type, position, seed, operator, steps as usize, format)

@@ -66,6 +66,19 @@ pub enum ShardError {
     None,
 }
 
+/// A placeholder left where a shard's scenario was moved out.
+fn empty_result() -> ScenarioResult {
+    ScenarioResult {
+        label: String::new(),
+        sweep: Vec::new(),
+        group: None,
+        population: crate::PopulationDraw::UniformTypes,
+        mechanical_transparency: 0,
+        draws: Vec::new(),
+        conditions: Vec::new(),
+    }
+}
+
 /// The text of a shard file holding `results`.
 pub fn write_shard(header: &ShardHeader, results: &[ScenarioResult]) -> Result<String, serde_json::Error> {
     let text = serde_json::to_string(results)?;
@@ -107,12 +120,13 @@ pub fn read_shard(text: &str, file: &str) -> Result<Shard, ShardError> {
 }
 
 /// Checks that the shards are every slice of one experiment, written by this version, exactly
-/// once, and merges them: the results of the unsharded run.
-pub fn merge(shards: &[Shard], ours: &str) -> Result<(Experiment, Vec<ScenarioResult>), ShardError> {
+/// once, and merges them: the results of the unsharded run. The shards' results are moved into
+/// the merge scenario by scenario, so memory stays near the size of the merged results.
+pub fn merge(mut shards: Vec<Shard>, ours: &str) -> Result<(Experiment, Vec<ScenarioResult>), ShardError> {
     let first = shards.first().ok_or(ShardError::None)?;
     let n = first.header.shard.1;
     let mut by_k: Vec<Option<&Shard>> = vec![None; n];
-    for s in shards {
+    for s in &shards {
         let file = s.file.clone();
         if s.header.uee_version != ours {
             return Err(ShardError::Version { file, found: s.header.uee_version.clone(), ours: ours.to_string() });
@@ -143,14 +157,15 @@ pub fn merge(shards: &[Shard], ours: &str) -> Result<(Experiment, Vec<ScenarioRe
     let mut merged = Vec::with_capacity(exp.scenarios.len());
     for scenario in &exp.scenarios {
         let mut parts = Vec::with_capacity(n);
-        for s in shards {
-            let content = |why: String| ShardError::Content { file: s.file.clone(), why };
-            let mut matching = s.results.iter().filter(|r| r.label == scenario.label);
-            let part =
-                matching.next().ok_or_else(|| content(format!("no results of scenario {:?}", scenario.label)))?;
+        for s in shards.iter_mut() {
+            let file = s.file.clone();
+            let content = |why: String| ShardError::Content { file: file.clone(), why };
+            let mut matching = s.results.iter().enumerate().filter(|(_, r)| r.label == scenario.label).map(|(k, _)| k);
+            let at = matching.next().ok_or_else(|| content(format!("no results of scenario {:?}", scenario.label)))?;
             if matching.next().is_some() {
                 return Err(content(format!("scenario {:?} appears twice", scenario.label)));
             }
+            let part = std::mem::replace(&mut s.results[at], empty_result());
             let (k, n) = s.header.shard;
             for d in &part.draws {
                 if d.index % n != k {
@@ -164,7 +179,7 @@ pub fn merge(shards: &[Shard], ours: &str) -> Result<(Experiment, Vec<ScenarioRe
                     )));
                 }
             }
-            parts.push(part.clone());
+            parts.push(part);
         }
         merged.push(
             merge_shards(scenario, &parts).map_err(|why| ShardError::Content { file: "the shards".into(), why })?,
