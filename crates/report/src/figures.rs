@@ -1031,57 +1031,74 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
 /// numeric swept key, one line per value of the other keys.
 pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Figure>, String> {
     let mut out = Vec::new();
-    let Some(first) = rows.first() else { return Ok(out) };
-    let mut figure = |file: &str, title: String, y_desc: String, lines: crate::sweep::SweepLines| -> R {
-        let series: Vec<(Look, Vec<Ci>)> =
-            lines.lines.iter().enumerate().map(|(k, (label, v))| (generic_look(k, label.clone()), v.clone())).collect();
-        let y_range = padded(series.iter().flat_map(|(_, v)| v.iter().flat_map(|c| [c.1, c.2])).chain([0.0]));
-        let x_range = padded(lines.x.iter().copied());
-        out.push(render(
-            &format!("{name}_{file}"),
-            &format!("{name}: {title}"),
-            &format!("{title} (means and 95% CIs) over {}; one line per value of the other swept keys.", lines.x_key),
-            &Sweep {
-                letter: "",
-                title,
-                x_desc: lines.x_key.clone(),
-                y_desc,
-                x: lines.x,
-                series,
-                x_range,
-                y_range,
-                legend_at: (520, 400),
-            },
-        )?);
-        Ok(())
-    };
-    if let Some(c) = first.comparisons.first() {
-        let (x, y) = (c.x.clone(), c.y.clone());
-        let diff = |r: &crate::sweep::SweepRow| {
-            r.comparisons.iter().find(|d| d.x == x && d.y == y).map(|d| (d.diff.diff, d.diff.ci95[0], d.diff.ci95[1]))
-        };
-        if let Some(lines) = crate::sweep::lines(rows, diff) {
-            figure(
-                "sweep_difference",
-                format!("{x} minus {y}, embodiment in the last 60 s"),
-                format!("{x} - {y}"),
-                lines,
-            )?;
+    // One set of figures per `[[scenario]]` the sweep was applied to.
+    let mut bases: Vec<&str> = Vec::new();
+    for r in rows {
+        if !bases.contains(&r.scenario.as_str()) {
+            bases.push(&r.scenario);
         }
     }
-    if let Some(s) = first.share_of_oracle_gain.first() {
-        let cond = s.condition.clone();
-        let share = |r: &crate::sweep::SweepRow| {
-            let v = r.share_of_oracle_gain.iter().find(|s| s.condition == cond)?.share?;
-            Some((v, v, v))
+    for (b, base) in bases.iter().enumerate() {
+        let rows: Vec<crate::sweep::SweepRow> = rows.iter().filter(|r| r.scenario == *base).cloned().collect();
+        let Some(first) = rows.first() else { continue };
+        let suffix = if bases.len() > 1 { format!("_scenario{b}") } else { String::new() };
+        let about = if bases.len() > 1 { format!(" ({base})") } else { String::new() };
+        let mut figure = |file: &str, title: String, y_desc: String, lines: crate::sweep::SweepLines| -> R {
+            let series: Vec<(Look, Vec<Ci>)> = lines
+                .lines
+                .iter()
+                .enumerate()
+                .map(|(k, (label, v))| (generic_look(k, label.clone()), v.clone()))
+                .collect();
+            let y_range = padded(series.iter().flat_map(|(_, v)| v.iter().flat_map(|c| [c.1, c.2])).chain([0.0]));
+            let x_range = padded(lines.x.iter().copied());
+            out.push(render(
+                &format!("{name}_{file}{suffix}"),
+                &format!("{name}: {title}"),
+                &format!(
+                    "{title} (means and 95% CIs) over {}; one line per value of the other swept keys.",
+                    lines.x_key
+                ),
+                &Sweep {
+                    letter: "",
+                    title,
+                    x_desc: lines.x_key.clone(),
+                    y_desc,
+                    x: lines.x,
+                    series,
+                    x_range,
+                    y_range,
+                    // Low on the right, above the axis labels, whatever the number of lines.
+                    legend_at: (520, 470 - 25 * lines.lines.len().min(12) as i32),
+                },
+            )?);
+            Ok(())
         };
-        if let Some(lines) = crate::sweep::lines(rows, share) {
-            figure(
-                "sweep_share",
-                format!("{cond}: share of the Oracle's gain"),
-                "share of the Oracle's gain".into(),
-                lines,
-            )?;
+        if let Some(c) = first.comparisons.first() {
+            let (x, y) = (c.x.clone(), c.y.clone());
+            let diff = |r: &crate::sweep::SweepRow| {
+                r.comparisons
+                    .iter()
+                    .find(|d| d.x == x && d.y == y)
+                    .map(|d| (d.diff.diff, d.diff.ci95[0], d.diff.ci95[1]))
+            };
+            if let Some(lines) = crate::sweep::lines(&rows, diff) {
+                let title = format!("{x} minus {y}, embodiment in the last 60 s{about}");
+                figure("sweep_difference", title, format!("{x} - {y}"), lines)?;
+            }
+        }
+        if let Some(s) = first.share_of_oracle_gain.first() {
+            let cond = s.condition.clone();
+            let share = |r: &crate::sweep::SweepRow| {
+                let v = r.share_of_oracle_gain.iter().find(|s| s.condition == cond)?.share?;
+                Some((v, v, v))
+            };
+            if let Some(lines) = crate::sweep::lines(&rows, share)
+                .filter(|l| l.lines.iter().any(|(_, v)| v.iter().any(|p| p.0.is_finite())))
+            {
+                let title = format!("{cond}: share of the Oracle's gain{about}");
+                figure("sweep_share", title, "share of the Oracle's gain".into(), lines)?;
+            }
         }
     }
     Ok(out)

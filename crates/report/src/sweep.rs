@@ -30,6 +30,8 @@ pub struct SweepShare {
 #[derive(Debug, Clone, Serialize)]
 pub struct SweepRow {
     pub label: String,
+    /// The `[[scenario]]` the point belongs to (its label before the point).
+    pub scenario: String,
     pub point: Vec<SweptValue>,
     pub n_operators: usize,
     pub comparisons: Vec<SweepDiff>,
@@ -80,6 +82,7 @@ pub fn rows(exp: &Experiment, results: &[ScenarioResult]) -> Vec<SweepRow> {
                 _ => Vec::new(),
             };
             SweepRow {
+                scenario: r.label.rsplit_once(" [").map_or(r.label.as_str(), |(base, _)| base).to_string(),
                 label: r.label.clone(),
                 point: r.sweep.clone(),
                 n_operators: r.draws.len(),
@@ -93,13 +96,15 @@ pub fn rows(exp: &Experiment, results: &[ScenarioResult]) -> Vec<SweepRow> {
 /// Every combination in one table.
 pub fn table(exp: &Experiment, rows: &[SweepRow]) -> Option<Table> {
     let first = rows.first()?;
-    let mut header: Vec<String> = first.point.iter().map(|v| v.key.clone()).collect();
+    let mut header: Vec<String> = vec!["scenario".into()];
+    header.extend(first.point.iter().map(|v| v.key.clone()));
     header.extend(first.comparisons.iter().map(|c| format!("{} - {}, last 60 s [95% CI]", c.x, c.y)));
     header.extend(first.share_of_oracle_gain.iter().map(|s| format!("{}: share of Oracle gain", s.condition)));
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let mut t = Table::new(&format!("{}: the sweep ({} points)", exp.name, rows.len()), &header);
     for row in rows {
-        let mut cells: Vec<String> = row.point.iter().map(|v| v.value.clone()).collect();
+        let mut cells: Vec<String> = vec![row.scenario.clone()];
+        cells.extend(row.point.iter().map(|v| v.value.clone()));
         cells.extend(row.comparisons.iter().map(|c| tables::diff_ci(c.diff.diff, c.diff.ci95, 3)));
         cells.extend(
             row.share_of_oracle_gain.iter().map(|s| s.share.map_or("-".into(), |x| format!("{:.0}%", 100.0 * x))),
@@ -164,6 +169,7 @@ mod tests {
         let v = |key: &str, x: f64| SweptValue { key: key.into(), value: x.to_string(), number: Some(x) };
         SweepRow {
             label: format!("s [{noise}, {drift}]"),
+            scenario: "s".into(),
             point: vec![v("noise", noise), v("drift", drift)],
             n_operators: 10,
             comparisons: vec![SweepDiff {

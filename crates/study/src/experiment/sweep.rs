@@ -63,7 +63,9 @@ pub(super) struct Sweep<'i> {
     raw: Vec<RawAxis<'i>>,
 }
 
+/// A range's number as TOML text, rounded to 12 significant digits so that 0.05 + 0.1 is 0.15.
 fn number_text(x: f64) -> String {
+    let x: f64 = format!("{x:.11e}").parse().unwrap_or(x);
     let s = format!("{x:?}");
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
         s
