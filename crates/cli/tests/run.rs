@@ -114,3 +114,75 @@ fn bad_files_and_shards_are_usage_errors() {
         assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"));
     }
 }
+
+fn sweep_file() -> String {
+    format!("{}/../../tests/slurm/sweep.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn a_sweep_is_listed_by_dry_run_and_reported_with_its_table_and_figures() {
+    let out = temp("sweep-out");
+    let o = uee(&["run", &sweep_file(), "--dry-run", "--out", out.to_str().unwrap()]);
+    ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("4 scenarios"), "{text}");
+    assert!(text.contains("noise x drift [operator.fixed_noise=0.4, controllers.UEE.drift=0.01]"), "{text}");
+    assert!(text.contains("1200 sessions, 144000 operator-steps"), "{text}");
+    assert!(!out.exists(), "a dry run writes nothing");
+    let o = uee(&["run", &sweep_file(), "--out", out.to_str().unwrap()]);
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("the sweep (4 points)"));
+    let rows: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(rows.as_array().unwrap().len(), 4);
+    assert_eq!(rows[3]["point"][1]["number"], 0.01);
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("the sweep (4 points)"));
+    assert!(out.join("figures/slurm-test-sweep_sweep_difference.svg").exists());
+    assert!(out.join("figures/slurm-test-sweep_sweep_share.png").exists());
+}
+
+#[test]
+fn slurm_writes_an_array_and_a_merge_job_that_waits_for_it() {
+    let out = temp("slurm-scripts");
+    let o = uee(&[
+        "slurm",
+        &sweep_file(),
+        "--tasks",
+        "6",
+        "--time",
+        "1:00:00",
+        "--partition",
+        "short",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let array = std::fs::read_to_string(out.join("slurm/array.sh")).unwrap();
+    for needle in [
+        "#SBATCH --partition=short",
+        "#SBATCH --time=1:00:00",
+        "#SBATCH --mem=512M",
+        "--shard \"$SLURM_ARRAY_TASK_ID/6\"",
+    ] {
+        assert!(array.contains(needle), "{needle}: {array}");
+    }
+    let merge = std::fs::read_to_string(out.join("slurm/merge.sh")).unwrap();
+    assert!(merge.contains(" merge ") && merge.contains("/shards"), "{merge}");
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(printed.contains("--array=0-5") && printed.contains("--dependency=afterok:$JOB"), "{printed}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("slurm/experiment.toml")).unwrap(),
+        std::fs::read_to_string(sweep_file()).unwrap()
+    );
+    for (args, needle) in [
+        (vec!["--tasks", "0"], "--tasks"),
+        (vec!["--tasks", "2", "--mem", "lots"], "--mem"),
+        (vec!["--tasks", "2", "--partition", "a b"], "--partition"),
+    ] {
+        let mut all = vec!["slurm", sweep_file().leak() as &str, "--out", out.to_str().unwrap()];
+        all.extend(args);
+        let o = uee(&all);
+        assert_eq!(o.status.code(), Some(2), "{all:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(needle), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+}
