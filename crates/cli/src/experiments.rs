@@ -241,6 +241,10 @@ pub fn run(args: RunArgs) -> Result<()> {
         )));
     }
     let mut dir = output_dir(&out)?;
+    eprintln!(
+        "[{}] {} scenarios, {} sessions, {} operator-steps",
+        exp.name, work.scenarios, work.sessions, work.operator_steps
+    );
     let t0 = Instant::now();
     let results = run_experiment(&exp, threads, shard)?;
     match shard {
