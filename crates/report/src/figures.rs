@@ -715,6 +715,8 @@ struct Sweep {
     x_range: (f64, f64),
     y_range: (f64, f64),
     legend_at: (i32, i32),
+    /// How far apart on x the series' points are drawn, so that their CIs do not overlap.
+    jitter: f64,
 }
 
 impl Sweep {
@@ -730,6 +732,7 @@ impl Sweep {
             x_range: (-0.05, 1.05),
             y_range: (0.0, 2.0),
             legend_at: (100, 420),
+            jitter: 0.008,
         }
     }
 }
@@ -757,9 +760,8 @@ impl Plot for Sweep {
         house_style(chart.configure_mesh().x_desc(self.x_desc.as_str()).y_desc(self.y_desc.as_str()))
             .draw()
             .map_err(e)?;
-        let width = self.x_range.1 - self.x_range.0;
         for (j, (l, values)) in self.series.iter().enumerate() {
-            let dx = (j as f64 - (self.series.len() as f64 - 1.0) / 2.0) * 0.007 * width;
+            let dx = (j as f64 - (self.series.len() as f64 - 1.0) / 2.0) * self.jitter;
             let pts: Vec<(f64, f64)> =
                 self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()).map(|(&x, v)| (x + dx, v.0)).collect();
             for (&x, v) in self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()) {
@@ -1066,6 +1068,7 @@ pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Fig
                     y_desc,
                     x: lines.x,
                     series,
+                    jitter: 0.007 * (x_range.1 - x_range.0),
                     x_range,
                     y_range,
                     // Low on the right, above the axis labels, whatever the number of lines.
