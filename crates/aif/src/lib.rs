@@ -13,6 +13,11 @@
 //!   state information gain, each switchable; multi-step policies propagate beliefs step by step and
 //!   sum over steps) and `q_pi = softmax(gamma * G + ln E)`.
 //!
+//! - [`learning`]: Dirichlet learning of A, B and D (pymdp's `update_A`, `update_B`, `update_D`
+//!   with `pA`, `pB`, `pD`, learning rates and the modalities or factors to learn), and
+//!   [`Model::with_parameters`] for the agent's new model;
+//! - [`control`]: pymdp's `construct_policies` and its deterministic action selection.
+//!
 //! It knows nothing about embodiment: the UEE model is built from it one layer up.
 //! As in pymdp, `G` here is the *negative* expected free energy (higher is better).
 //!
@@ -36,9 +41,13 @@
 //! ```
 
 mod agent;
+pub mod control;
+pub mod learning;
 mod model;
 mod numeric;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
+pub use control::{action_marginals, construct_policies, select_actions};
+pub use learning::{expected, update_initial, update_likelihood, update_transitions, LearningError};
 pub use model::{Factor, Modality, Model, ModelBuilder, ModelError, Policy, Transition};
 pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};

@@ -1,0 +1,145 @@
+//! Policies and actions as pymdp's legacy `control` builds and selects them.
+
+use crate::model::{ModelError, Policy};
+
+/// pymdp's `construct_policies`: every sequence of `policy_len` steps of one action per factor,
+/// a factor listed in `control_factors` taking any of its `num_controls`, the others action 0;
+/// in `itertools.product` order (the last factor of the last step varies fastest). Without
+/// `num_controls`, a control factor has as many controls as states; without `control_factors`,
+/// the factors with more than one control (or every factor, without `num_controls`).
+pub fn construct_policies(
+    num_states: &[usize],
+    num_controls: Option<&[usize]>,
+    policy_len: usize,
+    control_factors: Option<&[usize]>,
+) -> Result<Vec<Policy>, ModelError> {
+    let n = num_states.len();
+    if policy_len == 0 {
+        return Err(ModelError::Invalid { what: "policy_len".into(), why: "must be at least 1".into() });
+    }
+    if let Some(c) = num_controls {
+        if c.len() != n {
+            return Err(ModelError::Invalid {
+                what: "num_controls".into(),
+                why: format!("{} entries for {n} factors", c.len()),
+            });
+        }
+    }
+    let control: Vec<usize> = match (control_factors, num_controls) {
+        (Some(list), _) => {
+            if let Some(&f) = list.iter().find(|&&f| f >= n) {
+                return Err(ModelError::Invalid {
+                    what: "control_fac_idx".into(),
+                    why: format!("factor {f}; there are {n}"),
+                });
+            }
+            list.to_vec()
+        }
+        (None, Some(c)) => (0..n).filter(|&f| c[f] > 1).collect(),
+        (None, None) => (0..n).collect(),
+    };
+    let controls: Vec<usize> = match num_controls {
+        Some(c) => c.to_vec(),
+        None => (0..n).map(|f| if control.contains(&f) { num_states[f] } else { 1 }).collect(),
+    };
+    let total = controls
+        .iter()
+        .try_fold(1usize, |acc, &c| acc.checked_mul(c))
+        .and_then(|per_step| (0..policy_len).try_fold(1usize, |acc, _| acc.checked_mul(per_step)));
+    match total {
+        Some(t) if t > 0 && t <= 1 << 20 => {}
+        _ => return Err(ModelError::Invalid { what: "policies".into(), why: "more than 2^20 policies".into() }),
+    }
+    // The flat list of choices, step-major, and its product with the last one fastest.
+    let axes: Vec<usize> = (0..policy_len).flat_map(|_| controls.iter().copied()).collect();
+    let mut out = Vec::new();
+    let mut index = vec![0usize; axes.len()];
+    loop {
+        out.push(Policy { steps: index.chunks(n).map(<[usize]>::to_vec).collect() });
+        let mut k = axes.len();
+        loop {
+            if k == 0 {
+                return Ok(out);
+            }
+            k -= 1;
+            index[k] += 1;
+            if index[k] < axes[k] {
+                break;
+            }
+            index[k] = 0;
+        }
+    }
+}
+
+/// The marginal posterior over each factor's first action under `q_pi` (pymdp's
+/// `sample_action`, before the choice), each normalized.
+pub fn action_marginals(q_pi: &[f64], policies: &[Policy], num_controls: &[usize]) -> Vec<Vec<f64>> {
+    let mut marginals: Vec<Vec<f64>> = num_controls.iter().map(|&c| vec![0.0; c]).collect();
+    for (p, policy) in policies.iter().enumerate() {
+        for (f, &a) in policy.steps[0].iter().enumerate() {
+            if let Some(slot) = marginals.get_mut(f).and_then(|m| m.get_mut(a)) {
+                *slot += q_pi[p];
+            }
+        }
+    }
+    for m in &mut marginals {
+        let total: f64 = m.iter().sum();
+        m.iter_mut().for_each(|x| *x /= total);
+    }
+    marginals
+}
+
+/// pymdp's deterministic `sample_action` (`sampling_mode = "marginal"`): for each factor the
+/// action of highest marginal probability. Where several are within 1e-8 of the highest, pymdp
+/// draws one from numpy's global stream; here `tie` chooses among them (given their count,
+/// returning an index), or the first is taken.
+pub fn select_actions(
+    q_pi: &[f64],
+    policies: &[Policy],
+    num_controls: &[usize],
+    mut tie: Option<&mut dyn FnMut(usize) -> usize>,
+) -> Vec<usize> {
+    action_marginals(q_pi, policies, num_controls)
+        .iter()
+        .map(|m| {
+            let best = m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let candidates: Vec<usize> = (0..m.len()).filter(|&a| (m[a] - best).abs() <= 1e-8).collect();
+            match (&mut tie, candidates.len()) {
+                (Some(pick), n) if n > 1 => candidates[pick(n).min(n - 1)],
+                _ => candidates.first().copied().unwrap_or(0),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn policies_come_in_itertools_product_order() {
+        let p = construct_policies(&[2, 3], Some(&[2, 1]), 2, None).unwrap();
+        let flat: Vec<Vec<Vec<usize>>> = p.into_iter().map(|p| p.steps).collect();
+        assert_eq!(
+            flat,
+            vec![
+                vec![vec![0, 0], vec![0, 0]],
+                vec![vec![0, 0], vec![1, 0]],
+                vec![vec![1, 0], vec![0, 0]],
+                vec![vec![1, 0], vec![1, 0]]
+            ]
+        );
+        assert_eq!(construct_policies(&[3, 2], None, 1, Some(&[1])).unwrap().len(), 2);
+        assert!(construct_policies(&[2], None, 0, None).is_err());
+        assert!(construct_policies(&[1000], None, 4, None).is_err());
+    }
+
+    #[test]
+    fn ties_take_the_first_unless_told() {
+        let policies: Vec<Policy> = (0..3).map(|a| Policy::one_step(vec![a])).collect();
+        assert_eq!(select_actions(&[0.4, 0.4, 0.2], &policies, &[3], None), vec![0]);
+        let mut last = |n: usize| n - 1;
+        assert_eq!(select_actions(&[0.4, 0.4, 0.2], &policies, &[3], Some(&mut last)), vec![1]);
+        assert_eq!(select_actions(&[0.1, 0.2, 0.7], &policies, &[3], None), vec![2]);
+    }
+}

@@ -1,0 +1,270 @@
+//! Learning the model from experience: Dirichlet pseudo-counts over A, B and D (pymdp's `pA`,
+//! `pB`, `pD`) and their updates, with pymdp's semantics and arithmetic order:
+//!
+//! - [`update_likelihood`] (`update_A`): `pA[m] += lr * onehot(o_m) x q[deps of m]` where `A[m] > 0`;
+//! - [`update_transitions`] (`update_B`): `pB[f][..., a_f] += lr * q[f] x q_prev[deps of f]` where
+//!   `B[f][..., a_f] > 0`;
+//! - [`update_initial`] (`update_D`): `pD[f] += lr * q[f]` where `pD[f] > 0`;
+//! - [`expected`]: the expected value of a Dirichlet, each column divided by its sum, which
+//!   becomes the agent's new A, B or D ([`Model::with_parameters`]).
+//!
+//! Counts are laid out as the model's tensors (A: `[outcome, deps...]`, B: `[next, deps...,
+//! control]`). `modalities` and `factors` restrict learning to some of them (pymdp's
+//! `modalities_to_learn`, `factors_to_learn`; `None` is `"all"`).
+
+use crate::agent::{Beliefs, InputError};
+use crate::model::{Model, ModelError};
+
+/// `prod_k q[deps[k]][index_k]` over the columns of the dependencies, in C order, multiplied left
+/// to right as pymdp's `spm_cross` does.
+fn outer(deps: &[usize], q: &[Vec<f64>]) -> Vec<f64> {
+    let mut out = vec![1.0];
+    for (k, &f) in deps.iter().enumerate() {
+        let qf = &q[f];
+        out = if k == 0 { qf.clone() } else { out.iter().flat_map(|&w| qf.iter().map(move |&x| w * x)).collect() };
+    }
+    out
+}
+
+fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> Result<(), ModelError> {
+    if counts.len() != sizes.len() {
+        return Err(ModelError::Invalid {
+            what: what.into(),
+            why: format!("{} arrays for {} tensors", counts.len(), sizes.len()),
+        });
+    }
+    for (k, (c, &n)) in counts.iter().zip(sizes).enumerate() {
+        if c.len() != n {
+            return Err(ModelError::Shape {
+                tensor: format!("{what}[{k}]"),
+                shape: vec![n],
+                expected: n,
+                got: c.len(),
+            });
+        }
+        if let Some(i) = c.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![i], value: c[i] });
+        }
+    }
+    Ok(())
+}
+
+fn selected(which: Option<&[usize]>, n: usize, what: &str) -> Result<Vec<usize>, ModelError> {
+    match which {
+        None => Ok((0..n).collect()),
+        Some(list) => {
+            if let Some(&k) = list.iter().find(|&&k| k >= n) {
+                return Err(ModelError::Invalid { what: what.into(), why: format!("index {k}; there are {n}") });
+            }
+            Ok(list.to_vec())
+        }
+    }
+}
+
+/// Errors of a learning step: the counts or the inputs do not fit the model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LearningError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Input(#[from] InputError),
+}
+
+fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError> {
+    if q.factors.len() != model.factors.len() {
+        return Err(InputError::FactorCount { expected: model.factors.len(), got: q.factors.len() });
+    }
+    for (qf, factor) in q.factors.iter().zip(&model.factors) {
+        if qf.len() != factor.num_states {
+            return Err(InputError::FactorSize {
+                factor: factor.name.clone(),
+                expected: factor.num_states,
+                got: qf.len(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// pymdp's `update_A` (`update_obs_likelihood_dirichlet_factorized`): the counts after observing
+/// `observation` with posterior `q`.
+pub fn update_likelihood(
+    model: &Model,
+    pa: &[Vec<f64>],
+    observation: &[usize],
+    q: &Beliefs,
+    lr: f64,
+    modalities: Option<&[usize]>,
+) -> Result<Vec<Vec<f64>>, LearningError> {
+    let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
+    check_counts("pA", pa, &sizes)?;
+    check_beliefs(model, q)?;
+    if observation.len() != model.modalities.len() {
+        return Err(InputError::ObservationCount { expected: model.modalities.len(), got: observation.len() }.into());
+    }
+    let mut qa = pa.to_vec();
+    for m in selected(modalities, model.modalities.len(), "modalities to learn")? {
+        let modality = &model.modalities[m];
+        let o = observation[m];
+        if o >= modality.num_outcomes {
+            return Err(InputError::OutcomeOutOfRange {
+                modality: modality.name.clone(),
+                value: o,
+                num_outcomes: modality.num_outcomes,
+            }
+            .into());
+        }
+        let w = outer(&modality.factors, &q.factors);
+        let base = o * w.len();
+        for (c, &wc) in w.iter().enumerate() {
+            if modality.likelihood[base + c] > 0.0 {
+                qa[m][base + c] += lr * wc;
+            }
+        }
+    }
+    Ok(qa)
+}
+
+/// pymdp's `update_B` (`update_state_likelihood_dirichlet_interactions`): the counts after the
+/// move from `q_prev` to `q` under `actions`.
+pub fn update_transitions(
+    model: &Model,
+    pb: &[Vec<f64>],
+    actions: &[usize],
+    q: &Beliefs,
+    q_prev: &Beliefs,
+    lr: f64,
+    factors: Option<&[usize]>,
+) -> Result<Vec<Vec<f64>>, LearningError> {
+    let sizes: Vec<usize> = model.transitions.iter().map(|t| t.tensor.len()).collect();
+    check_counts("pB", pb, &sizes)?;
+    check_beliefs(model, q)?;
+    check_beliefs(model, q_prev)?;
+    if actions.len() != model.factors.len() {
+        return Err(InputError::ActionCount(actions.len(), model.factors.len()).into());
+    }
+    let mut qb = pb.to_vec();
+    for f in selected(factors, model.factors.len(), "factors to learn")? {
+        let (t, factor) = (&model.transitions[f], &model.factors[f]);
+        let a = actions[f];
+        if a >= factor.num_controls {
+            return Err(InputError::ActionOutOfRange {
+                factor: factor.name.clone(),
+                action: a,
+                controls: factor.num_controls,
+            }
+            .into());
+        }
+        let prev = outer(&t.factors, &q_prev.factors);
+        let controls = factor.num_controls;
+        for (s, &qs) in q.factors[f].iter().enumerate() {
+            for (c, &w) in prev.iter().enumerate() {
+                let at = (s * prev.len() + c) * controls + a;
+                if t.tensor[at] > 0.0 {
+                    qb[f][at] += lr * (qs * w);
+                }
+            }
+        }
+    }
+    Ok(qb)
+}
+
+/// pymdp's `update_D` (`update_state_prior_dirichlet`): the counts after the posterior `q` at the
+/// start of the inference window; a state with no prior count is not learned.
+pub fn update_initial(
+    pd: &[Vec<f64>],
+    q: &Beliefs,
+    lr: f64,
+    factors: Option<&[usize]>,
+) -> Result<Vec<Vec<f64>>, LearningError> {
+    let sizes: Vec<usize> = q.factors.iter().map(Vec::len).collect();
+    check_counts("pD", pd, &sizes)?;
+    let mut qd = pd.to_vec();
+    for f in selected(factors, pd.len(), "factors to learn")? {
+        for (s, &x) in q.factors[f].iter().enumerate() {
+            if pd[f][s] > 0.0 {
+                qd[f][s] += lr * x;
+            }
+        }
+    }
+    Ok(qd)
+}
+
+/// The expected value of Dirichlet counts whose first axis has `leading` entries: every column
+/// divided by its sum (summed in order, as numpy does along the first axis).
+pub fn expected(counts: &[f64], leading: usize) -> Result<Vec<f64>, ModelError> {
+    if leading == 0 || !counts.len().is_multiple_of(leading) {
+        return Err(ModelError::Invalid {
+            what: "counts".into(),
+            why: format!("{} entries do not make columns of {leading}", counts.len()),
+        });
+    }
+    let columns = counts.len() / leading;
+    let mut out = counts.to_vec();
+    for c in 0..columns {
+        let mut total = 0.0;
+        for o in 0..leading {
+            total += counts[o * columns + c];
+        }
+        if total.is_nan() || total <= 0.0 {
+            return Err(ModelError::Invalid {
+                what: "counts".into(),
+                why: format!("column {c} has no counts; its distribution is undefined"),
+            });
+        }
+        for o in 0..leading {
+            out[o * columns + c] = counts[o * columns + c] / total;
+        }
+    }
+    Ok(out)
+}
+
+impl Model {
+    /// The model with A, B and D replaced by the expected values of the given counts (each
+    /// `None` keeps the model's own), as pymdp's agent does after each update.
+    pub fn with_parameters(
+        &self,
+        pa: Option<&[Vec<f64>]>,
+        pb: Option<&[Vec<f64>]>,
+        pd: Option<&[Vec<f64>]>,
+    ) -> Result<Model, ModelError> {
+        let mut model = self.clone();
+        if let Some(pa) = pa {
+            check_counts("pA", pa, &self.modalities.iter().map(|m| m.likelihood.len()).collect::<Vec<_>>())?;
+            for (m, counts) in model.modalities.iter_mut().zip(pa) {
+                m.likelihood = expected(counts, m.num_outcomes)?;
+            }
+        }
+        if let Some(pb) = pb {
+            check_counts("pB", pb, &self.transitions.iter().map(|t| t.tensor.len()).collect::<Vec<_>>())?;
+            for (f, counts) in pb.iter().enumerate() {
+                model.transitions[f].tensor = expected(counts, self.factors[f].num_states)?;
+            }
+        }
+        if let Some(pd) = pd {
+            check_counts("pD", pd, &self.factors.iter().map(|f| f.num_states).collect::<Vec<_>>())?;
+            for (f, counts) in pd.iter().enumerate() {
+                model.initial[f] = expected(counts, self.factors[f].num_states)?;
+            }
+        }
+        Ok(model)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outer_products_are_in_c_order() {
+        let q = vec![vec![0.25, 0.75], vec![0.5, 0.3, 0.2]];
+        assert_eq!(outer(&[0, 1], &q), vec![0.125, 0.075, 0.05, 0.375, 0.225, 0.15]);
+        assert_eq!(outer(&[1], &q), q[1]);
+    }
+
+    #[test]
+    fn expected_values_divide_each_column_by_its_sum() {
+        assert_eq!(expected(&[1.0, 3.0, 3.0, 1.0], 2).unwrap(), vec![0.25, 0.75, 0.75, 0.25]);
+        assert!(expected(&[0.0, 1.0, 0.0, 1.0], 2).is_err());
+    }
+}

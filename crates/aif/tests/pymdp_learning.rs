@@ -1,0 +1,127 @@
+//! Dirichlet learning, policy construction and action selection against pymdp 1.0.4's legacy
+//! Agent (`tests/golden/pymdp_learning.json`, written by `tests/pymdp/generate_learning.py`):
+//! 40 random models, 6 steps each, the Agent's loop rebuilt from this engine alone: posteriors,
+//! pA, A, pB, B, G and q_pi within 1e-9, every action equal, pD and D at the end.
+
+use serde_json::Value;
+use uee_aif::{
+    construct_policies, select_actions, update_initial, update_likelihood, update_transitions, Agent, AgentOptions,
+    Beliefs, Model, ModelBuilder, Policy,
+};
+
+#[path = "../../../tests/support/golden.rs"]
+mod golden;
+use golden::{floats, load};
+
+fn ints(v: &Value) -> Vec<usize> {
+    v.as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).collect()
+}
+
+fn lists(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array().unwrap().iter().map(floats).collect()
+}
+
+fn close(what: &str, got: &[f64], want: &[f64], tol: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: lengths");
+    for (k, (a, b)) in got.iter().zip(want).enumerate() {
+        assert!((a - b).abs() <= tol, "{what}[{k}]: {a} against pymdp's {b}");
+    }
+}
+
+fn close_all(what: &str, got: &[Vec<f64>], want: &[Vec<f64>], tol: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: count");
+    for (k, (a, b)) in got.iter().zip(want).enumerate() {
+        close(&format!("{what}[{k}]"), a, b, tol);
+    }
+}
+
+fn model(case: &Value) -> Model {
+    let num_states = ints(&case["num_states"]);
+    let num_controls = ints(&case["num_controls"]);
+    let names: Vec<String> = (0..num_states.len()).map(|f| format!("f{f}")).collect();
+    let mut b = ModelBuilder::new();
+    for f in 0..num_states.len() {
+        b = b.factor(&names[f], num_states[f], num_controls[f]);
+    }
+    for (m, a) in lists(&case["A"]).into_iter().enumerate() {
+        let deps: Vec<&str> = ints(&case["A_factor_list"][m]).iter().map(|&f| names[f].as_str()).collect();
+        let outcomes = ints(&case["num_obs"])[m];
+        b = b.likelihood(&format!("m{m}"), outcomes, &deps, a).preference(&format!("m{m}"), floats(&case["C"][m]));
+    }
+    for (f, t) in lists(&case["B"]).into_iter().enumerate() {
+        let deps: Vec<&str> = ints(&case["B_factor_list"][f]).iter().map(|&g| names[g].as_str()).collect();
+        b = b.transition(&names[f], &deps, t);
+    }
+    for (f, d) in lists(&case["D"]).into_iter().enumerate() {
+        b = b.initial(&names[f], d);
+    }
+    b.build().unwrap_or_else(|e| panic!("{}: {e}", case["name"]))
+}
+
+fn subset(v: &Value) -> Option<Vec<usize>> {
+    (!v.is_null()).then(|| ints(v))
+}
+
+#[test]
+fn learning_policies_and_actions_equal_pymdp() {
+    let golden = load(include_str!("../../../tests/golden/pymdp_learning.json"));
+    let cases = golden["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 40);
+    for case in cases {
+        let name = case["name"].as_str().unwrap();
+        let mut model = model(case);
+        let num_states = ints(&case["num_states"]);
+        let num_controls = ints(&case["num_controls"]);
+        let policy_len = case["policy_len"].as_u64().unwrap() as usize;
+        let policies = construct_policies(&num_states, Some(&num_controls), policy_len, None).unwrap();
+        let theirs: Vec<Policy> = case["policies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| Policy { steps: p.as_array().unwrap().iter().map(ints).collect() })
+            .collect();
+        assert_eq!(policies, theirs, "{name}: construct_policies");
+        let options = AgentOptions::new(policies.clone());
+        let (lr_a, lr_b, lr_d) =
+            (case["lr_pA"].as_f64().unwrap(), case["lr_pB"].as_f64().unwrap(), case["lr_pD"].as_f64().unwrap());
+        let (modalities, factors) = (subset(&case["modalities_to_learn"]), subset(&case["factors_to_learn"]));
+        let (mut pa, mut pb) = (lists(&case["pA"]), lists(&case["pB"]));
+        let mut agent = Agent::new(model.clone(), options.clone()).unwrap();
+        let mut previous: Option<(Beliefs, Vec<usize>)> = None;
+        let mut first: Option<Beliefs> = None;
+        for (t, step) in case["steps"].as_array().unwrap().iter().enumerate() {
+            let at = format!("{name} step {t}");
+            let obs = ints(&step["obs"]);
+            let prior = match &previous {
+                None => agent.initial_beliefs(),
+                Some((q, a)) => agent.predict(q, a).unwrap(),
+            };
+            let q = agent.infer_states(&obs, &prior).unwrap();
+            close_all(&format!("{at}: qs"), &q.factors, &lists(&step["qs"]), 1e-9);
+            pa = update_likelihood(&model, &pa, &obs, &q, lr_a, modalities.as_deref()).unwrap();
+            close_all(&format!("{at}: pA"), &pa, &lists(&step["pA"]), 1e-9);
+            model = model.with_parameters(Some(&pa), None, None).unwrap();
+            if let Some((q_prev, a)) = &previous {
+                pb = update_transitions(&model, &pb, a, &q, q_prev, lr_b, factors.as_deref()).unwrap();
+                model = model.with_parameters(None, Some(&pb), None).unwrap();
+            }
+            close_all(&format!("{at}: pB"), &pb, &lists(&step["pB"]), 1e-9);
+            let a_now: Vec<Vec<f64>> = model.modalities.iter().map(|m| m.likelihood.clone()).collect();
+            close_all(&format!("{at}: A"), &a_now, &lists(&step["A"]), 1e-9);
+            let b_now: Vec<Vec<f64>> = model.transitions.iter().map(|t| t.tensor.clone()).collect();
+            close_all(&format!("{at}: B"), &b_now, &lists(&step["B"]), 1e-9);
+            agent = Agent::new(model.clone(), options.clone()).unwrap();
+            let eval = agent.infer_policies(&q).unwrap();
+            close(&format!("{at}: G"), &eval.g, &floats(&step["G"]), 1e-9);
+            close(&format!("{at}: q_pi"), &eval.q_pi, &floats(&step["q_pi"]), 1e-9);
+            let action = select_actions(&eval.q_pi, &policies, &num_controls, None);
+            assert_eq!(action, ints(&step["action"]), "{at}: action");
+            first.get_or_insert_with(|| q.clone());
+            previous = Some((q, action));
+        }
+        let pd = update_initial(&lists(&case["pD"]), first.as_ref().unwrap(), lr_d, factors.as_deref()).unwrap();
+        close_all(&format!("{name}: pD"), &pd, &lists(&case["pD_end"]), 1e-12);
+        let d = model.with_parameters(None, None, Some(&pd)).unwrap().initial;
+        close_all(&format!("{name}: D"), &d, &lists(&case["D_end"]), 1e-12);
+    }
+}

@@ -1,0 +1,170 @@
+#!/usr/bin/env python3
+"""Cases for uee-aif's Dirichlet learning, policy construction and action selection, from
+pymdp 1.0.4's legacy Agent (the oracle). Writes tests/golden/pymdp_learning.json; the Rust test
+crates/aif/tests/pymdp_learning.rs replays every case.
+
+    python3 -m venv venv && venv/bin/pip install numpy inferactively-pymdp==1.0.4
+    venv/bin/python tests/pymdp/generate_learning.py
+
+Random models (1-3 factors of 2-4 states, controlled or not; 1-3 modalities over random factor
+subsets, A_factor_list; B over the factor and sometimes another, B_factor_list; zeros in A and B
+so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn), policies
+from pymdp's construct_policies (lengths 1-2), 6 steps of the Agent loop:
+infer_states, update_A, update_B (from the second step), infer_policies, sample_action
+(deterministic, marginal); update_D at the end. A case is kept only when no action marginal has
+a near-tie (pymdp breaks those with numpy's global stream).
+"""
+import json
+import os
+
+import numpy as np
+from pymdp.legacy import utils
+from pymdp.legacy.agent import Agent
+from pymdp.legacy.control import construct_policies
+
+SEED = 20261212
+CASES = 40
+STEPS = 6
+
+
+def random_columns(rng, shape, zeros):
+    """A tensor whose leading axis is a distribution, with some zero entries."""
+    x = rng.gamma(1.0, 1.0, size=shape)
+    if zeros:
+        mask = rng.random(shape) < 0.2
+        mask[0] = False  # every column keeps at least its first entry
+        x[mask] = 0.0
+    return x / x.sum(axis=0, keepdims=True)
+
+
+def tolist(a):
+    return np.asarray(a, dtype=float).ravel().tolist()
+
+
+def case(rng, k):
+    nf = int(rng.integers(1, 4))
+    num_states = [int(rng.integers(2, 5)) for _ in range(nf)]
+    num_controls = [int(rng.integers(2, 4)) if rng.random() < 0.7 else 1 for _ in range(nf)]
+    if all(c == 1 for c in num_controls):
+        num_controls[0] = 2
+    nm = int(rng.integers(1, 4))
+    num_obs = [int(rng.integers(2, 5)) for _ in range(nm)]
+    A_factor_list = []
+    for _ in range(nm):
+        deps = sorted(set(int(f) for f in rng.choice(nf, size=int(rng.integers(1, nf + 1)), replace=False)))
+        A_factor_list.append(deps)
+    B_factor_list = []
+    for f in range(nf):
+        deps = {f}
+        if nf > 1 and rng.random() < 0.4:
+            deps.add(int(rng.integers(0, nf)))
+        B_factor_list.append(sorted(deps))
+    A = utils.obj_array(nm)
+    for m in range(nm):
+        A[m] = random_columns(rng, [num_obs[m]] + [num_states[f] for f in A_factor_list[m]], zeros=True)
+    B = utils.obj_array(nf)
+    for f in range(nf):
+        B[f] = random_columns(rng, [num_states[f]] + [num_states[g] for g in B_factor_list[f]] + [num_controls[f]], zeros=True)
+    C = utils.obj_array(nm)
+    for m in range(nm):
+        C[m] = rng.normal(0.0, 1.0, size=num_obs[m])
+    D = utils.obj_array(nf)
+    for f in range(nf):
+        D[f] = random_columns(rng, [num_states[f]], zeros=False)
+    pA = utils.obj_array(nm)
+    for m in range(nm):
+        pA[m] = A[m] * float(rng.uniform(0.5, 5.0))
+    pB = utils.obj_array(nf)
+    for f in range(nf):
+        pB[f] = B[f] * float(rng.uniform(0.5, 5.0))
+    pD = utils.obj_array(nf)
+    for f in range(nf):
+        pD[f] = D[f] * float(rng.uniform(0.5, 5.0))
+    if rng.random() < 0.3:
+        pD[0][0] = 0.0  # a state level with no prior count is not learned
+    policy_len = int(rng.integers(1, 3))
+    policies = construct_policies(num_states, num_controls, policy_len)
+    modalities_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(m) for m in rng.choice(nm, size=1)))
+    factors_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(f) for f in rng.choice(nf, size=1)))
+    lr = [float(rng.uniform(0.2, 2.0)) for _ in range(3)]
+    agent = Agent(
+        A=A, B=B, C=C, D=D, pA=pA, pB=pB, pD=pD,
+        A_factor_list=A_factor_list, B_factor_list=B_factor_list,
+        num_controls=num_controls, policy_len=policy_len, policies=policies,
+        lr_pA=lr[0], lr_pB=lr[1], lr_pD=lr[2],
+        modalities_to_learn=modalities_to_learn, factors_to_learn=factors_to_learn,
+        save_belief_hist=True, action_selection="deterministic",
+    )
+    observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(STEPS)]
+    steps = []
+    qs_prev = None
+    for t, obs in enumerate(observations):
+        qs = agent.infer_states(obs)
+        agent.update_A(obs)
+        if qs_prev is not None:
+            agent.update_B(qs_prev)
+        agent.infer_policies()
+        marginals = np.zeros(0)
+        for f in range(nf):
+            m = np.zeros(num_controls[f])
+            for p, pol in enumerate(agent.policies):
+                m[pol[0, f]] += agent.q_pi[p]
+            m = m / m.sum()
+            top = np.sort(m)[::-1]
+            if len(top) > 1 and top[0] - top[1] <= 1e-6:
+                return None  # a near-tie: pymdp would break it at random
+        action = agent.sample_action()
+        steps.append({
+            "obs": obs,
+            "qs": [tolist(q) for q in qs],
+            "pA": [tolist(a) for a in agent.pA],
+            "A": [tolist(a) for a in agent.A],
+            "pB": [tolist(b) for b in agent.pB],
+            "B": [tolist(b) for b in agent.B],
+            "G": tolist(agent.G),
+            "q_pi": tolist(agent.q_pi),
+            "action": [int(a) for a in action],
+        })
+        qs_prev = qs
+    agent.update_D()
+    return {
+        "name": f"learning-{k}",
+        "num_states": num_states,
+        "num_controls": num_controls,
+        "num_obs": num_obs,
+        "A_factor_list": A_factor_list,
+        "B_factor_list": B_factor_list,
+        "A": [tolist(a) for a in A],
+        "B": [tolist(b) for b in B],
+        "C": [tolist(c) for c in C],
+        "D": [tolist(d) for d in D],
+        "pA": [tolist(a) for a in pA],
+        "pB": [tolist(b) for b in pB],
+        "pD": [tolist(d) for d in pD],
+        "policy_len": policy_len,
+        "policies": [np.asarray(p).tolist() for p in policies],
+        "lr_pA": lr[0], "lr_pB": lr[1], "lr_pD": lr[2],
+        "modalities_to_learn": None if modalities_to_learn == "all" else modalities_to_learn,
+        "factors_to_learn": None if factors_to_learn == "all" else factors_to_learn,
+        "steps": steps,
+        "pD_end": [tolist(d) for d in agent.pD],
+        "D_end": [tolist(d) for d in agent.D],
+    }
+
+
+def main():
+    rng = np.random.default_rng(SEED)
+    cases = []
+    while len(cases) < CASES:
+        c = case(rng, len(cases))
+        if c is not None:
+            cases.append(c)
+    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "golden", "pymdp_learning.json")
+    with open(out, "w") as f:
+        json.dump({"origin": "tests/pymdp/generate_learning.py, pymdp 1.0.4 legacy Agent", "seed": SEED, "cases": cases}, f)
+        f.write("\n")
+    print(f"wrote {len(cases)} cases to {os.path.normpath(out)}")
+
+
+if __name__ == "__main__":
+    main()
