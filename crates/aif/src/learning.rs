@@ -258,7 +258,9 @@ mod tests {
     #[test]
     fn outer_products_are_in_c_order() {
         let q = vec![vec![0.25, 0.75], vec![0.5, 0.3, 0.2]];
-        assert_eq!(outer(&[0, 1], &q), vec![0.125, 0.075, 0.05, 0.375, 0.225, 0.15]);
+        let want: Vec<f64> = [0.25, 0.75].iter().flat_map(|a| [0.5, 0.3, 0.2].map(|b| a * b)).collect();
+        assert_eq!(outer(&[0, 1], &q), want);
+        assert_eq!(outer(&[1, 0], &q)[1], 0.5 * 0.75);
         assert_eq!(outer(&[1], &q), q[1]);
     }
 
