@@ -307,7 +307,12 @@ impl Agent {
         let (mut index, mut excl) = (Vec::new(), Vec::new());
         self.conditional_expectations(&log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
         let (mut delta, mut k) = (1.0f64, 0usize);
-        let opts = self.options.inference;
+        // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
+        // and `dF_tol`: that is exactly one iteration here (a second gives the same).
+        let opts = match self.model.factors.len() {
+            1 => InferenceOptions { num_iter: 1, tolerance: f64::NEG_INFINITY },
+            _ => self.options.inference,
+        };
         while k < opts.num_iter && delta >= opts.tolerance {
             for (f, qf) in q.iter_mut().enumerate() {
                 for ((x, &l), &lp) in qf.iter_mut().zip(&q_l[f]).zip(&log_prior[f]) {

@@ -5,8 +5,9 @@
 //! a factor's **B** has axes `[next state, dependency_1, ..., dependency_k, control]`.
 //! A *column* is one setting of every axis but the first; each column is a distribution.
 
-/// Columns must sum to one within this tolerance (pymdp checks with `np.allclose`).
-const NORMALIZATION_TOLERANCE: f64 = 1e-8;
+/// Columns must sum to one within what pymdp's `np.allclose(sums, 1)` accepts: `atol + rtol * 1`
+/// with numpy's defaults (1e-8 and 1e-5). Tensors are used as given, not renormalized, as in pymdp.
+const NORMALIZATION_TOLERANCE: f64 = 1e-8 + 1e-5;
 
 /// A hidden-state factor.
 #[derive(Debug, Clone, PartialEq)]
@@ -200,6 +201,12 @@ impl ModelBuilder {
                 return Err(ModelError::ZeroSize { what: format!("the number of outcomes of modality {name:?}") });
             }
             let tensor = format!("A[{name}]");
+            if deps.is_empty() {
+                return Err(ModelError::Invalid {
+                    what: tensor,
+                    why: "depends on no factor; a modality must depend on at least one".into(),
+                });
+            }
             let factors = dependency_list(&tensor, &deps)?;
             let mut shape = vec![num_outcomes];
             shape.extend(factors.iter().map(|&f| self.factors[f].num_states));

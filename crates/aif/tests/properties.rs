@@ -222,3 +222,61 @@ fn bad_observations_are_errors() {
     assert!(agent.infer_states(&[0], &Beliefs::new(vec![vec![f64::NAN, 1.0]])).is_err());
     assert!(Agent::new(agent.model().clone(), AgentOptions::new(vec![Policy::one_step(vec![1])])).is_err());
 }
+
+mod known_differences {
+    use uee_aif::{Agent, AgentOptions, InferenceOptions, ModelBuilder, ModelError, Policy};
+
+    fn one_factor() -> uee_aif::Model {
+        ModelBuilder::new()
+            .factor("s", 3, 1)
+            .likelihood("o", 2, &["s"], vec![0.9, 0.5, 0.2, 0.1, 0.5, 0.8])
+            .transition("s", &["s"], vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+            .initial("s", vec![0.2, 0.3, 0.5])
+            .build()
+            .unwrap()
+    }
+
+    #[test]
+    fn one_factor_is_solved_in_closed_form_whatever_num_iter_and_tolerance() {
+        // pymdp: softmax(ln A[o] + ln D), even with num_iter = 0 or dF_tol >= 1.
+        let bayes: Vec<f64> = {
+            let w = [0.9 * 0.2, 0.5 * 0.3, 0.2 * 0.5];
+            let t: f64 = w.iter().sum();
+            w.iter().map(|x| x / t).collect()
+        };
+        for inference in [
+            InferenceOptions { num_iter: 0, tolerance: 0.001 },
+            InferenceOptions { num_iter: 10, tolerance: 5.0 },
+            InferenceOptions::default(),
+        ] {
+            let options = AgentOptions { inference, ..AgentOptions::new(vec![Policy::one_step(vec![0])]) };
+            let agent = Agent::new(one_factor(), options).unwrap();
+            let q = agent.infer_states(&[0], &agent.initial_beliefs()).unwrap();
+            for (a, b) in q[0].iter().zip(&bayes) {
+                assert!((a - b).abs() < 1e-12, "{inference:?}: {:?} against {bayes:?}", q[0].to_vec());
+            }
+        }
+    }
+
+    #[test]
+    fn a_modality_on_no_factor_is_a_model_error_and_allclose_columns_are_accepted() {
+        let e = ModelBuilder::new()
+            .factor("s", 2, 1)
+            .likelihood("o", 2, &[], vec![0.5, 0.5])
+            .transition("s", &["s"], vec![1.0, 0.0, 0.0, 1.0])
+            .build()
+            .unwrap_err();
+        assert!(matches!(e, ModelError::Invalid { .. }), "{e}");
+        assert!(e.to_string().contains("depends on no factor"), "{e}");
+        // Within numpy's allclose (1e-5 relative), as pymdp accepts; beyond it, refused.
+        let with = |d: f64| {
+            ModelBuilder::new()
+                .factor("s", 2, 1)
+                .likelihood("o", 2, &["s"], vec![0.5 + d, 0.5, 0.5, 0.5])
+                .transition("s", &["s"], vec![1.0, 0.0, 0.0, 1.0])
+                .build()
+        };
+        assert!(with(5e-6).is_ok());
+        assert!(with(5e-5).is_err());
+    }
+}
