@@ -8,7 +8,8 @@ crates/aif/tests/pymdp_learning.rs replays every case.
 
 Random models (1-3 factors of 2-4 states, controlled or not; 1-3 modalities over random factor
 subsets, A_factor_list; B over the factor and sometimes another, B_factor_list; zeros in A and B
-so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn), policies
+so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn, the
+parameter information gain on or off), policies
 from pymdp's construct_policies (lengths 1-2), 6 steps of the Agent loop:
 infer_states, update_A, update_B (from the second step), infer_policies, sample_action
 (deterministic, marginal); update_D at the end. A case is kept only when no action marginal has
@@ -87,6 +88,7 @@ def case(rng, k):
     modalities_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(m) for m in rng.choice(nm, size=1)))
     factors_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(f) for f in rng.choice(nf, size=1)))
     lr = [float(rng.uniform(0.2, 2.0)) for _ in range(3)]
+    use_param_info_gain = bool(rng.random() < 0.5)
     agent = Agent(
         A=A, B=B, C=C, D=D, pA=pA, pB=pB, pD=pD,
         A_factor_list=A_factor_list, B_factor_list=B_factor_list,
@@ -94,6 +96,7 @@ def case(rng, k):
         lr_pA=lr[0], lr_pB=lr[1], lr_pD=lr[2],
         modalities_to_learn=modalities_to_learn, factors_to_learn=factors_to_learn,
         save_belief_hist=True, action_selection="deterministic",
+        use_param_info_gain=use_param_info_gain,
     )
     observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(STEPS)]
     steps = []
@@ -144,6 +147,7 @@ def case(rng, k):
         "policy_len": policy_len,
         "policies": [np.asarray(p).tolist() for p in policies],
         "lr_pA": lr[0], "lr_pB": lr[1], "lr_pD": lr[2],
+        "use_param_info_gain": use_param_info_gain,
         "modalities_to_learn": None if modalities_to_learn == "all" else modalities_to_learn,
         "factors_to_learn": None if factors_to_learn == "all" else factors_to_learn,
         "steps": steps,

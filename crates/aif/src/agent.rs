@@ -51,6 +51,13 @@ pub struct AgentOptions {
     pub gamma: f64,
     pub use_utility: bool,
     pub use_states_info_gain: bool,
+    /// Add the expected information gain about the Dirichlet parameters `pa` and `pb` (pymdp's
+    /// `use_param_info_gain`, "novelty").
+    pub use_param_info_gain: bool,
+    /// pA: Dirichlet counts over A (laid out as each modality's A), for the parameter information gain.
+    pub pa: Option<Vec<Vec<f64>>>,
+    /// pB: Dirichlet counts over B (laid out as each factor's B).
+    pub pb: Option<Vec<Vec<f64>>>,
     pub inference: InferenceOptions,
 }
 
@@ -63,6 +70,9 @@ impl AgentOptions {
             gamma: 16.0,
             use_utility: true,
             use_states_info_gain: true,
+            use_param_info_gain: false,
+            pa: None,
+            pb: None,
             inference: InferenceOptions::default(),
         }
     }
@@ -96,6 +106,8 @@ pub struct PolicyEvaluation {
     pub utility: Vec<f64>,
     /// The state-information-gain part of `g`, summed over steps (0 when it is off).
     pub info_gain: Vec<f64>,
+    /// The parameter-information-gain part of `g` (pA and pB novelty; 0 when it is off).
+    pub param_info_gain: Vec<f64>,
     /// `softmax(gamma * g + ln+(E))`.
     pub q_pi: Vec<f64>,
 }
@@ -131,6 +143,54 @@ pub struct Agent {
     modalities: Vec<Precomputed>,
     /// For each factor's transition: the sizes of the factors it depends on, and their product.
     transition_dims: Vec<(Vec<usize>, usize)>,
+    /// `spm_wnorm(pA) * (pA > 0)` per modality, and the same of pB per factor, when the
+    /// parameter information gain is on.
+    novelty_a: Option<Vec<Vec<f64>>>,
+    novelty_b: Option<Vec<Vec<f64>>>,
+}
+
+/// pymdp's `spm_wnorm(p) * (p > 0)`: `1 / sum_o (p + eps) - 1 / (p + eps)` per column of the
+/// first axis (`leading` entries), where `p > 0`.
+fn novelty(p: &[f64], leading: usize) -> Vec<f64> {
+    let columns = p.len() / leading;
+    let mut out = vec![0.0; p.len()];
+    for c in 0..columns {
+        let mut total = 0.0;
+        for o in 0..leading {
+            total += p[o * columns + c] + crate::numeric::SPM_EPS;
+        }
+        let norm = 1.0 / total;
+        for o in 0..leading {
+            let x = p[o * columns + c];
+            if x > 0.0 {
+                out[o * columns + c] = norm - 1.0 / (x + crate::numeric::SPM_EPS);
+            }
+        }
+    }
+    out
+}
+
+fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> Result<(), ModelError> {
+    if counts.len() != sizes.len() {
+        return Err(ModelError::Invalid {
+            what: what.into(),
+            why: format!("{} arrays for {} tensors", counts.len(), sizes.len()),
+        });
+    }
+    for (k, (c, &n)) in counts.iter().zip(sizes).enumerate() {
+        if c.len() != n {
+            return Err(ModelError::Shape {
+                tensor: format!("{what}[{k}]"),
+                shape: vec![n],
+                expected: n,
+                got: c.len(),
+            });
+        }
+        if let Some(i) = c.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![i], value: c[i] });
+        }
+    }
+    Ok(())
 }
 
 /// Reusable buffers for the joint weights, so that hot loops do not allocate.
@@ -212,7 +272,20 @@ impl Agent {
                 (dims, columns)
             })
             .collect();
-        Ok(Self { model, options, ln_policy_prior, groups, modalities, transition_dims })
+        let (mut novelty_a, mut novelty_b) = (None, None);
+        if options.use_param_info_gain {
+            if let Some(pa) = &options.pa {
+                let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
+                check_counts("pA", pa, &sizes)?;
+                novelty_a = Some(pa.iter().zip(&model.modalities).map(|(p, m)| novelty(p, m.num_outcomes)).collect());
+            }
+            if let Some(pb) = &options.pb {
+                let sizes: Vec<usize> = model.transitions.iter().map(|t| t.tensor.len()).collect();
+                check_counts("pB", pb, &sizes)?;
+                novelty_b = Some(pb.iter().zip(&model.factors).map(|(p, f)| novelty(p, f.num_states)).collect());
+            }
+        }
+        Ok(Self { model, options, ln_policy_prior, groups, modalities, transition_dims, novelty_a, novelty_b })
     }
 
     pub fn model(&self) -> &Model {
@@ -433,15 +506,26 @@ impl Agent {
     pub fn infer_policies(&self, q: &Beliefs) -> Result<PolicyEvaluation, InputError> {
         self.check_beliefs(q)?;
         let n = self.options.policies.len();
-        let mut eval =
-            PolicyEvaluation { g: vec![0.0; n], utility: vec![0.0; n], info_gain: vec![0.0; n], q_pi: vec![0.0; n] };
+        let mut eval = PolicyEvaluation {
+            g: vec![0.0; n],
+            utility: vec![0.0; n],
+            info_gain: vec![0.0; n],
+            param_info_gain: vec![0.0; n],
+            q_pi: vec![0.0; n],
+        };
         let mut scratch = Scratch::default();
         let mut qo = Vec::new();
         let mut qo_masked = Vec::new();
         for (k, policy) in self.options.policies.iter().enumerate() {
             let mut state = q.clone();
             for actions in &policy.steps {
-                state = self.predict_unchecked(&state, actions, &mut scratch);
+                let next = self.predict_unchecked(&state, actions, &mut scratch);
+                if let Some(wb) = &self.novelty_b {
+                    let ig = self.transition_novelty(wb, &state, &next, actions, &mut scratch);
+                    eval.param_info_gain[k] += ig;
+                    eval.g[k] += ig;
+                }
+                state = next;
                 for g in &self.groups {
                     joint_weights(&g.dims, &g.factors, &state.factors, &mut scratch);
                     let weights = &scratch.weights;
@@ -478,6 +562,17 @@ impl Agent {
                             eval.info_gain[k] += ig;
                             eval.g[k] += ig;
                         }
+                        if let Some(wa) = &self.novelty_a {
+                            // -sum_o qo[o] sum_x wA[o, x] q(x) (pymdp's calc_pA_info_gain_factorized).
+                            let w = &wa[m];
+                            let mut ig = 0.0;
+                            for (o, &qo_o) in qo.iter().enumerate() {
+                                let v: f64 = weights.iter().map(|&(c, wc)| w[o * pre.columns + c] * wc).sum();
+                                ig -= qo_o * v;
+                            }
+                            eval.param_info_gain[k] += ig;
+                            eval.g[k] += ig;
+                        }
                     }
                 }
             }
@@ -487,6 +582,33 @@ impl Agent {
         }
         softmax(&mut eval.q_pi);
         Ok(eval)
+    }
+}
+
+impl Agent {
+    /// -sum_f q_next[f] . (wB_f[..., a_f] . q_prev[deps of f]) (pymdp's `calc_pB_info_gain_interactions`).
+    fn transition_novelty(
+        &self,
+        wb: &[Vec<f64>],
+        prev: &Beliefs,
+        next: &Beliefs,
+        actions: &[usize],
+        scratch: &mut Scratch,
+    ) -> f64 {
+        let mut ig = 0.0;
+        for (f, ((t, (dims, columns)), factor)) in
+            self.model.transitions.iter().zip(&self.transition_dims).zip(&self.model.factors).enumerate()
+        {
+            joint_weights(dims, &t.factors, &prev.factors, scratch);
+            let (controls, a) = (factor.num_controls, actions[f]);
+            let mut value = 0.0;
+            for (s, &qs) in next.factors[f].iter().enumerate() {
+                let v: f64 = scratch.weights.iter().map(|&(c, w)| wb[f][(s * columns + c) * controls + a] * w).sum();
+                value += qs * v;
+            }
+            ig -= value;
+        }
+        ig
     }
 }
 

@@ -1,7 +1,8 @@
 //! Dirichlet learning, policy construction and action selection against pymdp 1.0.4's legacy
 //! Agent (`tests/golden/pymdp_learning.json`, written by `tests/pymdp/generate_learning.py`):
-//! 40 random models, 6 steps each, the Agent's loop rebuilt from this engine alone: posteriors,
-//! pA, A, pB, B, G and q_pi within 1e-9, every action equal, pD and D at the end.
+//! 40 random models (about half with the parameter information gain), 6 steps each, the Agent's
+//! loop rebuilt from this engine alone: posteriors, pA, A, pB, B, G and q_pi within 1e-9, every
+//! action equal, pD and D at the end.
 
 use serde_json::Value;
 use uee_aif::{
@@ -67,6 +68,7 @@ fn learning_policies_and_actions_equal_pymdp() {
     let golden = load(include_str!("../../../tests/golden/pymdp_learning.json"));
     let cases = golden["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 40);
+    let mut with_novelty = 0;
     for case in cases {
         let name = case["name"].as_str().unwrap();
         let mut model = model(case);
@@ -81,12 +83,19 @@ fn learning_policies_and_actions_equal_pymdp() {
             .map(|p| Policy { steps: p.as_array().unwrap().iter().map(ints).collect() })
             .collect();
         assert_eq!(policies, theirs, "{name}: construct_policies");
-        let options = AgentOptions::new(policies.clone());
+        with_novelty += usize::from(case["use_param_info_gain"].as_bool().unwrap());
+        let novelty = case["use_param_info_gain"].as_bool().unwrap();
+        let options_with = |pa: &[Vec<f64>], pb: &[Vec<f64>]| AgentOptions {
+            use_param_info_gain: novelty,
+            pa: novelty.then(|| pa.to_vec()),
+            pb: novelty.then(|| pb.to_vec()),
+            ..AgentOptions::new(policies.clone())
+        };
         let (lr_a, lr_b, lr_d) =
             (case["lr_pA"].as_f64().unwrap(), case["lr_pB"].as_f64().unwrap(), case["lr_pD"].as_f64().unwrap());
         let (modalities, factors) = (subset(&case["modalities_to_learn"]), subset(&case["factors_to_learn"]));
         let (mut pa, mut pb) = (lists(&case["pA"]), lists(&case["pB"]));
-        let mut agent = Agent::new(model.clone(), options.clone()).unwrap();
+        let mut agent = Agent::new(model.clone(), options_with(&pa, &pb)).unwrap();
         let mut previous: Option<(Beliefs, Vec<usize>)> = None;
         let mut first: Option<Beliefs> = None;
         for (t, step) in case["steps"].as_array().unwrap().iter().enumerate() {
@@ -110,7 +119,7 @@ fn learning_policies_and_actions_equal_pymdp() {
             close_all(&format!("{at}: A"), &a_now, &lists(&step["A"]), 1e-9);
             let b_now: Vec<Vec<f64>> = model.transitions.iter().map(|t| t.tensor.clone()).collect();
             close_all(&format!("{at}: B"), &b_now, &lists(&step["B"]), 1e-9);
-            agent = Agent::new(model.clone(), options.clone()).unwrap();
+            agent = Agent::new(model.clone(), options_with(&pa, &pb)).unwrap();
             let eval = agent.infer_policies(&q).unwrap();
             close(&format!("{at}: G"), &eval.g, &floats(&step["G"]), 1e-9);
             close(&format!("{at}: q_pi"), &eval.q_pi, &floats(&step["q_pi"]), 1e-9);
@@ -124,4 +133,5 @@ fn learning_policies_and_actions_equal_pymdp() {
         let d = model.with_parameters(None, None, Some(&pd)).unwrap().initial;
         close_all(&format!("{name}: D"), &d, &lists(&case["D_end"]), 1e-12);
     }
+    assert!((10..=30).contains(&with_novelty), "{with_novelty} cases with the parameter information gain");
 }
