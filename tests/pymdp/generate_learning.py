@@ -9,7 +9,8 @@ crates/aif/tests/pymdp_learning.rs replays every case.
 Random models (1-3 factors of 2-4 states, controlled or not; 1-3 modalities over random factor
 subsets, A_factor_list; B over the factor and sometimes another, B_factor_list; zeros in A and B
 so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn, the
-parameter information gain on or off), policies
+parameter information gain on or off, E, gamma, either G term off, num_iter 0-12 and dF_tol
+1e-5 to 2), policies
 from pymdp's construct_policies (lengths 1-2), 6 steps of the Agent loop:
 infer_states, update_A, update_B (from the second step), infer_policies, sample_action
 (deterministic, marginal); update_D at the end. A case is kept only when no action marginal has
@@ -89,6 +90,14 @@ def case(rng, k):
     factors_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(f) for f in rng.choice(nf, size=1)))
     lr = [float(rng.uniform(0.2, 2.0)) for _ in range(3)]
     use_param_info_gain = bool(rng.random() < 0.5)
+    gamma = float(rng.uniform(1.0, 32.0))
+    E = None
+    if rng.random() < 0.4:
+        E = rng.gamma(1.0, 1.0, size=len(policies))
+        E = E / E.sum()
+    use_utility = bool(rng.random() < 0.85)
+    use_states_info_gain = bool(rng.random() < 0.85)
+    inference_params = {"num_iter": int(rng.integers(0, 13)), "dF": 1.0, "dF_tol": float(10 ** rng.uniform(-5, 0.3)), "compute_vfe": True}
     agent = Agent(
         A=A, B=B, C=C, D=D, pA=pA, pB=pB, pD=pD,
         A_factor_list=A_factor_list, B_factor_list=B_factor_list,
@@ -97,7 +106,11 @@ def case(rng, k):
         modalities_to_learn=modalities_to_learn, factors_to_learn=factors_to_learn,
         save_belief_hist=True, action_selection="deterministic",
         use_param_info_gain=use_param_info_gain,
+        gamma=gamma, E=E, use_utility=use_utility, use_states_info_gain=use_states_info_gain,
     )
+    # The legacy Agent ignores its `inference_params` argument (it always takes the defaults);
+    # the attribute is what its infer_states uses.
+    agent.inference_params = inference_params
     observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(STEPS)]
     steps = []
     qs_prev = None
@@ -148,6 +161,12 @@ def case(rng, k):
         "policies": [np.asarray(p).tolist() for p in policies],
         "lr_pA": lr[0], "lr_pB": lr[1], "lr_pD": lr[2],
         "use_param_info_gain": use_param_info_gain,
+        "gamma": gamma,
+        "E": None if E is None else tolist(E),
+        "use_utility": use_utility,
+        "use_states_info_gain": use_states_info_gain,
+        "num_iter": inference_params["num_iter"],
+        "dF_tol": inference_params["dF_tol"],
         "modalities_to_learn": None if modalities_to_learn == "all" else modalities_to_learn,
         "factors_to_learn": None if factors_to_learn == "all" else factors_to_learn,
         "steps": steps,

@@ -19,6 +19,15 @@
 //! - [`control`]: pymdp's `construct_policies` and its deterministic action selection.
 //!
 //! It knows nothing about embodiment: the UEE model is built from it one layer up.
+//!
+//! Checked against pymdp itself: `tests/pymdp/generate_learning.py` runs 40 random models (1-3
+//! factors, `A_factor_list` and `B_factor_list`, uncontrolled factors, policies of 1-2 steps, E,
+//! gamma, either G term off, `num_iter` 0-12 and `dF_tol` up to 2, learning with the parameter
+//! information gain on or off) through pymdp 1.0.4's legacy `Agent`, and
+//! `crates/aif/tests/pymdp_learning.rs` replays them: every value within 1e-9, every action equal.
+//! One of pymdp's behaviours is an accident to know: its legacy `Agent` ignores the
+//! `inference_params` argument (it always takes `num_iter = 10`, `dF_tol = 0.001`); only setting
+//! the attribute afterwards changes them. [`InferenceOptions`] are always honoured here.
 //! As in pymdp, `G` here is the *negative* expected free energy (higher is better).
 //!
 //! ```

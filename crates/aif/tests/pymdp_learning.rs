@@ -1,13 +1,14 @@
 //! Dirichlet learning, policy construction and action selection against pymdp 1.0.4's legacy
 //! Agent (`tests/golden/pymdp_learning.json`, written by `tests/pymdp/generate_learning.py`):
-//! 40 random models (about half with the parameter information gain), 6 steps each, the Agent's
+//! 40 random models (about half with the parameter information gain; E, gamma, the G terms and
+//! the fixed-point iteration's limits varied), 6 steps each, the Agent's
 //! loop rebuilt from this engine alone: posteriors, pA, A, pB, B, G and q_pi within 1e-9, every
 //! action equal, pD and D at the end.
 
 use serde_json::Value;
 use uee_aif::{
     construct_policies, select_actions, update_initial, update_likelihood, update_transitions, Agent, AgentOptions,
-    Beliefs, Model, ModelBuilder, Policy,
+    Beliefs, InferenceOptions, Model, ModelBuilder, Policy,
 };
 
 #[path = "../../../tests/support/golden.rs"]
@@ -85,10 +86,19 @@ fn learning_policies_and_actions_equal_pymdp() {
         assert_eq!(policies, theirs, "{name}: construct_policies");
         with_novelty += usize::from(case["use_param_info_gain"].as_bool().unwrap());
         let novelty = case["use_param_info_gain"].as_bool().unwrap();
+        let inference = InferenceOptions {
+            num_iter: case["num_iter"].as_u64().unwrap() as usize,
+            tolerance: case["dF_tol"].as_f64().unwrap(),
+        };
         let options_with = |pa: &[Vec<f64>], pb: &[Vec<f64>]| AgentOptions {
             use_param_info_gain: novelty,
             pa: novelty.then(|| pa.to_vec()),
             pb: novelty.then(|| pb.to_vec()),
+            gamma: case["gamma"].as_f64().unwrap(),
+            policy_prior: (!case["E"].is_null()).then(|| floats(&case["E"])),
+            use_utility: case["use_utility"].as_bool().unwrap(),
+            use_states_info_gain: case["use_states_info_gain"].as_bool().unwrap(),
+            inference,
             ..AgentOptions::new(policies.clone())
         };
         let (lr_a, lr_b, lr_d) =
