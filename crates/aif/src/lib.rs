@@ -16,7 +16,9 @@
 //! - [`learning`]: Dirichlet learning of A, B and D (pymdp's `update_A`, `update_B`, `update_D`
 //!   with `pA`, `pB`, `pD`, learning rates and the modalities or factors to learn), and
 //!   [`Model::with_parameters`] for the agent's new model;
-//! - [`control`]: pymdp's `construct_policies` and its deterministic action selection.
+//! - [`control`]: pymdp's `construct_policies` and its deterministic action selection;
+//! - [`StatefulAgent`]: pymdp's legacy `Agent` with its state (`qs`, `q_pi`, `G`, `action`, the
+//!   belief history, the time step) and learning, over the stateless engine.
 //!
 //! It knows nothing about embodiment: the UEE model is built from it one layer up.
 //!
@@ -54,9 +56,11 @@ pub mod control;
 pub mod learning;
 mod model;
 mod numeric;
+pub mod stateful;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
 pub use control::{action_marginals, construct_policies, select_actions};
 pub use learning::{expected, update_initial, update_likelihood, update_transitions, LearningError};
 pub use model::{Factor, Modality, Model, ModelBuilder, ModelError, Policy, Transition};
 pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};
+pub use stateful::{AgentError, Counts, LearningOptions, StatefulAgent};

@@ -8,7 +8,7 @@
 use serde_json::Value;
 use uee_aif::{
     construct_policies, select_actions, update_initial, update_likelihood, update_transitions, Agent, AgentOptions,
-    Beliefs, InferenceOptions, Model, ModelBuilder, Policy,
+    Beliefs, Counts, InferenceOptions, LearningOptions, Model, ModelBuilder, Policy, StatefulAgent,
 };
 
 #[path = "../../../tests/support/golden.rs"]
@@ -144,4 +144,63 @@ fn learning_policies_and_actions_equal_pymdp() {
         close_all(&format!("{name}: D"), &d, &lists(&case["D_end"]), 1e-12);
     }
     assert!((10..=30).contains(&with_novelty), "{with_novelty} cases with the parameter information gain");
+}
+
+#[test]
+fn the_stateful_agent_runs_pymdps_loop_with_the_same_numbers() {
+    let golden = load(include_str!("../../../tests/golden/pymdp_learning.json"));
+    for case in golden["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        let num_states = ints(&case["num_states"]);
+        let num_controls = ints(&case["num_controls"]);
+        let policy_len = case["policy_len"].as_u64().unwrap() as usize;
+        let policies = construct_policies(&num_states, Some(&num_controls), policy_len, None).unwrap();
+        let options = AgentOptions {
+            use_param_info_gain: case["use_param_info_gain"].as_bool().unwrap(),
+            gamma: case["gamma"].as_f64().unwrap(),
+            policy_prior: (!case["E"].is_null()).then(|| floats(&case["E"])),
+            use_utility: case["use_utility"].as_bool().unwrap(),
+            use_states_info_gain: case["use_states_info_gain"].as_bool().unwrap(),
+            inference: InferenceOptions {
+                num_iter: case["num_iter"].as_u64().unwrap() as usize,
+                tolerance: case["dF_tol"].as_f64().unwrap(),
+            },
+            ..AgentOptions::new(policies)
+        };
+        let counts =
+            Counts { pa: Some(lists(&case["pA"])), pb: Some(lists(&case["pB"])), pd: Some(lists(&case["pD"])) };
+        let learning = LearningOptions {
+            lr_pa: case["lr_pA"].as_f64().unwrap(),
+            lr_pb: case["lr_pB"].as_f64().unwrap(),
+            lr_pd: case["lr_pD"].as_f64().unwrap(),
+            modalities_to_learn: subset(&case["modalities_to_learn"]),
+            factors_to_learn: subset(&case["factors_to_learn"]),
+        };
+        let mut agent = StatefulAgent::new(model(case), options, counts, learning).unwrap();
+        let mut qs_prev: Option<Beliefs> = None;
+        for (t, step) in case["steps"].as_array().unwrap().iter().enumerate() {
+            let at = format!("{name} step {t}");
+            let obs = ints(&step["obs"]);
+            let q = agent.infer_states(&obs).unwrap().clone();
+            close_all(&format!("{at}: qs"), &q.factors, &lists(&step["qs"]), 1e-9);
+            agent.update_a(&obs).unwrap();
+            if let Some(prev) = &qs_prev {
+                agent.update_b(prev).unwrap();
+            }
+            close_all(&format!("{at}: pB"), agent.counts().pb.as_ref().unwrap(), &lists(&step["pB"]), 1e-9);
+            let (q_pi, g) = agent.infer_policies().unwrap();
+            close(&format!("{at}: G"), g, &floats(&step["G"]), 1e-9);
+            close(&format!("{at}: q_pi"), q_pi, &floats(&step["q_pi"]), 1e-9);
+            assert_eq!(agent.sample_action(None).unwrap(), ints(&step["action"]).as_slice(), "{at}: action");
+            assert_eq!(agent.curr_timestep(), t + 1);
+            qs_prev = Some(q);
+        }
+        let pd = agent.update_d(None).unwrap().to_vec();
+        close_all(&format!("{name}: pD"), &pd, &lists(&case["pD_end"]), 1e-12);
+        close_all(&format!("{name}: D"), &agent.agent().model().initial, &lists(&case["D_end"]), 1e-12);
+        // A reset keeps what was learned and starts the clock again.
+        agent.reset();
+        assert!(agent.qs().is_none() && agent.qs_hist().is_empty() && agent.curr_timestep() == 0);
+        assert!(matches!(agent.infer_policies(), Err(uee_aif::AgentError::Order { .. })));
+    }
 }
