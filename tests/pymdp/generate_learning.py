@@ -10,7 +10,7 @@ Random models (1-3 factors of 2-4 states, controlled or not; 1-3 modalities over
 subsets, A_factor_list; B over the factor and sometimes another, B_factor_list; zeros in A and B
 so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn, the
 parameter information gain on or off, E, gamma, either G term off, num_iter 0-12 and dF_tol
-1e-5 to 2), policies
+1e-5 to 2; about a third with distributional observations, distr_obs), policies
 from pymdp's construct_policies (lengths 1-2), 6 steps of the Agent loop:
 infer_states, update_A, update_B (from the second step), infer_policies, sample_action
 (deterministic, marginal); update_D at the end. A case is kept only when no action marginal has
@@ -111,11 +111,20 @@ def case(rng, k):
     # The legacy Agent ignores its `inference_params` argument (it always takes the defaults);
     # the attribute is what its infer_states uses.
     agent.inference_params = inference_params
-    observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(STEPS)]
+    distr_obs = bool(rng.random() < 0.3)
+    if distr_obs:
+        observations = []
+        for _ in range(STEPS):
+            o = utils.obj_array(nm)
+            for m in range(nm):
+                o[m] = rng.dirichlet(np.ones(num_obs[m]))
+            observations.append(o)
+    else:
+        observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(STEPS)]
     steps = []
     qs_prev = None
     for t, obs in enumerate(observations):
-        qs = agent.infer_states(obs)
+        qs = agent.infer_states(obs, distr_obs=distr_obs)
         agent.update_A(obs)
         if qs_prev is not None:
             agent.update_B(qs_prev)
@@ -131,7 +140,7 @@ def case(rng, k):
                 return None  # a near-tie: pymdp would break it at random
         action = agent.sample_action()
         steps.append({
-            "obs": obs,
+            "obs": [tolist(o) for o in obs] if distr_obs else obs,
             "qs": [tolist(q) for q in qs],
             "pA": [tolist(a) for a in agent.pA],
             "A": [tolist(a) for a in agent.A],
@@ -161,6 +170,7 @@ def case(rng, k):
         "policies": [np.asarray(p).tolist() for p in policies],
         "lr_pA": lr[0], "lr_pB": lr[1], "lr_pD": lr[2],
         "use_param_info_gain": use_param_info_gain,
+        "distr_obs": distr_obs,
         "gamma": gamma,
         "E": None if E is None else tolist(E),
         "use_utility": use_utility,

@@ -85,6 +85,8 @@ pub enum InputError {
     ObservationCount { expected: usize, got: usize },
     #[error("observation of modality {modality:?} is {value}; allowed: 0..{num_outcomes}")]
     OutcomeOutOfRange { modality: String, value: usize, num_outcomes: usize },
+    #[error("the observed distribution of modality {modality:?} needs {num_outcomes} finite, non-negative entries")]
+    NotAnOutcomeDistribution { modality: String, num_outcomes: usize },
     #[error("beliefs have {got} factors; the model has {expected}")]
     FactorCount { expected: usize, got: usize },
     #[error("beliefs over factor {factor:?} have {got} entries; the factor has {expected} states")]
@@ -358,7 +360,52 @@ impl Agent {
                 l
             })
             .collect();
+        Ok(self.solve(&log_likelihood, prior))
+    }
 
+    /// Posterior beliefs given a distribution over each modality's outcomes (pymdp's
+    /// `infer_states(obs, distr_obs=True)`): the likelihood of a column is `sum_o p(o) A[o, x]`.
+    pub fn infer_states_distributional(
+        &self,
+        observation: &[Vec<f64>],
+        prior: &Beliefs,
+    ) -> Result<Beliefs, InputError> {
+        let modalities = &self.model.modalities;
+        if observation.len() != modalities.len() {
+            return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
+        }
+        for (p, modality) in observation.iter().zip(modalities) {
+            if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(InputError::NotAnOutcomeDistribution {
+                    modality: modality.name.clone(),
+                    num_outcomes: modality.num_outcomes,
+                });
+            }
+        }
+        self.check_beliefs(prior)?;
+        let log_likelihood: Vec<Vec<f64>> = self
+            .groups
+            .iter()
+            .map(|g| {
+                let mut l = vec![0.0; g.columns];
+                for &m in &g.members {
+                    let a = &modalities[m].likelihood;
+                    for (c, acc) in l.iter_mut().enumerate() {
+                        let mut x = 0.0;
+                        for (o, &p) in observation[m].iter().enumerate() {
+                            x += a[o * g.columns + c] * p;
+                        }
+                        *acc += ln_plus(x);
+                    }
+                }
+                l
+            })
+            .collect();
+        Ok(self.solve(&log_likelihood, prior))
+    }
+
+    /// The fixed-point iteration from the log-likelihood of each group (SPEC section 2).
+    fn solve(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs) -> Beliefs {
         let log_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
         let mut q: Vec<Vec<f64>> =
             self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
@@ -378,7 +425,7 @@ impl Agent {
         // The first free energy has no accuracy term (SPEC section 2, step 2).
         let mut f_prev = complexity(&q);
         let (mut index, mut excl) = (Vec::new(), Vec::new());
-        self.conditional_expectations(&log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
+        self.conditional_expectations(log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
         // and `dF_tol`: that is exactly one iteration here (a second gives the same).
@@ -393,13 +440,13 @@ impl Agent {
                 }
                 softmax(qf);
             }
-            let accuracy = self.conditional_expectations(&log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
+            let accuracy = self.conditional_expectations(log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
             let f_now = complexity(&q) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
             k += 1;
         }
-        Ok(Beliefs::new(q))
+        Beliefs::new(q)
     }
 
     /// Fills `q_l[f] = sum_g E_q[L_g | f]` and returns the accuracy `sum_g E_q[L_g]`.

@@ -96,29 +96,63 @@ pub fn update_likelihood(
     lr: f64,
     modalities: Option<&[usize]>,
 ) -> Result<Vec<Vec<f64>>, LearningError> {
+    if observation.len() != model.modalities.len() {
+        return Err(InputError::ObservationCount { expected: model.modalities.len(), got: observation.len() }.into());
+    }
+    for (m, (&o, modality)) in observation.iter().zip(&model.modalities).enumerate() {
+        if o >= modality.num_outcomes {
+            return Err(InputError::OutcomeOutOfRange {
+                modality: model.modalities[m].name.clone(),
+                value: o,
+                num_outcomes: modality.num_outcomes,
+            }
+            .into());
+        }
+    }
+    // A one-hot distribution: pymdp adds lr * (1 * w) at the outcome and lr * 0 elsewhere.
+    let onehot: Vec<Vec<f64>> = observation
+        .iter()
+        .zip(&model.modalities)
+        .map(|(&o, m)| (0..m.num_outcomes).map(|k| if k == o { 1.0 } else { 0.0 }).collect())
+        .collect();
+    update_likelihood_distributional(model, pa, &onehot, q, lr, modalities)
+}
+
+/// [`update_likelihood`] for a distribution over each modality's outcomes (pymdp's `update_A`
+/// with the distributional observation of `infer_states(obs, distr_obs=True)`).
+pub fn update_likelihood_distributional(
+    model: &Model,
+    pa: &[Vec<f64>],
+    observation: &[Vec<f64>],
+    q: &Beliefs,
+    lr: f64,
+    modalities: Option<&[usize]>,
+) -> Result<Vec<Vec<f64>>, LearningError> {
     let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
     check_counts("pA", pa, &sizes)?;
     check_beliefs(model, q)?;
     if observation.len() != model.modalities.len() {
         return Err(InputError::ObservationCount { expected: model.modalities.len(), got: observation.len() }.into());
     }
-    let mut qa = pa.to_vec();
-    for m in selected(modalities, model.modalities.len(), "modalities to learn")? {
-        let modality = &model.modalities[m];
-        let o = observation[m];
-        if o >= modality.num_outcomes {
-            return Err(InputError::OutcomeOutOfRange {
+    for (p, modality) in observation.iter().zip(&model.modalities) {
+        if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(InputError::NotAnOutcomeDistribution {
                 modality: modality.name.clone(),
-                value: o,
                 num_outcomes: modality.num_outcomes,
             }
             .into());
         }
+    }
+    let mut qa = pa.to_vec();
+    for m in selected(modalities, model.modalities.len(), "modalities to learn")? {
+        let modality = &model.modalities[m];
         let w = outer(&modality.factors, &q.factors);
-        let base = o * w.len();
-        for (c, &wc) in w.iter().enumerate() {
-            if modality.likelihood[base + c] > 0.0 {
-                qa[m][base + c] += lr * wc;
+        for (o, &p) in observation[m].iter().enumerate() {
+            let base = o * w.len();
+            for (c, &wc) in w.iter().enumerate() {
+                if modality.likelihood[base + c] > 0.0 {
+                    qa[m][base + c] += lr * (p * wc);
+                }
             }
         }
     }

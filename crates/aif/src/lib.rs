@@ -60,7 +60,9 @@ pub mod stateful;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
 pub use control::{action_marginals, construct_policies, select_actions};
-pub use learning::{expected, update_initial, update_likelihood, update_transitions, LearningError};
+pub use learning::{
+    expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
+};
 pub use model::{Factor, Modality, Model, ModelBuilder, ModelError, Policy, Transition};
 pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};
 pub use stateful::{AgentError, Counts, LearningOptions, StatefulAgent};

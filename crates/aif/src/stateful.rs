@@ -14,7 +14,9 @@
 
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
 use crate::control::select_actions;
-use crate::learning::{update_initial, update_likelihood, update_transitions, LearningError};
+use crate::learning::{
+    update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
+};
 use crate::model::{Model, ModelError};
 
 /// How the agent learns (pymdp's `lr_pA`, `lr_pB`, `lr_pD`, `modalities_to_learn`,
@@ -157,6 +159,18 @@ impl StatefulAgent {
         Ok(self.qs.insert(q))
     }
 
+    /// [`StatefulAgent::infer_states`] for a distribution over each modality's outcomes (pymdp's
+    /// `distr_obs=True`).
+    pub fn infer_states_distributional(&mut self, observation: &[Vec<f64>]) -> Result<&Beliefs, AgentError> {
+        let prior = match (&self.qs, &self.action) {
+            (Some(q), Some(a)) => self.agent.predict(q, a)?,
+            _ => self.agent.initial_beliefs(),
+        };
+        let q = self.agent.infer_states_distributional(observation, &prior)?;
+        self.qs_hist.push(q.clone());
+        Ok(self.qs.insert(q))
+    }
+
     /// `G` and `q_pi` from the current beliefs.
     pub fn infer_policies(&mut self) -> Result<(&[f64], &[f64]), AgentError> {
         let q = self.qs.as_ref().ok_or(AgentError::Order { call: "infer_policies", what: "infer_states" })?;
@@ -187,16 +201,23 @@ impl StatefulAgent {
     pub fn update_a(&mut self, observation: &[usize]) -> Result<&[Vec<f64>], AgentError> {
         let q = self.qs.as_ref().ok_or(AgentError::Order { call: "update_a", what: "infer_states" })?;
         let pa = self.counts.pa.as_ref().ok_or(AgentError::NotLearned("pA"))?;
-        let model = self.agent.model();
-        let pa = update_likelihood(
-            model,
-            pa,
-            observation,
-            q,
-            self.learning.lr_pa,
-            self.learning.modalities_to_learn.as_deref(),
-        )?;
-        let model = model.with_parameters(Some(&pa), None, None)?;
+        let (lr, which) = (self.learning.lr_pa, self.learning.modalities_to_learn.as_deref());
+        let pa = update_likelihood(self.agent.model(), pa, observation, q, lr, which)?;
+        self.learned_a(pa)
+    }
+
+    /// pymdp's `update_A` with a distributional observation.
+    pub fn update_a_distributional(&mut self, observation: &[Vec<f64>]) -> Result<&[Vec<f64>], AgentError> {
+        let q = self.qs.as_ref().ok_or(AgentError::Order { call: "update_a", what: "infer_states" })?;
+        let pa = self.counts.pa.as_ref().ok_or(AgentError::NotLearned("pA"))?;
+        let (lr, which) = (self.learning.lr_pa, self.learning.modalities_to_learn.as_deref());
+        let pa = update_likelihood_distributional(self.agent.model(), pa, observation, q, lr, which)?;
+        self.learned_a(pa)
+    }
+
+    /// Keeps the new pA and makes its expected value the agent's A.
+    fn learned_a(&mut self, pa: Vec<Vec<f64>>) -> Result<&[Vec<f64>], AgentError> {
+        let model = self.agent.model().with_parameters(Some(&pa), None, None)?;
         self.counts.pa = Some(pa);
         self.rebuild(model)?;
         Ok(self.counts.pa.as_deref().unwrap_or_default())

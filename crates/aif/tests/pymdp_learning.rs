@@ -7,8 +7,9 @@
 
 use serde_json::Value;
 use uee_aif::{
-    construct_policies, select_actions, update_initial, update_likelihood, update_transitions, Agent, AgentOptions,
-    Beliefs, Counts, InferenceOptions, LearningOptions, Model, ModelBuilder, Policy, StatefulAgent,
+    construct_policies, select_actions, update_initial, update_likelihood, update_likelihood_distributional,
+    update_transitions, Agent, AgentOptions, Beliefs, Counts, InferenceOptions, LearningOptions, Model, ModelBuilder,
+    Policy, StatefulAgent,
 };
 
 #[path = "../../../tests/support/golden.rs"]
@@ -70,6 +71,7 @@ fn learning_policies_and_actions_equal_pymdp() {
     let cases = golden["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 40);
     let mut with_novelty = 0;
+    let mut with_distributions = 0;
     for case in cases {
         let name = case["name"].as_str().unwrap();
         let mut model = model(case);
@@ -86,6 +88,8 @@ fn learning_policies_and_actions_equal_pymdp() {
         assert_eq!(policies, theirs, "{name}: construct_policies");
         with_novelty += usize::from(case["use_param_info_gain"].as_bool().unwrap());
         let novelty = case["use_param_info_gain"].as_bool().unwrap();
+        let distributional = case["distr_obs"].as_bool().unwrap();
+        with_distributions += usize::from(distributional);
         let inference = InferenceOptions {
             num_iter: case["num_iter"].as_u64().unwrap() as usize,
             tolerance: case["dF_tol"].as_f64().unwrap(),
@@ -110,14 +114,22 @@ fn learning_policies_and_actions_equal_pymdp() {
         let mut first: Option<Beliefs> = None;
         for (t, step) in case["steps"].as_array().unwrap().iter().enumerate() {
             let at = format!("{name} step {t}");
-            let obs = ints(&step["obs"]);
             let prior = match &previous {
                 None => agent.initial_beliefs(),
                 Some((q, a)) => agent.predict(q, a).unwrap(),
             };
-            let q = agent.infer_states(&obs, &prior).unwrap();
+            let q = if distributional {
+                let obs = lists(&step["obs"]);
+                let q = agent.infer_states_distributional(&obs, &prior).unwrap();
+                pa = update_likelihood_distributional(&model, &pa, &obs, &q, lr_a, modalities.as_deref()).unwrap();
+                q
+            } else {
+                let obs = ints(&step["obs"]);
+                let q = agent.infer_states(&obs, &prior).unwrap();
+                pa = update_likelihood(&model, &pa, &obs, &q, lr_a, modalities.as_deref()).unwrap();
+                q
+            };
             close_all(&format!("{at}: qs"), &q.factors, &lists(&step["qs"]), 1e-9);
-            pa = update_likelihood(&model, &pa, &obs, &q, lr_a, modalities.as_deref()).unwrap();
             close_all(&format!("{at}: pA"), &pa, &lists(&step["pA"]), 1e-9);
             model = model.with_parameters(Some(&pa), None, None).unwrap();
             if let Some((q_prev, a)) = &previous {
@@ -144,6 +156,7 @@ fn learning_policies_and_actions_equal_pymdp() {
         close_all(&format!("{name}: D"), &d, &lists(&case["D_end"]), 1e-12);
     }
     assert!((10..=30).contains(&with_novelty), "{with_novelty} cases with the parameter information gain");
+    assert!((5..=25).contains(&with_distributions), "{with_distributions} cases with distributional observations");
 }
 
 #[test]
@@ -180,10 +193,18 @@ fn the_stateful_agent_runs_pymdps_loop_with_the_same_numbers() {
         let mut qs_prev: Option<Beliefs> = None;
         for (t, step) in case["steps"].as_array().unwrap().iter().enumerate() {
             let at = format!("{name} step {t}");
-            let obs = ints(&step["obs"]);
-            let q = agent.infer_states(&obs).unwrap().clone();
+            let q = if case["distr_obs"].as_bool().unwrap() {
+                let obs = lists(&step["obs"]);
+                let q = agent.infer_states_distributional(&obs).unwrap().clone();
+                agent.update_a_distributional(&obs).unwrap();
+                q
+            } else {
+                let obs = ints(&step["obs"]);
+                let q = agent.infer_states(&obs).unwrap().clone();
+                agent.update_a(&obs).unwrap();
+                q
+            };
             close_all(&format!("{at}: qs"), &q.factors, &lists(&step["qs"]), 1e-9);
-            agent.update_a(&obs).unwrap();
             if let Some(prev) = &qs_prev {
                 agent.update_b(prev).unwrap();
             }
