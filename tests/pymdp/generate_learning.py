@@ -10,7 +10,8 @@ Random models (1-3 factors of 2-4 states, controlled or not; 1-3 modalities over
 subsets, A_factor_list; B over the factor and sometimes another, B_factor_list; zeros in A and B
 so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn, the
 parameter information gain on or off, E, gamma, either G term off, num_iter 0-12 and dF_tol
-1e-5 to 2; about a third with distributional observations, distr_obs), policies
+1e-5 to 2; about a third with distributional observations, distr_obs; some C with a time
+axis), policies
 from pymdp's construct_policies (lengths 1-2), 6 steps of the Agent loop:
 infer_states, update_A, update_B (from the second step), infer_policies, sample_action
 (deterministic, marginal); update_D at the end. A case is kept only when no action marginal has
@@ -67,9 +68,14 @@ def case(rng, k):
     B = utils.obj_array(nf)
     for f in range(nf):
         B[f] = random_columns(rng, [num_states[f]] + [num_states[g] for g in B_factor_list[f]] + [num_controls[f]], zeros=True)
+    policy_len = int(rng.integers(1, 3))
     C = utils.obj_array(nm)
+    C_steps = []
     for m in range(nm):
-        C[m] = rng.normal(0.0, 1.0, size=num_obs[m])
+        # Preferences that vary over the policy horizon for some modalities.
+        steps = policy_len + int(rng.integers(0, 2)) if rng.random() < 0.3 else 1
+        C[m] = rng.normal(0.0, 1.0, size=num_obs[m]) if steps == 1 else rng.normal(0.0, 1.0, size=(num_obs[m], steps))
+        C_steps.append(steps)
     D = utils.obj_array(nf)
     for f in range(nf):
         D[f] = random_columns(rng, [num_states[f]], zeros=False)
@@ -84,7 +90,6 @@ def case(rng, k):
         pD[f] = D[f] * float(rng.uniform(0.5, 5.0))
     if rng.random() < 0.3:
         pD[0][0] = 0.0  # a state level with no prior count is not learned
-    policy_len = int(rng.integers(1, 3))
     policies = construct_policies(num_states, num_controls, policy_len)
     modalities_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(m) for m in rng.choice(nm, size=1)))
     factors_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(f) for f in rng.choice(nf, size=1)))
@@ -162,6 +167,7 @@ def case(rng, k):
         "A": [tolist(a) for a in A],
         "B": [tolist(b) for b in B],
         "C": [tolist(c) for c in C],
+        "C_steps": C_steps,
         "D": [tolist(d) for d in D],
         "pA": [tolist(a) for a in pA],
         "pB": [tolist(b) for b in pB],

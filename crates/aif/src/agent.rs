@@ -131,7 +131,8 @@ struct Precomputed {
     /// sum_o A[o, x] ln(A[o, x] + exp(-16)) for every column x.
     entropy_term: Vec<f64>,
     /// ln+(softmax(C)).
-    ln_c: Vec<f64>,
+    /// One vector per step C covers (one when C has no time axis).
+    ln_c: Vec<Vec<f64>>,
     columns: usize,
 }
 
@@ -260,9 +261,22 @@ impl Agent {
                     (0..modality.num_outcomes).map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln()).sum()
                 })
                 .collect();
-            let mut c = modality.preferences.clone();
-            softmax(&mut c);
-            let ln_c = c.into_iter().map(ln_plus).collect();
+            let steps = modality.preference_steps;
+            let longest = options.policies.iter().map(|p| p.steps.len()).max().unwrap_or(1);
+            if steps > 1 && steps < longest {
+                return Err(ModelError::Invalid {
+                    what: format!("C[{}]", modality.name),
+                    why: format!("covers {steps} steps; the policies have up to {longest}"),
+                });
+            }
+            let ln_c = (0..steps)
+                .map(|t| {
+                    let mut c: Vec<f64> =
+                        (0..modality.num_outcomes).map(|o| modality.preferences[o * steps + t]).collect();
+                    softmax(&mut c);
+                    c.into_iter().map(ln_plus).collect()
+                })
+                .collect();
             modalities.push(Precomputed { log_a, entropy_term, ln_c, columns });
         }
         let transition_dims = model
@@ -565,7 +579,7 @@ impl Agent {
         let mut qo_masked = Vec::new();
         for (k, policy) in self.options.policies.iter().enumerate() {
             let mut state = q.clone();
-            for actions in &policy.steps {
+            for (t, actions) in policy.steps.iter().enumerate() {
                 let next = self.predict_unchecked(&state, actions, &mut scratch);
                 if let Some(wb) = &self.novelty_b {
                     let ig = self.transition_novelty(wb, &state, &next, actions, &mut scratch);
@@ -599,7 +613,8 @@ impl Agent {
                             }
                         }
                         if self.options.use_utility {
-                            let u: f64 = qo.iter().zip(&pre.ln_c).map(|(&x, &l)| x * l).sum();
+                            let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
+                            let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
                             eval.utility[k] += u;
                             eval.g[k] += u;
                         }

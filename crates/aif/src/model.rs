@@ -27,8 +27,11 @@ pub struct Modality {
     pub factors: Vec<usize>,
     /// A, axes `[outcome, factors...]`.
     pub likelihood: Vec<f64>,
-    /// C: log-preferences over outcomes (pymdp passes them through a softmax).
+    /// C: log-preferences over outcomes (pymdp passes them through a softmax), axes
+    /// `[outcome, step]` when they vary over the policy horizon.
     pub preferences: Vec<f64>,
+    /// The steps C covers: 1 for the same preferences at every step, else one column per step.
+    pub preference_steps: usize,
 }
 
 /// The transition of one factor.
@@ -114,7 +117,7 @@ pub struct ModelBuilder {
     factors: Vec<Factor>,
     likelihoods: Vec<(String, usize, Vec<String>, Vec<f64>)>,
     transitions: Vec<(String, Vec<String>, Vec<f64>)>,
-    preferences: Vec<(String, Vec<f64>)>,
+    preferences: Vec<(String, usize, Vec<f64>)>,
     initial: Vec<(String, Vec<f64>)>,
 }
 
@@ -145,7 +148,14 @@ impl ModelBuilder {
 
     /// C for a modality (default: zeros).
     pub fn preference(mut self, modality: &str, c: Vec<f64>) -> Self {
-        self.preferences.push((modality.to_string(), c));
+        self.preferences.push((modality.to_string(), 1, c));
+        self
+    }
+
+    /// Preferences that vary over the policy horizon: `c` has axes `[outcome, step]`, one column
+    /// per step of the longest policy (pymdp's C with a time axis).
+    pub fn preference_over_time(mut self, modality: &str, steps: usize, c: Vec<f64>) -> Self {
+        self.preferences.push((modality.to_string(), steps, c));
         self
     }
 
@@ -217,16 +227,22 @@ impl ModelBuilder {
                 factors,
                 likelihood: a,
                 preferences: vec![0.0; num_outcomes],
+                preference_steps: 1,
             });
         }
-        for (name, c) in self.preferences {
+        for (name, steps, c) in self.preferences {
             let known = || modalities.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ");
             let m = modalities
                 .iter()
                 .position(|m| m.name == name)
                 .ok_or_else(|| ModelError::UnknownModality(name.clone(), known()))?;
             let tensor = format!("C[{name}]");
-            check_len(&tensor, &[modalities[m].num_outcomes], c.len())?;
+            if steps == 0 {
+                return Err(ModelError::ZeroSize { what: format!("the number of steps of {tensor}") });
+            }
+            let shape =
+                if steps == 1 { vec![modalities[m].num_outcomes] } else { vec![modalities[m].num_outcomes, steps] };
+            check_len(&tensor, &shape, c.len())?;
             if let Some(i) = c.iter().position(|v| !v.is_finite()) {
                 return Err(ModelError::Invalid {
                     what: format!("{tensor}[{i}]"),
@@ -234,6 +250,7 @@ impl ModelBuilder {
                 });
             }
             modalities[m].preferences = c;
+            modalities[m].preference_steps = steps;
         }
 
         let mut transitions: Vec<Option<Transition>> = vec![None; self.factors.len()];

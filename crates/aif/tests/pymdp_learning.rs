@@ -49,7 +49,12 @@ fn model(case: &Value) -> Model {
     for (m, a) in lists(&case["A"]).into_iter().enumerate() {
         let deps: Vec<&str> = ints(&case["A_factor_list"][m]).iter().map(|&f| names[f].as_str()).collect();
         let outcomes = ints(&case["num_obs"])[m];
-        b = b.likelihood(&format!("m{m}"), outcomes, &deps, a).preference(&format!("m{m}"), floats(&case["C"][m]));
+        let steps = ints(&case["C_steps"])[m];
+        b = b.likelihood(&format!("m{m}"), outcomes, &deps, a);
+        b = match steps {
+            1 => b.preference(&format!("m{m}"), floats(&case["C"][m])),
+            _ => b.preference_over_time(&format!("m{m}"), steps, floats(&case["C"][m])),
+        };
     }
     for (f, t) in lists(&case["B"]).into_iter().enumerate() {
         let deps: Vec<&str> = ints(&case["B_factor_list"][f]).iter().map(|&g| names[g].as_str()).collect();
@@ -157,6 +162,8 @@ fn learning_policies_and_actions_equal_pymdp() {
     }
     assert!((10..=30).contains(&with_novelty), "{with_novelty} cases with the parameter information gain");
     assert!((5..=25).contains(&with_distributions), "{with_distributions} cases with distributional observations");
+    let over_time = cases.iter().filter(|c| ints(&c["C_steps"]).iter().any(|&s| s > 1)).count();
+    assert!(over_time >= 5, "{over_time} cases with preferences over time");
 }
 
 #[test]
