@@ -6,6 +6,7 @@
 //! Modalities that depend on the same factors are grouped, so their log-likelihoods are summed once
 //! per observation.
 
+use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
 use crate::numeric::{ln_plus, softmax, LOG_EPS};
 
@@ -173,29 +174,6 @@ fn novelty(p: &[f64], leading: usize) -> Vec<f64> {
     out
 }
 
-fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> Result<(), ModelError> {
-    if counts.len() != sizes.len() {
-        return Err(ModelError::Invalid {
-            what: what.into(),
-            why: format!("{} arrays for {} tensors", counts.len(), sizes.len()),
-        });
-    }
-    for (k, (c, &n)) in counts.iter().zip(sizes).enumerate() {
-        if c.len() != n {
-            return Err(ModelError::Shape {
-                tensor: format!("{what}[{k}]"),
-                shape: vec![n],
-                expected: n,
-                got: c.len(),
-            });
-        }
-        if let Some(i) = c.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
-            return Err(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![i], value: c[i] });
-        }
-    }
-    Ok(())
-}
-
 /// Reusable buffers for the joint weights, so that hot loops do not allocate.
 #[derive(Default)]
 struct Scratch {
@@ -359,21 +337,13 @@ impl Agent {
         self.check_beliefs(prior)?;
 
         // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]).
-        let log_likelihood: Vec<Vec<f64>> = self
-            .groups
-            .iter()
-            .map(|g| {
-                let mut l = vec![0.0; g.columns];
-                for &m in &g.members {
-                    let pre = &self.modalities[m];
-                    let slice = &pre.log_a[observation[m] * pre.columns..(observation[m] + 1) * pre.columns];
-                    for (acc, &v) in l.iter_mut().zip(slice) {
-                        *acc += v;
-                    }
-                }
-                l
-            })
-            .collect();
+        let log_likelihood = self.group_log_likelihoods(|m, l| {
+            let pre = &self.modalities[m];
+            let slice = &pre.log_a[observation[m] * pre.columns..(observation[m] + 1) * pre.columns];
+            for (acc, &v) in l.iter_mut().zip(slice) {
+                *acc += v;
+            }
+        });
         Ok(self.solve(&log_likelihood, prior))
     }
 
@@ -397,25 +367,33 @@ impl Agent {
             }
         }
         self.check_beliefs(prior)?;
-        let log_likelihood: Vec<Vec<f64>> = self
-            .groups
+        let log_likelihood = self.group_log_likelihoods(|m, l| {
+            let a = &modalities[m].likelihood;
+            let columns = l.len();
+            for (c, acc) in l.iter_mut().enumerate() {
+                let mut x = 0.0;
+                for (o, &p) in observation[m].iter().enumerate() {
+                    x += a[o * columns + c] * p;
+                }
+                *acc += ln_plus(x);
+            }
+        });
+        Ok(self.solve(&log_likelihood, prior))
+    }
+
+    /// One log-likelihood per group of modalities: `add(m, l)` adds modality `m`'s to `l`, in
+    /// the group's order.
+    fn group_log_likelihoods(&self, add: impl Fn(usize, &mut [f64])) -> Vec<Vec<f64>> {
+        self.groups
             .iter()
             .map(|g| {
                 let mut l = vec![0.0; g.columns];
                 for &m in &g.members {
-                    let a = &modalities[m].likelihood;
-                    for (c, acc) in l.iter_mut().enumerate() {
-                        let mut x = 0.0;
-                        for (o, &p) in observation[m].iter().enumerate() {
-                            x += a[o * g.columns + c] * p;
-                        }
-                        *acc += ln_plus(x);
-                    }
+                    add(m, &mut l);
                 }
                 l
             })
-            .collect();
-        Ok(self.solve(&log_likelihood, prior))
+            .collect()
     }
 
     /// The fixed-point iteration from the log-likelihood of each group (SPEC section 2).

@@ -26,7 +26,8 @@ fn outer(deps: &[usize], q: &[Vec<f64>]) -> Vec<f64> {
     out
 }
 
-fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> Result<(), ModelError> {
+/// Checks Dirichlet counts: one array per tensor, each of the tensor's size, finite and non-negative.
+pub(crate) fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> Result<(), ModelError> {
     if counts.len() != sizes.len() {
         return Err(ModelError::Invalid {
             what: what.into(),

@@ -147,14 +147,18 @@ impl StatefulAgent {
         self.curr_timestep
     }
 
+    /// D at the first step, else the last posterior moved by B under the last action.
+    fn prior(&self) -> Result<Beliefs, AgentError> {
+        Ok(match (&self.qs, &self.action) {
+            (Some(q), Some(a)) => self.agent.predict(q, a)?,
+            _ => self.agent.initial_beliefs(),
+        })
+    }
+
     /// The posterior after `observation`: the prior is D at the first step, else the last
     /// posterior moved by B under the last action.
     pub fn infer_states(&mut self, observation: &[usize]) -> Result<&Beliefs, AgentError> {
-        let prior = match (&self.qs, &self.action) {
-            (Some(q), Some(a)) => self.agent.predict(q, a)?,
-            _ => self.agent.initial_beliefs(),
-        };
-        let q = self.agent.infer_states(observation, &prior)?;
+        let q = self.agent.infer_states(observation, &self.prior()?)?;
         self.qs_hist.push(q.clone());
         Ok(self.qs.insert(q))
     }
@@ -162,11 +166,7 @@ impl StatefulAgent {
     /// [`StatefulAgent::infer_states`] for a distribution over each modality's outcomes (pymdp's
     /// `distr_obs=True`).
     pub fn infer_states_distributional(&mut self, observation: &[Vec<f64>]) -> Result<&Beliefs, AgentError> {
-        let prior = match (&self.qs, &self.action) {
-            (Some(q), Some(a)) => self.agent.predict(q, a)?,
-            _ => self.agent.initial_beliefs(),
-        };
-        let q = self.agent.infer_states_distributional(observation, &prior)?;
+        let q = self.agent.infer_states_distributional(observation, &self.prior()?)?;
         self.qs_hist.push(q.clone());
         Ok(self.qs.insert(q))
     }
