@@ -292,15 +292,17 @@ fn ctrl_c_ends_the_session_while_stdout_is_blocked() {
             }
         }
     });
+    // Until the log stops growing: the session is then blocked writing a decision.
     let t0 = std::time::Instant::now();
+    let mut last = 0;
     loop {
-        std::thread::sleep(std::time::Duration::from_millis(100));
+        std::thread::sleep(std::time::Duration::from_millis(200));
         let n = std::fs::read_to_string(&log).unwrap().lines().count();
-        if n > 300 || t0.elapsed().as_secs() > 20 {
+        if (n > 10 && n == last) || t0.elapsed().as_secs() > 20 {
             break;
         }
+        last = n;
     }
-    std::thread::sleep(std::time::Duration::from_millis(300));
     kill(&child, "INT");
     let started = std::time::Instant::now();
     assert_eq!(child.wait().unwrap().code(), Some(130));
@@ -317,10 +319,16 @@ fn ctrl_c_ends_the_session_while_stdout_is_blocked() {
 #[test]
 fn a_closed_stdout_ends_the_session_with_a_message_and_a_summary() {
     let log = temp("closed.log");
-    let (child, mut stdin, out) = started(&log);
+    let (mut child, mut stdin, out) = started(&log);
     drop(out);
-    for _ in 0..3 {
-        let _ = writeln!(stdin, "{{{GOOD}}}");
+    // Lines until the session sees the closed pipe. (A child that another test spawns at the same
+    // moment can hold the pipe's read end for an instant, so one write may still succeed.)
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() && t0.elapsed().as_secs() < 10 {
+        if writeln!(stdin, "{{{GOOD}}}").is_err() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
     }
     drop(stdin);
     let output = child.wait_with_output().unwrap();
