@@ -11,11 +11,11 @@ subsets, A_factor_list; B over the factor and sometimes another, B_factor_list; 
 so that the learning masks matter; pA, pB, pD priors, learning rates, subsets to learn, the
 parameter information gain on or off, E, gamma, either G term off, num_iter 0-12 and dF_tol
 1e-5 to 2; about a third with distributional observations, distr_obs; some C with a time
-axis), policies
+axis; sampling_mode "marginal" or "full"), policies
 from pymdp's construct_policies (lengths 1-2), 6 steps of the Agent loop:
 infer_states, update_A, update_B (from the second step), infer_policies, sample_action
-(deterministic, marginal); update_D at the end. A case is kept only when no action marginal has
-a near-tie (pymdp breaks those with numpy's global stream).
+(deterministic); update_D at the end. A case is kept only when the choice has no near-tie (pymdp
+breaks those with numpy's global stream).
 """
 import json
 import os
@@ -95,6 +95,7 @@ def case(rng, k):
     factors_to_learn = "all" if rng.random() < 0.6 else sorted(set(int(f) for f in rng.choice(nf, size=1)))
     lr = [float(rng.uniform(0.2, 2.0)) for _ in range(3)]
     use_param_info_gain = bool(rng.random() < 0.5)
+    sampling_mode = "full" if rng.random() < 0.3 else "marginal"
     gamma = float(rng.uniform(1.0, 32.0))
     E = None
     if rng.random() < 0.4:
@@ -110,7 +111,7 @@ def case(rng, k):
         lr_pA=lr[0], lr_pB=lr[1], lr_pD=lr[2],
         modalities_to_learn=modalities_to_learn, factors_to_learn=factors_to_learn,
         save_belief_hist=True, action_selection="deterministic",
-        use_param_info_gain=use_param_info_gain,
+        use_param_info_gain=use_param_info_gain, sampling_mode=sampling_mode,
         gamma=gamma, E=E, use_utility=use_utility, use_states_info_gain=use_states_info_gain,
     )
     # The legacy Agent ignores its `inference_params` argument (it always takes the defaults);
@@ -134,8 +135,11 @@ def case(rng, k):
         if qs_prev is not None:
             agent.update_B(qs_prev)
         agent.infer_policies()
-        marginals = np.zeros(0)
-        for f in range(nf):
+        if sampling_mode == "full":
+            top = np.sort(agent.q_pi)[::-1]
+            if len(top) > 1 and top[0] - top[1] <= 1e-6:
+                return None  # a near-tie: pymdp would break it at random
+        for f in range(nf if sampling_mode == "marginal" else 0):
             m = np.zeros(num_controls[f])
             for p, pol in enumerate(agent.policies):
                 m[pol[0, f]] += agent.q_pi[p]
@@ -177,6 +181,7 @@ def case(rng, k):
         "lr_pA": lr[0], "lr_pB": lr[1], "lr_pD": lr[2],
         "use_param_info_gain": use_param_info_gain,
         "distr_obs": distr_obs,
+        "sampling_mode": sampling_mode,
         "gamma": gamma,
         "E": None if E is None else tolist(E),
         "use_utility": use_utility,

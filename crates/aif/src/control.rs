@@ -99,17 +99,81 @@ pub fn select_actions(
     num_controls: &[usize],
     mut tie: Option<&mut dyn FnMut(usize) -> usize>,
 ) -> Vec<usize> {
-    action_marginals(q_pi, policies, num_controls)
-        .iter()
-        .map(|m| {
-            let best = m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let candidates: Vec<usize> = (0..m.len()).filter(|&a| (m[a] - best).abs() <= 1e-8).collect();
-            match (&mut tie, candidates.len()) {
-                (Some(pick), n) if n > 1 => candidates[pick(n).min(n - 1)],
-                _ => candidates.first().copied().unwrap_or(0),
-            }
-        })
-        .collect()
+    action_marginals(q_pi, policies, num_controls).iter().map(|m| highest(m, &mut tie)).collect()
+}
+
+/// The first `tie`-broken maximum within 1e-8 (pymdp's `select_highest`).
+fn highest(values: &[f64], tie: &mut Option<&mut dyn FnMut(usize) -> usize>) -> usize {
+    let best = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let candidates: Vec<usize> = (0..values.len()).filter(|&a| (values[a] - best).abs() <= 1e-8).collect();
+    match (tie, candidates.len()) {
+        (Some(pick), n) if n > 1 => candidates[pick(n).min(n - 1)],
+        _ => candidates.first().copied().unwrap_or(0),
+    }
+}
+
+/// Draws an index from a distribution: the caller's seeded random stream.
+pub type Draw<'a> = &'a mut dyn FnMut(&[f64]) -> usize;
+
+/// How an action is taken from `q_pi` (pymdp's `sampling_mode` and `action_selection`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActionSelection {
+    /// Each factor's most probable first action under the action marginals (pymdp's default).
+    MarginalDeterministic,
+    /// The first actions of the most probable policy (`sampling_mode = "full"`).
+    FullDeterministic,
+    /// Each factor's action drawn from `softmax(alpha * ln(marginal))`.
+    MarginalStochastic { alpha: f64 },
+    /// A policy drawn from `softmax(alpha * ln(q_pi))`, its first actions.
+    FullStochastic { alpha: f64 },
+}
+
+/// The distribution a stochastic selection draws from: per factor (marginal) or over policies
+/// (full), `softmax(alpha * ln+(p))` as pymdp computes it.
+pub fn selection_probabilities(p: &[f64], alpha: f64) -> Vec<f64> {
+    let mut x: Vec<f64> = p.iter().map(|&v| crate::numeric::ln_plus(v) * alpha).collect();
+    crate::numeric::softmax(&mut x);
+    x
+}
+
+/// The action to take under `selection`. `draw(p)` returns an index drawn from the distribution
+/// `p` (a seeded stream of the caller's; pymdp draws from numpy's global one), and also breaks
+/// near-ties of the deterministic rules (given a uniform `p`); without it ties take the first and
+/// a stochastic selection is an error.
+pub fn sample_actions(
+    q_pi: &[f64],
+    policies: &[Policy],
+    num_controls: &[usize],
+    selection: ActionSelection,
+    mut draw: Option<Draw<'_>>,
+) -> Result<Vec<usize>, ModelError> {
+    let need_draw = || ModelError::Invalid {
+        what: "action selection".into(),
+        why: "a stochastic selection needs a random stream".into(),
+    };
+    let mut tie_from_draw = |n: usize| -> usize { draw.as_mut().map_or(0, |d| d(&vec![1.0 / n as f64; n])) };
+    Ok(match selection {
+        ActionSelection::MarginalDeterministic => {
+            let mut tie: Option<&mut dyn FnMut(usize) -> usize> = Some(&mut tie_from_draw);
+            action_marginals(q_pi, policies, num_controls).iter().map(|m| highest(m, &mut tie)).collect()
+        }
+        ActionSelection::FullDeterministic => {
+            let mut tie: Option<&mut dyn FnMut(usize) -> usize> = Some(&mut tie_from_draw);
+            policies[highest(q_pi, &mut tie)].steps[0].clone()
+        }
+        ActionSelection::MarginalStochastic { alpha } => {
+            let d = draw.as_mut().ok_or_else(need_draw)?;
+            action_marginals(q_pi, policies, num_controls)
+                .iter()
+                .map(|m| d(&selection_probabilities(m, alpha)).min(m.len() - 1))
+                .collect()
+        }
+        ActionSelection::FullStochastic { alpha } => {
+            let d = draw.as_mut().ok_or_else(need_draw)?;
+            let k = d(&selection_probabilities(q_pi, alpha)).min(policies.len() - 1);
+            policies[k].steps[0].clone()
+        }
+    })
 }
 
 #[cfg(test)]
@@ -132,6 +196,85 @@ mod tests {
         assert_eq!(construct_policies(&[3, 2], None, 1, Some(&[1])).unwrap().len(), 2);
         assert!(construct_policies(&[2], None, 0, None).is_err());
         assert!(construct_policies(&[1000], None, 4, None).is_err());
+    }
+
+    #[test]
+    fn stochastic_selection_draws_from_softmax_of_alpha_times_log() {
+        let policies: Vec<Policy> = (0..3).map(|a| Policy::one_step(vec![a])).collect();
+        let p = selection_probabilities(&[0.5, 0.3, 0.2], 1.0);
+        assert!((p[0] - 0.5).abs() < 1e-12 && (p[2] - 0.2).abs() < 1e-12);
+        let sharp = selection_probabilities(&[0.5, 0.3, 0.2], 16.0);
+        assert!(sharp[0] > 0.99);
+        // A draw that takes the last index whose cumulative probability is below u = 0.6.
+        let mut seen = Vec::new();
+        let mut draw = |p: &[f64]| {
+            seen.push(p.to_vec());
+            let mut acc = 0.0;
+            p.iter()
+                .position(|&x| {
+                    acc += x;
+                    acc > 0.6
+                })
+                .unwrap()
+        };
+        let a = sample_actions(
+            &[0.5, 0.3, 0.2],
+            &policies,
+            &[3],
+            ActionSelection::FullStochastic { alpha: 1.0 },
+            Some(&mut draw),
+        )
+        .unwrap();
+        assert_eq!(a, vec![1]);
+        assert!((seen[0][1] - 0.3).abs() < 1e-12);
+        assert!(sample_actions(
+            &[0.5, 0.3, 0.2],
+            &policies,
+            &[3],
+            ActionSelection::MarginalStochastic { alpha: 1.0 },
+            None
+        )
+        .is_err());
+        let full = sample_actions(&[0.2, 0.5, 0.3], &policies, &[3], ActionSelection::FullDeterministic, None).unwrap();
+        assert_eq!(full, vec![1]);
+    }
+
+    #[test]
+    fn stochastic_draws_follow_the_selection_probabilities() {
+        // A seeded xorshift stream and inverse-CDF draws, 40,000 of them.
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut draw = |p: &[f64]| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let mut acc = 0.0;
+            p.iter()
+                .position(|&x| {
+                    acc += x;
+                    u < acc
+                })
+                .unwrap_or(p.len() - 1)
+        };
+        let policies: Vec<Policy> = (0..3).map(|a| Policy::one_step(vec![a])).collect();
+        let q_pi = [0.5, 0.3, 0.2];
+        let want = selection_probabilities(&q_pi, 2.0);
+        let mut counts = [0usize; 3];
+        for _ in 0..40_000 {
+            let a = sample_actions(
+                &q_pi,
+                &policies,
+                &[3],
+                ActionSelection::MarginalStochastic { alpha: 2.0 },
+                Some(&mut draw),
+            )
+            .unwrap();
+            counts[a[0]] += 1;
+        }
+        for k in 0..3 {
+            let f = counts[k] as f64 / 40_000.0;
+            assert!((f - want[k]).abs() < 0.01, "action {k}: {f} against {}", want[k]);
+        }
     }
 
     #[test]

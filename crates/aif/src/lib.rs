@@ -59,7 +59,10 @@ mod numeric;
 pub mod stateful;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
-pub use control::{action_marginals, construct_policies, select_actions};
+pub use control::{
+    action_marginals, construct_policies, sample_actions, select_actions, selection_probabilities, ActionSelection,
+    Draw,
+};
 pub use learning::{
     expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
 };

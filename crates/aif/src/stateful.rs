@@ -13,7 +13,7 @@
 //! ```
 
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
-use crate::control::select_actions;
+use crate::control::{sample_actions, ActionSelection, Draw};
 use crate::learning::{
     update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
 };
@@ -70,6 +70,7 @@ pub struct StatefulAgent {
     action: Option<Vec<usize>>,
     qs_hist: Vec<Beliefs>,
     curr_timestep: usize,
+    selection: ActionSelection,
 }
 
 impl StatefulAgent {
@@ -93,7 +94,15 @@ impl StatefulAgent {
             action: None,
             qs_hist: Vec::new(),
             curr_timestep: 0,
+            selection: ActionSelection::MarginalDeterministic,
         })
+    }
+
+    /// How `sample_action` chooses (pymdp's `sampling_mode`, `action_selection`, `alpha`); the
+    /// default is pymdp's, deterministic over the action marginals.
+    pub fn with_selection(mut self, selection: ActionSelection) -> Self {
+        self.selection = selection;
+        self
     }
 
     /// The engine as it stands (its model holds the learned A, B, D).
@@ -180,12 +189,13 @@ impl StatefulAgent {
         Ok((self.q_pi.as_deref().unwrap_or_default(), self.g.as_deref().unwrap_or_default()))
     }
 
-    /// The deterministic marginal action (pymdp's default), then `step_time`; `tie` breaks
-    /// near-ties as [`select_actions`] says.
-    pub fn sample_action(&mut self, tie: Option<&mut dyn FnMut(usize) -> usize>) -> Result<&[usize], AgentError> {
+    /// The action under the agent's selection rule, then `step_time`. `draw(p)` returns an index
+    /// drawn from `p` (needed by the stochastic rules; it also breaks near-ties, which otherwise
+    /// take the first).
+    pub fn sample_action(&mut self, draw: Option<Draw<'_>>) -> Result<&[usize], AgentError> {
         let q_pi = self.q_pi.as_ref().ok_or(AgentError::Order { call: "sample_action", what: "infer_policies" })?;
         let controls: Vec<usize> = self.agent.model().factors.iter().map(|f| f.num_controls).collect();
-        let action = select_actions(q_pi, self.agent.policies(), &controls, tie);
+        let action = sample_actions(q_pi, self.agent.policies(), &controls, self.selection, draw)?;
         self.step_time();
         Ok(self.action.insert(action))
     }

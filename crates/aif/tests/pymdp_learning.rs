@@ -7,9 +7,9 @@
 
 use serde_json::Value;
 use uee_aif::{
-    construct_policies, select_actions, update_initial, update_likelihood, update_likelihood_distributional,
-    update_transitions, Agent, AgentOptions, Beliefs, Counts, InferenceOptions, LearningOptions, Model, ModelBuilder,
-    Policy, StatefulAgent,
+    construct_policies, sample_actions, update_initial, update_likelihood, update_likelihood_distributional,
+    update_transitions, ActionSelection, Agent, AgentOptions, Beliefs, Counts, InferenceOptions, LearningOptions,
+    Model, ModelBuilder, Policy, StatefulAgent,
 };
 
 #[path = "../../../tests/support/golden.rs"]
@@ -64,6 +64,13 @@ fn model(case: &Value) -> Model {
         b = b.initial(&names[f], d);
     }
     b.build().unwrap_or_else(|e| panic!("{}: {e}", case["name"]))
+}
+
+fn selection(case: &Value) -> ActionSelection {
+    match case["sampling_mode"].as_str().unwrap() {
+        "full" => ActionSelection::FullDeterministic,
+        _ => ActionSelection::MarginalDeterministic,
+    }
 }
 
 fn subset(v: &Value) -> Option<Vec<usize>> {
@@ -150,7 +157,7 @@ fn learning_policies_and_actions_equal_pymdp() {
             let eval = agent.infer_policies(&q).unwrap();
             close(&format!("{at}: G"), &eval.g, &floats(&step["G"]), 1e-9);
             close(&format!("{at}: q_pi"), &eval.q_pi, &floats(&step["q_pi"]), 1e-9);
-            let action = select_actions(&eval.q_pi, &policies, &num_controls, None);
+            let action = sample_actions(&eval.q_pi, &policies, &num_controls, selection(case), None).unwrap();
             assert_eq!(action, ints(&step["action"]), "{at}: action");
             first.get_or_insert_with(|| q.clone());
             previous = Some((q, action));
@@ -162,6 +169,8 @@ fn learning_policies_and_actions_equal_pymdp() {
     }
     assert!((10..=30).contains(&with_novelty), "{with_novelty} cases with the parameter information gain");
     assert!((5..=25).contains(&with_distributions), "{with_distributions} cases with distributional observations");
+    let full = cases.iter().filter(|c| c["sampling_mode"] == "full").count();
+    assert!(full >= 5, "{full} cases with sampling_mode full");
     let over_time = cases.iter().filter(|c| ints(&c["C_steps"]).iter().any(|&s| s > 1)).count();
     assert!(over_time >= 5, "{over_time} cases with preferences over time");
 }
@@ -196,7 +205,8 @@ fn the_stateful_agent_runs_pymdps_loop_with_the_same_numbers() {
             modalities_to_learn: subset(&case["modalities_to_learn"]),
             factors_to_learn: subset(&case["factors_to_learn"]),
         };
-        let mut agent = StatefulAgent::new(model(case), options, counts, learning).unwrap();
+        let mut agent =
+            StatefulAgent::new(model(case), options, counts, learning).unwrap().with_selection(selection(case));
         let mut qs_prev: Option<Beliefs> = None;
         for (t, step) in case["steps"].as_array().unwrap().iter().enumerate() {
             let at = format!("{name} step {t}");
