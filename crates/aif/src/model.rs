@@ -147,6 +147,29 @@ impl ModelBuilder {
     }
 
     /// C for a modality (default: zeros).
+    /// The name of factor `index` as declared so far (an unknown index becomes a name that
+    /// [`ModelBuilder::build`] reports as an unknown factor).
+    fn factor_name(&self, index: usize) -> String {
+        self.factors.get(index).map_or_else(|| format!("#{index}"), |f| f.name.clone())
+    }
+
+    /// [`ModelBuilder::likelihood`] with the dependencies given by factor index, in declaration
+    /// order (pymdp's `A_factor_list`).
+    pub fn likelihood_indexed(self, name: &str, num_outcomes: usize, depends_on: &[usize], a: Vec<f64>) -> Self {
+        let names: Vec<String> = depends_on.iter().map(|&f| self.factor_name(f)).collect();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        self.likelihood(name, num_outcomes, &names, a)
+    }
+
+    /// [`ModelBuilder::transition`] of factor `factor` with the dependencies by index (pymdp's
+    /// `B_factor_list`).
+    pub fn transition_indexed(self, factor: usize, depends_on: &[usize], b: Vec<f64>) -> Self {
+        let name = self.factor_name(factor);
+        let names: Vec<String> = depends_on.iter().map(|&f| self.factor_name(f)).collect();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        self.transition(&name, &names, b)
+    }
+
     pub fn preference(mut self, modality: &str, c: Vec<f64>) -> Self {
         self.preferences.push((modality.to_string(), 1, c));
         self

@@ -280,3 +280,35 @@ mod known_differences {
         assert!(with(5e-5).is_err());
     }
 }
+
+#[test]
+fn dependencies_by_index_build_the_same_model_and_a_bad_index_is_named() {
+    use uee_aif::{ModelBuilder, ModelError};
+    let a = vec![0.9, 0.2, 0.4, 0.7, 0.1, 0.8, 0.6, 0.3];
+    let b0 = vec![1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0];
+    let b1 = vec![0.5, 0.5, 0.5, 0.5];
+    let by_name = ModelBuilder::new()
+        .factor("x", 2, 2)
+        .factor("y", 2, 1)
+        .likelihood("o", 2, &["x", "y"], a.clone())
+        .transition("x", &["x"], b0.clone())
+        .transition("y", &["y"], b1.clone())
+        .build()
+        .unwrap();
+    let by_index = ModelBuilder::new()
+        .factor("x", 2, 2)
+        .factor("y", 2, 1)
+        .likelihood_indexed("o", 2, &[0, 1], a.clone())
+        .transition_indexed(0, &[0], b0.clone())
+        .transition_indexed(1, &[1], b1.clone())
+        .build()
+        .unwrap();
+    assert_eq!(by_name, by_index);
+    let e = ModelBuilder::new()
+        .factor("x", 2, 2)
+        .likelihood_indexed("o", 2, &[3], vec![0.5; 2])
+        .transition_indexed(0, &[0], b0)
+        .build()
+        .unwrap_err();
+    assert!(matches!(&e, ModelError::UnknownFactor(name, _) if name == "#3"), "{e}");
+}
