@@ -176,9 +176,64 @@ fn novelty(p: &[f64], leading: usize) -> Vec<f64> {
 
 /// Reusable buffers for the joint weights, so that hot loops do not allocate.
 #[derive(Default)]
-struct Scratch {
-    weights: Vec<(usize, f64)>,
+pub(crate) struct Scratch {
+    pub(crate) weights: Vec<(usize, f64)>,
     next: Vec<(usize, f64)>,
+}
+
+/// Beliefs that fit the model: one distribution per factor, finite and non-negative.
+pub(crate) fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError> {
+    if q.factors.len() != model.factors.len() {
+        return Err(InputError::FactorCount { expected: model.factors.len(), got: q.factors.len() });
+    }
+    for (qf, factor) in q.factors.iter().zip(&model.factors) {
+        if qf.len() != factor.num_states {
+            return Err(InputError::FactorSize {
+                factor: factor.name.clone(),
+                expected: factor.num_states,
+                got: qf.len(),
+            });
+        }
+        if qf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(InputError::NotADistribution { factor: factor.name.clone() });
+        }
+    }
+    Ok(())
+}
+
+/// One outcome per modality, each in range.
+pub(crate) fn check_outcomes(model: &Model, observation: &[usize]) -> Result<(), InputError> {
+    let modalities = &model.modalities;
+    if observation.len() != modalities.len() {
+        return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
+    }
+    for (&o, modality) in observation.iter().zip(modalities) {
+        if o >= modality.num_outcomes {
+            return Err(InputError::OutcomeOutOfRange {
+                modality: modality.name.clone(),
+                value: o,
+                num_outcomes: modality.num_outcomes,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// One distribution over outcomes per modality, of the modality's size, finite and non-negative.
+pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Result<(), InputError> {
+    let modalities = &model.modalities;
+    if observation.len() != modalities.len() {
+        return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
+    }
+    for (p, modality) in observation.iter().zip(modalities) {
+        if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(InputError::NotAnOutcomeDistribution {
+                modality: modality.name.clone(),
+                num_outcomes: modality.num_outcomes,
+            });
+        }
+    }
+    Ok(())
 }
 
 impl Agent {
@@ -300,40 +355,13 @@ impl Agent {
     }
 
     fn check_beliefs(&self, q: &Beliefs) -> Result<(), InputError> {
-        if q.factors.len() != self.model.factors.len() {
-            return Err(InputError::FactorCount { expected: self.model.factors.len(), got: q.factors.len() });
-        }
-        for (f, (qf, factor)) in q.factors.iter().zip(&self.model.factors).enumerate() {
-            if qf.len() != factor.num_states {
-                return Err(InputError::FactorSize {
-                    factor: factor.name.clone(),
-                    expected: factor.num_states,
-                    got: qf.len(),
-                });
-            }
-            if qf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-                return Err(InputError::NotADistribution { factor: self.model.factors[f].name.clone() });
-            }
-        }
-        Ok(())
+        check_beliefs(&self.model, q)
     }
 
     /// Posterior beliefs given one observation per modality and a prior (pymdp's vanilla
     /// fixed-point iteration, SPEC section 2).
     pub fn infer_states(&self, observation: &[usize], prior: &Beliefs) -> Result<Beliefs, InputError> {
-        let modalities = &self.model.modalities;
-        if observation.len() != modalities.len() {
-            return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
-        }
-        for (m, (&o, modality)) in observation.iter().zip(modalities).enumerate() {
-            if o >= modality.num_outcomes {
-                return Err(InputError::OutcomeOutOfRange {
-                    modality: modalities[m].name.clone(),
-                    value: o,
-                    num_outcomes: modality.num_outcomes,
-                });
-            }
-        }
+        check_outcomes(&self.model, observation)?;
         self.check_beliefs(prior)?;
 
         // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]).
@@ -354,19 +382,9 @@ impl Agent {
         observation: &[Vec<f64>],
         prior: &Beliefs,
     ) -> Result<Beliefs, InputError> {
-        let modalities = &self.model.modalities;
-        if observation.len() != modalities.len() {
-            return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
-        }
-        for (p, modality) in observation.iter().zip(modalities) {
-            if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-                return Err(InputError::NotAnOutcomeDistribution {
-                    modality: modality.name.clone(),
-                    num_outcomes: modality.num_outcomes,
-                });
-            }
-        }
+        check_distributions(&self.model, observation)?;
         self.check_beliefs(prior)?;
+        let modalities = &self.model.modalities;
         let log_likelihood = self.group_log_likelihoods(|m, l| {
             let a = &modalities[m].likelihood;
             let columns = l.len();
@@ -655,7 +673,7 @@ impl Agent {
 /// The non-zero entries of the outer product of the beliefs over `factors`, in C order, as
 /// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
 /// leaves every sum unchanged.
-fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
+pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
     let Scratch { weights: out, next } = scratch;
     out.clear();
     out.push((0, 1.0));

@@ -89,26 +89,15 @@ pub fn action_marginals(q_pi: &[f64], policies: &[Policy], num_controls: &[usize
     marginals
 }
 
-/// pymdp's deterministic `sample_action` (`sampling_mode = "marginal"`): for each factor the
-/// action of highest marginal probability. Where several are within 1e-8 of the highest, pymdp
-/// draws one from numpy's global stream; here `tie` chooses among them (given their count,
-/// returning an index), or the first is taken.
-pub fn select_actions(
-    q_pi: &[f64],
-    policies: &[Policy],
-    num_controls: &[usize],
-    mut tie: Option<&mut dyn FnMut(usize) -> usize>,
-) -> Vec<usize> {
-    action_marginals(q_pi, policies, num_controls).iter().map(|m| highest(m, &mut tie)).collect()
-}
-
-/// The first `tie`-broken maximum within 1e-8 (pymdp's `select_highest`).
-fn highest(values: &[f64], tie: &mut Option<&mut dyn FnMut(usize) -> usize>) -> usize {
+/// pymdp's `select_highest`: the maximum, or where several are within 1e-8 of it, the one
+/// `tie(n)` picks among the `n` of them (pymdp draws it from numpy's global stream).
+fn highest(values: &[f64], tie: &mut dyn FnMut(usize) -> usize) -> usize {
     let best = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let candidates: Vec<usize> = (0..values.len()).filter(|&a| (values[a] - best).abs() <= 1e-8).collect();
-    match (tie, candidates.len()) {
-        (Some(pick), n) if n > 1 => candidates[pick(n).min(n - 1)],
-        _ => candidates.first().copied().unwrap_or(0),
+    match candidates.len() {
+        0 => 0,
+        1 => candidates[0],
+        n => candidates[tie(n).min(n - 1)],
     }
 }
 
@@ -151,16 +140,13 @@ pub fn sample_actions(
         what: "action selection".into(),
         why: "a stochastic selection needs a random stream".into(),
     };
-    let mut tie_from_draw = |n: usize| -> usize { draw.as_mut().map_or(0, |d| d(&vec![1.0 / n as f64; n])) };
+    // Near-ties are broken by a uniform draw, or take the first without a stream.
+    let mut tie = |n: usize| -> usize { draw.as_mut().map_or(0, |d| d(&vec![1.0 / n as f64; n])) };
     Ok(match selection {
         ActionSelection::MarginalDeterministic => {
-            let mut tie: Option<&mut dyn FnMut(usize) -> usize> = Some(&mut tie_from_draw);
             action_marginals(q_pi, policies, num_controls).iter().map(|m| highest(m, &mut tie)).collect()
         }
-        ActionSelection::FullDeterministic => {
-            let mut tie: Option<&mut dyn FnMut(usize) -> usize> = Some(&mut tie_from_draw);
-            policies[highest(q_pi, &mut tie)].steps[0].clone()
-        }
+        ActionSelection::FullDeterministic => policies[highest(q_pi, &mut tie)].steps[0].clone(),
         ActionSelection::MarginalStochastic { alpha } => {
             let d = draw.as_mut().ok_or_else(need_draw)?;
             action_marginals(q_pi, policies, num_controls)
@@ -280,9 +266,12 @@ mod tests {
     #[test]
     fn ties_take_the_first_unless_told() {
         let policies: Vec<Policy> = (0..3).map(|a| Policy::one_step(vec![a])).collect();
-        assert_eq!(select_actions(&[0.4, 0.4, 0.2], &policies, &[3], None), vec![0]);
-        let mut last = |n: usize| n - 1;
-        assert_eq!(select_actions(&[0.4, 0.4, 0.2], &policies, &[3], Some(&mut last)), vec![1]);
-        assert_eq!(select_actions(&[0.1, 0.2, 0.7], &policies, &[3], None), vec![2]);
+        let select = |q_pi: &[f64], draw: Option<Draw<'_>>| {
+            sample_actions(q_pi, &policies, &[3], ActionSelection::MarginalDeterministic, draw).unwrap()
+        };
+        assert_eq!(select(&[0.4, 0.4, 0.2], None), vec![0]);
+        let mut last = |p: &[f64]| p.len() - 1;
+        assert_eq!(select(&[0.4, 0.4, 0.2], Some(&mut last)), vec![1]);
+        assert_eq!(select(&[0.1, 0.2, 0.7], None), vec![2]);
     }
 }

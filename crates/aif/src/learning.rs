@@ -12,18 +12,16 @@
 //! control]`). `modalities` and `factors` restrict learning to some of them (pymdp's
 //! `modalities_to_learn`, `factors_to_learn`; `None` is `"all"`).
 
-use crate::agent::{Beliefs, InputError};
+use crate::agent::{check_beliefs, check_distributions, check_outcomes, joint_weights, Beliefs, InputError, Scratch};
 use crate::model::{Model, ModelError};
 
-/// `prod_k q[deps[k]][index_k]` over the columns of the dependencies, in C order, multiplied left
-/// to right as pymdp's `spm_cross` does.
-fn outer(deps: &[usize], q: &[Vec<f64>]) -> Vec<f64> {
-    let mut out = vec![1.0];
-    for (k, &f) in deps.iter().enumerate() {
-        let qf = &q[f];
-        out = if k == 0 { qf.clone() } else { out.iter().flat_map(|&w| qf.iter().map(move |&x| w * x)).collect() };
-    }
-    out
+/// The non-zero entries of `prod_k q[deps[k]][index_k]` over the columns of the dependencies
+/// (the engine's joint weights, multiplied left to right as pymdp's `spm_cross`); the entries left
+/// out would add `lr * 0` to a count, which changes nothing.
+fn joint<'s>(model: &Model, deps: &[usize], q: &Beliefs, scratch: &'s mut Scratch) -> (usize, &'s [(usize, f64)]) {
+    let dims: Vec<usize> = deps.iter().map(|&f| model.factors[f].num_states).collect();
+    joint_weights(&dims, deps, &q.factors, scratch);
+    (dims.iter().product(), &scratch.weights)
 }
 
 /// Checks Dirichlet counts: one array per tensor, each of the tensor's size, finite and non-negative.
@@ -71,22 +69,6 @@ pub enum LearningError {
     Input(#[from] InputError),
 }
 
-fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError> {
-    if q.factors.len() != model.factors.len() {
-        return Err(InputError::FactorCount { expected: model.factors.len(), got: q.factors.len() });
-    }
-    for (qf, factor) in q.factors.iter().zip(&model.factors) {
-        if qf.len() != factor.num_states {
-            return Err(InputError::FactorSize {
-                factor: factor.name.clone(),
-                expected: factor.num_states,
-                got: qf.len(),
-            });
-        }
-    }
-    Ok(())
-}
-
 /// pymdp's `update_A` (`update_obs_likelihood_dirichlet_factorized`): the counts after observing
 /// `observation` with posterior `q`.
 pub fn update_likelihood(
@@ -97,19 +79,7 @@ pub fn update_likelihood(
     lr: f64,
     modalities: Option<&[usize]>,
 ) -> Result<Vec<Vec<f64>>, LearningError> {
-    if observation.len() != model.modalities.len() {
-        return Err(InputError::ObservationCount { expected: model.modalities.len(), got: observation.len() }.into());
-    }
-    for (m, (&o, modality)) in observation.iter().zip(&model.modalities).enumerate() {
-        if o >= modality.num_outcomes {
-            return Err(InputError::OutcomeOutOfRange {
-                modality: model.modalities[m].name.clone(),
-                value: o,
-                num_outcomes: modality.num_outcomes,
-            }
-            .into());
-        }
-    }
+    check_outcomes(model, observation)?;
     // A one-hot distribution: pymdp adds lr * (1 * w) at the outcome and lr * 0 elsewhere.
     let onehot: Vec<Vec<f64>> = observation
         .iter()
@@ -132,25 +102,15 @@ pub fn update_likelihood_distributional(
     let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
     check_counts("pA", pa, &sizes)?;
     check_beliefs(model, q)?;
-    if observation.len() != model.modalities.len() {
-        return Err(InputError::ObservationCount { expected: model.modalities.len(), got: observation.len() }.into());
-    }
-    for (p, modality) in observation.iter().zip(&model.modalities) {
-        if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-            return Err(InputError::NotAnOutcomeDistribution {
-                modality: modality.name.clone(),
-                num_outcomes: modality.num_outcomes,
-            }
-            .into());
-        }
-    }
+    check_distributions(model, observation)?;
     let mut qa = pa.to_vec();
+    let mut scratch = Scratch::default();
     for m in selected(modalities, model.modalities.len(), "modalities to learn")? {
         let modality = &model.modalities[m];
-        let w = outer(&modality.factors, &q.factors);
+        let (columns, w) = joint(model, &modality.factors, q, &mut scratch);
         for (o, &p) in observation[m].iter().enumerate() {
-            let base = o * w.len();
-            for (c, &wc) in w.iter().enumerate() {
+            let base = o * columns;
+            for &(c, wc) in w {
                 if modality.likelihood[base + c] > 0.0 {
                     qa[m][base + c] += lr * (p * wc);
                 }
@@ -179,6 +139,7 @@ pub fn update_transitions(
         return Err(InputError::ActionCount(actions.len(), model.factors.len()).into());
     }
     let mut qb = pb.to_vec();
+    let mut scratch = Scratch::default();
     for f in selected(factors, model.factors.len(), "factors to learn")? {
         let (t, factor) = (&model.transitions[f], &model.factors[f]);
         let a = actions[f];
@@ -190,11 +151,11 @@ pub fn update_transitions(
             }
             .into());
         }
-        let prev = outer(&t.factors, &q_prev.factors);
+        let (columns, prev) = joint(model, &t.factors, q_prev, &mut scratch);
         let controls = factor.num_controls;
         for (s, &qs) in q.factors[f].iter().enumerate() {
-            for (c, &w) in prev.iter().enumerate() {
-                let at = (s * prev.len() + c) * controls + a;
+            for &(c, w) in prev {
+                let at = (s * columns + c) * controls + a;
                 if t.tensor[at] > 0.0 {
                     qb[f][at] += lr * (qs * w);
                 }
@@ -293,10 +254,15 @@ mod tests {
     #[test]
     fn outer_products_are_in_c_order() {
         let q = vec![vec![0.25, 0.75], vec![0.5, 0.3, 0.2]];
-        let want: Vec<f64> = [0.25, 0.75].iter().flat_map(|a| [0.5, 0.3, 0.2].map(|b| a * b)).collect();
-        assert_eq!(outer(&[0, 1], &q), want);
-        assert_eq!(outer(&[1, 0], &q)[1], 0.5 * 0.75);
-        assert_eq!(outer(&[1], &q), q[1]);
+        let mut scratch = Scratch::default();
+        joint_weights(&[2, 3], &[0, 1], &q, &mut scratch);
+        let want: Vec<(usize, f64)> =
+            [0.25, 0.75].iter().flat_map(|a| [0.5, 0.3, 0.2].map(|b| a * b)).enumerate().collect();
+        assert_eq!(scratch.weights, want);
+        joint_weights(&[3, 2], &[1, 0], &q, &mut scratch);
+        assert_eq!(scratch.weights[1], (1, 0.5 * 0.75));
+        joint_weights(&[3], &[1], &q, &mut scratch);
+        assert_eq!(scratch.weights, vec![(0, 0.5), (1, 0.3), (2, 0.2)]);
     }
 
     #[test]

@@ -16,7 +16,8 @@
 //! - [`learning`]: Dirichlet learning of A, B and D (pymdp's `update_A`, `update_B`, `update_D`
 //!   with `pA`, `pB`, `pD`, learning rates and the modalities or factors to learn), and
 //!   [`Model::with_parameters`] for the agent's new model;
-//! - [`control`]: pymdp's `construct_policies` and its deterministic action selection;
+//! - [`control`]: pymdp's `construct_policies` and its action selection (marginal or full,
+//!   deterministic or stochastic);
 //! - [`StatefulAgent`]: pymdp's legacy `Agent` with its state (`qs`, `q_pi`, `G`, `action`, the
 //!   belief history, the time step) and learning, over the stateless engine.
 //!
@@ -60,8 +61,7 @@ pub mod stateful;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
 pub use control::{
-    action_marginals, construct_policies, sample_actions, select_actions, selection_probabilities, ActionSelection,
-    Draw,
+    action_marginals, construct_policies, sample_actions, selection_probabilities, ActionSelection, Draw,
 };
 pub use learning::{
     expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,

@@ -146,7 +146,6 @@ impl ModelBuilder {
         self
     }
 
-    /// C for a modality (default: zeros).
     /// The name of factor `index` as declared so far (an unknown index becomes a name that
     /// [`ModelBuilder::build`] reports as an unknown factor).
     fn factor_name(&self, index: usize) -> String {
@@ -170,6 +169,7 @@ impl ModelBuilder {
         self.transition(&name, &names, b)
     }
 
+    /// C for a modality (default: zeros).
     pub fn preference(mut self, modality: &str, c: Vec<f64>) -> Self {
         self.preferences.push((modality.to_string(), 1, c));
         self
