@@ -7,12 +7,11 @@
 //! allowed, and changes nothing: no belief update, no step counted, the setting held.
 //!
 //! The clock: a session is *timed* when its first accepted line carries `t` (seconds, 0 to
-//! [`MAX_T`]); every line
-//! after it must then carry a `t` greater than the last accepted one, and the dwell is measured in
-//! `t` (a new setting at least `dwell` seconds after the last choice; one model step is one
-//! second). A session whose first accepted line has no `t` is *untimed*: lines must not carry `t`,
-//! and the dwell counts accepted lines. The feedback floor and the dwell are properties of the
-//! controller, so they hold whatever the input.
+//! [`MAX_T`]); every line after it must then carry a `t` greater than the last accepted one, and
+//! the dwell is measured in `t` (a new setting at least `dwell` seconds after the last choice; one
+//! model step is one second). A session whose first accepted line has no `t` is *untimed*: lines
+//! must not carry `t`, and the dwell counts accepted lines. The feedback floor and the dwell are
+//! properties of the controller, so they hold whatever the input.
 
 mod input;
 mod log;
@@ -242,13 +241,10 @@ impl LiveController {
         }
     }
 
-    fn parse(&self, line: &Line) -> Result<(Option<f64>, Observation), BadInput> {
-        let bytes = match line {
-            Line::Bytes(b) => b,
-            Line::TooLong { bytes } => {
-                return Err(BadInput(format!("line of {bytes} bytes; at most {MAX_LINE_BYTES} bytes are taken")))
-            }
-        };
+    /// Parses a line's bytes, or refuses a line of `Err(length)` bytes, over the limit.
+    fn parse(&self, line: Result<&[u8], usize>) -> Result<(Option<f64>, Observation), BadInput> {
+        let bytes =
+            line.map_err(|n| BadInput(format!("line of {n} bytes; at most {MAX_LINE_BYTES} bytes are taken")))?;
         let line = input::text(bytes).map_err(BadInput)?;
         let obj: Members = serde_json::from_str(line).map_err(|e| match serde_json::from_str::<Value>(line) {
             Ok(v) if !v.is_object() => BadInput("expected a JSON object".into()),
@@ -353,11 +349,18 @@ impl LiveController {
     /// Takes one input line (text) and returns the decision to report; a rejected line leaves
     /// the controller unchanged and says why.
     pub fn handle_line(&mut self, line: &str) -> LiveStep {
-        self.handle(&Line::Bytes(line.as_bytes().to_vec()))
+        self.step(Ok(line.as_bytes()))
     }
 
     /// Takes one input line as read from the wire, whatever its bytes.
     pub fn handle(&mut self, line: &Line) -> LiveStep {
+        self.step(match line {
+            Line::Bytes(b) => Ok(b),
+            Line::TooLong { bytes } => Err(*bytes),
+        })
+    }
+
+    fn step(&mut self, line: Result<&[u8], usize>) -> LiveStep {
         match self.try_line(line) {
             Ok(output) => LiveStep { output, rejected: None },
             Err((bad, output)) => LiveStep { output: *output, rejected: Some(bad) },
@@ -382,7 +385,7 @@ impl LiveController {
         }
     }
 
-    fn try_line(&mut self, line: &Line) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
+    fn try_line(&mut self, line: Result<&[u8], usize>) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
         let (t, obs) = match self.parse(line) {
             Ok(parsed) => parsed,
             Err(bad) => {
