@@ -32,16 +32,14 @@ pub enum OnBadInput {
 
 /// Reads a live configuration file (TOML) and builds its controller; errors name the file, the
 /// line and the key.
-pub fn load_config(path: Option<&Path>) -> Result<(LiveConfig, LiveController)> {
+pub fn load_config(path: Option<&Path>) -> Result<LiveController> {
     let Some(path) = path else {
-        let config = LiveConfig::default();
-        let controller = LiveController::new(config.clone()).map_err(|e| anyhow!("the default configuration: {e}"))?;
-        return Ok((config, controller));
+        return LiveController::new(LiveConfig::default()).map_err(|e| anyhow!("the default configuration: {e}"));
     };
     let shown = path.display();
     let text = read_text(path)?;
     let config: LiveConfig = toml::from_str(&text).map_err(|e| usage(format!("{shown}: {e}")))?;
-    let controller = LiveController::new(config.clone()).map_err(|e| match &e {
+    LiveController::new(config).map_err(|e| match &e {
         ControllerError::Config { field, why } => {
             let mut key: Vec<&str> = if *field == "calibration" { vec![] } else { vec!["controller"] };
             key.extend(field.split('.'));
@@ -49,8 +47,7 @@ pub fn load_config(path: Option<&Path>) -> Result<(LiveConfig, LiveController)> 
             usage(format!("{shown}{line}: {}: {why}", key.join(".")))
         }
         other => usage(format!("{shown}: {other}")),
-    })?;
-    Ok((config, controller))
+    })
 }
 
 /// The (device, inode) of an open file.
@@ -143,7 +140,7 @@ pub struct ControlArgs {
 }
 
 pub fn control(args: ControlArgs) -> Result<()> {
-    let (_, controller) = load_config(args.config.as_deref())?;
+    let controller = load_config(args.config.as_deref())?;
     let log = match &args.log {
         Some(path) => Some((open_log(path, args.overwrite)?, path.as_path())),
         None => None,

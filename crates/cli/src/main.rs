@@ -152,22 +152,11 @@ enum Format {
 }
 
 /// An error in what the user asked for: reported with exit code 2.
-#[derive(Debug)]
-struct UsageError(String);
-
-impl std::fmt::Display for UsageError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for UsageError {}
-
 fn usage(msg: impl Into<String>) -> anyhow::Error {
-    UsageError(msg.into()).into()
+    Exit::new(2, msg).into()
 }
 
-/// An error reported with its own exit code (e.g. `uee replay`'s 3 for an incomplete log).
+/// An error reported with its own exit code (2 for usage, `uee replay`'s 3 for an incomplete log).
 #[derive(Debug)]
 struct Exit {
     code: u8,
@@ -242,13 +231,7 @@ fn main() -> ExitCode {
         Err(e) => {
             let _ = std::io::stdout().flush();
             eprintln!("error: {e:#}");
-            if let Some(exit) = e.downcast_ref::<Exit>() {
-                ExitCode::from(exit.code)
-            } else if e.downcast_ref::<UsageError>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            ExitCode::from(e.downcast_ref::<Exit>().map_or(1, |exit| exit.code))
         }
     }
 }
