@@ -277,7 +277,7 @@ pub fn run(args: RunArgs) -> Result<()> {
 }
 
 /// Shard files given directly or found in folders.
-pub(crate) fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+fn shard_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for p in inputs {
         if p.is_dir() {
@@ -335,8 +335,7 @@ fn finish(
     emit(dir, &exp.name, &output, t0.elapsed().as_secs_f64(), operators(results))?;
     let figures = if exp.report == "comparison" {
         uee_report::figures::draw_comparison(&exp.name, results).and_then(|mut f| {
-            let rows = uee_report::sweep::rows(exp, results);
-            f.extend(uee_report::figures::draw_sweep(&exp.name, &rows)?);
+            f.extend(uee_report::figures::draw_sweep(&exp.name, &output.sweep)?);
             Ok(f)
         })
     } else {

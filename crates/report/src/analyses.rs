@@ -19,6 +19,8 @@ pub struct AnalysisOutput {
     pub files: Vec<(String, Value)>,
     /// Text files to write (markdown), by relative path.
     pub texts: Vec<(String, String)>,
+    /// The points of the experiment's sweep, for its figures (empty without a sweep).
+    pub sweep: Vec<crate::sweep::SweepRow>,
 }
 
 /// The results of the experiments run so far, by experiment name.
@@ -125,6 +127,7 @@ pub fn claims_report(results: &Results) -> AnalysisOutput {
         texts: vec![("claims.md".into(), table.to_markdown())],
         tables: vec![table],
         files: vec![("claims.json".into(), claims::claims_json(&list))],
+        ..Default::default()
     }
 }
 
@@ -227,6 +230,7 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
         let text = serde_json::to_string_pretty(&rows).expect("numbers serialize") + "\n";
         out.texts.push(("sweep.json".into(), text));
     }
+    out.sweep = rows;
     // Every operator's outcomes, serialized straight from the results: no JSON tree in memory,
     // which matters for large populations.
     let text = serde_json::to_string_pretty(&PerOperator(results)).expect("numbers serialize") + "\n";

@@ -66,19 +66,6 @@ pub enum ShardError {
     None,
 }
 
-/// A placeholder left where a shard's scenario was moved out.
-fn empty_result() -> ScenarioResult {
-    ScenarioResult {
-        label: String::new(),
-        sweep: Vec::new(),
-        group: None,
-        population: crate::PopulationDraw::UniformTypes,
-        mechanical_transparency: 0,
-        draws: Vec::new(),
-        conditions: Vec::new(),
-    }
-}
-
 /// The text of a shard file holding `results`.
 pub fn write_shard(header: &ShardHeader, results: &[ScenarioResult]) -> Result<String, serde_json::Error> {
     let text = serde_json::to_string(results)?;
@@ -165,7 +152,8 @@ pub fn merge(mut shards: Vec<Shard>, ours: &str) -> Result<(Experiment, Vec<Scen
             if matching.next().is_some() {
                 return Err(content(format!("scenario {:?} appears twice", scenario.label)));
             }
-            let part = std::mem::replace(&mut s.results[at], empty_result());
+            // Moved out (the order of a shard's scenarios does not matter: they are found by label).
+            let part = s.results.swap_remove(at);
             let (k, n) = s.header.shard;
             for d in &part.draws {
                 if d.index % n != k {
