@@ -201,6 +201,23 @@ pub(crate) fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError
     Ok(())
 }
 
+/// One action per factor, each below the factor's number of controls.
+pub(crate) fn check_actions(model: &Model, actions: &[usize]) -> Result<(), InputError> {
+    if actions.len() != model.factors.len() {
+        return Err(InputError::ActionCount(actions.len(), model.factors.len()));
+    }
+    for (&a, factor) in actions.iter().zip(&model.factors) {
+        if a >= factor.num_controls {
+            return Err(InputError::ActionOutOfRange {
+                factor: factor.name.clone(),
+                action: a,
+                controls: factor.num_controls,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// One outcome per modality, each in range.
 pub(crate) fn check_outcomes(model: &Model, observation: &[usize]) -> Result<(), InputError> {
     let modalities = &model.modalities;
@@ -521,19 +538,7 @@ impl Agent {
     /// `get_expected_states_interactions`): `q_f' = sum B_f[:, deps, a_f] prod q_deps`.
     pub fn predict(&self, q: &Beliefs, actions: &[usize]) -> Result<Beliefs, InputError> {
         self.check_beliefs(q)?;
-        if actions.len() != self.model.factors.len() {
-            return Err(InputError::ActionCount(actions.len(), self.model.factors.len()));
-        }
-        for (f, &a) in actions.iter().enumerate() {
-            let factor = &self.model.factors[f];
-            if a >= factor.num_controls {
-                return Err(InputError::ActionOutOfRange {
-                    factor: factor.name.clone(),
-                    action: a,
-                    controls: factor.num_controls,
-                });
-            }
-        }
+        check_actions(&self.model, actions)?;
         Ok(self.predict_unchecked(q, actions, &mut Scratch::default()))
     }
 

@@ -12,7 +12,9 @@
 //! control]`). `modalities` and `factors` restrict learning to some of them (pymdp's
 //! `modalities_to_learn`, `factors_to_learn`; `None` is `"all"`).
 
-use crate::agent::{check_beliefs, check_distributions, check_outcomes, joint_weights, Beliefs, InputError, Scratch};
+use crate::agent::{
+    check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, Beliefs, InputError, Scratch,
+};
 use crate::model::{Model, ModelError};
 
 /// The non-zero entries of `prod_k q[deps[k]][index_k]` over the columns of the dependencies
@@ -135,22 +137,12 @@ pub fn update_transitions(
     check_counts("pB", pb, &sizes)?;
     check_beliefs(model, q)?;
     check_beliefs(model, q_prev)?;
-    if actions.len() != model.factors.len() {
-        return Err(InputError::ActionCount(actions.len(), model.factors.len()).into());
-    }
+    check_actions(model, actions)?;
     let mut qb = pb.to_vec();
     let mut scratch = Scratch::default();
     for f in selected(factors, model.factors.len(), "factors to learn")? {
         let (t, factor) = (&model.transitions[f], &model.factors[f]);
         let a = actions[f];
-        if a >= factor.num_controls {
-            return Err(InputError::ActionOutOfRange {
-                factor: factor.name.clone(),
-                action: a,
-                controls: factor.num_controls,
-            }
-            .into());
-        }
         let (columns, prev) = joint(model, &t.factors, q_prev, &mut scratch);
         let controls = factor.num_controls;
         for (s, &qs) in q.factors[f].iter().enumerate() {
