@@ -41,7 +41,7 @@ pub struct SweptValue {
 /// A key's values before ranges are parsed: from the file, or a range's numbers as TOML text.
 enum Values<'i> {
     Listed(Vec<Spanned<DeValue<'i>>>),
-    Range(String),
+    Range { text: String, count: usize },
 }
 
 struct RawAxis<'i> {
@@ -74,7 +74,12 @@ fn number_text(x: f64) -> String {
     }
 }
 
-fn range<'i>(ctx: &Ctx, t: &DeTable<'i>, key: &str, span: &Range<usize>) -> Result<Option<String>, ExperimentError> {
+fn range<'i>(
+    ctx: &Ctx,
+    t: &DeTable<'i>,
+    key: &str,
+    span: &Range<usize>,
+) -> Result<Option<(String, usize)>, ExperimentError> {
     let names: Vec<&str> = t.iter().map(|(k, _)| key_str(k)).collect();
     if !names.contains(&"from") && !names.contains(&"to") && !names.contains(&"steps") {
         return Ok(None);
@@ -110,7 +115,7 @@ fn range<'i>(ctx: &Ctx, t: &DeTable<'i>, key: &str, span: &Range<usize>) -> Resu
     let values: Vec<String> = (0..n)
         .map(|k| number_text(if k == n - 1 { to } else { from + (to - from) * k as f64 / (n - 1) as f64 }))
         .collect();
-    Ok(Some(format!("[{}]", values.join(", "))))
+    Ok(Some((format!("[{}]", values.join(", ")), n)))
 }
 
 fn collect<'i>(
@@ -132,7 +137,9 @@ fn collect<'i>(
                 out.push(RawAxis { path, span: v.span(), values: Values::Listed(items.iter().cloned().collect()) });
             }
             DeValue::Table(t) => match range(ctx, t, &key, &v.span())? {
-                Some(text) => out.push(RawAxis { path, span: v.span(), values: Values::Range(text) }),
+                Some((text, count)) => {
+                    out.push(RawAxis { path, span: v.span(), values: Values::Range { text, count } })
+                }
                 None => collect(ctx, t, &path, out)?,
             },
             _ => {
@@ -217,7 +224,7 @@ impl RawAxis<'_> {
     fn len(&self) -> usize {
         match &self.values {
             Values::Listed(v) => v.len(),
-            Values::Range(text) => text.matches(',').count() + 1,
+            Values::Range { count, .. } => *count,
         }
     }
 }
@@ -237,7 +244,7 @@ impl<'i> Sweep<'i> {
         self.raw
             .iter()
             .filter_map(|a| match &a.values {
-                Values::Range(t) => Some(t.clone()),
+                Values::Range { text, .. } => Some(text.clone()),
                 Values::Listed(_) => None,
             })
             .collect()
@@ -257,7 +264,7 @@ impl<'i> Sweep<'i> {
                         .iter()
                         .map(|v| (v.clone(), ctx.text[v.span()].trim().trim_matches('"').to_string()))
                         .collect(),
-                    Values::Range(_) => {
+                    Values::Range { .. } => {
                         let text = texts.next().expect("one text per range");
                         let parsed = DeValue::parse(text).expect("a range's numbers parse");
                         let DeValue::Array(items) = parsed.into_inner() else { unreachable!("a range is an array") };
