@@ -6,6 +6,7 @@
 //! Modalities that depend on the same factors are grouped, so their log-likelihoods are summed once
 //! per observation.
 
+use crate::inductive::{Inductive, InductiveOptions};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
 use crate::numeric::{ln_plus, softmax, LOG_EPS};
@@ -60,6 +61,9 @@ pub struct AgentOptions {
     /// pB: Dirichlet counts over B (laid out as each factor's B).
     pub pb: Option<Vec<Vec<f64>>>,
     pub inference: InferenceOptions,
+    /// Inductive inference (pymdp's `H`, `ii_depth`, `ii_threshold`): a cost on policies that
+    /// leave the paths to the goal states `H`.
+    pub inductive: Option<InductiveOptions>,
 }
 
 impl AgentOptions {
@@ -75,6 +79,7 @@ impl AgentOptions {
             pa: None,
             pb: None,
             inference: InferenceOptions::default(),
+            inductive: None,
         }
     }
 }
@@ -98,6 +103,10 @@ pub enum InputError {
     ActionCount(usize, usize),
     #[error("action {action} for factor {factor:?} is not below its {controls} controls")]
     ActionOutOfRange { factor: String, action: usize, controls: usize },
+    #[error("an MMP window needs at least one observation and one action fewer; got {observations} observations and {actions} actions")]
+    Window { observations: usize, actions: usize },
+    #[error("{what}: {why}")]
+    Unsupported { what: &'static str, why: &'static str },
 }
 
 /// The result of evaluating every policy.
@@ -111,8 +120,23 @@ pub struct PolicyEvaluation {
     pub info_gain: Vec<f64>,
     /// The parameter-information-gain part of `g` (pA and pB novelty; 0 when it is off).
     pub param_info_gain: Vec<f64>,
-    /// `softmax(gamma * g + ln+(E))`.
+    /// The inductive cost in `g` (0 without inductive inference).
+    pub inductive: Vec<f64>,
+    /// `softmax(gamma * g + ln+(E))` (under MMP, `softmax(gamma * g - F + ln+(E))`).
     pub q_pi: Vec<f64>,
+}
+
+impl PolicyEvaluation {
+    pub(crate) fn zeros(n: usize) -> Self {
+        Self {
+            g: vec![0.0; n],
+            utility: vec![0.0; n],
+            info_gain: vec![0.0; n],
+            param_info_gain: vec![0.0; n],
+            inductive: vec![0.0; n],
+            q_pi: vec![0.0; n],
+        }
+    }
 }
 
 /// Modalities sharing one dependency list.
@@ -150,7 +174,8 @@ pub struct Agent {
     /// `spm_wnorm(pA) * (pA > 0)` per modality, and the same of pB per factor, when the
     /// parameter information gain is on.
     novelty_a: Option<Vec<Vec<f64>>>,
-    novelty_b: Option<Vec<Vec<f64>>>,
+    pub(crate) novelty_b: Option<Vec<Vec<f64>>>,
+    pub(crate) inductive: Option<Inductive>,
 }
 
 /// pymdp's `spm_wnorm(p) * (p > 0)`: `1 / sum_o (p + eps) - 1 / (p + eps)` per column of the
@@ -351,7 +376,18 @@ impl Agent {
                 novelty_b = Some(pb.iter().zip(&model.factors).map(|(p, f)| novelty(p, f.num_states)).collect());
             }
         }
-        Ok(Self { model, options, ln_policy_prior, groups, modalities, transition_dims, novelty_a, novelty_b })
+        let inductive = options.inductive.as_ref().map(|o| Inductive::new(&model, o)).transpose()?;
+        Ok(Self {
+            model,
+            options,
+            ln_policy_prior,
+            groups,
+            modalities,
+            transition_dims,
+            novelty_a,
+            novelty_b,
+            inductive,
+        })
     }
 
     pub fn model(&self) -> &Model {
@@ -364,6 +400,12 @@ impl Agent {
 
     pub fn policies(&self) -> &[Policy] {
         &self.options.policies
+    }
+
+    /// E, the prior over policies (uniform unless given).
+    pub fn policy_prior(&self) -> Vec<f64> {
+        let n = self.options.policies.len();
+        self.options.policy_prior.clone().unwrap_or_else(|| vec![1.0 / n as f64; n])
     }
 
     /// D as beliefs.
@@ -542,7 +584,7 @@ impl Agent {
         Ok(self.predict_unchecked(q, actions, &mut Scratch::default()))
     }
 
-    fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {
+    pub(crate) fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {
         let factors = self
             .model
             .transitions
@@ -568,84 +610,153 @@ impl Agent {
     pub fn infer_policies(&self, q: &Beliefs) -> Result<PolicyEvaluation, InputError> {
         self.check_beliefs(q)?;
         let n = self.options.policies.len();
-        let mut eval = PolicyEvaluation {
-            g: vec![0.0; n],
-            utility: vec![0.0; n],
-            info_gain: vec![0.0; n],
-            param_info_gain: vec![0.0; n],
-            q_pi: vec![0.0; n],
-        };
-        let mut scratch = Scratch::default();
-        let mut qo = Vec::new();
-        let mut qo_masked = Vec::new();
+        let mut eval = PolicyEvaluation::zeros(n);
+        let mut work = StepWork::default();
+        let terms = self.options_terms();
         for (k, policy) in self.options.policies.iter().enumerate() {
             let mut state = q.clone();
+            let mut predicted = Vec::with_capacity(policy.steps.len());
             for (t, actions) in policy.steps.iter().enumerate() {
-                let next = self.predict_unchecked(&state, actions, &mut scratch);
+                let next = self.predict_unchecked(&state, actions, &mut work.scratch);
                 if let Some(wb) = &self.novelty_b {
-                    let ig = self.transition_novelty(wb, &state, &next, actions, &mut scratch);
+                    let ig = self.transition_novelty(wb, &state, &next, actions, &mut work.scratch);
                     eval.param_info_gain[k] += ig;
                     eval.g[k] += ig;
                 }
                 state = next;
-                for g in &self.groups {
-                    joint_weights(&g.dims, &g.factors, &state.factors, &mut scratch);
-                    let weights = &scratch.weights;
-                    for &m in &g.members {
-                        let a = &self.model.modalities[m].likelihood;
-                        let pre = &self.modalities[m];
-                        let outcomes = self.model.modalities[m].num_outcomes;
-                        qo.clear();
-                        qo.resize(outcomes, 0.0);
-                        qo_masked.clear();
-                        qo_masked.resize(outcomes, 0.0);
-                        let mut expected_entropy = 0.0;
-                        for &(c, w) in weights {
-                            let masked = w > LOG_EPS;
-                            if masked {
-                                expected_entropy += w * pre.entropy_term[c];
-                            }
-                            for o in 0..outcomes {
-                                let p = a[o * pre.columns + c];
-                                qo[o] += w * p;
-                                if masked {
-                                    qo_masked[o] += w * p;
-                                }
-                            }
-                        }
-                        if self.options.use_utility {
-                            let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
-                            let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
-                            eval.utility[k] += u;
-                            eval.g[k] += u;
-                        }
-                        if self.options.use_states_info_gain {
-                            let h: f64 = qo_masked.iter().map(|&x| x * ln_plus(x)).sum();
-                            let ig = expected_entropy - h;
-                            eval.info_gain[k] += ig;
-                            eval.g[k] += ig;
-                        }
-                        if let Some(wa) = &self.novelty_a {
-                            // -sum_o qo[o] sum_x wA[o, x] q(x) (pymdp's calc_pA_info_gain_factorized).
-                            let w = &wa[m];
-                            let mut ig = 0.0;
-                            for (o, &qo_o) in qo.iter().enumerate() {
-                                let v: f64 = weights.iter().map(|&(c, wc)| w[o * pre.columns + c] * wc).sum();
-                                ig -= qo_o * v;
-                            }
-                            eval.param_info_gain[k] += ig;
-                            eval.g[k] += ig;
+                self.outcome_terms(&state, t, terms, &mut eval, k, &mut work);
+                if self.inductive.is_some() {
+                    predicted.push(state.clone());
+                }
+            }
+            if let Some(inductive) = &self.inductive {
+                let cost = inductive.cost(q, &predicted);
+                eval.inductive[k] += cost;
+                eval.g[k] += cost;
+            }
+        }
+        self.finish(&mut eval, None);
+        Ok(eval)
+    }
+
+    /// The terms of G this agent's options ask for.
+    pub(crate) fn options_terms(&self) -> Terms {
+        Terms {
+            utility: self.options.use_utility,
+            info_gain: self.options.use_states_info_gain,
+            novelty: self.novelty_a.is_some(),
+        }
+    }
+
+    /// `q_pi = softmax(gamma * G - F + ln+(E))` (`F` only under MMP).
+    pub(crate) fn finish(&self, eval: &mut PolicyEvaluation, free_energy: Option<&[f64]>) {
+        for (i, slot) in eval.q_pi.iter_mut().enumerate() {
+            let f = free_energy.map_or(0.0, |f| f[i]);
+            *slot = eval.g[i] * self.options.gamma - f + self.ln_policy_prior[i];
+        }
+        softmax(&mut eval.q_pi);
+    }
+
+    /// Adds the outcome terms of G at one step (beliefs `state`, preferences of step `t`) to
+    /// policy `k`: utility, state information gain and the novelty of A, modality by modality.
+    pub(crate) fn outcome_terms(
+        &self,
+        state: &Beliefs,
+        t: usize,
+        terms: Terms,
+        eval: &mut PolicyEvaluation,
+        k: usize,
+        work: &mut StepWork,
+    ) {
+        let StepWork { scratch, qo, qo_masked } = work;
+        for g in &self.groups {
+            joint_weights(&g.dims, &g.factors, &state.factors, scratch);
+            let weights = &scratch.weights;
+            for &m in &g.members {
+                let a = &self.model.modalities[m].likelihood;
+                let pre = &self.modalities[m];
+                let outcomes = self.model.modalities[m].num_outcomes;
+                qo.clear();
+                qo.resize(outcomes, 0.0);
+                qo_masked.clear();
+                qo_masked.resize(outcomes, 0.0);
+                let mut expected_entropy = 0.0;
+                for &(c, w) in weights {
+                    let masked = w > LOG_EPS;
+                    if masked {
+                        expected_entropy += w * pre.entropy_term[c];
+                    }
+                    for o in 0..outcomes {
+                        let p = a[o * pre.columns + c];
+                        qo[o] += w * p;
+                        if masked {
+                            qo_masked[o] += w * p;
                         }
                     }
                 }
+                if terms.utility {
+                    let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
+                    let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
+                    eval.utility[k] += u;
+                    eval.g[k] += u;
+                }
+                if terms.info_gain {
+                    let h: f64 = qo_masked.iter().map(|&x| x * ln_plus(x)).sum();
+                    let ig = expected_entropy - h;
+                    eval.info_gain[k] += ig;
+                    eval.g[k] += ig;
+                }
+                if let (true, Some(wa)) = (terms.novelty, &self.novelty_a) {
+                    // -sum_o qo[o] sum_x wA[o, x] q(x) (pymdp's calc_pA_info_gain_factorized).
+                    let w = &wa[m];
+                    let mut ig = 0.0;
+                    for (o, &qo_o) in qo.iter().enumerate() {
+                        let v: f64 = weights.iter().map(|&(c, wc)| w[o * pre.columns + c] * wc).sum();
+                        ig -= qo_o * v;
+                    }
+                    eval.param_info_gain[k] += ig;
+                    eval.g[k] += ig;
+                }
             }
         }
-        for (i, slot) in eval.q_pi.iter_mut().enumerate() {
-            *slot = eval.g[i] * self.options.gamma + self.ln_policy_prior[i];
-        }
-        softmax(&mut eval.q_pi);
-        Ok(eval)
     }
+
+    /// The expected outcome distribution of every modality under beliefs `state` (pymdp's
+    /// `get_expected_obs_factorized`).
+    pub(crate) fn expected_outcomes(&self, state: &Beliefs, scratch: &mut Scratch) -> Vec<Vec<f64>> {
+        let mut out = vec![Vec::new(); self.model.modalities.len()];
+        for g in &self.groups {
+            joint_weights(&g.dims, &g.factors, &state.factors, scratch);
+            for &m in &g.members {
+                let a = &self.model.modalities[m].likelihood;
+                let columns = self.modalities[m].columns;
+                let mut qo = vec![0.0; self.model.modalities[m].num_outcomes];
+                for &(c, w) in &scratch.weights {
+                    for (o, slot) in qo.iter_mut().enumerate() {
+                        *slot += w * a[o * columns + c];
+                    }
+                }
+                out[m] = qo;
+            }
+        }
+        out
+    }
+}
+
+/// Which terms of G to add.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Terms {
+    pub(crate) utility: bool,
+    pub(crate) info_gain: bool,
+    pub(crate) novelty: bool,
+}
+
+/// Buffers for [`Agent::outcome_terms`].
+#[derive(Default)]
+pub(crate) struct StepWork {
+    pub(crate) scratch: Scratch,
+    qo: Vec<f64>,
+    qo_masked: Vec<f64>,
 }
 
 impl Agent {

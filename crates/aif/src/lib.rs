@@ -54,18 +54,24 @@
 
 mod agent;
 pub mod control;
+pub mod inductive;
 pub mod learning;
+pub mod mmp;
 mod model;
 mod numeric;
+pub mod sophisticated;
 pub mod stateful;
 
 pub use agent::{Agent, AgentOptions, Beliefs, InferenceOptions, InputError, PolicyEvaluation};
 pub use control::{
     action_marginals, construct_policies, sample_actions, selection_probabilities, ActionSelection, Draw,
 };
+pub use inductive::{Inductive, InductiveOptions};
 pub use learning::{
     expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
 };
+pub use mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 pub use model::{Factor, Modality, Model, ModelBuilder, ModelError, Policy, Transition};
 pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};
-pub use stateful::{AgentError, Counts, LearningOptions, StatefulAgent};
+pub use sophisticated::SophisticatedOptions;
+pub use stateful::{AgentError, Counts, EdgeHandling, LearningOptions, StatefulAgent};

@@ -236,9 +236,12 @@ fn the_stateful_agent_runs_pymdps_loop_with_the_same_numbers() {
         let pd = agent.update_d(None).unwrap().to_vec();
         close_all(&format!("{name}: pD"), &pd, &lists(&case["pD_end"]), 1e-12);
         close_all(&format!("{name}: D"), &agent.agent().model().initial, &lists(&case["D_end"]), 1e-12);
-        // A reset keeps what was learned and starts the clock again.
+        // A reset, as pymdp's, keeps what was learned and the history, makes the beliefs uniform
+        // and starts the clock again.
+        let hist = agent.qs_hist().len();
         agent.reset();
-        assert!(agent.qs().is_none() && agent.qs_hist().is_empty() && agent.curr_timestep() == 0);
-        assert!(matches!(agent.infer_policies(), Err(uee_aif::AgentError::Order { .. })));
+        let uniform: Vec<Vec<f64>> = num_states.iter().map(|&n| vec![1.0 / n as f64; n]).collect();
+        assert_eq!(agent.qs().unwrap().factors, uniform);
+        assert_eq!((agent.qs_hist().len(), agent.curr_timestep()), (hist, 0));
     }
 }

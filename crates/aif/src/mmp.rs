@@ -1,0 +1,421 @@
+//! Marginal message passing (pymdp's `inference_algo = "MMP"`: `algos.mmp.run_mmp_factorized`
+//! and `control.update_posterior_policies_full_factorized`).
+//!
+//! Under every policy, beliefs over a window of time: the last observations (the inference
+//! horizon), the actions taken between them, then the policy's own steps into the future. Each
+//! time step's factor receives a likelihood message (only where there is an observation), a
+//! message from the past (the prior at the window's first step, else B applied to the beliefs one
+//! step before) and one from the future (through B of every factor it drives), and moves by a
+//! gradient step on the free energy (`tau`), sweeping time and factors in order for `num_iter`
+//! iterations. The free energy `F` of each policy enters `q_pi = softmax(gamma G - F + ln E)`; G
+//! is summed over the current step and the policy's future steps.
+//!
+//! Two of pymdp's MMP paths fail in pymdp 1.0.4 itself (the parameter information gain raises
+//! inside `update_posterior_policies_full_factorized`); here the novelty of A is the sum over the
+//! same steps as the utility (what pymdp's `calc_pA_info_gain_factorized` computes on them), and
+//! the novelty of B under MMP is refused, since pymdp gives it no meaning.
+
+use crate::agent::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights};
+use crate::agent::{Agent, Beliefs, InputError, PolicyEvaluation, Scratch, StepWork};
+use crate::numeric::{ln_plus, softmax, SPM_EPS};
+
+/// One observation: an outcome per modality, or a distribution over each modality's outcomes
+/// (pymdp's `distr_obs=True`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Observation {
+    Outcomes(Vec<usize>),
+    Distributions(Vec<Vec<f64>>),
+}
+
+/// The limits of the message passing (pymdp's MMP defaults: 10 iterations, gradient descent,
+/// `tau = 0.25`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MmpOptions {
+    pub num_iter: usize,
+    /// Gradient steps on the free energy (pymdp's `grad_descent`); `false` sets each marginal to
+    /// its fixed point instead.
+    pub grad_descent: bool,
+    pub tau: f64,
+}
+
+impl Default for MmpOptions {
+    fn default() -> Self {
+        Self { num_iter: 10, grad_descent: true, tau: 0.25 }
+    }
+}
+
+/// The beliefs about the step before the window (pymdp's `latest_belief`): one for every
+/// policy (`policy_sep_prior`), or one shared (D, or its average over policies, `use_BMA`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum EdgePrior {
+    Shared(Beliefs),
+    PerPolicy(Vec<Beliefs>),
+}
+
+impl EdgePrior {
+    fn for_policy(&self, p: usize) -> &Beliefs {
+        match self {
+            EdgePrior::Shared(b) => b,
+            EdgePrior::PerPolicy(v) => &v[p],
+        }
+    }
+}
+
+/// Beliefs under every policy over the window, and each policy's free energy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MmpPosterior {
+    /// `qs[policy][t]`: the window's observed steps, then the policy's future steps.
+    pub qs: Vec<Vec<Beliefs>>,
+    /// `F[policy]`: the variational free energy of the last iteration.
+    pub f: Vec<f64>,
+}
+
+impl MmpPosterior {
+    /// pymdp's `get_future_qs`: under every policy, the current step and the policy's steps.
+    pub fn future(&self, policy: usize, steps: usize) -> &[Beliefs] {
+        let qs = &self.qs[policy];
+        &qs[qs.len().saturating_sub(steps + 1)..]
+    }
+}
+
+/// pymdp's `average_states_over_policies`: `sum_p q_pi[p] qs[p]`, factor by factor.
+pub fn average_over_policies(qs: &[&Beliefs], q_pi: &[f64]) -> Beliefs {
+    let mut out: Vec<Vec<f64>> = qs[0].factors.iter().map(|f| vec![0.0; f.len()]).collect();
+    for (q, &w) in qs.iter().zip(q_pi) {
+        for (acc, qf) in out.iter_mut().zip(&q.factors) {
+            for (a, &x) in acc.iter_mut().zip(qf) {
+                *a += x * w;
+            }
+        }
+    }
+    Beliefs::new(out)
+}
+
+/// Iterates the columns of a tensor over `dims` (C order) and, for each, the product of the
+/// beliefs over every axis but `keep` and the index along `keep`.
+fn for_columns(
+    dims: &[usize],
+    factors: &[usize],
+    q: &[Vec<f64>],
+    keep: usize,
+    mut visit: impl FnMut(usize, usize, f64),
+) {
+    let k = dims.len();
+    let mut index = vec![0usize; k];
+    let columns: usize = dims.iter().product();
+    for c in 0..columns {
+        let mut w = 1.0;
+        for (i, &x) in index.iter().enumerate() {
+            if i != keep {
+                w *= q[factors[i]][x];
+            }
+        }
+        visit(c, index[keep], w);
+        for j in (0..k).rev() {
+            index[j] += 1;
+            if index[j] < dims[j] {
+                break;
+            }
+            index[j] = 0;
+        }
+    }
+}
+
+impl Agent {
+    fn likelihood_slices(&self, observation: &Observation) -> Result<Vec<Vec<f64>>, InputError> {
+        let modalities = &self.model().modalities;
+        match observation {
+            Observation::Outcomes(o) => {
+                check_outcomes(self.model(), o)?;
+                Ok(modalities
+                    .iter()
+                    .zip(o)
+                    .map(|(m, &o)| {
+                        let columns = m.likelihood.len() / m.num_outcomes;
+                        m.likelihood[o * columns..(o + 1) * columns].to_vec()
+                    })
+                    .collect())
+            }
+            Observation::Distributions(p) => {
+                check_distributions(self.model(), p)?;
+                Ok(modalities
+                    .iter()
+                    .zip(p)
+                    .map(|(m, p)| {
+                        let columns = m.likelihood.len() / m.num_outcomes;
+                        (0..columns)
+                            .map(|c| p.iter().enumerate().map(|(o, &x)| m.likelihood[o * columns + c] * x).sum())
+                            .collect()
+                    })
+                    .collect())
+            }
+        }
+    }
+
+    /// MMP state inference (pymdp's `update_posterior_states_full_factorized`): `observations`
+    /// are the window's (oldest first), `past_actions` the actions between them (one fewer),
+    /// `prior` the beliefs about the window's first step.
+    pub fn infer_states_mmp(
+        &self,
+        observations: &[Observation],
+        past_actions: &[Vec<usize>],
+        prior: &EdgePrior,
+        options: &MmpOptions,
+    ) -> Result<MmpPosterior, InputError> {
+        if observations.is_empty() || past_actions.len() + 1 != observations.len() {
+            return Err(InputError::Window { observations: observations.len(), actions: past_actions.len() });
+        }
+        if options.num_iter == 0 || !options.tau.is_finite() {
+            return Err(InputError::Unsupported {
+                what: "MMP options",
+                why: "num_iter must be at least 1 and tau finite (pymdp has no free energy after 0 iterations)",
+            });
+        }
+        for a in past_actions {
+            check_actions(self.model(), a)?;
+        }
+        let n = self.policies().len();
+        match prior {
+            EdgePrior::Shared(b) => check_beliefs(self.model(), b)?,
+            EdgePrior::PerPolicy(v) => {
+                if v.len() != n {
+                    return Err(InputError::Unsupported {
+                        what: "a policy-separated prior",
+                        why: "needs one belief per policy",
+                    });
+                }
+                for b in v {
+                    check_beliefs(self.model(), b)?;
+                }
+            }
+        }
+        let lh = observations.iter().map(|o| self.likelihood_slices(o)).collect::<Result<Vec<_>, _>>()?;
+        let mut qs = Vec::with_capacity(n);
+        let mut f = Vec::with_capacity(n);
+        for (p, policy) in self.policies().iter().enumerate() {
+            let actions: Vec<&[usize]> =
+                past_actions.iter().map(Vec::as_slice).chain(policy.steps.iter().map(Vec::as_slice)).collect();
+            let (seq, free_energy) = self.run_mmp(&lh, &actions, prior.for_policy(p), options);
+            qs.push(seq.into_iter().map(Beliefs::new).collect());
+            f.push(free_energy);
+        }
+        Ok(MmpPosterior { qs, f })
+    }
+
+    /// pymdp's `run_mmp_factorized` for one policy (`actions`: the past ones, then the policy's).
+    fn run_mmp(
+        &self,
+        lh: &[Vec<Vec<f64>>],
+        actions: &[&[usize]],
+        prior: &Beliefs,
+        options: &MmpOptions,
+    ) -> (Vec<Vec<Vec<f64>>>, f64) {
+        let model = self.model();
+        let nf = model.factors.len();
+        let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
+        let past_len = lh.len();
+        let infer_len = actions.len() + 1;
+        let future_cutoff = infer_len - 2;
+        let mut qs: Vec<Vec<Vec<f64>>> =
+            (0..infer_len).map(|_| sizes.iter().map(|&s| vec![1.0 / s as f64; s]).collect()).collect();
+        let modality_dims: Vec<Vec<usize>> =
+            model.modalities.iter().map(|m| m.factors.iter().map(|&g| sizes[g]).collect()).collect();
+        let transition_dims: Vec<Vec<usize>> =
+            model.transitions.iter().map(|t| t.factors.iter().map(|&g| sizes[g]).collect()).collect();
+        let children: Vec<Vec<usize>> =
+            (0..nf).map(|f| (0..nf).filter(|&i| model.transitions[i].factors.contains(&f)).collect()).collect();
+        let ln_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
+        let mut scratch = Scratch::default();
+        let mut free_energy = 0.0;
+        for _ in 0..options.num_iter {
+            free_energy = 0.0;
+            for t in 0..infer_len {
+                for f in 0..nf {
+                    let n = sizes[f];
+                    let mut ln_a = vec![0.0; n];
+                    if t < past_len {
+                        for (m, modality) in model.modalities.iter().enumerate() {
+                            let Some(keep) = modality.factors.iter().position(|&g| g == f) else { continue };
+                            let mut msg = vec![0.0; n];
+                            for_columns(&modality_dims[m], &modality.factors, &qs[t], keep, |c, s, w| {
+                                msg[s] += lh[t][m][c] * w;
+                            });
+                            for (acc, x) in ln_a.iter_mut().zip(msg) {
+                                *acc += ln_plus(x);
+                            }
+                        }
+                    }
+                    let ln_past: Vec<f64> = if t == 0 {
+                        ln_prior[f].clone()
+                    } else {
+                        let tr = &model.transitions[f];
+                        let (controls, a) = (model.factors[f].num_controls, actions[t - 1][f]);
+                        let columns: usize = transition_dims[f].iter().product();
+                        joint_weights(&transition_dims[f], &tr.factors, &qs[t - 1], &mut scratch);
+                        (0..n)
+                            .map(|s| {
+                                let x: f64 = scratch
+                                    .weights
+                                    .iter()
+                                    .map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w)
+                                    .sum();
+                                ln_plus(x)
+                            })
+                            .collect()
+                    };
+                    let mut ln_future = vec![0.0; n];
+                    if t < future_cutoff {
+                        for &i in &children[f] {
+                            let tr = &model.transitions[i];
+                            let keep = tr.factors.iter().position(|&g| g == f).unwrap_or(0);
+                            let (controls, a) = (model.factors[i].num_controls, actions[t][i]);
+                            let columns: usize = transition_dims[i].iter().product();
+                            let ni = sizes[i];
+                            // b[s', s_f]: B of child i with its other parents averaged out.
+                            let mut b = vec![0.0; ni * n];
+                            for_columns(&transition_dims[i], &tr.factors, &qs[t + 1], keep, |c, s, w| {
+                                for next in 0..ni {
+                                    b[next * n + s] += tr.tensor[(next * columns + c) * controls + a] * w;
+                                }
+                            });
+                            // spm_norm(b.T) . q_{t+1}[i]
+                            let mut msg = vec![0.0; n];
+                            for next in 0..ni {
+                                let row = &b[next * n..(next + 1) * n];
+                                let total: f64 = row.iter().map(|&x| x + SPM_EPS).sum();
+                                for (s, slot) in msg.iter_mut().enumerate() {
+                                    *slot += (row[s] + SPM_EPS) / total * qs[t + 1][i][next];
+                                }
+                            }
+                            for (acc, x) in ln_future.iter_mut().zip(msg) {
+                                *acc += ln_plus(x);
+                            }
+                        }
+                        ln_future.iter_mut().for_each(|x| *x *= 0.5);
+                    }
+                    if options.grad_descent {
+                        let sx = qs[t][f].clone();
+                        let coeff = if t >= future_cutoff { 1.0 } else { 2.0 };
+                        let mut ln_q: Vec<f64> = sx.iter().map(|&x| ln_plus(x)).collect();
+                        let err: Vec<f64> =
+                            (0..n).map(|s| (coeff * ln_a[s] + ln_past[s] + ln_future[s]) - coeff * ln_q[s]).collect();
+                        let mean = err.iter().sum::<f64>() / n as f64;
+                        for (lq, &e) in ln_q.iter_mut().zip(&err) {
+                            *lq += options.tau * (e - mean);
+                        }
+                        softmax(&mut ln_q);
+                        qs[t][f] = ln_q;
+                        let edge = t == 0 || t == infer_len - 1;
+                        free_energy += (0..n)
+                            .map(|s| {
+                                let e = if edge { err[s] } else { err[s] - (nf - 1) as f64 * ln_a[s] / nf as f64 };
+                                sx[s] * (0.5 * e)
+                            })
+                            .sum::<f64>();
+                    } else {
+                        let mut x: Vec<f64> = (0..n).map(|s| ln_a[s] + ln_past[s] + ln_future[s]).collect();
+                        softmax(&mut x);
+                        qs[t][f] = x;
+                    }
+                }
+                if !options.grad_descent {
+                    free_energy += self.fixed_point_free_energy(&qs[t], prior, (t < past_len).then(|| &lh[t][..]));
+                }
+            }
+        }
+        (qs, free_energy)
+    }
+
+    /// pymdp's `calc_free_energy(qs, prior, n, likelihood)` as its MMP fixed-point path calls it:
+    /// the cross term with the prior itself (not its log), and as "likelihood" the log of the sum
+    /// of the modalities' likelihoods over the joint states.
+    fn fixed_point_free_energy(&self, q: &[Vec<f64>], prior: &Beliefs, lh: Option<&[Vec<f64>]>) -> f64 {
+        let mut total = 0.0;
+        for (qf, pf) in q.iter().zip(&prior.factors) {
+            let neg_h: f64 = qf.iter().map(|&x| x * ln_plus(x)).sum();
+            let cross: f64 = -qf.iter().zip(pf).map(|(&x, &p)| x * p).sum::<f64>();
+            total += neg_h + cross;
+        }
+        if let Some(lh) = lh {
+            let model = self.model();
+            let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
+            let all: Vec<usize> = (0..sizes.len()).collect();
+            let mut scratch = Scratch::default();
+            joint_weights(&sizes, &all, q, &mut scratch);
+            let mut accuracy = 0.0;
+            let mut index = vec![0usize; sizes.len()];
+            for &(c, w) in &scratch.weights {
+                let mut rest = c;
+                for (slot, &n) in index.iter_mut().zip(&sizes).rev() {
+                    *slot = rest % n;
+                    rest /= n;
+                }
+                let mut joint = 0.0;
+                for (m, modality) in model.modalities.iter().enumerate() {
+                    let mut column = 0;
+                    for &g in &modality.factors {
+                        column = column * sizes[g] + index[g];
+                    }
+                    joint += lh[m][column];
+                }
+                accuracy += ln_plus(joint) * w;
+            }
+            total -= accuracy;
+        }
+        total
+    }
+
+    /// MMP policy evaluation (pymdp's `update_posterior_policies_full_factorized`): G summed over
+    /// the current step and the policy's steps, the inductive cost against the beliefs averaged
+    /// over policies by `softmax(E)` (as pymdp), and `q_pi = softmax(gamma G - F + ln E)`.
+    pub fn infer_policies_mmp(&self, posterior: &MmpPosterior) -> Result<PolicyEvaluation, InputError> {
+        let n = self.policies().len();
+        if posterior.qs.len() != n || posterior.f.len() != n {
+            return Err(InputError::Unsupported {
+                what: "an MMP posterior",
+                why: "needs beliefs and F for every policy",
+            });
+        }
+        if self.novelty_b.is_some() {
+            return Err(InputError::Unsupported {
+                what: "the parameter information gain of B under MMP",
+                why: "pymdp 1.0.4 fails on it and gives it no meaning; learn B with VANILLA inference",
+            });
+        }
+        let longest = self.policies().iter().map(|p| p.steps.len() + 1).max().unwrap_or(1);
+        if self.model().modalities.iter().any(|m| m.preference_steps > 1 && m.preference_steps < longest) {
+            return Err(InputError::Unsupported {
+                what: "C with a time axis under MMP",
+                why: "needs a column for the current step and every policy step",
+            });
+        }
+        for seq in &posterior.qs {
+            for q in seq {
+                check_beliefs(self.model(), q)?;
+            }
+        }
+        let mut eval = PolicyEvaluation::zeros(n);
+        let mut work = StepWork::default();
+        let terms = self.options_terms();
+        let futures: Vec<&[Beliefs]> =
+            self.policies().iter().enumerate().map(|(p, policy)| posterior.future(p, policy.steps.len())).collect();
+        let bma = self.inductive.as_ref().map(|_| {
+            let mut e = self.policy_prior();
+            softmax(&mut e);
+            let firsts: Vec<&Beliefs> = futures.iter().map(|f| &f[0]).collect();
+            average_over_policies(&firsts, &e)
+        });
+        for (k, future) in futures.iter().enumerate() {
+            for (t, state) in future.iter().enumerate() {
+                self.outcome_terms(state, t, terms, &mut eval, k, &mut work);
+            }
+            if let (Some(inductive), Some(bma)) = (&self.inductive, &bma) {
+                let cost = inductive.cost(bma, future);
+                eval.inductive[k] += cost;
+                eval.g[k] += cost;
+            }
+        }
+        self.finish(&mut eval, Some(&posterior.f));
+        Ok(eval)
+    }
+}
