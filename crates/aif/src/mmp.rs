@@ -91,33 +91,81 @@ pub fn average_over_policies(qs: &[&Beliefs], q_pi: &[f64]) -> Beliefs {
     Beliefs::new(out)
 }
 
-/// Iterates the columns of a tensor over `dims` (C order) and, for each, the product of the
-/// beliefs over every axis but `keep` and the index along `keep`.
-fn for_columns(
-    dims: &[usize],
-    factors: &[usize],
-    q: &[Vec<f64>],
-    keep: usize,
-    mut visit: impl FnMut(usize, usize, f64),
-) {
-    let k = dims.len();
-    let mut index = vec![0usize; k];
-    let columns: usize = dims.iter().product();
-    for c in 0..columns {
-        let mut w = 1.0;
-        for (i, &x) in index.iter().enumerate() {
-            if i != keep {
-                w *= q[factors[i]][x];
+/// How to contract a tensor over `factors` (sizes `dims`, C order) with the beliefs over every
+/// factor but the one at `keep`: the joint weights over the others index `bases` (the column with
+/// the kept factor at 0), and the kept factor's state `s` adds `s * stride`.
+#[derive(Debug, Clone)]
+struct Contraction {
+    other_dims: Vec<usize>,
+    other_factors: Vec<usize>,
+    bases: Vec<usize>,
+    stride: usize,
+}
+
+impl Contraction {
+    fn new(dims: &[usize], factors: &[usize], keep: usize) -> Self {
+        let strides: Vec<usize> = (0..dims.len()).map(|j| dims[j + 1..].iter().product()).collect();
+        let others: Vec<usize> = (0..dims.len()).filter(|&j| j != keep).collect();
+        let other_dims: Vec<usize> = others.iter().map(|&j| dims[j]).collect();
+        let count: usize = other_dims.iter().product();
+        let mut bases = Vec::with_capacity(count);
+        let mut index = vec![0usize; others.len()];
+        for _ in 0..count {
+            bases.push(others.iter().zip(&index).map(|(&j, &x)| x * strides[j]).sum());
+            for j in (0..index.len()).rev() {
+                index[j] += 1;
+                if index[j] < other_dims[j] {
+                    break;
+                }
+                index[j] = 0;
             }
         }
-        visit(c, index[keep], w);
-        for j in (0..k).rev() {
-            index[j] += 1;
-            if index[j] < dims[j] {
-                break;
-            }
-            index[j] = 0;
-        }
+        Self { other_factors: others.iter().map(|&j| factors[j]).collect(), other_dims, bases, stride: strides[keep] }
+    }
+}
+
+/// What one MMP call needs of the model, shared by every policy.
+struct Plan {
+    /// For every factor: `(modality, contraction)` of each modality that depends on it.
+    likelihood: Vec<Vec<(usize, Contraction)>>,
+    /// For every factor: `(child, contraction)` of each factor whose B depends on it.
+    children: Vec<Vec<(usize, Contraction)>>,
+    transition_dims: Vec<Vec<usize>>,
+}
+
+impl Plan {
+    fn new(model: &crate::model::Model) -> Self {
+        let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
+        let dims_of = |factors: &[usize]| -> Vec<usize> { factors.iter().map(|&g| sizes[g]).collect() };
+        let nf = sizes.len();
+        let likelihood = (0..nf)
+            .map(|f| {
+                model
+                    .modalities
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(m, modality)| {
+                        let keep = modality.factors.iter().position(|&g| g == f)?;
+                        Some((m, Contraction::new(&dims_of(&modality.factors), &modality.factors, keep)))
+                    })
+                    .collect()
+            })
+            .collect();
+        let children = (0..nf)
+            .map(|f| {
+                model
+                    .transitions
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, t)| {
+                        let keep = t.factors.iter().position(|&g| g == f)?;
+                        Some((i, Contraction::new(&dims_of(&t.factors), &t.factors, keep)))
+                    })
+                    .collect()
+            })
+            .collect();
+        let transition_dims = model.transitions.iter().map(|t| dims_of(&t.factors)).collect();
+        Self { likelihood, children, transition_dims }
     }
 }
 
@@ -190,12 +238,13 @@ impl Agent {
             }
         }
         let lh = observations.iter().map(|o| self.likelihood_slices(o)).collect::<Result<Vec<_>, _>>()?;
+        let plan = Plan::new(self.model());
         let mut qs = Vec::with_capacity(n);
         let mut f = Vec::with_capacity(n);
         for (p, policy) in self.policies().iter().enumerate() {
             let actions: Vec<&[usize]> =
                 past_actions.iter().map(Vec::as_slice).chain(policy.steps.iter().map(Vec::as_slice)).collect();
-            let (seq, free_energy) = self.run_mmp(&lh, &actions, prior.for_policy(p), options);
+            let (seq, free_energy) = self.run_mmp(&plan, &lh, &actions, prior.for_policy(p), options);
             qs.push(seq.into_iter().map(Beliefs::new).collect());
             f.push(free_energy);
         }
@@ -205,6 +254,7 @@ impl Agent {
     /// pymdp's `run_mmp_factorized` for one policy (`actions`: the past ones, then the policy's).
     fn run_mmp(
         &self,
+        plan: &Plan,
         lh: &[Vec<Vec<f64>>],
         actions: &[&[usize]],
         prior: &Beliefs,
@@ -218,68 +268,74 @@ impl Agent {
         let future_cutoff = infer_len - 2;
         let mut qs: Vec<Vec<Vec<f64>>> =
             (0..infer_len).map(|_| sizes.iter().map(|&s| vec![1.0 / s as f64; s]).collect()).collect();
-        let modality_dims: Vec<Vec<usize>> =
-            model.modalities.iter().map(|m| m.factors.iter().map(|&g| sizes[g]).collect()).collect();
-        let transition_dims: Vec<Vec<usize>> =
-            model.transitions.iter().map(|t| t.factors.iter().map(|&g| sizes[g]).collect()).collect();
-        let children: Vec<Vec<usize>> =
-            (0..nf).map(|f| (0..nf).filter(|&i| model.transitions[i].factors.contains(&f)).collect()).collect();
+        let transition_dims = &plan.transition_dims;
         let ln_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
         let mut scratch = Scratch::default();
         let mut free_energy = 0.0;
+        let (mut ln_a, mut ln_past, mut ln_future, mut msg, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..options.num_iter {
             free_energy = 0.0;
             for t in 0..infer_len {
                 for f in 0..nf {
                     let n = sizes[f];
-                    let mut ln_a = vec![0.0; n];
+                    ln_a.clear();
+                    ln_a.resize(n, 0.0);
                     if t < past_len {
-                        for (m, modality) in model.modalities.iter().enumerate() {
-                            let Some(keep) = modality.factors.iter().position(|&g| g == f) else { continue };
-                            let mut msg = vec![0.0; n];
-                            for_columns(&modality_dims[m], &modality.factors, &qs[t], keep, |c, s, w| {
-                                msg[s] += lh[t][m][c] * w;
-                            });
-                            for (acc, x) in ln_a.iter_mut().zip(msg) {
+                        for (m, plan) in &plan.likelihood[f] {
+                            let l = &lh[t][*m];
+                            joint_weights(&plan.other_dims, &plan.other_factors, &qs[t], &mut scratch);
+                            msg.clear();
+                            msg.resize(n, 0.0);
+                            for &(c, w) in &scratch.weights {
+                                let base = plan.bases[c];
+                                for (s, x) in msg.iter_mut().enumerate() {
+                                    *x += l[base + s * plan.stride] * w;
+                                }
+                            }
+                            for (acc, &x) in ln_a.iter_mut().zip(&msg) {
                                 *acc += ln_plus(x);
                             }
                         }
                     }
-                    let ln_past: Vec<f64> = if t == 0 {
-                        ln_prior[f].clone()
+                    ln_past.clear();
+                    if t == 0 {
+                        ln_past.extend_from_slice(&ln_prior[f]);
                     } else {
                         let tr = &model.transitions[f];
                         let (controls, a) = (model.factors[f].num_controls, actions[t - 1][f]);
                         let columns: usize = transition_dims[f].iter().product();
                         joint_weights(&transition_dims[f], &tr.factors, &qs[t - 1], &mut scratch);
-                        (0..n)
-                            .map(|s| {
-                                let x: f64 = scratch
-                                    .weights
-                                    .iter()
-                                    .map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w)
-                                    .sum();
-                                ln_plus(x)
-                            })
-                            .collect()
-                    };
-                    let mut ln_future = vec![0.0; n];
+                        ln_past.extend((0..n).map(|s| {
+                            let x: f64 =
+                                scratch.weights.iter().map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w).sum();
+                            ln_plus(x)
+                        }));
+                    }
+                    ln_future.clear();
+                    ln_future.resize(n, 0.0);
                     if t < future_cutoff {
-                        for &i in &children[f] {
+                        for (i, plan) in &plan.children[f] {
+                            let i = *i;
                             let tr = &model.transitions[i];
-                            let keep = tr.factors.iter().position(|&g| g == f).unwrap_or(0);
                             let (controls, a) = (model.factors[i].num_controls, actions[t][i]);
                             let columns: usize = transition_dims[i].iter().product();
                             let ni = sizes[i];
                             // b[s', s_f]: B of child i with its other parents averaged out.
-                            let mut b = vec![0.0; ni * n];
-                            for_columns(&transition_dims[i], &tr.factors, &qs[t + 1], keep, |c, s, w| {
-                                for next in 0..ni {
-                                    b[next * n + s] += tr.tensor[(next * columns + c) * controls + a] * w;
+                            joint_weights(&plan.other_dims, &plan.other_factors, &qs[t + 1], &mut scratch);
+                            b.clear();
+                            b.resize(ni * n, 0.0);
+                            for next in 0..ni {
+                                let row = &mut b[next * n..(next + 1) * n];
+                                for &(c, w) in &scratch.weights {
+                                    let base = next * columns + plan.bases[c];
+                                    for (s, x) in row.iter_mut().enumerate() {
+                                        *x += tr.tensor[(base + s * plan.stride) * controls + a] * w;
+                                    }
                                 }
-                            });
+                            }
                             // spm_norm(b.T) . q_{t+1}[i]
-                            let mut msg = vec![0.0; n];
+                            msg.clear();
+                            msg.resize(n, 0.0);
                             for next in 0..ni {
                                 let row = &b[next * n..(next + 1) * n];
                                 let total: f64 = row.iter().map(|&x| x + SPM_EPS).sum();
@@ -287,7 +343,7 @@ impl Agent {
                                     *slot += (row[s] + SPM_EPS) / total * qs[t + 1][i][next];
                                 }
                             }
-                            for (acc, x) in ln_future.iter_mut().zip(msg) {
+                            for (acc, &x) in ln_future.iter_mut().zip(&msg) {
                                 *acc += ln_plus(x);
                             }
                         }
