@@ -18,8 +18,13 @@
 //!   [`Model::with_parameters`] for the agent's new model;
 //! - [`control`]: pymdp's `construct_policies` and its action selection (marginal or full,
 //!   deterministic or stochastic);
+//! - [`mmp`]: marginal message passing over a window of observations (pymdp's
+//!   `inference_algo = "MMP"`), with policy posteriors that include each policy's free energy;
+//! - [`sophisticated`]: sophisticated inference, a pruned tree search over one-step policies;
+//! - [`inductive`]: inductive inference, backwards induction from goal states `H` and its cost;
 //! - [`StatefulAgent`]: pymdp's legacy `Agent` with its state (`qs`, `q_pi`, `G`, `action`, the
-//!   belief history, the time step) and learning, over the stateless engine.
+//!   belief history, the time step, the MMP window and its edge belief) and learning, over the
+//!   stateless engine.
 //!
 //! It knows nothing about embodiment: the UEE model is built from it one layer up.
 //!
@@ -27,7 +32,10 @@
 //! factors, `A_factor_list` and `B_factor_list`, uncontrolled factors, policies of 1-2 steps, E,
 //! gamma, either G term off, `num_iter` 0-12 and `dF_tol` up to 2, learning with the parameter
 //! information gain on or off) through pymdp 1.0.4's legacy `Agent`, and
-//! `crates/aif/tests/pymdp_learning.rs` replays them: every value within 1e-9, every action equal.
+//! `crates/aif/tests/pymdp_learning.rs` replays them: every value within 1e-9, every action equal;
+//! `tests/pymdp/generate_planning.py` does the same for MMP, sophisticated and inductive
+//! inference and pymdp's own demos (`crates/aif/tests/pymdp_planning.rs`). Every legacy `Agent`
+//! argument and method, and where pymdp 1.0.4 itself fails: `docs/pymdp.md`.
 //! One of pymdp's behaviours is an accident to know: its legacy `Agent` ignores the
 //! `inference_params` argument (it always takes `num_iter = 10`, `dF_tol = 0.001`); only setting
 //! the attribute afterwards changes them. [`InferenceOptions`] are always honoured here.

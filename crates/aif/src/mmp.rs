@@ -272,7 +272,8 @@ impl Agent {
         let ln_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
         let mut scratch = Scratch::default();
         let mut free_energy = 0.0;
-        let (mut ln_a, mut ln_past, mut ln_future, mut msg, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut ln_a, mut ln_past, mut ln_future, mut msg, mut b) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..options.num_iter {
             free_energy = 0.0;
             for t in 0..infer_len {
@@ -306,8 +307,11 @@ impl Agent {
                         let columns: usize = transition_dims[f].iter().product();
                         joint_weights(&transition_dims[f], &tr.factors, &qs[t - 1], &mut scratch);
                         ln_past.extend((0..n).map(|s| {
-                            let x: f64 =
-                                scratch.weights.iter().map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w).sum();
+                            let x: f64 = scratch
+                                .weights
+                                .iter()
+                                .map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w)
+                                .sum();
                             ln_plus(x)
                         }));
                     }
