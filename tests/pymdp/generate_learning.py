@@ -17,10 +17,9 @@ infer_states, update_A, update_B (from the second step), infer_policies, sample_
 (deterministic); update_D at the end. A case is kept only when the choice has no near-tie (pymdp
 breaks those with numpy's global stream).
 """
-import json
-import os
 
 import numpy as np
+from common import collect, tolist, write
 from pymdp.legacy import utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.control import construct_policies
@@ -38,10 +37,6 @@ def random_columns(rng, shape, zeros):
         mask[0] = False  # every column keeps at least its first entry
         x[mask] = 0.0
     return x / x.sum(axis=0, keepdims=True)
-
-
-def tolist(a):
-    return np.asarray(a, dtype=float).ravel().tolist()
 
 
 def case(rng, k):
@@ -198,16 +193,7 @@ def case(rng, k):
 
 def main():
     rng = np.random.default_rng(SEED)
-    cases = []
-    while len(cases) < CASES:
-        c = case(rng, len(cases))
-        if c is not None:
-            cases.append(c)
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "golden", "pymdp_learning.json")
-    with open(out, "w") as f:
-        json.dump({"origin": "tests/pymdp/generate_learning.py, pymdp 1.0.4 legacy Agent", "seed": SEED, "cases": cases}, f)
-        f.write("\n")
-    print(f"wrote {len(cases)} cases to {os.path.normpath(out)}")
+    write("pymdp_learning.json", "generate_learning.py", SEED, collect(rng, case, CASES))
 
 
 if __name__ == "__main__":

@@ -27,11 +27,10 @@ actions it took ("ties"), and the replay takes the same.
 import contextlib
 import copy
 import io
-import json
-import os
 import warnings
 
 import numpy as np
+from common import collect, tolist, write
 from pymdp.legacy import control, inference, utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.envs import GridWorldEnv, TMazeEnv, TMazeEnvNullOutcome
@@ -51,10 +50,6 @@ def _run_mmp_factorized_float(*args, **kwargs):
 
 
 inference.run_mmp_factorized = _run_mmp_factorized_float
-
-
-def tolist(a):
-    return np.asarray(a, dtype=float).ravel().tolist()
 
 
 def beliefs(q):
@@ -367,24 +362,11 @@ def demo_grid_world():
     return case
 
 
-def collect(rng, make, count):
-    cases = []
-    while len(cases) < count:
-        c = make(rng, len(cases))
-        if c is not None:
-            cases.append(c)
-    return cases
-
-
 def main():
     rng = np.random.default_rng(SEED)
     cases = collect(rng, mmp_case, 30) + collect(rng, si_case, 16) + collect(rng, ii_case, 10)
     cases += [demo_tmaze(False), demo_tmaze(True), demo_tmaze_learning(), demo_grid_world()]
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "golden", "pymdp_planning.json")
-    with open(out, "w") as f:
-        json.dump({"origin": "tests/pymdp/generate_planning.py, pymdp 1.0.4 legacy Agent", "seed": SEED, "cases": cases}, f)
-        f.write("\n")
-    print(f"wrote {len(cases)} cases to {os.path.normpath(out)}")
+    write("pymdp_planning.json", "generate_planning.py", SEED, cases)
 
 
 if __name__ == "__main__":

@@ -138,32 +138,22 @@ impl Plan {
         let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
         let dims_of = |factors: &[usize]| -> Vec<usize> { factors.iter().map(|&g| sizes[g]).collect() };
         let nf = sizes.len();
-        let likelihood = (0..nf)
-            .map(|f| {
-                model
-                    .modalities
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(m, modality)| {
-                        let keep = modality.factors.iter().position(|&g| g == f)?;
-                        Some((m, Contraction::new(&dims_of(&modality.factors), &modality.factors, keep)))
-                    })
-                    .collect()
-            })
-            .collect();
-        let children = (0..nf)
-            .map(|f| {
-                model
-                    .transitions
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(i, t)| {
-                        let keep = t.factors.iter().position(|&g| g == f)?;
-                        Some((i, Contraction::new(&dims_of(&t.factors), &t.factors, keep)))
-                    })
-                    .collect()
-            })
-            .collect();
+        // For every factor f: each tensor (index, contraction) whose dependencies include f.
+        let plans = |deps: Vec<&[usize]>| -> Vec<Vec<(usize, Contraction)>> {
+            (0..nf)
+                .map(|f| {
+                    deps.iter()
+                        .enumerate()
+                        .filter_map(|(i, d)| {
+                            let keep = d.iter().position(|&g| g == f)?;
+                            Some((i, Contraction::new(&dims_of(d), d, keep)))
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let likelihood = plans(model.modalities.iter().map(|m| m.factors.as_slice()).collect());
+        let children = plans(model.transitions.iter().map(|t| t.factors.as_slice()).collect());
         let transition_dims = model.transitions.iter().map(|t| dims_of(&t.factors)).collect();
         Self { likelihood, children, transition_dims }
     }
