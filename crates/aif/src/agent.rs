@@ -161,6 +161,33 @@ struct Precomputed {
     columns: usize,
 }
 
+impl Precomputed {
+    /// The tables of one modality whose A has `columns` columns.
+    fn new(modality: &crate::model::Modality, columns: usize, policies: &[Policy]) -> Result<Self, ModelError> {
+        let a = &modality.likelihood;
+        let log_a = a.iter().map(|&x| ln_plus(x)).collect();
+        let entropy_term = (0..columns)
+            .map(|x| (0..modality.num_outcomes).map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln()).sum())
+            .collect();
+        let steps = modality.preference_steps;
+        let longest = policies.iter().map(|p| p.steps.len()).max().unwrap_or(1);
+        if steps > 1 && steps < longest {
+            return Err(ModelError::Invalid {
+                what: format!("C[{}]", modality.name),
+                why: format!("covers {steps} steps; the policies have up to {longest}"),
+            });
+        }
+        let ln_c = (0..steps)
+            .map(|t| {
+                let mut c: Vec<f64> = (0..modality.num_outcomes).map(|o| modality.preferences[o * steps + t]).collect();
+                softmax(&mut c);
+                c.into_iter().map(ln_plus).collect()
+            })
+            .collect();
+        Ok(Self { log_a, entropy_term, ln_c, columns })
+    }
+}
+
 /// An active-inference agent over a [`Model`].
 #[derive(Debug, Clone)]
 pub struct Agent {
@@ -328,31 +355,7 @@ impl Agent {
                 }
             };
             groups[g].members.push(m);
-            let columns = groups[g].columns;
-            let a = &modality.likelihood;
-            let log_a = a.iter().map(|&x| ln_plus(x)).collect();
-            let entropy_term = (0..columns)
-                .map(|x| {
-                    (0..modality.num_outcomes).map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln()).sum()
-                })
-                .collect();
-            let steps = modality.preference_steps;
-            let longest = options.policies.iter().map(|p| p.steps.len()).max().unwrap_or(1);
-            if steps > 1 && steps < longest {
-                return Err(ModelError::Invalid {
-                    what: format!("C[{}]", modality.name),
-                    why: format!("covers {steps} steps; the policies have up to {longest}"),
-                });
-            }
-            let ln_c = (0..steps)
-                .map(|t| {
-                    let mut c: Vec<f64> =
-                        (0..modality.num_outcomes).map(|o| modality.preferences[o * steps + t]).collect();
-                    softmax(&mut c);
-                    c.into_iter().map(ln_plus).collect()
-                })
-                .collect();
-            modalities.push(Precomputed { log_a, entropy_term, ln_c, columns });
+            modalities.push(Precomputed::new(modality, groups[g].columns, &options.policies)?);
         }
         let transition_dims = model
             .transitions
@@ -400,6 +403,32 @@ impl Agent {
 
     pub fn policies(&self) -> &[Policy] {
         &self.options.policies
+    }
+
+    /// Replaces modality `m`'s A (already checked: the expected value of its counts) and, when
+    /// the parameter information gain is on, its counts `pa`; refreshes that modality's tables only.
+    pub(crate) fn set_likelihood(&mut self, m: usize, a: Vec<f64>, pa: Option<&[f64]>) -> Result<(), ModelError> {
+        self.model.modalities[m].likelihood = a;
+        let columns = self.modalities[m].columns;
+        self.modalities[m] = Precomputed::new(&self.model.modalities[m], columns, &self.options.policies)?;
+        if let (Some(pa), Some(all)) = (pa, self.options.pa.as_mut()) {
+            all[m] = pa.to_vec();
+            if let Some(novelty_a) = self.novelty_a.as_mut() {
+                novelty_a[m] = novelty(pa, self.model.modalities[m].num_outcomes);
+            }
+        }
+        Ok(())
+    }
+
+    /// Replaces factor `f`'s B (already checked) and its counts `pb` for the novelty.
+    pub(crate) fn set_transition(&mut self, f: usize, b: Vec<f64>, pb: Option<&[f64]>) {
+        self.model.transitions[f].tensor = b;
+        if let (Some(pb), Some(all)) = (pb, self.options.pb.as_mut()) {
+            all[f] = pb.to_vec();
+            if let Some(novelty_b) = self.novelty_b.as_mut() {
+                novelty_b[f] = novelty(pb, self.model.factors[f].num_states);
+            }
+        }
     }
 
     /// E, the prior over policies (uniform unless given).

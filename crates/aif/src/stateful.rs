@@ -33,7 +33,7 @@
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
 use crate::control::{sample_actions, ActionSelection, Draw};
 use crate::learning::{
-    update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
+    expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
 };
 use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 use crate::model::{Model, ModelError};
@@ -422,11 +422,17 @@ impl StatefulAgent {
         self.learned_a(pa)
     }
 
-    /// Keeps the new pA and makes its expected value the agent's A.
+    /// Keeps the new pA and makes its expected value the agent's A (the learned modalities only:
+    /// the others' counts did not change, and their A is already their expected value).
     fn learned_a(&mut self, pa: Vec<Vec<f64>>) -> Result<&[Vec<f64>], AgentError> {
-        let model = self.agent.model().with_parameters(Some(&pa), None, None)?;
+        let n = pa.len();
+        let learned: Vec<usize> = self.learning.modalities_to_learn.clone().unwrap_or_else(|| (0..n).collect());
+        for &m in &learned {
+            let outcomes = self.agent.model().modalities[m].num_outcomes;
+            let a = expected(&pa[m], outcomes)?;
+            self.agent.set_likelihood(m, a, Some(&pa[m]))?;
+        }
         self.counts.pa = Some(pa);
-        self.rebuild(model)?;
         Ok(self.counts.pa.as_deref().unwrap_or_default())
     }
 
@@ -447,9 +453,13 @@ impl StatefulAgent {
             self.learning.lr_pb,
             self.learning.factors_to_learn.as_deref(),
         )?;
-        let model = model.with_parameters(None, Some(&pb), None)?;
+        let n = pb.len();
+        let learned: Vec<usize> = self.learning.factors_to_learn.clone().unwrap_or_else(|| (0..n).collect());
+        for &f in &learned {
+            let b = expected(&pb[f], self.agent.model().factors[f].num_states)?;
+            self.agent.set_transition(f, b, Some(&pb[f]));
+        }
         self.counts.pb = Some(pb);
-        self.rebuild(model)?;
         Ok(self.counts.pb.as_deref().unwrap_or_default())
     }
 
