@@ -431,6 +431,11 @@ impl Agent {
         }
     }
 
+    /// Inductive inference's reach (pymdp's `I`), when the options ask for it.
+    pub fn inductive(&self) -> Option<&Inductive> {
+        self.inductive.as_ref()
+    }
+
     /// E, the prior over policies (uniform unless given).
     pub fn policy_prior(&self) -> Vec<f64> {
         let n = self.options.policies.len();

@@ -1,0 +1,369 @@
+//! `uee._uee`: the native half of the Python package `uee`. It holds an engine built from NumPy
+//! arrays (pymdp's object arrays, one array per modality or factor) and exposes the engine's
+//! stateless calls; the pymdp-compatible `uee.Agent` (Python, `python/uee/agent.py`) keeps the
+//! Agent's state around them. Every bad argument is a `ValueError` naming it; nothing panics
+//! across into Python.
+
+use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use uee_aif::{
+    Agent, AgentOptions, Beliefs, EdgePrior, InductiveOptions, InferenceOptions, MmpOptions, MmpPosterior, Model,
+    ModelBuilder, Observation, Policy, PolicyEvaluation, SophisticatedOptions,
+};
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A NumPy array as (shape, values in C order), checked finite.
+fn tensor(what: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let values: Vec<f64> = a.as_array().iter().copied().collect();
+    if values.iter().any(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("{what} must be finite")));
+    }
+    Ok((a.shape().to_vec(), values))
+}
+
+fn beliefs(what: &str, q: Vec<PyReadonlyArrayDyn<'_, f64>>) -> PyResult<Beliefs> {
+    let mut factors = Vec::with_capacity(q.len());
+    for (f, x) in q.iter().enumerate() {
+        let (shape, values) = tensor(&format!("{what}[{f}]"), x)?;
+        if shape.len() != 1 {
+            return Err(PyValueError::new_err(format!("{what}[{f}] must be 1-D, got shape {shape:?}")));
+        }
+        factors.push(values);
+    }
+    Ok(Beliefs::new(factors))
+}
+
+fn arrays<'py>(py: Python<'py>, q: &Beliefs) -> Vec<Bound<'py, PyArray1<f64>>> {
+    q.factors.iter().map(|f| PyArray1::from_vec(py, f.clone())).collect()
+}
+
+type Evaluation<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+fn evaluation(py: Python<'_>, eval: PolicyEvaluation) -> Evaluation<'_> {
+    (PyArray1::from_vec(py, eval.q_pi), PyArray1::from_vec(py, eval.g))
+}
+
+/// A model and how to evaluate policies, fixed for the engine's life (pymdp's Agent arguments).
+#[pyclass(module = "uee._uee", frozen)]
+pub struct Engine {
+    agent: Agent,
+}
+
+#[pymethods]
+impl Engine {
+    #[new]
+    #[pyo3(signature = (a, a_factor_list, b, b_factor_list, c, d, policies, e=None, gamma=16.0,
+        use_utility=true, use_states_info_gain=true, use_param_info_gain=false, pa=None, pb=None,
+        num_iter=10, df_tol=0.001, h=None, ii_depth=10, ii_threshold=1.0/16.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        a: Vec<PyReadonlyArrayDyn<'_, f64>>,
+        a_factor_list: Vec<Vec<usize>>,
+        b: Vec<PyReadonlyArrayDyn<'_, f64>>,
+        b_factor_list: Vec<Vec<usize>>,
+        c: Vec<PyReadonlyArrayDyn<'_, f64>>,
+        d: Vec<PyReadonlyArrayDyn<'_, f64>>,
+        policies: Vec<Vec<Vec<usize>>>,
+        e: Option<PyReadonlyArrayDyn<'_, f64>>,
+        gamma: f64,
+        use_utility: bool,
+        use_states_info_gain: bool,
+        use_param_info_gain: bool,
+        pa: Option<Vec<PyReadonlyArrayDyn<'_, f64>>>,
+        pb: Option<Vec<PyReadonlyArrayDyn<'_, f64>>>,
+        num_iter: usize,
+        df_tol: f64,
+        h: Option<Vec<PyReadonlyArrayDyn<'_, f64>>>,
+        ii_depth: usize,
+        ii_threshold: f64,
+    ) -> PyResult<Self> {
+        let model = build_model(&a, &a_factor_list, &b, &b_factor_list, &c, &d)?;
+        let counts = |what: &str, x: Option<Vec<PyReadonlyArrayDyn<'_, f64>>>| -> PyResult<Option<Vec<Vec<f64>>>> {
+            x.map(|v| v.iter().enumerate().map(|(k, t)| Ok(tensor(&format!("{what}[{k}]"), t)?.1)).collect())
+                .transpose()
+        };
+        let inductive = match h {
+            None => None,
+            Some(h) => Some(InductiveOptions {
+                h: h.iter().enumerate().map(|(f, x)| Ok(tensor(&format!("H[{f}]"), x)?.1)).collect::<PyResult<_>>()?,
+                depth: ii_depth,
+                threshold: ii_threshold,
+            }),
+        };
+        let options = AgentOptions {
+            policy_prior: e.map(|e| tensor("E", &e).map(|t| t.1)).transpose()?,
+            gamma,
+            use_utility,
+            use_states_info_gain,
+            use_param_info_gain,
+            pa: counts("pA", pa)?,
+            pb: counts("pB", pb)?,
+            inference: InferenceOptions { num_iter, tolerance: df_tol },
+            inductive,
+            ..AgentOptions::new(policies.into_iter().map(|steps| Policy { steps }).collect())
+        };
+        let agent = Agent::new(model, options).map_err(value_error)?;
+        Ok(Self { agent })
+    }
+
+    /// pymdp's `I` (backwards induction from H): per factor, rows of depth over states; `None`
+    /// without inductive inference.
+    fn inductive_reach(&self) -> Option<Vec<Vec<Vec<f64>>>> {
+        self.agent.inductive().map(|i| i.reach.clone())
+    }
+
+    /// Posterior beliefs after one outcome per modality, from `prior` (pymdp's vanilla FPI).
+    fn infer_states<'py>(
+        &self,
+        py: Python<'py>,
+        obs: Vec<usize>,
+        prior: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let prior = beliefs("prior", prior)?;
+        let q = py.detach(|| self.agent.infer_states(&obs, &prior)).map_err(value_error)?;
+        Ok(arrays(py, &q))
+    }
+
+    /// The same with a distribution over each modality's outcomes (`distr_obs=True`).
+    fn infer_states_distributional<'py>(
+        &self,
+        py: Python<'py>,
+        obs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        prior: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let obs = beliefs("observation", obs)?.factors;
+        let prior = beliefs("prior", prior)?;
+        let q = self.agent.infer_states_distributional(&obs, &prior).map_err(value_error)?;
+        Ok(arrays(py, &q))
+    }
+
+    /// Beliefs one step ahead under one action per factor.
+    fn predict<'py>(
+        &self,
+        py: Python<'py>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        actions: Vec<usize>,
+    ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let q = self.agent.predict(&beliefs("qs", qs)?, &actions).map_err(value_error)?;
+        Ok(arrays(py, &q))
+    }
+
+    /// `(q_pi, G)` from beliefs `qs`.
+    fn infer_policies<'py>(&self, py: Python<'py>, qs: Vec<PyReadonlyArrayDyn<'py, f64>>) -> PyResult<Evaluation<'py>> {
+        let q = beliefs("qs", qs)?;
+        let eval = py.detach(|| self.agent.infer_policies(&q)).map_err(value_error)?;
+        Ok(evaluation(py, eval))
+    }
+
+    /// `(q_pi, G)` of a sophisticated-inference search from beliefs `qs`.
+    fn infer_policies_sophisticated<'py>(
+        &self,
+        py: Python<'py>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        horizon: usize,
+        policy_prune_threshold: f64,
+        state_prune_threshold: f64,
+        prune_penalty: f64,
+    ) -> PyResult<Evaluation<'py>> {
+        let q = beliefs("qs", qs)?;
+        let options = SophisticatedOptions { horizon, policy_prune_threshold, state_prune_threshold, prune_penalty };
+        let eval = py.detach(|| self.agent.infer_policies_sophisticated(&q, &options)).map_err(value_error)?;
+        Ok(evaluation(py, eval))
+    }
+
+    /// MMP over a window: `obs` (outcome lists, or distribution lists when `distributional`),
+    /// the actions between them, the edge prior (one belief, or one per policy). Returns
+    /// `(qs[policy][t][factor], F)`.
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn infer_states_mmp<'py>(
+        &self,
+        py: Python<'py>,
+        obs: Vec<Bound<'py, PyAny>>,
+        distributional: bool,
+        actions: Vec<Vec<usize>>,
+        prior: Vec<Vec<PyReadonlyArrayDyn<'py, f64>>>,
+        per_policy: bool,
+        num_iter: usize,
+        grad_descent: bool,
+        tau: f64,
+    ) -> PyResult<(Vec<Vec<Vec<Bound<'py, PyArray1<f64>>>>>, Bound<'py, PyArray1<f64>>)> {
+        let observations = obs
+            .iter()
+            .map(|o| {
+                Ok(if distributional {
+                    let d: Vec<PyReadonlyArrayDyn<'py, f64>> = o.extract()?;
+                    Observation::Distributions(beliefs("observation", d)?.factors)
+                } else {
+                    Observation::Outcomes(o.extract()?)
+                })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let mut priors = prior.into_iter().map(|p| beliefs("latest_belief", p)).collect::<PyResult<Vec<_>>>()?;
+        let edge = if per_policy {
+            EdgePrior::PerPolicy(priors)
+        } else {
+            EdgePrior::Shared(priors.pop().ok_or_else(|| PyValueError::new_err("latest_belief is empty"))?)
+        };
+        let options = MmpOptions { num_iter, grad_descent, tau };
+        let posterior =
+            py.detach(|| self.agent.infer_states_mmp(&observations, &actions, &edge, &options)).map_err(value_error)?;
+        let qs = posterior.qs.iter().map(|seq| seq.iter().map(|q| arrays(py, q)).collect()).collect();
+        Ok((qs, PyArray1::from_vec(py, posterior.f)))
+    }
+
+    /// MMP policy evaluation from `qs[policy][t][factor]` and `F`: `(q_pi, G)`.
+    fn infer_policies_mmp<'py>(
+        &self,
+        py: Python<'py>,
+        qs: Vec<Vec<Vec<PyReadonlyArrayDyn<'py, f64>>>>,
+        f: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Evaluation<'py>> {
+        let qs = qs
+            .into_iter()
+            .map(|seq| seq.into_iter().map(|q| beliefs("qs", q)).collect::<PyResult<Vec<_>>>())
+            .collect::<PyResult<Vec<_>>>()?;
+        let posterior = MmpPosterior { qs, f: tensor("F", &f)?.1 };
+        let eval = py.detach(|| self.agent.infer_policies_mmp(&posterior)).map_err(value_error)?;
+        Ok(evaluation(py, eval))
+    }
+
+    /// pymdp's `update_A` counts: pA after `obs` (outcomes) under beliefs `qs`.
+    fn update_a<'py>(
+        &self,
+        py: Python<'py>,
+        pa: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        obs: Vec<usize>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        lr: f64,
+        modalities: Option<Vec<usize>>,
+    ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let pa =
+            pa.iter().enumerate().map(|(m, x)| Ok(tensor(&format!("pA[{m}]"), x)?.1)).collect::<PyResult<Vec<_>>>()?;
+        let q = beliefs("qs", qs)?;
+        let out = uee_aif::update_likelihood(self.agent.model(), &pa, &obs, &q, lr, modalities.as_deref())
+            .map_err(value_error)?;
+        Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
+    }
+
+    /// pymdp's `update_B` counts: pB after moving from `qs_prev` to `qs` under `actions`.
+    #[allow(clippy::too_many_arguments)]
+    fn update_b<'py>(
+        &self,
+        py: Python<'py>,
+        pb: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        actions: Vec<usize>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        qs_prev: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        lr: f64,
+        factors: Option<Vec<usize>>,
+    ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let pb =
+            pb.iter().enumerate().map(|(f, x)| Ok(tensor(&format!("pB[{f}]"), x)?.1)).collect::<PyResult<Vec<_>>>()?;
+        let (q, prev) = (beliefs("qs", qs)?, beliefs("qs_prev", qs_prev)?);
+        let out = uee_aif::update_transitions(self.agent.model(), &pb, &actions, &q, &prev, lr, factors.as_deref())
+            .map_err(value_error)?;
+        Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
+    }
+}
+
+/// The model from pymdp's arrays, each checked against its full shape.
+fn build_model(
+    a: &[PyReadonlyArrayDyn<'_, f64>],
+    a_factor_list: &[Vec<usize>],
+    b: &[PyReadonlyArrayDyn<'_, f64>],
+    b_factor_list: &[Vec<usize>],
+    c: &[PyReadonlyArrayDyn<'_, f64>],
+    d: &[PyReadonlyArrayDyn<'_, f64>],
+) -> PyResult<Model> {
+    if a_factor_list.len() != a.len() || b_factor_list.len() != b.len() || c.len() != a.len() || d.len() != b.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} A, {} A_factor_list, {} C; {} B, {} B_factor_list, {} D: A, A_factor_list and C need one entry per modality, B, B_factor_list and D one per factor",
+            a.len(), a_factor_list.len(), c.len(), b.len(), b_factor_list.len(), d.len()
+        )));
+    }
+    let mut builder = ModelBuilder::new();
+    let mut num_states = Vec::with_capacity(b.len());
+    let mut transitions = Vec::with_capacity(b.len());
+    for (f, x) in b.iter().enumerate() {
+        let (shape, values) = tensor(&format!("B[{f}]"), x)?;
+        if shape.len() < 3 {
+            return Err(PyValueError::new_err(format!(
+                "B[{f}] must have axes [next, dependencies..., control], got shape {shape:?}"
+            )));
+        }
+        builder = builder.factor(&format!("f{f}"), shape[0], shape[shape.len() - 1]);
+        num_states.push(shape[0]);
+        transitions.push((shape, values));
+    }
+    let dims = |what: String, deps: &[usize]| -> PyResult<Vec<usize>> {
+        deps.iter()
+            .map(|&g| {
+                num_states.get(g).copied().ok_or_else(|| {
+                    PyValueError::new_err(format!("{what}: factor {g} does not exist ({} factors)", num_states.len()))
+                })
+            })
+            .collect()
+    };
+    for (f, (shape, values)) in transitions.into_iter().enumerate() {
+        let want = dims(format!("B_factor_list[{f}]"), &b_factor_list[f])?;
+        if shape[1..shape.len() - 1] != want[..] {
+            return Err(PyValueError::new_err(format!(
+                "B[{f}] has shape {shape:?}; B_factor_list[{f}] = {:?} needs [{}, {want:?}..., controls]",
+                b_factor_list[f], shape[0]
+            )));
+        }
+        builder = builder.transition_indexed(f, &b_factor_list[f], values);
+    }
+    for (m, x) in a.iter().enumerate() {
+        let (shape, values) = tensor(&format!("A[{m}]"), x)?;
+        let want = dims(format!("A_factor_list[{m}]"), &a_factor_list[m])?;
+        if shape.is_empty() || shape[1..] != want[..] {
+            return Err(PyValueError::new_err(format!(
+                "A[{m}] has shape {shape:?}; A_factor_list[{m}] = {:?} needs [outcomes, {want:?}...]",
+                a_factor_list[m]
+            )));
+        }
+        let name = format!("m{m}");
+        builder = builder.likelihood_indexed(&name, shape[0], &a_factor_list[m], values);
+        let (c_shape, c_values) = tensor(&format!("C[{m}]"), &c[m])?;
+        builder = match c_shape.len() {
+            1 => builder.preference(&name, c_values),
+            2 => builder.preference_over_time(&name, c_shape[1], c_values),
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "C[{m}] must be 1-D or [outcomes, time], got shape {c_shape:?}"
+                )))
+            }
+        };
+    }
+    for (f, x) in d.iter().enumerate() {
+        builder = builder.initial(&format!("f{f}"), tensor(&format!("D[{f}]"), x)?.1);
+    }
+    builder.build().map_err(value_error)
+}
+
+/// `construct_policies(num_states, num_controls, policy_len, control_fac_idx)` in pymdp's order.
+#[pyfunction]
+#[pyo3(signature = (num_states, num_controls, policy_len=1, control_fac_idx=None))]
+fn construct_policies(
+    num_states: Vec<usize>,
+    num_controls: Option<Vec<usize>>,
+    policy_len: usize,
+    control_fac_idx: Option<Vec<usize>>,
+) -> PyResult<Vec<Vec<Vec<usize>>>> {
+    let policies =
+        uee_aif::construct_policies(&num_states, num_controls.as_deref(), policy_len, control_fac_idx.as_deref())
+            .map_err(value_error)?;
+    Ok(policies.into_iter().map(|p| p.steps).collect())
+}
+
+#[pymodule]
+fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Engine>()?;
+    m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,199 @@
+"""`uee.Agent` against pymdp 1.0.4's legacy Agent: pymdp's own legacy demos (pymdp.legacy.envs)
+and random models, run through the same script with each class; every belief, q_pi, G and
+action equal (1e-9), with the environments and near-ties drawing from numpy's global stream."""
+import contextlib
+import copy
+import io
+import warnings
+
+import numpy as np
+import pytest
+from pymdp.legacy import utils
+from pymdp.legacy.agent import Agent as PymdpAgent
+from pymdp.legacy.algos import mmp as pymdp_mmp
+from pymdp.legacy.envs import GridWorldEnv, TMazeEnv, TMazeEnvNullOutcome
+
+import uee
+
+warnings.filterwarnings("ignore")
+pymdp_mmp.print = lambda *a, **k: None  # pymdp 1.0.4's MMP prints its lnA
+TOL = 1e-9
+
+
+def flat(x):
+    if isinstance(x, np.ndarray) and x.dtype != object:
+        return [float(v) for v in x.ravel()]
+    out = []
+    for v in x:
+        out += flat(v)
+    return out
+
+
+def same(what, ours, theirs):
+    a, b = np.array(flat(ours)), np.array(flat(theirs))
+    assert a.shape == b.shape, f"{what}: shapes {a.shape} and {b.shape}"
+    assert np.max(np.abs(a - b), initial=0.0) <= TOL, f"{what}: largest difference {np.max(np.abs(a - b))}"
+
+
+def episode(cls, setup, observe, steps, seed, learn_A=False):
+    """The demo loop of pymdp's notebooks with agent class `cls`: a record per step."""
+    np.random.seed(seed)
+    agent, env = setup(cls)
+    records, action = [], None
+    for t in range(steps):
+        obs = observe(env, t, action)
+        qs = agent.infer_states(obs)
+        if learn_A:
+            agent.update_A(obs)
+        q_pi, G = agent.infer_policies()
+        action = agent.sample_action()
+        records.append({"obs": list(obs), "qs": copy.deepcopy(qs), "q_pi": q_pi.copy(), "G": G.copy(),
+                        "action": action.copy(), "pA": copy.deepcopy(agent.pA) if learn_A else None})
+    return records
+
+
+def compare(setup, observe, steps, seed, learn_A=False):
+    theirs = episode(PymdpAgent, setup, observe, steps, seed, learn_A)
+    ours = episode(uee.Agent, setup, observe, steps, seed, learn_A)
+    for t, (a, b) in enumerate(zip(ours, theirs)):
+        assert a["obs"] == b["obs"], f"step {t}: the environment diverged"
+        for key in ("qs", "q_pi", "G", "action") + (("pA",) if learn_A else ()):
+            same(f"step {t}: {key}", a[key], b[key])
+    return theirs
+
+
+def env_observer(env, t, action):
+    return env.reset() if t == 0 else env.step(action)
+
+
+def tmaze(mmp):
+    def setup(cls):
+        env = TMazeEnv(reward_probs=[0.98, 0.02])
+        A, B = env.get_likelihood_dist(), env.get_transition_dist()
+        kw = {"inference_algo": "MMP", "inference_horizon": 2} if mmp else {}
+        agent = cls(A=copy.deepcopy(A), B=copy.deepcopy(B), control_fac_idx=[0], **kw)
+        agent.D[0] = utils.onehot(0, agent.num_states[0])
+        agent.C[1][1], agent.C[1][2] = 3.0, -3.0
+        if mmp:
+            agent.reset()
+        return agent, env
+    return setup
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_tmaze_demo(seed):
+    records = compare(tmaze(False), env_observer, 5, seed)
+    assert int(records[0]["action"][0]) == 3  # it goes to the cue first
+
+
+def test_the_tmaze_demo_under_mmp():
+    compare(tmaze(True), env_observer, 6, 2)
+
+
+def test_the_tmaze_learning_demo():
+    def setup(cls):
+        env = TMazeEnvNullOutcome(reward_probs=[0.85, 0.15])
+        A_gp, B_gp = env.get_likelihood_dist(), env.get_transition_dist()
+        pA = utils.dirichlet_like(A_gp, scale=1e16)
+        pA[1][1:, 1:3, :] = 1.0
+        agent = cls(A=utils.norm_dist_obj_arr(pA), pA=pA, B=copy.deepcopy(B_gp), control_fac_idx=[0],
+                    modalities_to_learn=[1], lr_pA=0.25, use_param_info_gain=True)
+        agent.D[0] = utils.onehot(0, agent.num_states[0])
+        agent.C[1][1], agent.C[1][2] = 2.0, -2.0
+        return agent, env
+    compare(setup, env_observer, 60, 3, learn_A=True)
+
+
+def test_the_grid_world():
+    def setup(cls):
+        env = GridWorldEnv(shape=[3, 3], init_state=0)
+        C = utils.obj_array_zeros([9])
+        C[0][8] = 4.0
+        agent = cls(A=utils.to_obj_array(env.get_likelihood_dist()), B=utils.to_obj_array(env.get_transition_dist()),
+                    C=C, policy_len=3)
+        agent.D[0] = utils.onehot(0, 9)
+        return agent, env
+
+    def observe(env, t, action):
+        return [int(env.reset(init_state=0))] if t == 0 else [int(env.step(int(action[0])))]
+    compare(setup, observe, 8, 4)
+
+
+def random_model(rng):
+    nf = int(rng.integers(1, 4))
+    num_states = [int(rng.integers(2, 5)) for _ in range(nf)]
+    num_controls = [int(rng.integers(1, 4)) for _ in range(nf)]
+    num_controls[0] = max(num_controls[0], 2)
+    num_obs = [int(rng.integers(2, 5)) for _ in range(int(rng.integers(1, 4)))]
+    A_factor_list = [sorted(set(rng.choice(nf, size=int(rng.integers(1, nf + 1)), replace=False).tolist())) for _ in num_obs]
+    B_factor_list = [sorted({f, int(rng.integers(0, nf))}) if rng.random() < 0.3 else [f] for f in range(nf)]
+    A = utils.random_A_matrix(num_obs, num_states, A_factor_list=A_factor_list)
+    B = utils.random_B_matrix(num_states, num_controls, B_factor_list=B_factor_list)
+    C = utils.obj_array_from_list([rng.normal(size=n) for n in num_obs])
+    return dict(A=A, B=B, C=C, A_factor_list=A_factor_list, B_factor_list=B_factor_list, num_controls=num_controls), num_obs
+
+
+CONFIGS = [
+    {},
+    {"policy_len": 2, "gamma": 4.0},
+    {"learn": True, "use_param_info_gain": True},
+    {"inference_algo": "MMP", "inference_horizon": 3},
+    {"inference_algo": "MMP", "inference_horizon": 2, "policy_sep_prior": True, "policy_len": 2},
+    {"sophisticated": True, "si_horizon": 2},
+]
+
+
+@pytest.mark.parametrize("k", range(24))
+def test_random_models(k):
+    rng = np.random.default_rng(1000 + k)
+    config = dict(CONFIGS[k % len(CONFIGS)])
+    learn = config.pop("learn", False)
+    M, num_obs = random_model(rng)
+    if learn:
+        M["pA"] = utils.dirichlet_like(M["A"], scale=2.0)
+        M["pB"] = utils.dirichlet_like(M["B"], scale=2.0)
+    observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(6)]
+
+    def setup(cls):
+        return cls(**copy.deepcopy(M), **config), None
+
+    def run(cls):
+        np.random.seed(k)
+        agent, _ = setup(cls)
+        out, qs_prev = [], None
+        for obs in observations:
+            qs = agent.infer_states(obs)
+            if learn:
+                agent.update_A(obs)
+                if qs_prev is not None:
+                    agent.update_B(qs_prev)
+            q_pi, G = agent.infer_policies()
+            action = agent.sample_action()
+            out.append((copy.deepcopy(qs), q_pi.copy(), G.copy(), action.copy(),
+                        copy.deepcopy(agent.pB) if learn else None))
+            qs_prev = qs
+        return out
+    with contextlib.redirect_stdout(io.StringIO()):
+        theirs = run(PymdpAgent)
+    ours = run(uee.Agent)
+    for t, (a, b) in enumerate(zip(ours, theirs)):
+        for name, x, y in zip(("qs", "q_pi", "G", "action", "pB"), a, b):
+            if y is not None:
+                same(f"{config} step {t}: {name}", x, y)
+
+
+def test_bad_arguments_are_python_exceptions():
+    M, _ = random_model(np.random.default_rng(5))
+    with pytest.raises(TypeError, match="A matrix"):
+        uee.Agent(A=[1, 2], B=M["B"])
+    with pytest.raises(ValueError, match="sampling_mode"):
+        uee.Agent(A=M["A"], B=M["B"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"], sampling_mode="best")
+    agent = uee.Agent(A=M["A"], B=M["B"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"])
+    with pytest.raises(ValueError, match="observation of modality"):
+        agent.infer_states([99] * len(M["A"]))
+    bad = copy.deepcopy(M["A"])
+    bad[0] = bad[0][:, :1] if bad[0].ndim == 2 else bad[0][..., :1]
+    with pytest.raises(ValueError, match="A\\[0\\] has shape"):
+        uee.Agent(A=bad, B=M["B"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"]).infer_states([0] * len(M["A"]))
+    with pytest.raises(ValueError, match="update_A needs pA"):
+        agent.update_A([0] * len(M["A"]))
