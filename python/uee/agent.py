@@ -179,28 +179,24 @@ class Agent:
     # The engine, rebuilt when a model array or option has changed.
 
     def _key(self):
-        arrays = [self.A, self.B, self.C, self.D, [np.asarray(self.E, dtype=float)]]
+        """Everything the engine is built from, as bytes (compared whole, so that a script may
+        change an array in place between calls)."""
+        groups = [self.A, self.B, self.C, self.D, [self.E]]
         if self.use_param_info_gain:
-            arrays += [self.pA if self.pA is not None else [], self.pB if self.pB is not None else []]
+            groups += [self.pA if self.pA is not None else [], self.pB if self.pB is not None else []]
         if self.H is not None:
-            arrays.append(self.H)
+            groups.append(self.H)
+        arrays = [np.ascontiguousarray(a, dtype=float) for group in groups for a in group]
+        shapes = tuple(a.shape for a in arrays)
         scalars = (self.gamma, self.use_utility, self.use_states_info_gain, self.use_param_info_gain,
                    self.inference_params.get("num_iter", 10), self.inference_params.get("dF_tol", 0.001),
-                   self.ii_depth, self.ii_threshold, len(self.policies))
-        return [[np.array(a, dtype=float, copy=True) for a in group] for group in arrays], scalars
-
-    def _same(self, key):
-        if self._engine_key is None:
-            return False
-        (old_arrays, old_scalars), (arrays, scalars) = self._engine_key, key
-        if old_scalars != scalars or len(old_arrays) != len(arrays):
-            return False
-        return all(len(a) == len(b) and all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b))
-                   for a, b in zip(old_arrays, arrays))
+                   self.ii_depth, self.ii_threshold, tuple(len(g) for g in groups))
+        policies = np.ascontiguousarray(np.array([np.asarray(p) for p in self.policies], dtype=np.int64))
+        return shapes, scalars, b"".join(a.tobytes() for a in arrays), policies.shape, policies.tobytes()
 
     def _engine(self):
         key = self._key()
-        if not self._same(key):
+        if key != self._engine_key:
             novelty = self.use_param_info_gain
             self._engine_cache = _uee.Engine(
                 _floats(self.A), [list(map(int, d)) for d in self.A_factor_list], _floats(self.B),
