@@ -2,10 +2,13 @@
 
 - `uee.Agent`: a drop-in for pymdp 1.0.4's legacy `pymdp.legacy.agent.Agent` on uee's Rust
   engine: the same arguments, methods, attributes and numbers, many times faster.
+- `uee.LiveController`, `uee.replay`: the live controller of `uee control` in a Python
+  acquisition loop, with the same decisions, bad-input handling and session log.
 """
 from . import _uee
 from .agent import Agent
+from .live import LiveController, replay
 
 construct_policies = _uee.construct_policies
 
-__all__ = ["Agent", "construct_policies"]
+__all__ = ["Agent", "LiveController", "construct_policies", "replay"]

@@ -11,6 +11,7 @@ use uee_aif::{
     Agent, AgentOptions, Beliefs, EdgePrior, InductiveOptions, InferenceOptions, MmpOptions, MmpPosterior, Model,
     ModelBuilder, Observation, Policy, PolicyEvaluation, SophisticatedOptions,
 };
+use uee_embodiment::{verify_log, Ending, LiveConfig, LiveController, LiveSession};
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -361,9 +362,100 @@ fn construct_policies(
     Ok(policies.into_iter().map(|p| p.steps).collect())
 }
 
+/// One live session: the controller of `uee control`, its bad-input handling and its session log.
+#[pyclass(module = "uee._uee", unsendable)]
+pub struct Live {
+    session: LiveSession,
+    lines: usize,
+}
+
+#[pymethods]
+impl Live {
+    /// `config`: the TOML text of a `uee control --config` file (None: the paper's UEE); `log`:
+    /// the session log to write, refused if it exists unless `overwrite`.
+    #[new]
+    #[pyo3(signature = (config=None, log=None, overwrite=false))]
+    fn new(config: Option<&str>, log: Option<std::path::PathBuf>, overwrite: bool) -> PyResult<Self> {
+        let config: LiveConfig = match config {
+            None => LiveConfig::default(),
+            Some(text) => toml::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?,
+        };
+        let controller = LiveController::new(config).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
+        let file = match &log {
+            None => None,
+            Some(path) => {
+                let mut options = std::fs::OpenOptions::new();
+                options.write(true);
+                if overwrite {
+                    options.create(true).truncate(true);
+                } else {
+                    options.create_new(true);
+                }
+                let file = options.open(path).map_err(|e| match e.kind() {
+                    std::io::ErrorKind::AlreadyExists => PyValueError::new_err(format!(
+                        "log {}: exists; pass overwrite=True to replace it, or choose another file",
+                        path.display()
+                    )),
+                    _ => PyValueError::new_err(format!("log {}: {e}", path.display())),
+                })?;
+                Some(file)
+            }
+        };
+        let session = LiveSession::new(controller, file.zip(log.as_deref())).map_err(value_error)?;
+        Ok(Self { session, lines: 0 })
+    }
+
+    /// One input line (a JSON object, as `uee control` reads): the decision as JSON, and the
+    /// reason when the line was rejected (the setting then held).
+    fn step(&mut self, line: &str) -> PyResult<(String, Option<String>)> {
+        if self.session.is_closed() {
+            return Err(PyValueError::new_err("the session is closed"));
+        }
+        self.lines += 1;
+        let mut bytes = line.as_bytes();
+        let parsed = uee_embodiment::read_line(&mut bytes).map_err(value_error)?;
+        let parsed = parsed.ok_or_else(|| PyValueError::new_err("an empty line"))?;
+        let step = self.session.step(self.lines, &parsed).map_err(value_error)?;
+        self.session.delivered();
+        let text = serde_json::to_string(&step.output).map_err(value_error)?;
+        Ok((text, step.rejected.map(|b| b.to_string())))
+    }
+
+    /// Ends the session (the log's summary record); returns the summary as JSON.
+    fn close(&mut self) -> PyResult<String> {
+        if self.session.is_closed() {
+            return Err(PyValueError::new_err("the session is closed"));
+        }
+        let (summary, written) = self.session.close(Ending::EndOfInput, "closed from Python");
+        written.map_err(value_error)?;
+        serde_json::to_string(&summary).map_err(value_error)
+    }
+}
+
+impl Drop for Live {
+    /// A session whose object goes away unclosed still ends with its summary record.
+    fn drop(&mut self) {
+        if !self.session.is_closed() {
+            let _ = self.session.close(Ending::EndOfInput, "the Python object was released without close()");
+        }
+    }
+}
+
+/// Re-runs a session log (as `uee replay`): the summary as JSON, or a `ValueError` naming the
+/// first line that differs.
+#[pyfunction]
+fn replay(path: std::path::PathBuf) -> PyResult<String> {
+    let file = std::fs::File::open(&path).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
+    let verified = verify_log(std::io::BufReader::new(file))
+        .map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
+    serde_json::to_string(&verified.summary).map_err(value_error)
+}
+
 #[pymodule]
 fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Engine>()?;
+    m.add_class::<Live>()?;
+    m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
     Ok(())
 }
