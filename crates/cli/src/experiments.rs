@@ -7,7 +7,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use uee_report::analyses::{self, AnalysisOutput, Results};
+use uee_report::analyses::{self, Results};
+use uee_report::files;
 use uee_report::OutputDir;
 use uee_study::experiment::{self, Experiment};
 use uee_study::shards::{self, ShardHeader};
@@ -65,81 +66,6 @@ fn run_experiment(exp: &Experiment, threads: Option<u16>, shard: Option<Shard>) 
     Ok(results)
 }
 
-/// The date and time now, UTC, as `YYYY-MM-DD HH:MM:SS UTC`.
-fn now_utc() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil from days (H. Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC", rem / 3600, rem % 3600 / 60, rem % 60)
-}
-
-/// Writes the figures (SVG and PNG under `figures/`) and the self-contained `report.html`.
-fn write_report(
-    dir: &mut OutputDir,
-    title: &str,
-    params: Vec<(String, String)>,
-    tables: &[uee_report::Table],
-    figures: &[uee_report::figures::Figure],
-) -> Result<()> {
-    let mut written = 0;
-    for f in figures {
-        dir.write(&format!("figures/{}.svg", f.name), f.svg.as_bytes())?;
-        dir.write(&format!("figures/{}.png", f.name), &f.png)?;
-        written += 2;
-    }
-    let page = uee_report::html::report(title, &params, tables, figures);
-    let path = dir.write("report.html", page.as_bytes())?;
-    println!(
-        "[report] {} figures ({written} files) under {}; wrote {}",
-        figures.len(),
-        dir.path().join("figures").display(),
-        path.display()
-    );
-    Ok(())
-}
-
-fn run_params(command: String, threads: Option<u16>, seconds: f64) -> Vec<(String, String)> {
-    vec![
-        ("command".into(), command),
-        ("uee version".into(), env!("CARGO_PKG_VERSION").into()),
-        ("generated".into(), now_utc()),
-        ("threads".into(), threads.map_or("one per core".into(), |t| t.to_string())),
-        ("wall time".into(), format!("{seconds:.2} s")),
-    ]
-}
-
-/// Prints the tables and writes the files of a report.
-fn emit(dir: &mut OutputDir, name: &str, output: &AnalysisOutput, seconds: f64, operators: usize) -> Result<()> {
-    let mut stdout = std::io::stdout().lock();
-    for table in &output.tables {
-        writeln!(stdout, "{}", table.to_text())?;
-    }
-    let mut written = Vec::new();
-    for (file, value) in &output.files {
-        written.push(dir.write_json(file, value)?);
-    }
-    for (file, text) in &output.texts {
-        written.push(dir.write(file, text.as_bytes())?);
-    }
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-    writeln!(stdout, "[{name}] {operators} operators in {seconds:.2} s; wrote {}", names.join(", "))?;
-    stdout.flush()?;
-    Ok(())
-}
-
-fn operators(results: &[ScenarioResult]) -> usize {
-    results.iter().map(|r| r.draws.len()).sum()
-}
-
 pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list: bool) -> Result<()> {
     if list {
         for (name, description) in analyses::descriptions() {
@@ -167,13 +93,14 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
             results.insert(name.to_string(), own);
             output
         };
-        let n = results.get(name).map_or(0, |r| operators(r));
-        emit(&mut dir, name, &output, t0.elapsed().as_secs_f64(), n)?;
+        let n = results.get(name).map_or(0, |r| files::operators(r));
+        files::emit(&mut dir, name, &output, t0.elapsed().as_secs_f64(), n, &mut std::io::stdout().lock())?;
         all_tables.extend(output.tables);
     }
     let figures = uee_report::figures::draw_all(&results).map_err(|e| anyhow::anyhow!("drawing the figures: {e}"))?;
-    let params = run_params(format!("uee reproduce --only {names}"), threads, started.elapsed().as_secs_f64());
-    write_report(&mut dir, "UEE: reproduction of the paper's analyses", params, &all_tables, &figures)?;
+    let params = files::run_params(format!("uee reproduce --only {names}"), threads, started.elapsed().as_secs_f64());
+    let title = "UEE: reproduction of the paper's analyses";
+    files::write_report(&mut dir, title, params, &all_tables, &figures, &mut std::io::stdout().lock())?;
     dir.commit()?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     Ok(())
@@ -263,7 +190,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                 exp.name,
                 s.k,
                 s.n,
-                operators(&results),
+                files::operators(&results),
                 t0.elapsed().as_secs_f64(),
                 path.display()
             );
@@ -331,28 +258,8 @@ fn finish(
     threads: Option<u16>,
     t0: Instant,
 ) -> Result<()> {
-    let output = analyses::report(exp, results);
-    emit(dir, &exp.name, &output, t0.elapsed().as_secs_f64(), operators(results))?;
-    let figures = if exp.report == "comparison" {
-        uee_report::figures::draw_comparison(&exp.name, results).and_then(|mut f| {
-            f.extend(uee_report::figures::draw_sweep(&exp.name, &output.sweep)?);
-            Ok(f)
-        })
-    } else {
-        // The paper's reports: the figures their results feed, keyed by report.
-        let mut by_report = Results::new();
-        by_report.insert(exp.report.clone(), results.to_vec());
-        uee_report::figures::draw_all(&by_report).map(|f| {
-            let keep: &[&str] = match exp.report.as_str() {
-                "main" => &["fig2"],
-                "robustness" => &["fig3"],
-                "generalization" => &["fig4"],
-                _ => &[],
-            };
-            f.into_iter().filter(|fig| keep.iter().any(|k| fig.name.starts_with(k))).collect()
-        })
-    }
-    .map_err(|e| anyhow::anyhow!("drawing the figures: {e}"))?;
-    let params = run_params(command, threads, t0.elapsed().as_secs_f64());
-    write_report(dir, &format!("UEE experiment: {}", exp.name), params, &output.tables, &figures)
+    let seconds = t0.elapsed().as_secs_f64();
+    let mut stdout = std::io::stdout().lock();
+    files::write_experiment(dir, exp, results, command, threads, seconds, &mut stdout)?;
+    Ok(())
 }

@@ -6,6 +6,7 @@
 
 pub mod analyses;
 pub mod figures;
+pub mod files;
 pub mod html;
 mod output;
 pub mod sweep;
