@@ -2,7 +2,7 @@
 # once from PyPI under target/ (numpy and pymdp pinned to the versions the cases came from).
 venv=target/py-venv
 if [ ! -x "$venv/bin/python" ]; then
-  echo "== making $venv (numpy 2.4.6, inferactively-pymdp 1.0.4, pytest)"
+  echo "== making $venv (numpy 2.4.6, inferactively-pymdp 1.0.4, pytest, pandas)"
   python3 -m venv "$venv"
-  "$venv/bin/pip" install -q numpy==2.4.6 inferactively-pymdp==1.0.4 pytest
+  "$venv/bin/pip" install -q numpy==2.4.6 inferactively-pymdp==1.0.4 pytest pandas
 fi

@@ -4,6 +4,8 @@
 //! Agent's state around them. Every bad argument is a `ValueError` naming it; nothing panics
 //! across into Python.
 
+mod study;
+
 use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -455,6 +457,8 @@ fn replay(path: std::path::PathBuf) -> PyResult<String> {
 fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Engine>()?;
     m.add_class::<Live>()?;
+    m.add_class::<study::Run>()?;
+    m.add_function(wrap_pyfunction!(study::run, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
     Ok(())

@@ -1,0 +1,194 @@
+//! `uee.run`: an experiment (the TOML of `uee run`) run in the engine with the GIL released, its
+//! per-operator outcomes as NumPy arrays, its analysis files and tables, and `write(dir)`, which
+//! writes exactly the files `uee run` writes.
+
+use numpy::PyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use uee_report::analyses::{self, AnalysisOutput};
+use uee_report::{files, OutputDir};
+use uee_study::experiment::{self, Experiment};
+use uee_study::shards::{self, ShardHeader};
+use uee_study::work::Work;
+use uee_study::{RunOptions, ScenarioResult};
+
+use crate::value_error;
+
+/// The outcome metrics of every session, in the order `outcomes` returns them.
+const METRICS: [&str; 8] =
+    ["e_last60", "e_all", "success", "switches", "low_gain", "mid_gain_last60", "matched_last60", "t_matched"];
+
+/// A finished run.
+#[pyclass(module = "uee._uee", frozen)]
+pub struct Run {
+    exp: Experiment,
+    origin: String,
+    source: String,
+    results: Vec<ScenarioResult>,
+    output: AnalysisOutput,
+    threads: Option<u16>,
+    shard: Option<(usize, usize)>,
+    seconds: f64,
+}
+
+/// Runs the experiment in `text` (its origin names it in messages).
+#[pyfunction]
+#[pyo3(signature = (text, origin, threads=None, shard=None, allow_large=false))]
+pub fn run(
+    py: Python<'_>,
+    text: &str,
+    origin: &str,
+    threads: Option<u16>,
+    shard: Option<(usize, usize)>,
+    allow_large: bool,
+) -> PyResult<Run> {
+    if let Some(t) = threads {
+        if !(1..=256).contains(&t) {
+            return Err(PyValueError::new_err(format!("threads: {t}; allowed: 1 to 256, or None for one per core")));
+        }
+    }
+    if let Some((k, n)) = shard {
+        if n == 0 || k >= n {
+            return Err(PyValueError::new_err(format!("shard ({k}, {n}): needs 0 <= K < N")));
+        }
+    }
+    let exp = experiment::load(text, origin).map_err(value_error)?;
+    let work = Work::of(&exp, shard);
+    if let (Some(why), false) = (work.over_bounds(), allow_large) {
+        return Err(PyValueError::new_err(format!(
+            "{origin}: {} scenarios, {} sessions: {why}; split it with shard=(K, N), or pass allow_large=True",
+            work.scenarios, work.sessions
+        )));
+    }
+    let t0 = std::time::Instant::now();
+    let options = RunOptions { threads: threads.map(usize::from), shard, progress: None };
+    let results = py
+        .detach(|| exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>())
+        .map_err(|e| PyValueError::new_err(format!("experiment {}: {e}", exp.name)))?;
+    let output = analyses::report(&exp, &results);
+    let seconds = t0.elapsed().as_secs_f64();
+    Ok(Run { exp, origin: origin.into(), source: text.into(), results, output, threads, shard, seconds })
+}
+
+#[pymethods]
+impl Run {
+    #[getter]
+    fn name(&self) -> &str {
+        &self.exp.name
+    }
+
+    #[getter]
+    fn report(&self) -> &str {
+        &self.exp.report
+    }
+
+    /// Every scenario's display label, in file order.
+    fn labels(&self) -> Vec<String> {
+        self.results.iter().map(|r| r.label.clone()).collect()
+    }
+
+    /// The conditions of scenario `k`, in order.
+    fn conditions(&self, k: usize) -> PyResult<Vec<String>> {
+        Ok(self.scenario(k)?.conditions.iter().map(|c| c.name.clone()).collect())
+    }
+
+    /// The operators' indices of scenario `k` (all of them, or the shard's).
+    fn operators<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray1<u64>>> {
+        Ok(PyArray1::from_vec(py, self.scenario(k)?.draws.iter().map(|d| d.index as u64).collect()))
+    }
+
+    /// Scenario `k`, condition `condition`: `[(metric, values over operators)]`.
+    fn outcomes<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        condition: &str,
+    ) -> PyResult<Vec<(&'static str, Bound<'py, PyArray1<f64>>)>> {
+        let scenario = self.scenario(k)?;
+        let c = scenario.condition(condition).ok_or_else(|| {
+            let known: Vec<&str> = scenario.conditions.iter().map(|c| c.name.as_str()).collect();
+            PyValueError::new_err(format!("scenario {k} has no condition {condition:?} (it has {})", known.join(", ")))
+        })?;
+        let getters: [fn(&uee_embodiment::SessionOutcome) -> f64; 8] = [
+            |o| o.e_last60,
+            |o| o.e_all,
+            |o| o.success,
+            |o| o.switches,
+            |o| o.low_gain,
+            |o| o.mid_gain_last60,
+            |o| o.matched_last60,
+            |o| o.t_matched,
+        ];
+        Ok(METRICS.iter().zip(getters).map(|(&name, f)| (name, PyArray1::from_vec(py, c.metric(f)))).collect())
+    }
+
+    /// The analysis's JSON files: `[(file name, JSON text)]` (as `write` writes them).
+    fn files(&self) -> PyResult<Vec<(String, String)>> {
+        self.output
+            .files
+            .iter()
+            .map(|(name, value)| Ok((name.clone(), serde_json::to_string_pretty(value).map_err(value_error)?)))
+            .collect()
+    }
+
+    /// The analysis's tables as text, as `uee run` prints them.
+    fn tables(&self) -> Vec<String> {
+        self.output.tables.iter().map(|t| t.to_text()).collect()
+    }
+
+    /// The run's wall time in seconds.
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.seconds
+    }
+
+    /// Writes the files `uee run` writes into `dir` (a shard's run: its shard file), whole or not
+    /// at all; returns the folder.
+    fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
+        let mut out = OutputDir::create(&dir).map_err(value_error)?;
+        py.detach(|| -> Result<(), String> {
+            match self.shard {
+                Some(shard) => {
+                    let header = ShardHeader {
+                        uee_version: env!("CARGO_PKG_VERSION").into(),
+                        experiment_file: self.origin.clone(),
+                        experiment_source: self.source.clone(),
+                        shard,
+                    };
+                    let text = shards::write_shard(&header, &self.results).map_err(|e| e.to_string())?;
+                    out.write(&format!("shard-{}-of-{}.json", shard.0, shard.1), text.as_bytes())
+                        .map_err(|e| e.to_string())?;
+                }
+                None => {
+                    let command = format!("uee.run({:?})", self.origin);
+                    let mut sink = std::io::sink();
+                    files::write_experiment(
+                        &mut out,
+                        &self.exp,
+                        &self.results,
+                        command,
+                        self.threads,
+                        self.seconds,
+                        &mut sink,
+                    )
+                    .map_err(|e| e.to_string())?;
+                }
+            }
+            out.commit().map(|_| ()).map_err(|e| e.to_string())
+        })
+        .map_err(PyValueError::new_err)?;
+        Ok(dir.display().to_string())
+    }
+}
+
+impl Run {
+    fn scenario(&self, k: usize) -> PyResult<&ScenarioResult> {
+        self.results.get(k).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "scenario {k}: the run has {} scenarios (0 to {})",
+                self.results.len(),
+                self.results.len().saturating_sub(1)
+            ))
+        })
+    }
+}

@@ -1,0 +1,65 @@
+"""`uee.run` against `uee run`: the same files byte for byte (report.html aside, which carries the
+command, the time and the wall time), the same numbers in its arrays, its frame and its errors."""
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import uee
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+UEE = os.environ.get("UEE_BIN", os.path.join(ROOT, "target", "debug", "uee"))
+MAIN = os.path.join(ROOT, "experiments", "main.toml")
+
+
+def files(d):
+    out = {}
+    for root, _, names in os.walk(d):
+        for n in names:
+            p = os.path.join(root, n)
+            out[os.path.relpath(p, d)] = open(p, "rb").read()
+    return out
+
+
+def test_main_equals_the_cli(tmp_path):
+    subprocess.run([UEE, "run", MAIN, "--out", str(tmp_path / "cli")], check=True, capture_output=True)
+    results = uee.run(MAIN, threads=2)
+    results.write(tmp_path / "py")
+    ours, theirs = files(tmp_path / "py"), files(tmp_path / "cli")
+    assert sorted(ours) == sorted(theirs)
+    for name in theirs:
+        if name != "report.html":
+            assert ours[name] == theirs[name], name
+    assert results.files["summary.json"] is not None
+    label = results.labels[0]
+    assert set(results.conditions(label)) >= {"UEE", "MT", "Oracle"}
+    e = results.outcomes[(label, "UEE")]["e_last60"]
+    assert e.shape == (300,) and np.all((e >= 0) & (e <= 2))
+
+
+def test_threads_change_nothing_and_pandas_is_long():
+    text = open(MAIN).read().replace("operators = 300", "operators = 40")
+    assert "operators = 40" in text
+    one, two = uee.run(text, threads=1), uee.run(text, threads=2)
+    for key, metrics in one.outcomes.items():
+        for m, v in metrics.items():
+            assert np.array_equal(v, two.outcomes[key][m]), (key, m)
+    import pandas as pd
+    frame = one.to_pandas()
+    assert list(frame.columns) == ["scenario", "condition", "operator", "metric", "value"]
+    assert len(frame) == sum(len(v) for m in one.outcomes.values() for v in m.values())
+    assert isinstance(frame, pd.DataFrame)
+
+
+def test_bad_input_is_an_exception():
+    with pytest.raises(FileNotFoundError):
+        uee.run("no/such/file.toml")
+    with pytest.raises(ValueError, match="threads"):
+        uee.run(MAIN, threads=0)
+    with pytest.raises(ValueError, match="shard"):
+        uee.run(MAIN, shard=(3, 2))
+    with pytest.raises(TypeError):
+        uee.run(12)
+    with pytest.raises(ValueError, match="<text>"):
+        uee.run("[experiment]\nname = 3\n")

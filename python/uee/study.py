@@ -1,0 +1,77 @@
+"""`uee.run`: an experiment file (the TOML `uee run` reads) run by the engine, with its results
+as NumPy arrays, a pandas frame, and the same files as the CLI."""
+import json
+import os
+
+import numpy as np
+
+from . import _uee
+
+__all__ = ["run", "Results"]
+
+
+class Results:
+    """What a run produced. `outcomes[(label, condition)]` maps each outcome metric (`e_last60`,
+    `success`, ...) to its values over operators; `files` are the analysis's JSON files (e.g.
+    `summary.json`) as Python objects; `tables` the tables `uee run` prints."""
+
+    def __init__(self, native):
+        self._run = native
+        self.name = native.name
+        self.report = native.report
+        self.labels = native.labels()
+        self.outcomes = {}
+        self.operators = {}
+        for k, label in enumerate(self.labels):
+            self.operators[label] = np.asarray(native.operators(k))
+            for condition in native.conditions(k):
+                self.outcomes[(label, condition)] = dict(native.outcomes(k, condition))
+        self.files = {name: json.loads(text) for name, text in native.files()}
+        self.tables = native.tables()
+        self.seconds = native.seconds
+
+    def conditions(self, label):
+        return [c for (l, c) in self.outcomes if l == label]
+
+    def to_pandas(self):
+        """A long data frame: scenario, condition, operator, metric, value (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Results.to_pandas() needs pandas: pip install pandas") from None
+        frames = []
+        for (label, condition), metrics in self.outcomes.items():
+            ops = self.operators[label]
+            for metric, values in metrics.items():
+                frames.append(pd.DataFrame({"scenario": label, "condition": condition, "operator": ops,
+                                            "metric": metric, "value": values}))
+        return pd.concat(frames, ignore_index=True)
+
+    def write(self, directory):
+        """Writes the files `uee run` writes (a shard's run: its shard file), all or none."""
+        return self._run.write(os.fspath(directory))
+
+    def __repr__(self):
+        return f"<uee.Results {self.name!r}: {len(self.labels)} scenarios, {len(self.outcomes)} conditions>"
+
+
+def run(experiment, threads=None, shard=None, allow_large=False):
+    """Runs an experiment: a TOML file's path, or its text. `threads` (1-256, None: one per
+    core) changes nothing in the results; `shard=(K, N)` runs the K-th of N slices of the
+    operators (merge the written shard files with `uee merge`)."""
+    if isinstance(experiment, os.PathLike) or (isinstance(experiment, str) and "\n" not in experiment):
+        path = os.fspath(experiment)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"{path}: no such experiment file (pass a path, or the TOML text itself)")
+        with open(path, encoding="utf-8") as f:
+            text, origin = f.read(), path
+    elif isinstance(experiment, str):
+        text, origin = experiment, "<text>"
+    else:
+        raise TypeError(f"experiment must be a path or TOML text, got {type(experiment).__name__}")
+    if threads is not None and not isinstance(threads, int):
+        raise TypeError(f"threads must be an int or None, got {type(threads).__name__}")
+    if shard is not None:
+        if not (isinstance(shard, tuple) and len(shard) == 2 and all(isinstance(x, int) for x in shard)):
+            raise TypeError(f"shard must be a (K, N) tuple of ints, got {shard!r}")
+    return Results(_uee.run(text, origin, threads=threads, shard=shard, allow_large=bool(allow_large)))
