@@ -18,6 +18,9 @@ use crate::value_error;
 const METRICS: [&str; 8] =
     ["e_last60", "e_all", "success", "switches", "low_gain", "mid_gain_last60", "matched_last60", "t_matched"];
 
+/// Each metric's name and its values over operators.
+type Metrics<'py> = Vec<(&'static str, Bound<'py, PyArray1<f64>>)>;
+
 /// A finished run.
 #[pyclass(module = "uee._uee", frozen)]
 pub struct Run {
@@ -98,12 +101,7 @@ impl Run {
     }
 
     /// Scenario `k`, condition `condition`: `[(metric, values over operators)]`.
-    fn outcomes<'py>(
-        &self,
-        py: Python<'py>,
-        k: usize,
-        condition: &str,
-    ) -> PyResult<Vec<(&'static str, Bound<'py, PyArray1<f64>>)>> {
+    fn outcomes<'py>(&self, py: Python<'py>, k: usize, condition: &str) -> PyResult<Metrics<'py>> {
         let scenario = self.scenario(k)?;
         let c = scenario.condition(condition).ok_or_else(|| {
             let known: Vec<&str> = scenario.conditions.iter().map(|c| c.name.as_str()).collect();
