@@ -17,8 +17,6 @@ Each call is timed over at least 1 s (and at least 3 calls); the median of 3 suc
 pymdp 1.0.4's MMP prints a line per factor and time step; that print is silenced here so that
 its time is not counted against pymdp.
 """
-import json
-import os
 import statistics
 import time
 
@@ -26,36 +24,14 @@ import numpy as np
 from pymdp.legacy import control, utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.algos import mmp as mmp_module
+from uee_model import uee_model as shared_uee_model
 
 mmp_module.print = lambda *args, **kwargs: None
 
-here = os.path.dirname(os.path.abspath(__file__))
-golden = os.path.join(here, "..", "tests", "golden")
 
 
 def uee_model():
-    model = json.load(open(os.path.join(golden, "model.json")))
-    A = utils.obj_array(5)
-    for m, a in enumerate(model["A_controller"]):
-        A[m] = np.array(a)
-    B = utils.obj_array(3)
-    B[0] = np.array(model["B_embodiment"])
-    B[1] = np.eye(5).reshape(5, 5, 1)
-    B[2] = np.zeros((9, 9, 9))
-    for u in range(9):
-        B[2][u, :, u] = 1.0
-    C = utils.obj_array(5)
-    C[0] = np.zeros(3)
-    C[1] = np.array([1.0, 0.0, -1.0])
-    C[2] = np.zeros(3)
-    C[3] = np.array([-1.0, 0.0, 1.0])
-    C[4] = np.array([2.0, -2.0])
-    D = utils.obj_array(3)
-    D[0] = np.array([0.5, 0.35, 0.15])
-    D[1] = np.ones(5) / 5
-    D[2] = np.eye(9)[7]
-    return dict(A=A, B=B, C=C, D=D, policies=[np.array([[u, 0, u]]) for u in range(3, 9)],
-                A_factor_list=[[0, 1, 2]] * 5, B_factor_list=[[0, 1], [1], [2]], control_fac_idx=[0, 2], si_horizon=3)
+    return dict(shared_uee_model(), si_horizon=3)
 
 
 def normalized(shape, tensor):

@@ -19,34 +19,18 @@ import time
 import warnings
 
 import numpy as np
-from pymdp.legacy import utils
 from pymdp.legacy.agent import Agent as PymdpAgent
+from uee_model import GOLDEN, uee_model
 
 import uee
 
 warnings.filterwarnings("ignore")
-here = os.path.dirname(os.path.abspath(__file__))
-golden = os.path.join(here, "..", "tests", "golden")
-model = json.load(open(os.path.join(golden, "model.json")))
-traces = [t for t in json.load(open(os.path.join(golden, "main_traces.json")))["traces"] if t["condition"] == "UEE"]
+traces = [t for t in json.load(open(os.path.join(GOLDEN, "main_traces.json")))["traces"] if t["condition"] == "UEE"]
 observations = [[s["obs"] for s in t["steps"]] for t in traces]
 
 
 def build(cls):
-    A = utils.obj_array(5)
-    for m, a in enumerate(model["A_controller"]):
-        A[m] = np.array(a)
-    B = utils.obj_array(3)
-    B[0] = np.array(model["B_embodiment"])
-    B[1] = np.eye(5).reshape(5, 5, 1)
-    B[2] = np.zeros((9, 9, 9))
-    for u in range(9):
-        B[2][u, :, u] = 1.0
-    C = utils.obj_array_from_list([np.zeros(3), np.array([1.0, 0.0, -1.0]), np.zeros(3), np.array([-1.0, 0.0, 1.0]),
-                                   np.array([2.0, -2.0])])
-    D = utils.obj_array_from_list([np.array([0.5, 0.35, 0.15]), np.ones(5) / 5, np.eye(9)[7]])
-    return cls(A=A, B=B, C=C, D=D, policies=[np.array([[u, 0, u]]) for u in range(3, 9)],
-               A_factor_list=[[0, 1, 2]] * 5, B_factor_list=[[0, 1], [1], [2]], control_fac_idx=[0, 2])
+    return cls(**uee_model())
 
 
 def operator(cls, k):

@@ -19,7 +19,7 @@ breaks those with numpy's global stream).
 """
 
 import numpy as np
-from common import collect, tolist, write
+from common import collect, random_columns, random_structure, tolist, write
 from pymdp.legacy import utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.control import construct_policies
@@ -29,40 +29,11 @@ CASES = 40
 STEPS = 6
 
 
-def random_columns(rng, shape, zeros):
-    """A tensor whose leading axis is a distribution, with some zero entries."""
-    x = rng.gamma(1.0, 1.0, size=shape)
-    if zeros:
-        mask = rng.random(shape) < 0.2
-        mask[0] = False  # every column keeps at least its first entry
-        x[mask] = 0.0
-    return x / x.sum(axis=0, keepdims=True)
-
-
 def case(rng, k):
-    nf = int(rng.integers(1, 4))
-    num_states = [int(rng.integers(2, 5)) for _ in range(nf)]
-    num_controls = [int(rng.integers(2, 4)) if rng.random() < 0.7 else 1 for _ in range(nf)]
-    if all(c == 1 for c in num_controls):
-        num_controls[0] = 2
-    nm = int(rng.integers(1, 4))
-    num_obs = [int(rng.integers(2, 5)) for _ in range(nm)]
-    A_factor_list = []
-    for _ in range(nm):
-        deps = sorted(set(int(f) for f in rng.choice(nf, size=int(rng.integers(1, nf + 1)), replace=False)))
-        A_factor_list.append(deps)
-    B_factor_list = []
-    for f in range(nf):
-        deps = {f}
-        if nf > 1 and rng.random() < 0.4:
-            deps.add(int(rng.integers(0, nf)))
-        B_factor_list.append(sorted(deps))
-    A = utils.obj_array(nm)
-    for m in range(nm):
-        A[m] = random_columns(rng, [num_obs[m]] + [num_states[f] for f in A_factor_list[m]], zeros=True)
-    B = utils.obj_array(nf)
-    for f in range(nf):
-        B[f] = random_columns(rng, [num_states[f]] + [num_states[g] for g in B_factor_list[f]] + [num_controls[f]], zeros=True)
+    M = random_structure(rng, 0.2)
+    num_states, num_controls, num_obs = M["num_states"], M["num_controls"], M["num_obs"]
+    A_factor_list, B_factor_list, A, B = M["A_factor_list"], M["B_factor_list"], M["A"], M["B"]
+    nf, nm = len(num_states), len(num_obs)
     policy_len = int(rng.integers(1, 3))
     C = utils.obj_array(nm)
     C_steps = []
@@ -73,7 +44,7 @@ def case(rng, k):
         C_steps.append(steps)
     D = utils.obj_array(nf)
     for f in range(nf):
-        D[f] = random_columns(rng, [num_states[f]], zeros=False)
+        D[f] = random_columns(rng, [num_states[f]], False, 0.2)
     pA = utils.obj_array(nm)
     for m in range(nm):
         pA[m] = A[m] * float(rng.uniform(0.5, 5.0))

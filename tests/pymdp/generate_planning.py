@@ -30,7 +30,7 @@ import io
 import warnings
 
 import numpy as np
-from common import collect, tolist, write
+from common import collect, random_columns, random_structure, tolist, write
 from pymdp.legacy import control, inference, utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.envs import GridWorldEnv, TMazeEnv, TMazeEnvNullOutcome
@@ -56,41 +56,13 @@ def beliefs(q):
     return [tolist(f) for f in q]
 
 
-def random_columns(rng, shape, zeros):
-    x = rng.gamma(1.0, 1.0, size=shape)
-    if zeros:
-        mask = rng.random(shape) < 0.15
-        mask[0] = False
-        x[mask] = 0.0
-    return x / x.sum(axis=0, keepdims=True)
-
-
-def random_model(rng, max_factors=3, max_states=4, max_modalities=3, max_outcomes=4, interactions=True):
-    nf = int(rng.integers(1, max_factors + 1))
-    num_states = [int(rng.integers(2, max_states + 1)) for _ in range(nf)]
-    num_controls = [int(rng.integers(2, 4)) if rng.random() < 0.7 else 1 for _ in range(nf)]
-    if all(c == 1 for c in num_controls):
-        num_controls[0] = 2
-    nm = int(rng.integers(1, max_modalities + 1))
-    num_obs = [int(rng.integers(2, max_outcomes + 1)) for _ in range(nm)]
-    A_factor_list = [sorted(set(int(f) for f in rng.choice(nf, size=int(rng.integers(1, nf + 1)), replace=False))) for _ in range(nm)]
-    B_factor_list = []
-    for f in range(nf):
-        deps = {f}
-        if interactions and nf > 1 and rng.random() < 0.4:
-            deps.add(int(rng.integers(0, nf)))
-        B_factor_list.append(sorted(deps))
-    A = utils.obj_array(nm)
-    for m in range(nm):
-        A[m] = random_columns(rng, [num_obs[m]] + [num_states[f] for f in A_factor_list[m]], zeros=True)
-    B = utils.obj_array(nf)
-    for f in range(nf):
-        B[f] = random_columns(rng, [num_states[f]] + [num_states[g] for g in B_factor_list[f]] + [num_controls[f]], zeros=True)
-    D = utils.obj_array(nf)
-    for f in range(nf):
-        D[f] = random_columns(rng, [num_states[f]], zeros=False)
-    return dict(num_states=num_states, num_controls=num_controls, num_obs=num_obs,
-                A_factor_list=A_factor_list, B_factor_list=B_factor_list, A=A, B=B, D=D)
+def random_model(rng, **limits):
+    """A random model (tests/pymdp/common.py) and its D."""
+    M = random_structure(rng, 0.15, **limits)
+    D = utils.obj_array(len(M["num_states"]))
+    for f, n in enumerate(M["num_states"]):
+        D[f] = random_columns(rng, [n], False, 0.15)
+    return dict(M, D=D)
 
 
 def preferences(rng, num_obs, steps_for):
