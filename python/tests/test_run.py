@@ -63,3 +63,24 @@ def test_bad_input_is_an_exception():
         uee.run(12)
     with pytest.raises(ValueError, match="<text>"):
         uee.run("[experiment]\nname = 3\n")
+
+
+def test_ctrl_c_stops_a_long_run():
+    import signal
+    import sys
+    import time
+    text = open(MAIN).read().replace("operators = 300", "operators = 30000")
+    code = "import sys, uee; print('started', flush=True); uee.run(sys.stdin.read(), threads=2)"
+    p = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    p.stdin.write(text)
+    p.stdin.close()
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=30)
+    stopped = time.monotonic() - t0
+    err = p.stderr.read()
+    assert "KeyboardInterrupt" in err, err
+    assert stopped < 5.0, f"the run took {stopped:.1f} s to stop"

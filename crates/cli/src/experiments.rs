@@ -55,6 +55,7 @@ fn run_experiment(exp: &Experiment, threads: Option<u16>, shard: Option<Shard>) 
         threads: threads.map(usize::from),
         shard: shard.map(|s| (s.k, s.n)),
         progress: Some(Arc::new(move || tick.inc(1))),
+        cancel: None,
     };
     let results = exp
         .scenarios

@@ -12,7 +12,37 @@ use uee_study::shards::{self, ShardHeader};
 use uee_study::work::Work;
 use uee_study::{RunOptions, ScenarioResult};
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
 use crate::value_error;
+
+/// Runs `work` on another thread with the GIL released, checking for Ctrl-C (and any other
+/// pending signal) every 50 ms; on one, sets `cancel`, waits for the work to stop and raises
+/// the signal's exception (KeyboardInterrupt).
+fn interruptible<T: Send>(py: Python<'_>, cancel: &AtomicBool, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+    std::thread::scope(|scope| {
+        let handle = scope.spawn(work);
+        loop {
+            let finished = py.detach(|| {
+                let t0 = std::time::Instant::now();
+                while !handle.is_finished() && t0.elapsed() < std::time::Duration::from_millis(50) {
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                }
+                handle.is_finished()
+            });
+            if finished {
+                break;
+            }
+            if let Err(e) = py.check_signals() {
+                cancel.store(true, Ordering::Relaxed);
+                let _ = py.detach(|| handle.join());
+                return Err(e);
+            }
+        }
+        handle.join().map_err(|_| PyValueError::new_err("the run stopped on an internal error"))
+    })
+}
 
 /// The outcome metrics of every session, in the order `outcomes` returns them.
 const METRICS: [&str; 8] =
@@ -64,10 +94,12 @@ pub fn run(
         )));
     }
     let t0 = std::time::Instant::now();
-    let options = RunOptions { threads: threads.map(usize::from), shard, progress: None };
-    let results = py
-        .detach(|| exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>())
-        .map_err(|e| PyValueError::new_err(format!("experiment {}: {e}", exp.name)))?;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let options = RunOptions { threads: threads.map(usize::from), shard, progress: None, cancel: Some(cancel.clone()) };
+    let results = interruptible(py, &cancel, || {
+        exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>()
+    })?
+    .map_err(|e| PyValueError::new_err(format!("experiment {}: {e}", exp.name)))?;
     let output = analyses::report(&exp, &results);
     let seconds = t0.elapsed().as_secs_f64();
     Ok(Run { exp, origin: origin.into(), source: text.into(), results, output, threads, shard, seconds })

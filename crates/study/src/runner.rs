@@ -28,6 +28,8 @@ pub enum StudyError {
     Random { scenario: String, operator: usize, source: Box<RandomError> },
     #[error("thread pool: {0}")]
     Threads(String),
+    #[error("scenario {0:?}: cancelled")]
+    Cancelled(String),
 }
 
 /// How a run is carried out (not what it computes).
@@ -39,6 +41,9 @@ pub struct RunOptions {
     pub shard: Option<(usize, usize)>,
     /// Called once per finished operator.
     pub progress: Option<Arc<dyn Fn() + Send + Sync>>,
+    /// Set to stop the run: operators not yet started are not, and the run returns
+    /// [`StudyError::Cancelled`] (Ctrl-C in the Python package).
+    pub cancel: Option<Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl std::fmt::Debug for RunOptions {
@@ -341,6 +346,14 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     let is_source: Vec<bool> = (0..runner.prepared.len())
         .map(|j| runner.prepared.iter().any(|p| matches!(p, Prepared::Yoked(s) if *s == j)))
         .collect();
+    let cancelled = || -> Result<(), StudyError> {
+        match &options.cancel {
+            Some(flag) if flag.load(std::sync::atomic::Ordering::Relaxed) => {
+                Err(StudyError::Cancelled(scenario.label.clone()))
+            }
+            _ => Ok(()),
+        }
+    };
     let keep = |k: usize, rec: SessionRecord| Kept {
         outcome: rec.outcome(),
         schedule: (is_source[k] && !keep_records).then(|| rec.settings.clone()),
@@ -353,6 +366,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         operators
             .par_iter()
             .map(|&i| -> Result<OperatorRuns, StudyError> {
+                cancelled()?;
                 let draw = runner.draw(i)?;
                 let runs = (0..runner.prepared.len())
                     .map(|k| match runner.prepared[k] {
@@ -373,6 +387,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         (0..first.len())
             .into_par_iter()
             .map(|pos| -> Result<Vec<(usize, Kept)>, StudyError> {
+                cancelled()?;
                 let draw = &first[pos].0;
                 let prev = (draw.index + total - 1) % total;
                 let runs = (0..runner.prepared.len())
