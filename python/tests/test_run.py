@@ -84,3 +84,22 @@ def test_ctrl_c_stops_a_long_run():
     err = p.stderr.read()
     assert "KeyboardInterrupt" in err, err
     assert stopped < 5.0, f"the run took {stopped:.1f} s to stop"
+
+
+def test_reproduce_equals_the_cli(tmp_path):
+    only = ["main", "ablation"]
+    subprocess.run([UEE, "reproduce", "--only", ",".join(only), "--out", str(tmp_path / "cli")], check=True,
+                   capture_output=True)
+    rep = uee.reproduce(only=only, threads=2)
+    assert rep.names == only and set(rep.results) == set(only)
+    rep.write(tmp_path / "py")
+    ours, theirs = files(tmp_path / "py"), files(tmp_path / "cli")
+    assert sorted(ours) == sorted(theirs)
+    for name in theirs:
+        if name != "report.html":
+            assert ours[name] == theirs[name], name
+    assert rep.files["main"]["summary.json"] and rep.tables["ablation"]
+    with pytest.raises(ValueError, match="nosuch"):
+        uee.reproduce(only=["nosuch"])
+    with pytest.raises(TypeError):
+        uee.reproduce(only="main")

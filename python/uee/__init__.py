@@ -4,14 +4,15 @@
   engine: the same arguments, methods, attributes and numbers, many times faster.
 - `uee.LiveController`, `uee.replay`: the live controller of `uee control` in a Python
   acquisition loop, with the same decisions, bad-input handling and session log.
-- `uee.run`: an experiment file run by the engine (GIL released), its outcomes as NumPy arrays,
-  `.to_pandas()`, and `.write(dir)` with the files of `uee run`.
+- `uee.run`: an experiment file run by the engine (GIL released, Ctrl-C stops it), its outcomes
+  as NumPy arrays, `.to_pandas()`, and `.write(dir)` with the files of `uee run`;
+  `uee.reproduce` the same for the paper's analyses (`uee reproduce`).
 """
 from . import _uee
 from .agent import Agent
 from .live import LiveController, replay
-from .study import Results, run
+from .study import Reproduction, Results, reproduce, run
 
 construct_policies = _uee.construct_policies
 
-__all__ = ["Agent", "LiveController", "Results", "construct_policies", "replay", "run"]
+__all__ = ["Agent", "LiveController", "Reproduction", "Results", "construct_policies", "replay", "reproduce", "run"]

@@ -7,7 +7,7 @@ import numpy as np
 
 from . import _uee
 
-__all__ = ["run", "Results"]
+__all__ = ["run", "reproduce", "Results", "Reproduction"]
 
 
 class Results:
@@ -75,3 +75,38 @@ def run(experiment, threads=None, shard=None, allow_large=False):
         if not (isinstance(shard, tuple) and len(shard) == 2 and all(isinstance(x, int) for x in shard)):
             raise TypeError(f"shard must be a (K, N) tuple of ints, got {shard!r}")
     return Results(_uee.run(text, origin, threads=threads, shard=shard, allow_large=bool(allow_large)))
+
+
+class Reproduction:
+    """The paper's analyses, run: `results[name]` for each analysis that runs an experiment,
+    `files[name]` and `tables[name]` for every one (`claims` included)."""
+
+    def __init__(self, native):
+        self._native = native
+        self.names = native.names()
+        self.results, self.files, self.tables = {}, {}, {}
+        for name in self.names:
+            self.files[name] = {f: json.loads(text) for f, text in native.files(name)}
+            self.tables[name] = native.tables(name)
+            if name != "claims":
+                self.results[name] = Results(native.run(name))
+        self.seconds = native.seconds
+
+    def write(self, directory):
+        """Writes the files `uee reproduce` writes, all or none."""
+        return self._native.write(os.fspath(directory))
+
+    def __repr__(self):
+        return f"<uee.Reproduction: {', '.join(self.names)}>"
+
+
+def reproduce(only=None, threads=None):
+    """Runs the paper's analyses (`only`: a list of names such as ["main", "claims"]; None: all),
+    as `uee reproduce` does."""
+    if only is not None:
+        if isinstance(only, str) or not all(isinstance(x, str) for x in only):
+            raise TypeError("only must be a list of analysis names, e.g. ['main', 'claims']")
+        only = list(only)
+    if threads is not None and not isinstance(threads, int):
+        raise TypeError(f"threads must be an int or None, got {type(threads).__name__}")
+    return Reproduction(_uee.reproduce(only=only, threads=threads))

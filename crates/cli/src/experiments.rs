@@ -7,13 +7,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use uee_report::analyses::{self, Results};
+use uee_report::analyses;
 use uee_report::files;
 use uee_report::OutputDir;
 use uee_study::experiment::{self, Experiment};
 use uee_study::shards::{self, ShardHeader};
 use uee_study::work::Work;
-use uee_study::{paper, RunOptions, ScenarioResult};
+use uee_study::{RunOptions, ScenarioResult};
 
 use crate::{read_text, usage};
 
@@ -80,28 +80,17 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     };
     let mut dir = output_dir(&out)?;
     let started = Instant::now();
-    let mut results = Results::new();
-    let mut all_tables = Vec::new();
-    let names = selected.join(",");
-    for name in selected {
-        let t0 = Instant::now();
-        let output = if name == "claims" {
-            analyses::claims_report(&results)
-        } else {
-            let exp = paper::experiment(name);
-            let own = run_experiment(&exp, threads, None)?;
-            let output = analyses::report(&exp, &own);
-            results.insert(name.to_string(), own);
-            output
-        };
-        let n = results.get(name).map_or(0, |r| files::operators(r));
-        files::emit(&mut dir, name, &output, t0.elapsed().as_secs_f64(), n, &mut std::io::stdout().lock())?;
-        all_tables.extend(output.tables);
-    }
-    let figures = uee_report::figures::draw_all(&results).map_err(|e| anyhow::anyhow!("drawing the figures: {e}"))?;
-    let params = files::run_params(format!("uee reproduce --only {names}"), threads, started.elapsed().as_secs_f64());
-    let title = "UEE: reproduction of the paper's analyses";
-    files::write_report(&mut dir, title, params, &all_tables, &figures, &mut std::io::stdout().lock())?;
+    let (done, results) = files::reproduce(
+        &selected,
+        |exp| run_experiment(exp, threads, None),
+        |a| {
+            let mut stdout = std::io::stdout().lock();
+            files::emit(&mut dir, &a.name, &a.output, a.seconds, a.operators, &mut stdout)?;
+            Ok(())
+        },
+    )?;
+    let seconds = started.elapsed().as_secs_f64();
+    files::write_reproduction_report(&mut dir, &done, &results, threads, seconds, &mut std::io::stdout().lock())?;
     dir.commit()?;
     eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
     Ok(())

@@ -459,6 +459,8 @@ fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Live>()?;
     m.add_class::<study::Run>()?;
     m.add_function(wrap_pyfunction!(study::run, m)?)?;
+    m.add_class::<study::Reproduction>()?;
+    m.add_function(wrap_pyfunction!(study::reproduce, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
     Ok(())

@@ -75,11 +75,7 @@ pub fn run(
     shard: Option<(usize, usize)>,
     allow_large: bool,
 ) -> PyResult<Run> {
-    if let Some(t) = threads {
-        if !(1..=256).contains(&t) {
-            return Err(PyValueError::new_err(format!("threads: {t}; allowed: 1 to 256, or None for one per core")));
-        }
-    }
+    check_threads(threads)?;
     if let Some((k, n)) = shard {
         if n == 0 || k >= n {
             return Err(PyValueError::new_err(format!("shard ({k}, {n}): needs 0 <= K < N")));
@@ -154,11 +150,7 @@ impl Run {
 
     /// The analysis's JSON files: `[(file name, JSON text)]` (as `write` writes them).
     fn files(&self) -> PyResult<Vec<(String, String)>> {
-        self.output
-            .files
-            .iter()
-            .map(|(name, value)| Ok((name.clone(), serde_json::to_string_pretty(value).map_err(value_error)?)))
-            .collect()
+        json_files(&self.output)
     }
 
     /// The analysis's tables as text, as `uee run` prints them.
@@ -220,5 +212,118 @@ impl Run {
                 self.results.len().saturating_sub(1)
             ))
         })
+    }
+}
+
+/// The paper's analyses, run (`uee reproduce`).
+#[pyclass(module = "uee._uee", frozen)]
+pub struct Reproduction {
+    analyses: Vec<files::Analysis>,
+    results: analyses::Results,
+    threads: Option<u16>,
+    seconds: f64,
+}
+
+/// Runs the paper's analyses `only` (None: all, in the paper's order).
+#[pyfunction]
+#[pyo3(signature = (only=None, threads=None))]
+pub fn reproduce(py: Python<'_>, only: Option<Vec<String>>, threads: Option<u16>) -> PyResult<Reproduction> {
+    check_threads(threads)?;
+    let selected = match only {
+        None => analyses::analysis_names(),
+        Some(names) => analyses::select(&names).map_err(PyValueError::new_err)?,
+    };
+    let t0 = std::time::Instant::now();
+    let cancel = Arc::new(AtomicBool::new(false));
+    let options =
+        RunOptions { threads: threads.map(usize::from), shard: None, progress: None, cancel: Some(cancel.clone()) };
+    let (analyses, results) = interruptible(py, &cancel, || {
+        files::reproduce(
+            &selected,
+            |exp| exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>(),
+            |_| Ok(()),
+        )
+    })?
+    .map_err(value_error)?;
+    Ok(Reproduction { analyses, results, threads, seconds: t0.elapsed().as_secs_f64() })
+}
+
+#[pymethods]
+impl Reproduction {
+    /// The analyses run, in order.
+    fn names(&self) -> Vec<String> {
+        self.analyses.iter().map(|a| a.name.clone()).collect()
+    }
+
+    /// The run of analysis `name` (not `claims`, which runs nothing of its own).
+    fn run(&self, name: &str) -> PyResult<Run> {
+        let analysis = self.analysis(name)?;
+        let results = self.results.get(name).ok_or_else(|| {
+            PyValueError::new_err(format!("{name} runs no experiment of its own; see its files and tables"))
+        })?;
+        Ok(Run {
+            exp: uee_study::paper::experiment(name),
+            origin: format!("the paper's {name} analysis"),
+            source: String::new(),
+            results: results.clone(),
+            output: analysis.output.clone(),
+            threads: self.threads,
+            shard: None,
+            seconds: analysis.seconds,
+        })
+    }
+
+    /// Analysis `name`'s JSON files: `[(file name, JSON text)]`.
+    fn files(&self, name: &str) -> PyResult<Vec<(String, String)>> {
+        json_files(&self.analysis(name)?.output)
+    }
+
+    /// Analysis `name`'s tables as text.
+    fn tables(&self, name: &str) -> PyResult<Vec<String>> {
+        Ok(self.analysis(name)?.output.tables.iter().map(|t| t.to_text()).collect())
+    }
+
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.seconds
+    }
+
+    /// Writes the files `uee reproduce` writes into `dir`, whole or not at all.
+    fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
+        let mut out = OutputDir::create(&dir).map_err(value_error)?;
+        py.detach(|| -> Result<(), String> {
+            let mut sink = std::io::sink();
+            files::write_reproduction(&mut out, &self.analyses, &self.results, self.threads, self.seconds, &mut sink)
+                .map_err(|e| e.to_string())?;
+            out.commit().map(|_| ()).map_err(|e| e.to_string())
+        })
+        .map_err(PyValueError::new_err)?;
+        Ok(dir.display().to_string())
+    }
+}
+
+impl Reproduction {
+    fn analysis(&self, name: &str) -> PyResult<&files::Analysis> {
+        self.analyses
+            .iter()
+            .find(|a| a.name == name)
+            .ok_or_else(|| PyValueError::new_err(format!("{name:?} was not run (run: {})", self.names().join(", "))))
+    }
+}
+
+fn json_files(output: &AnalysisOutput) -> PyResult<Vec<(String, String)>> {
+    output
+        .files
+        .iter()
+        .map(|(name, value)| Ok((name.clone(), serde_json::to_string_pretty(value).map_err(value_error)?)))
+        .collect()
+}
+
+fn check_threads(threads: Option<u16>) -> PyResult<()> {
+    match threads {
+        Some(t) if !(1..=256).contains(&t) => {
+            Err(PyValueError::new_err(format!("threads: {t}; allowed: 1 to 256, or None for one per core")))
+        }
+        _ => Ok(()),
     }
 }

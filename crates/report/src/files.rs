@@ -152,3 +152,73 @@ pub fn write_experiment(
     let params = run_params(command, threads, seconds);
     write_report(dir, &format!("UEE experiment: {}", exp.name), params, &output.tables, &figures, log)
 }
+
+/// One of the paper's analyses, run and reported.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub name: String,
+    pub output: AnalysisOutput,
+    pub seconds: f64,
+    pub operators: usize,
+}
+
+/// Runs the paper's analyses `selected` (names of [`analyses::analysis_names`], `claims` from
+/// those before it) with `run`, calling `done` as each finishes; returns them and every
+/// experiment's results.
+pub fn reproduce<E>(
+    selected: &[&str],
+    mut run: impl FnMut(&Experiment) -> Result<Vec<ScenarioResult>, E>,
+    mut done: impl FnMut(&Analysis) -> Result<(), E>,
+) -> Result<(Vec<Analysis>, Results), E> {
+    let mut results = Results::new();
+    let mut out = Vec::with_capacity(selected.len());
+    for &name in selected {
+        let t0 = std::time::Instant::now();
+        let output = if name == "claims" {
+            analyses::claims_report(&results)
+        } else {
+            let exp = uee_study::paper::experiment(name);
+            let own = run(&exp)?;
+            let output = analyses::report(&exp, &own);
+            results.insert(name.to_string(), own);
+            output
+        };
+        let operators = results.get(name).map_or(0, |r| operators(r));
+        let analysis = Analysis { name: name.to_string(), output, seconds: t0.elapsed().as_secs_f64(), operators };
+        done(&analysis)?;
+        out.push(analysis);
+    }
+    Ok((out, results))
+}
+
+/// The figures of every analysis and the `report.html` of a reproduction (after each analysis's
+/// files were emitted).
+pub fn write_reproduction_report(
+    dir: &mut OutputDir,
+    analyses: &[Analysis],
+    results: &Results,
+    threads: Option<u16>,
+    seconds: f64,
+    log: &mut dyn Write,
+) -> Result<(), FilesError> {
+    let names: Vec<&str> = analyses.iter().map(|a| a.name.as_str()).collect();
+    let tables: Vec<Table> = analyses.iter().flat_map(|a| a.output.tables.iter().cloned()).collect();
+    let figures = crate::figures::draw_all(results).map_err(FilesError::Figures)?;
+    let params = run_params(format!("uee reproduce --only {}", names.join(",")), threads, seconds);
+    write_report(dir, "UEE: reproduction of the paper's analyses", params, &tables, &figures, log)
+}
+
+/// Every file of `uee reproduce` (not committed: the caller commits `dir`).
+pub fn write_reproduction(
+    dir: &mut OutputDir,
+    analyses: &[Analysis],
+    results: &Results,
+    threads: Option<u16>,
+    seconds: f64,
+    log: &mut dyn Write,
+) -> Result<(), FilesError> {
+    for a in analyses {
+        emit(dir, &a.name, &a.output, a.seconds, a.operators, log)?;
+    }
+    write_reproduction_report(dir, analyses, results, threads, seconds, log)
+}
