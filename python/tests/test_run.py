@@ -103,3 +103,29 @@ def test_reproduce_equals_the_cli(tmp_path):
         uee.reproduce(only=["nosuch"])
     with pytest.raises(TypeError):
         uee.reproduce(only="main")
+
+
+def test_simulate_equals_the_cli():
+    import csv
+    import io
+    for condition, extra, kw in [("UEE", [], {}), ("MT", ["--type", "2"], {"cue_type": 2}),
+                                 ("Oracle", ["--position", "-0.4", "--operator", "5"], {"position": -0.4, "operator": 5})]:
+        out = subprocess.run([UEE, "simulate", "--condition", condition, *extra], check=True, capture_output=True,
+                             text=True).stdout
+        rows = list(csv.DictReader(io.StringIO(out)))
+        trace = uee.simulate(condition, **kw)
+        assert len(rows) == len(trace["setting"]) == 120
+        for t, row in enumerate(rows):
+            assert int(row["setting"]) == trace["setting"][t] and row["gain"] == trace["gain"][t]
+            assert int(row["E"]) == trace["E"][t] and int(row["pupil"]) == trace["pupil"][t]
+            assert int(row["success"]) == int(trace["success"][t]) and int(row["choice_step"]) == int(trace["choice_step"][t])
+            if row["q_E_low"]:
+                assert float(row["q_W0"]) == trace["q_W"][t][0] and float(row["q_E_high"]) == trace["q_E"][t][2]
+            else:
+                assert np.isnan(trace["q_E"][t]).all()
+    with pytest.raises(ValueError, match="condition"):
+        uee.simulate("Nope")
+    with pytest.raises(ValueError, match="cue_type"):
+        uee.simulate(cue_type=7)
+    with pytest.raises(ValueError, match="position"):
+        uee.simulate(position=2.0)

@@ -6,13 +6,14 @@
   acquisition loop, with the same decisions, bad-input handling and session log.
 - `uee.run`: an experiment file run by the engine (GIL released, Ctrl-C stops it), its outcomes
   as NumPy arrays, `.to_pandas()`, and `.write(dir)` with the files of `uee run`;
-  `uee.reproduce` the same for the paper's analyses (`uee reproduce`).
+  `uee.reproduce` the same for the paper's analyses (`uee reproduce`); `uee.simulate` one
+  operator's session step by step (`uee simulate`).
 """
 from . import _uee
 from .agent import Agent
 from .live import LiveController, replay
-from .study import Reproduction, Results, reproduce, run
+from .study import Reproduction, Results, reproduce, run, simulate
 
 construct_policies = _uee.construct_policies
 
-__all__ = ["Agent", "LiveController", "Reproduction", "Results", "construct_policies", "replay", "reproduce", "run"]
+__all__ = ["Agent", "LiveController", "Reproduction", "Results", "construct_policies", "replay", "reproduce", "run", "simulate"]

@@ -7,7 +7,7 @@ import numpy as np
 
 from . import _uee
 
-__all__ = ["run", "reproduce", "Results", "Reproduction"]
+__all__ = ["run", "reproduce", "simulate", "Results", "Reproduction"]
 
 
 class Results:
@@ -110,3 +110,18 @@ def reproduce(only=None, threads=None):
     if threads is not None and not isinstance(threads, int):
         raise TypeError(f"threads must be an int or None, got {type(threads).__name__}")
     return Reproduction(_uee.reproduce(only=only, threads=threads))
+
+
+def simulate(condition="UEE", cue_type=None, position=None, seed=2026, operator=0, steps=120):
+    """One operator of the main experiment in one condition, step by step (`uee simulate`): a
+    dict of per-step arrays (setting, gain, mapping, E, the five bins, success, true_type,
+    choice_step, and the controller's beliefs q_E (steps x 3) and q_W (steps x 5), NaN where the
+    condition holds none). `cue_type` 0-4 or a continuous `position` in [-1, 1] overrides the
+    operator's drawn cue weighting."""
+    for name, value in (("seed", seed), ("operator", operator), ("steps", steps)):
+        if not isinstance(value, int) or value < 0:
+            raise TypeError(f"{name} must be a non-negative int, got {value!r}")
+    if not isinstance(condition, str):
+        raise TypeError(f"condition must be a str, got {type(condition).__name__}")
+    return dict(_uee.simulate(condition, cue_type=cue_type, position=position, seed=seed, operator=operator,
+                              steps=steps))

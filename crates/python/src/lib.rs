@@ -461,6 +461,7 @@ fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::run, m)?)?;
     m.add_class::<study::Reproduction>()?;
     m.add_function(wrap_pyfunction!(study::reproduce, m)?)?;
+    m.add_function(wrap_pyfunction!(study::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
     Ok(())

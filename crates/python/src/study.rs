@@ -327,3 +327,73 @@ fn check_threads(threads: Option<u16>) -> PyResult<()> {
         _ => Ok(()),
     }
 }
+
+/// One operator of the main experiment in one condition, step by step (`uee simulate`): each
+/// column of its trace as `(name, NumPy array)`; `q_E` and `q_W` are NaN where the condition
+/// holds no beliefs.
+#[pyfunction]
+#[pyo3(signature = (condition="UEE", cue_type=None, position=None, seed=2026, operator=0, steps=120))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    condition: &str,
+    cue_type: Option<usize>,
+    position: Option<f64>,
+    seed: u64,
+    operator: usize,
+    steps: usize,
+) -> PyResult<Vec<(&'static str, Bound<'py, PyAny>)>> {
+    use numpy::PyArray2;
+    use uee_embodiment::{CueWeighting, Setting};
+    if !(1..=100_000).contains(&steps) {
+        return Err(PyValueError::new_err(format!("steps: {steps}; allowed: 1 to 100000")));
+    }
+    let mut scenario = uee_study::paper::main_scenario();
+    scenario.seed = seed;
+    scenario.steps = steps;
+    scenario.operators = scenario.operators.max(operator.saturating_add(1));
+    if scenario.condition_index(condition).is_none() {
+        let known: Vec<&str> = scenario.conditions.iter().map(|c| c.name.as_str()).collect();
+        return Err(PyValueError::new_err(format!("condition {condition:?}; allowed: {}", known.join(", "))));
+    }
+    let position = match (cue_type, position) {
+        (Some(_), Some(_)) => return Err(PyValueError::new_err("give cue_type or position, not both")),
+        (Some(w), None) if w < 5 => Some(CueWeighting::Type(w)),
+        (Some(w), None) => return Err(PyValueError::new_err(format!("cue_type: {w}; allowed: 0 to 4"))),
+        (None, Some(p)) if (-1.0..=1.0).contains(&p) => Some(CueWeighting::Continuous(p)),
+        (None, Some(p)) => return Err(PyValueError::new_err(format!("position: {p}; allowed: -1 to 1"))),
+        (None, None) => None,
+    };
+    let (_, rec) =
+        py.detach(|| uee_study::simulate_operator(&scenario, condition, operator, position)).map_err(value_error)?;
+    let n = rec.settings.len();
+    let ints = |v: Vec<i64>| PyArray1::from_vec(py, v).into_any();
+    let settings: Vec<i64> = rec.settings.iter().map(|&s| i64::from(s)).collect();
+    let named = |f: fn(Setting) -> &'static str| -> PyResult<Bound<'py, PyAny>> {
+        let names: Vec<&str> =
+            rec.settings.iter().map(|&s| Setting::from_index(usize::from(s)).map_or("?", f)).collect();
+        Ok(pyo3::types::PyList::new(py, names)?.into_any())
+    };
+    let obs = |m: usize| ints(rec.observations.iter().map(|o| o[m] as i64).collect());
+    let belief = |f: usize, width: usize| -> PyResult<Bound<'py, PyAny>> {
+        let rows: Vec<Vec<f64>> =
+            (0..n).map(|t| rec.posteriors.get(t).map_or(vec![f64::NAN; width], |q| q[f].clone())).collect();
+        Ok(PyArray2::from_vec2(py, &rows).map_err(value_error)?.into_any())
+    };
+    Ok(vec![
+        ("t", ints((0..n as i64).collect())),
+        ("setting", ints(settings)),
+        ("gain", named(Setting::gain_name)?),
+        ("mapping", named(Setting::mapping_name)?),
+        ("E", ints(rec.embodiment.iter().map(|&e| i64::from(e)).collect())),
+        ("pupil", obs(0)),
+        ("gte", obs(1)),
+        ("ghlt", obs(2)),
+        ("lat", obs(3)),
+        ("task", obs(4)),
+        ("success", PyArray1::from_vec(py, rec.success.clone()).into_any()),
+        ("true_type", ints(rec.true_type.iter().map(|&w| i64::from(w)).collect())),
+        ("choice_step", PyArray1::from_vec(py, rec.choice_steps.clone()).into_any()),
+        ("q_E", belief(0, 3)?),
+        ("q_W", belief(1, 5)?),
+    ])
+}
