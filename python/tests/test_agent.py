@@ -197,3 +197,35 @@ def test_bad_arguments_are_python_exceptions():
         uee.Agent(A=bad, B=M["B"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"]).infer_states([0] * len(M["A"]))
     with pytest.raises(ValueError, match="update_A needs pA"):
         agent.update_A([0] * len(M["A"]))
+
+
+def test_the_agent_demo():
+    """pymdp's "generative model from the ground up" agent demo: a context (2 states) and a choice
+    (3 states, controlled); a hint, a reward and the choice observed; the world sampled with
+    numpy's global stream."""
+    def setup(cls):
+        num_states, num_obs = [2, 3], [3, 3, 3]
+        A = utils.obj_array_zeros([[o] + num_states for o in num_obs])
+        A[0][:, :, 0] = A[0][:, :, 1] = 1.0 / 3.0
+        A[0][:, :, 2] = np.array([[0.8, 0.2], [0.0, 0.0], [0.2, 0.8]])
+        A[1][2, :, 0] = A[1][2, :, 2] = 1.0
+        A[1][0:2, :, 1] = np.array([[0.73105858, 0.26894142], [0.26894142, 0.73105858]])
+        for k in range(3):
+            A[2][k, :, k] = 1.0
+        B = utils.obj_array(2)
+        B[0] = np.eye(2).reshape(2, 2, 1)
+        B[1] = np.zeros((3, 3, 3))
+        for a in range(3):
+            B[1][a, :, a] = 1.0
+        C = utils.obj_array_zeros(num_obs)
+        C[1][0], C[1][1] = 1.0, -2.0
+        agent = cls(A=A, B=B, C=C, control_fac_idx=[1])
+        world = {"A": A, "B": B, "state": [1, 0]}
+        return agent, world
+
+    def observe(world, t, action):
+        s = world["state"]
+        if action is not None:
+            s[1] = int(action[1])
+        return [int(utils.sample(world["A"][m][:, s[0], s[1]])) for m in range(3)]
+    compare(setup, observe, 6, 11)
