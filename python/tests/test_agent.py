@@ -140,19 +140,39 @@ CONFIGS = [
     {"inference_algo": "MMP", "inference_horizon": 3},
     {"inference_algo": "MMP", "inference_horizon": 2, "policy_sep_prior": True, "policy_len": 2},
     {"sophisticated": True, "si_horizon": 2},
+    {"action_selection": "stochastic", "alpha": 3.0},
+    {"sampling_mode": "full", "action_selection": "stochastic", "alpha": 8.0, "policy_len": 2},
+    {"sampling_mode": "full", "use_utility": False},
+    {"goal": True, "ii_depth": 4, "ii_threshold": 0.2},
+    {"prior": True, "use_states_info_gain": False},
+    {"distr_obs": True, "learn": True},
 ]
 
 
-@pytest.mark.parametrize("k", range(24))
+@pytest.mark.parametrize("k", range(36))
 def test_random_models(k):
     rng = np.random.default_rng(1000 + k)
     config = dict(CONFIGS[k % len(CONFIGS)])
     learn = config.pop("learn", False)
+    distr_obs = config.pop("distr_obs", False)
     M, num_obs = random_model(rng)
+    num_states = [b.shape[0] for b in M["B"]]
+    if config.pop("goal", False):
+        M["B_factor_list"] = [[f] for f in range(len(num_states))]
+        M["B"] = utils.random_B_matrix(num_states, M["num_controls"])
+        M["H"] = [np.eye(n)[int(rng.integers(0, n))] for n in num_states]
+    if config.pop("prior", False):
+        n_policies = int(np.prod([c for c in M["num_controls"]]))
+        E = rng.random(n_policies)
+        M["E"] = E / E.sum()
+        M["pD"] = utils.obj_array_from_list([rng.random(n) + 0.1 for n in num_states])
     if learn:
         M["pA"] = utils.dirichlet_like(M["A"], scale=2.0)
         M["pB"] = utils.dirichlet_like(M["B"], scale=2.0)
-    observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(6)]
+    if distr_obs:
+        observations = [utils.obj_array_from_list([rng.dirichlet(np.ones(n)) for n in num_obs]) for _ in range(6)]
+    else:
+        observations = [[int(rng.integers(0, n)) for n in num_obs] for _ in range(6)]
 
     def setup(cls):
         return cls(**copy.deepcopy(M), **config), None
@@ -162,7 +182,7 @@ def test_random_models(k):
         agent, _ = setup(cls)
         out, qs_prev = [], None
         for obs in observations:
-            qs = agent.infer_states(obs)
+            qs = agent.infer_states(obs, distr_obs=distr_obs)
             if learn:
                 agent.update_A(obs)
                 if qs_prev is not None:
@@ -172,12 +192,15 @@ def test_random_models(k):
             out.append((copy.deepcopy(qs), q_pi.copy(), G.copy(), action.copy(),
                         copy.deepcopy(agent.pB) if learn else None))
             qs_prev = qs
+        if "pD" in M:
+            out.append((agent.update_D(agent.qs), agent.D, agent.E, agent.qs, None))
         return out
     with contextlib.redirect_stdout(io.StringIO()):
         theirs = run(PymdpAgent)
     ours = run(uee.Agent)
     for t, (a, b) in enumerate(zip(ours, theirs)):
-        for name, x, y in zip(("qs", "q_pi", "G", "action", "pB"), a, b):
+        names = ("qs", "q_pi", "G", "action", "pB") if t < len(observations) else ("pD", "D", "E", "qs", "-")
+        for name, x, y in zip(names, a, b):
             if y is not None:
                 same(f"{config} step {t}: {name}", x, y)
 

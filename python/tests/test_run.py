@@ -31,7 +31,7 @@ def test_main_equals_the_cli(tmp_path):
     for name in theirs:
         if name != "report.html":
             assert ours[name] == theirs[name], name
-    assert results.files["summary.json"] is not None
+    assert results.summary is results.files["summary.json"] and results.summary
     label = results.labels[0]
     assert set(results.conditions(label)) >= {"UEE", "MT", "Oracle"}
     e = results.outcomes[(label, "UEE")]["e_last60"]

@@ -355,9 +355,14 @@ class Agent:
         if self.pA is None:
             raise ValueError("update_A needs pA")
         engine = self._engine()
-        obs = [int(obs)] if isinstance(obs, (int, np.integer)) else [int(o) for o in obs]
         modalities = None if self.modalities_to_learn == "all" else self._learned(self.modalities_to_learn, self.num_modalities)
-        flat = engine.update_a(_floats(self.pA), obs, _floats(self.qs), float(self.lr_pA), modalities)
+        if isinstance(obs, np.ndarray) and obs.dtype == object:
+            # A distribution over each modality's outcomes (as after infer_states(obs, distr_obs=True)).
+            flat = engine.update_a_distributional(_floats(self.pA), _floats(obs), _floats(self.qs), float(self.lr_pA),
+                                                  modalities)
+        else:
+            obs = [int(obs)] if isinstance(obs, (int, np.integer)) else [int(o) for o in obs]
+            flat = engine.update_a(_floats(self.pA), obs, _floats(self.qs), float(self.lr_pA), modalities)
         qA = _obj_array([v.reshape(self.pA[m].shape) for m, v in enumerate(flat)])
         self.pA = qA
         self.A = _norm(qA)

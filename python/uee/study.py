@@ -27,6 +27,12 @@ class Results:
             for condition in native.conditions(k):
                 self.outcomes[(label, condition)] = dict(native.outcomes(k, condition))
         self.files = {name: json.loads(text) for name, text in native.files()}
+        # The analysis's summary: summary.json of the main report, else the report's one file
+        # (ablation.json, robustness.json, ..., results.json of a comparison report).
+        if "summary.json" in self.files:
+            self.summary = self.files["summary.json"]
+        else:
+            self.summary = next(iter(self.files.values())) if len(self.files) == 1 else None
         self.tables = native.tables()
         self.seconds = native.seconds
 

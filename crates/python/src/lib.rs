@@ -252,6 +252,26 @@ impl Engine {
         Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
     }
 
+    /// pymdp's `update_A` counts after a distribution over each modality's outcomes.
+    fn update_a_distributional<'py>(
+        &self,
+        py: Python<'py>,
+        pa: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        obs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        lr: f64,
+        modalities: Option<Vec<usize>>,
+    ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
+        let pa =
+            pa.iter().enumerate().map(|(m, x)| Ok(tensor(&format!("pA[{m}]"), x)?.1)).collect::<PyResult<Vec<_>>>()?;
+        let obs = beliefs("observation", obs)?.factors;
+        let q = beliefs("qs", qs)?;
+        let out =
+            uee_aif::update_likelihood_distributional(self.agent.model(), &pa, &obs, &q, lr, modalities.as_deref())
+                .map_err(value_error)?;
+        Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
+    }
+
     /// pymdp's `update_B` counts: pB after moving from `qs_prev` to `qs` under `actions`.
     #[allow(clippy::too_many_arguments)]
     fn update_b<'py>(
