@@ -14,6 +14,9 @@ pub fn construct_policies(
     control_factors: Option<&[usize]>,
 ) -> Result<Vec<Policy>, ModelError> {
     let n = num_states.len();
+    if n == 0 {
+        return Err(ModelError::Empty("factors"));
+    }
     if policy_len == 0 {
         return Err(ModelError::Invalid { what: "policy_len".into(), why: "must be at least 1".into() });
     }
