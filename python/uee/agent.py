@@ -237,6 +237,7 @@ class Agent:
         return self.qs
 
     def step_time(self):
+        """Advances time; under MMP, once the window is full, moves the belief about the step before it."""
         if self.prev_actions is None:
             self.prev_actions = [self.action]
         else:
@@ -247,6 +248,7 @@ class Agent:
         return self.curr_timestep
 
     def set_latest_beliefs(self, last_belief=None):
+        """Sets (and returns) `latest_belief`, the belief about the step before the MMP window."""
         if last_belief is None:
             last_belief = _obj_array([copy.deepcopy(self.qs[p][0]) for p in range(len(self.policies))])
         begin = self.curr_timestep - self.inference_horizon
@@ -259,9 +261,12 @@ class Agent:
         return self.latest_belief
 
     def get_future_qs(self):
+        """Under MMP: each policy's beliefs about the current step and its `policy_len` future steps."""
         return _obj_array([self.qs[p][-(self.policy_len + 1):] for p in range(len(self.qs))])
 
     def infer_states(self, observation, distr_obs=False):
+        """The posterior over hidden states after `observation` (an outcome per modality, or with
+        `distr_obs=True` a distribution per modality); under MMP over the window, per policy."""
         engine = self._engine()
         if distr_obs:
             obs = _floats(_to_obj_array(observation, "observation"))
@@ -301,6 +306,7 @@ class Agent:
         return qs
 
     def infer_policies(self):
+        """`(q_pi, G)`: the posterior over policies and their negative expected free energies."""
         engine = self._engine()
         if self.inference_algo == "VANILLA":
             if self.sophisticated:
@@ -350,6 +356,7 @@ class Agent:
         return list(range(n)) if which == "all" else [int(x) for x in which]
 
     def update_A(self, obs):
+        """Learns pA from `obs` and the current beliefs; A becomes pA normalized. Returns pA."""
         if self.inference_algo == "MMP":
             raise ValueError("update_A is not available under MMP (pymdp 1.0.4 fails there too)")
         if self.pA is None:
@@ -369,6 +376,7 @@ class Agent:
         return qA
 
     def update_B(self, qs_prev):
+        """Learns pB from the move `qs_prev` -> current beliefs under the last action. Returns pB."""
         if self.inference_algo == "MMP":
             raise ValueError("update_B is not available under MMP (pymdp 1.0.4 fails there too)")
         if self.pB is None:
@@ -385,6 +393,7 @@ class Agent:
         return qB
 
     def update_D(self, qs_t0=None):
+        """Learns pD from `qs_t0` (default: the first posterior, or under MMP the edge belief). Returns pD."""
         if self.pD is None:
             raise ValueError("update_D needs pD")
         if self.inference_algo == "VANILLA":
