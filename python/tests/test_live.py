@@ -44,6 +44,11 @@ def test_the_same_decisions_as_uee_control(tmp_path):
     summary = uee.replay(tmp_path / "py.jsonl")
     assert summary["lines"] == 42 and summary["rejected"] == 6, summary
     subprocess.run([UEE, "replay", str(tmp_path / "py.jsonl")], check=True, capture_output=True)
+    # The same lines give the same session log, record for record.
+    with uee.LiveController(log=tmp_path / "same.jsonl") as live:
+        for x in lines():
+            live.step_line(x)
+    assert (tmp_path / "same.jsonl").read_bytes() == (tmp_path / "cli.jsonl").read_bytes()
 
 
 def test_dict_observations_and_the_session_log(tmp_path):

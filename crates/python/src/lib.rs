@@ -448,7 +448,7 @@ impl Live {
         if self.session.is_closed() {
             return Err(PyValueError::new_err("the session is closed"));
         }
-        let (summary, written) = self.session.close(Ending::EndOfInput, "closed from Python");
+        let (summary, written) = self.session.close(Ending::EndOfInput, "end of input");
         written.map_err(value_error)?;
         serde_json::to_string(&summary).map_err(value_error)
     }
