@@ -226,6 +226,20 @@ fn novelty(p: &[f64], leading: usize) -> Vec<f64> {
     out
 }
 
+/// The fixed-point iteration's buffers, kept per thread so that `infer_states` does not allocate
+/// them at every call.
+#[derive(Default)]
+struct SolveScratch {
+    log_prior: Vec<Vec<f64>>,
+    q_l: Vec<Vec<f64>>,
+    index: Vec<usize>,
+    excl: Vec<f64>,
+}
+
+thread_local! {
+    static SOLVE_SCRATCH: std::cell::RefCell<SolveScratch> = std::cell::RefCell::default();
+}
+
 /// Reusable buffers for the joint weights, so that hot loops do not allocate.
 #[derive(Default)]
 pub(crate) struct Scratch {
@@ -509,14 +523,27 @@ impl Agent {
 
     /// The fixed-point iteration from the log-likelihood of each group (SPEC section 2).
     fn solve(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs) -> Beliefs {
-        let log_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
+        SOLVE_SCRATCH.with(|scratch| self.solve_with(log_likelihood, prior, &mut scratch.borrow_mut()))
+    }
+
+    fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch) -> Beliefs {
+        let SolveScratch { log_prior, q_l, index, excl } = scratch;
+        let nf = self.model.factors.len();
+        log_prior.resize_with(nf, Vec::new);
+        q_l.resize_with(nf, Vec::new);
+        for ((lp, ql), p) in log_prior.iter_mut().zip(q_l.iter_mut()).zip(&prior.factors) {
+            lp.clear();
+            lp.extend(p.iter().map(|&x| ln_plus(x)));
+            ql.clear();
+            ql.resize(p.len(), 0.0);
+        }
+        let (log_prior, q_l) = (&log_prior[..nf], &mut q_l[..nf]);
         let mut q: Vec<Vec<f64>> =
             self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
-        let mut q_l: Vec<Vec<f64>> = q.iter().map(|qf| vec![0.0; qf.len()]).collect();
 
         let complexity = |q: &[Vec<f64>]| -> f64 {
             q.iter()
-                .zip(&log_prior)
+                .zip(log_prior)
                 .map(|(qf, lp)| {
                     let neg_entropy: f64 = qf.iter().map(|&x| x * ln_plus(x)).sum();
                     let cross: f64 = qf.iter().zip(lp).map(|(&x, &l)| x * l).sum();
@@ -527,12 +554,11 @@ impl Agent {
 
         // The first free energy has no accuracy term (SPEC section 2, step 2).
         let mut f_prev = complexity(&q);
-        let (mut index, mut excl) = (Vec::new(), Vec::new());
-        self.conditional_expectations(log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
+        self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
         // and `dF_tol`: that is exactly one iteration here (a second gives the same).
-        let opts = match self.model.factors.len() {
+        let opts = match nf {
             1 => InferenceOptions { num_iter: 1, tolerance: f64::NEG_INFINITY },
             _ => self.options.inference,
         };
@@ -543,7 +569,7 @@ impl Agent {
                 }
                 softmax(qf);
             }
-            let accuracy = self.conditional_expectations(log_likelihood, &q, &mut q_l, (&mut index, &mut excl));
+            let accuracy = self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
             let f_now = complexity(&q) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
@@ -619,25 +645,24 @@ impl Agent {
     }
 
     pub(crate) fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {
-        let factors = self
-            .model
-            .transitions
-            .iter()
-            .zip(&self.transition_dims)
-            .zip(&self.model.factors)
-            .zip(actions)
-            .map(|(((t, (dims, columns)), factor), &a)| {
-                let controls = factor.num_controls;
-                joint_weights(dims, &t.factors, &q.factors, scratch);
-                (0..factor.num_states)
-                    .map(|i| {
-                        let base = i * columns;
-                        scratch.weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum()
-                    })
-                    .collect()
-            })
-            .collect();
-        Beliefs::new(factors)
+        let mut out = Beliefs::new(Vec::new());
+        self.predict_into(q, actions, scratch, &mut out);
+        out
+    }
+
+    /// [`Agent::predict`] into `out`, reusing its buffers.
+    pub(crate) fn predict_into(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch, out: &mut Beliefs) {
+        out.factors.resize_with(self.model.factors.len(), Vec::new);
+        let parts = self.model.transitions.iter().zip(&self.transition_dims).zip(&self.model.factors).zip(actions);
+        for ((((t, (dims, columns)), factor), &a), slot) in parts.zip(out.factors.iter_mut()) {
+            let controls = factor.num_controls;
+            joint_weights(dims, &t.factors, &q.factors, scratch);
+            slot.clear();
+            slot.extend((0..factor.num_states).map(|i| {
+                let base = i * columns;
+                scratch.weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum::<f64>()
+            }));
+        }
     }
 
     /// The expected free energy of every policy from current beliefs, and `q_pi`.
@@ -647,17 +672,18 @@ impl Agent {
         let mut eval = PolicyEvaluation::zeros(n);
         let mut work = StepWork::default();
         let terms = self.options_terms();
+        let (mut state, mut next) = (Beliefs::new(Vec::new()), Beliefs::new(Vec::new()));
         for (k, policy) in self.options.policies.iter().enumerate() {
-            let mut state = q.clone();
-            let mut predicted = Vec::with_capacity(policy.steps.len());
+            state.factors.clone_from(&q.factors);
+            let mut predicted = Vec::new();
             for (t, actions) in policy.steps.iter().enumerate() {
-                let next = self.predict_unchecked(&state, actions, &mut work.scratch);
+                self.predict_into(&state, actions, &mut work.scratch, &mut next);
                 if let Some(wb) = &self.novelty_b {
                     let ig = self.transition_novelty(wb, &state, &next, actions, &mut work.scratch);
                     eval.param_info_gain[k] += ig;
                     eval.g[k] += ig;
                 }
-                state = next;
+                std::mem::swap(&mut state, &mut next);
                 self.outcome_terms(&state, t, terms, &mut eval, k, &mut work);
                 if self.inductive.is_some() {
                     predicted.push(state.clone());
