@@ -41,7 +41,16 @@ fn beliefs(what: &str, q: Vec<PyReadonlyArrayDyn<'_, f64>>) -> PyResult<Beliefs>
 }
 
 fn arrays<'py>(py: Python<'py>, q: &Beliefs) -> Vec<Bound<'py, PyArray1<f64>>> {
-    q.factors.iter().map(|f| PyArray1::from_vec(py, f.clone())).collect()
+    flat_arrays(py, q.factors.clone())
+}
+
+/// Every array of a list (pymdp's object array), flat in C order: `what[k]` in messages.
+fn flat_tensors(what: &str, x: &[PyReadonlyArrayDyn<'_, f64>]) -> PyResult<Vec<Vec<f64>>> {
+    x.iter().enumerate().map(|(k, t)| Ok(tensor(&format!("{what}[{k}]"), t)?.1)).collect()
+}
+
+fn flat_arrays(py: Python<'_>, v: Vec<Vec<f64>>) -> Vec<Bound<'_, PyArray1<f64>>> {
+    v.into_iter().map(|x| PyArray1::from_vec(py, x)).collect()
 }
 
 type Evaluation<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
@@ -86,16 +95,11 @@ impl Engine {
     ) -> PyResult<Self> {
         let model = build_model(&a, &a_factor_list, &b, &b_factor_list, &c, &d)?;
         let counts = |what: &str, x: Option<Vec<PyReadonlyArrayDyn<'_, f64>>>| -> PyResult<Option<Vec<Vec<f64>>>> {
-            x.map(|v| v.iter().enumerate().map(|(k, t)| Ok(tensor(&format!("{what}[{k}]"), t)?.1)).collect())
-                .transpose()
+            x.map(|v| flat_tensors(what, &v)).transpose()
         };
         let inductive = match h {
             None => None,
-            Some(h) => Some(InductiveOptions {
-                h: h.iter().enumerate().map(|(f, x)| Ok(tensor(&format!("H[{f}]"), x)?.1)).collect::<PyResult<_>>()?,
-                depth: ii_depth,
-                threshold: ii_threshold,
-            }),
+            Some(h) => Some(InductiveOptions { h: flat_tensors("H", &h)?, depth: ii_depth, threshold: ii_threshold }),
         };
         let options = AgentOptions {
             policy_prior: e.map(|e| tensor("E", &e).map(|t| t.1)).transpose()?,
@@ -244,12 +248,11 @@ impl Engine {
         lr: f64,
         modalities: Option<Vec<usize>>,
     ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-        let pa =
-            pa.iter().enumerate().map(|(m, x)| Ok(tensor(&format!("pA[{m}]"), x)?.1)).collect::<PyResult<Vec<_>>>()?;
+        let pa = flat_tensors("pA", &pa)?;
         let q = beliefs("qs", qs)?;
         let out = uee_aif::update_likelihood(self.agent.model(), &pa, &obs, &q, lr, modalities.as_deref())
             .map_err(value_error)?;
-        Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
+        Ok(flat_arrays(py, out))
     }
 
     /// pymdp's `update_A` counts after a distribution over each modality's outcomes.
@@ -262,14 +265,13 @@ impl Engine {
         lr: f64,
         modalities: Option<Vec<usize>>,
     ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-        let pa =
-            pa.iter().enumerate().map(|(m, x)| Ok(tensor(&format!("pA[{m}]"), x)?.1)).collect::<PyResult<Vec<_>>>()?;
+        let pa = flat_tensors("pA", &pa)?;
         let obs = beliefs("observation", obs)?.factors;
         let q = beliefs("qs", qs)?;
         let out =
             uee_aif::update_likelihood_distributional(self.agent.model(), &pa, &obs, &q, lr, modalities.as_deref())
                 .map_err(value_error)?;
-        Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
+        Ok(flat_arrays(py, out))
     }
 
     /// pymdp's `update_B` counts: pB after moving from `qs_prev` to `qs` under `actions`.
@@ -284,12 +286,11 @@ impl Engine {
         lr: f64,
         factors: Option<Vec<usize>>,
     ) -> PyResult<Vec<Bound<'py, PyArray1<f64>>>> {
-        let pb =
-            pb.iter().enumerate().map(|(f, x)| Ok(tensor(&format!("pB[{f}]"), x)?.1)).collect::<PyResult<Vec<_>>>()?;
+        let pb = flat_tensors("pB", &pb)?;
         let (q, prev) = (beliefs("qs", qs)?, beliefs("qs_prev", qs_prev)?);
         let out = uee_aif::update_transitions(self.agent.model(), &pb, &actions, &q, &prev, lr, factors.as_deref())
             .map_err(value_error)?;
-        Ok(out.into_iter().map(|v| PyArray1::from_vec(py, v)).collect())
+        Ok(flat_arrays(py, out))
     }
 }
 

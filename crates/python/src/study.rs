@@ -167,39 +167,26 @@ impl Run {
     /// Writes the files `uee run` writes into `dir` (a shard's run: its shard file), whole or not
     /// at all; returns the folder.
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
-        let mut out = OutputDir::create(&dir).map_err(value_error)?;
-        py.detach(|| -> Result<(), String> {
-            match self.shard {
-                Some(shard) => {
-                    let header = ShardHeader {
-                        uee_version: env!("CARGO_PKG_VERSION").into(),
-                        experiment_file: self.origin.clone(),
-                        experiment_source: self.source.clone(),
-                        shard,
-                    };
-                    let text = shards::write_shard(&header, &self.results).map_err(|e| e.to_string())?;
-                    out.write(&format!("shard-{}-of-{}.json", shard.0, shard.1), text.as_bytes())
-                        .map_err(|e| e.to_string())?;
-                }
-                None => {
-                    let command = format!("uee.run({:?})", self.origin);
-                    let mut sink = std::io::sink();
-                    files::write_experiment(
-                        &mut out,
-                        &self.exp,
-                        &self.results,
-                        command,
-                        self.threads,
-                        self.seconds,
-                        &mut sink,
-                    )
-                    .map_err(|e| e.to_string())?;
-                }
+        write_whole(py, dir, |out| match self.shard {
+            Some(shard) => {
+                let header = ShardHeader {
+                    uee_version: env!("CARGO_PKG_VERSION").into(),
+                    experiment_file: self.origin.clone(),
+                    experiment_source: self.source.clone(),
+                    shard,
+                };
+                let text = shards::write_shard(&header, &self.results).map_err(|e| e.to_string())?;
+                out.write(&format!("shard-{}-of-{}.json", shard.0, shard.1), text.as_bytes())
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
             }
-            out.commit().map(|_| ()).map_err(|e| e.to_string())
+            None => {
+                let command = format!("uee.run({:?})", self.origin);
+                let (threads, seconds) = (self.threads, self.seconds);
+                files::write_experiment(out, &self.exp, &self.results, command, threads, seconds, &mut std::io::sink())
+                    .map_err(|e| e.to_string())
+            }
         })
-        .map_err(PyValueError::new_err)?;
-        Ok(dir.display().to_string())
     }
 }
 
@@ -290,15 +277,11 @@ impl Reproduction {
 
     /// Writes the files `uee reproduce` writes into `dir`, whole or not at all.
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
-        let mut out = OutputDir::create(&dir).map_err(value_error)?;
-        py.detach(|| -> Result<(), String> {
-            let mut sink = std::io::sink();
-            files::write_reproduction(&mut out, &self.analyses, &self.results, self.threads, self.seconds, &mut sink)
-                .map_err(|e| e.to_string())?;
-            out.commit().map(|_| ()).map_err(|e| e.to_string())
+        write_whole(py, dir, |out| {
+            let (threads, seconds) = (self.threads, self.seconds);
+            files::write_reproduction(out, &self.analyses, &self.results, threads, seconds, &mut std::io::sink())
+                .map_err(|e| e.to_string())
         })
-        .map_err(PyValueError::new_err)?;
-        Ok(dir.display().to_string())
     }
 }
 
@@ -309,6 +292,21 @@ impl Reproduction {
             .find(|a| a.name == name)
             .ok_or_else(|| PyValueError::new_err(format!("{name:?} was not run (run: {})", self.names().join(", "))))
     }
+}
+
+/// Writes into `dir` through an [`OutputDir`] with the GIL released: every file, or none.
+fn write_whole(
+    py: Python<'_>,
+    dir: std::path::PathBuf,
+    fill: impl FnOnce(&mut OutputDir) -> Result<(), String> + Send,
+) -> PyResult<String> {
+    let mut out = OutputDir::create(&dir).map_err(value_error)?;
+    py.detach(|| -> Result<(), String> {
+        fill(&mut out)?;
+        out.commit().map(|_| ()).map_err(|e| e.to_string())
+    })
+    .map_err(PyValueError::new_err)?;
+    Ok(dir.display().to_string())
 }
 
 fn json_files(output: &AnalysisOutput) -> PyResult<Vec<(String, String)>> {
