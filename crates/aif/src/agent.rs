@@ -146,6 +146,38 @@ struct Group {
     dims: Vec<usize>,
     columns: usize,
     members: Vec<usize>,
+    /// Every member's A laid out column-major for G's inner loop: `table[c * outcomes + offsets[j]
+    /// + o] = A_{members[j]}[o, c]`, `outcomes` the members' outcomes together.
+    table: Vec<f64>,
+    offsets: Vec<usize>,
+    outcomes: usize,
+    /// `entropy[c * members + j]`: member j's outcome entropy term of column c.
+    entropy: Vec<f64>,
+}
+
+impl Group {
+    /// Lays out the members' A and entropy terms for [`Agent::outcome_terms`].
+    fn lay_out(&mut self, model: &Model, pre: &[Precomputed]) {
+        self.offsets.clear();
+        let mut total = 0;
+        for &m in &self.members {
+            self.offsets.push(total);
+            total += model.modalities[m].num_outcomes;
+        }
+        self.outcomes = total;
+        let (columns, members) = (self.columns, self.members.len());
+        self.table = vec![0.0; columns * total];
+        self.entropy = vec![0.0; columns * members];
+        for (j, &m) in self.members.iter().enumerate() {
+            let (a, n) = (&model.modalities[m].likelihood, model.modalities[m].num_outcomes);
+            for c in 0..columns {
+                for o in 0..n {
+                    self.table[c * total + self.offsets[j] + o] = a[o * columns + c];
+                }
+                self.entropy[c * members + j] = pre[m].entropy_term[c];
+            }
+        }
+    }
 }
 
 /// Per-modality constants.
@@ -364,12 +396,19 @@ impl Agent {
                         columns: dims.iter().product(),
                         dims,
                         members: Vec::new(),
+                        table: Vec::new(),
+                        offsets: Vec::new(),
+                        outcomes: 0,
+                        entropy: Vec::new(),
                     });
                     groups.len() - 1
                 }
             };
             groups[g].members.push(m);
             modalities.push(Precomputed::new(modality, groups[g].columns, &options.policies)?);
+        }
+        for g in &mut groups {
+            g.lay_out(&model, &modalities);
         }
         let transition_dims = model
             .transitions
@@ -425,6 +464,9 @@ impl Agent {
         self.model.modalities[m].likelihood = a;
         let columns = self.modalities[m].columns;
         self.modalities[m] = Precomputed::new(&self.model.modalities[m], columns, &self.options.policies)?;
+        if let Some(g) = self.groups.iter_mut().find(|g| g.members.contains(&m)) {
+            g.lay_out(&self.model, &self.modalities);
+        }
         if let (Some(pa), Some(all)) = (pa, self.options.pa.as_mut()) {
             all[m] = pa.to_vec();
             if let Some(novelty_a) = self.novelty_a.as_mut() {
@@ -728,32 +770,38 @@ impl Agent {
         k: usize,
         work: &mut StepWork,
     ) {
-        let StepWork { scratch, qo, qo_masked } = work;
+        let StepWork { scratch, qo: qo_all, qo_masked: masked_all, entropy } = work;
         for g in &self.groups {
             joint_weights(&g.dims, &g.factors, &state.factors, scratch);
             let weights = &scratch.weights;
-            for &m in &g.members {
-                let a = &self.model.modalities[m].likelihood;
-                let pre = &self.modalities[m];
-                let outcomes = self.model.modalities[m].num_outcomes;
-                qo.clear();
-                qo.resize(outcomes, 0.0);
-                qo_masked.clear();
-                qo_masked.resize(outcomes, 0.0);
-                let mut expected_entropy = 0.0;
-                for &(c, w) in weights {
-                    let masked = w > LOG_EPS;
-                    if masked {
-                        expected_entropy += w * pre.entropy_term[c];
+            let (total, members) = (g.outcomes, g.members.len());
+            qo_all.clear();
+            qo_all.resize(total, 0.0);
+            masked_all.clear();
+            masked_all.resize(total, 0.0);
+            entropy.clear();
+            entropy.resize(members, 0.0);
+            // Every member's expected outcomes at once; each sum runs over the columns in order.
+            for &(c, w) in weights {
+                let column = &g.table[c * total..(c + 1) * total];
+                if w > LOG_EPS {
+                    for (e, &h) in entropy.iter_mut().zip(&g.entropy[c * members..(c + 1) * members]) {
+                        *e += w * h;
                     }
-                    for o in 0..outcomes {
-                        let p = a[o * pre.columns + c];
-                        qo[o] += w * p;
-                        if masked {
-                            qo_masked[o] += w * p;
-                        }
+                    for ((q, qm), &p) in qo_all.iter_mut().zip(masked_all.iter_mut()).zip(column) {
+                        *q += w * p;
+                        *qm += w * p;
+                    }
+                } else {
+                    for (q, &p) in qo_all.iter_mut().zip(column) {
+                        *q += w * p;
                     }
                 }
+            }
+            for (j, &m) in g.members.iter().enumerate() {
+                let pre = &self.modalities[m];
+                let span = g.offsets[j]..g.offsets[j] + self.model.modalities[m].num_outcomes;
+                let (qo, qo_masked, expected_entropy) = (&qo_all[span.clone()], &masked_all[span], entropy[j]);
                 if terms.utility {
                     let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
                     let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
@@ -817,6 +865,7 @@ pub(crate) struct StepWork {
     pub(crate) scratch: Scratch,
     qo: Vec<f64>,
     qo_masked: Vec<f64>,
+    entropy: Vec<f64>,
 }
 
 impl Agent {
