@@ -258,6 +258,31 @@ fn novelty(p: &[f64], leading: usize) -> Vec<f64> {
     out
 }
 
+/// [`Agent::conditional_expectations`] for a group over three factors: the same products and sums
+/// in the same order (added to the running `accuracy`), without the general loop's odometer.
+fn three_factor_expectations(g: &Group, l: &[f64], q: &[Vec<f64>], q_l: &mut [Vec<f64>], accuracy: &mut f64) {
+    let (f0, f1, last) = (g.factors[0], g.factors[1], g.factors[2]);
+    let n = g.dims[2];
+    let mut o = 0;
+    for i0 in 0..g.dims[0] {
+        let q0 = q[f0][i0];
+        for i1 in 0..g.dims[1] {
+            let q1 = q[f1][i1];
+            let row = &l[o * n..(o + 1) * n];
+            o += 1;
+            let s: f64 = row.iter().zip(&q[last]).map(|(&a, &b)| a * b).sum();
+            // As the general loop: excl = (1 * q1, 1 * q0), all = (1 * q0) * q1.
+            let all = q0 * q1;
+            q_l[f0][i0] += s * q1;
+            q_l[f1][i1] += s * q0;
+            for (acc, &a) in q_l[last].iter_mut().zip(row) {
+                *acc += a * all;
+            }
+            *accuracy += all * s;
+        }
+    }
+}
+
 /// The fixed-point iteration's buffers, kept per thread so that `infer_states` does not allocate
 /// them at every call.
 #[derive(Default)]
@@ -642,6 +667,10 @@ impl Agent {
             index.resize(k - 1, 0);
             excl.clear();
             excl.resize(k - 1, 0.0);
+            if k == 3 {
+                three_factor_expectations(g, l, q, q_l, &mut accuracy);
+                continue;
+            }
             for o in 0..outer_count {
                 let row = &l[o * n_last..(o + 1) * n_last];
                 let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();
