@@ -659,6 +659,10 @@ impl Agent {
         let mut accuracy = 0.0;
         for (g, l) in self.groups.iter().zip(log_likelihood) {
             let k = g.factors.len();
+            if k == 3 {
+                three_factor_expectations(g, l, q, q_l, &mut accuracy);
+                continue;
+            }
             let last = g.factors[k - 1];
             let n_last = g.dims[k - 1];
             let q_last = &q[last];
@@ -667,10 +671,6 @@ impl Agent {
             index.resize(k - 1, 0);
             excl.clear();
             excl.resize(k - 1, 0.0);
-            if k == 3 {
-                three_factor_expectations(g, l, q, q_l, &mut accuracy);
-                continue;
-            }
             for o in 0..outer_count {
                 let row = &l[o * n_last..(o + 1) * n_last];
                 let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();

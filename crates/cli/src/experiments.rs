@@ -249,7 +249,9 @@ fn finish(
     t0: Instant,
 ) -> Result<()> {
     let seconds = t0.elapsed().as_secs_f64();
+    let output = analyses::report(exp, results);
+    let params = files::run_params(command, threads, seconds);
     let mut stdout = std::io::stdout().lock();
-    files::write_experiment(dir, exp, results, command, threads, seconds, &mut stdout)?;
+    files::write_experiment(dir, exp, results, &output, params, seconds, &mut stdout)?;
     Ok(())
 }

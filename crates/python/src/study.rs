@@ -181,9 +181,10 @@ impl Run {
                     .map_err(|e| e.to_string())
             }
             None => {
-                let command = format!("uee.run({:?})", self.origin);
-                let (threads, seconds) = (self.threads, self.seconds);
-                files::write_experiment(out, &self.exp, &self.results, command, threads, seconds, &mut std::io::sink())
+                // The report computed with the run, not again.
+                let params = files::run_params(format!("uee.run({:?})", self.origin), self.threads, self.seconds);
+                let (exp, results, output) = (&self.exp, &self.results, &self.output);
+                files::write_experiment(out, exp, results, output, params, self.seconds, &mut std::io::sink())
                     .map_err(|e| e.to_string())
             }
         })

@@ -136,20 +136,20 @@ pub fn experiment_figures(
     }
 }
 
-/// Every file of `uee run` for an experiment's results (not committed: the caller commits `dir`).
+/// Every file of `uee run` for an experiment's results and their report `output`
+/// ([`analyses::report`]); `params` head `report.html` ([`run_params`]). Not committed: the caller
+/// commits `dir`.
 pub fn write_experiment(
     dir: &mut OutputDir,
     exp: &Experiment,
     results: &[ScenarioResult],
-    command: String,
-    threads: Option<u16>,
+    output: &AnalysisOutput,
+    params: Vec<(String, String)>,
     seconds: f64,
     log: &mut dyn Write,
 ) -> Result<(), FilesError> {
-    let output = analyses::report(exp, results);
-    emit(dir, &exp.name, &output, seconds, operators(results), log)?;
-    let figures = experiment_figures(exp, results, &output)?;
-    let params = run_params(command, threads, seconds);
+    emit(dir, &exp.name, output, seconds, operators(results), log)?;
+    let figures = experiment_figures(exp, results, output)?;
     write_report(dir, &format!("UEE experiment: {}", exp.name), params, &output.tables, &figures, log)
 }
 
