@@ -68,3 +68,11 @@ def random_structure(rng, zero_fraction, max_factors=3, max_states=4, max_modali
         B[f] = random_columns(rng, shape, True, zero_fraction)
     return dict(num_states=num_states, num_controls=num_controls, num_obs=num_obs,
                 A_factor_list=A_factor_list, B_factor_list=B_factor_list, A=A, B=B)
+
+
+def random_policy_prior(rng, n):
+    """E for some cases (None for the others): a random distribution over the n policies."""
+    if rng.random() < 0.4:
+        E = rng.gamma(1.0, 1.0, size=n)
+        return E / E.sum()
+    return None

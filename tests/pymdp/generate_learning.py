@@ -19,7 +19,7 @@ breaks those with numpy's global stream).
 """
 
 import numpy as np
-from common import collect, random_columns, random_structure, tolist, write
+from common import collect, random_columns, random_policy_prior, random_structure, tolist, write
 from pymdp.legacy import utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.control import construct_policies
@@ -63,10 +63,7 @@ def case(rng, k):
     use_param_info_gain = bool(rng.random() < 0.5)
     sampling_mode = "full" if rng.random() < 0.3 else "marginal"
     gamma = float(rng.uniform(1.0, 32.0))
-    E = None
-    if rng.random() < 0.4:
-        E = rng.gamma(1.0, 1.0, size=len(policies))
-        E = E / E.sum()
+    E = random_policy_prior(rng, len(policies))
     use_utility = bool(rng.random() < 0.85)
     use_states_info_gain = bool(rng.random() < 0.85)
     inference_params = {"num_iter": int(rng.integers(0, 13)), "dF": 1.0, "dF_tol": float(10 ** rng.uniform(-5, 0.3)), "compute_vfe": True}

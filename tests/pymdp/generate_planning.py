@@ -30,7 +30,7 @@ import io
 import warnings
 
 import numpy as np
-from common import collect, random_columns, random_structure, tolist, write
+from common import collect, random_columns, random_policy_prior, random_structure, tolist, write
 from pymdp.legacy import control, inference, utils
 from pymdp.legacy.agent import Agent
 from pymdp.legacy.envs import GridWorldEnv, TMazeEnv, TMazeEnvNullOutcome
@@ -175,10 +175,7 @@ def mmp_case(rng, k):
     horizon = int(rng.integers(2, 5))
     edge = "sep" if rng.random() < 0.35 else "bma"
     gamma = float(rng.uniform(1.0, 32.0))
-    E = None
-    if rng.random() < 0.4:
-        E = rng.gamma(1.0, 1.0, size=len(policies))
-        E = E / E.sum()
+    E = random_policy_prior(rng, len(policies))
     use_utility = bool(rng.random() < 0.85)
     use_states_info_gain = bool(rng.random() < 0.85)
     H = goal(rng, M["num_states"]) if (rng.random() < 0.25 and all(len(d) == 1 for d in M["B_factor_list"])) else None
