@@ -200,6 +200,28 @@ impl SyntheticOperator {
         Ok(Self { rng, model, tables, current: 0, switch_at: None, embodiment: 0, t: 0 })
     }
 
+    /// An operator with exactly `model` (no per-operator draws) at `position`: a homogeneous
+    /// population of known parameters, as parameter-recovery studies need. Its stream is used
+    /// for its steps only.
+    pub fn with_model(model: PopulationModel, position: CueWeighting, rng: Generator) -> Result<Self, OperatorError> {
+        let position = check_position(position)?;
+        let r = model.rates;
+        let s = model.signals;
+        for (name, value) in [
+            ("rates.up", r.up),
+            ("rates.down", r.down),
+            ("rates.low_gain_penalty", r.low_gain_penalty),
+            ("rates.lapse", r.lapse),
+            ("signals.noise", s.noise),
+        ] {
+            if !(value.is_finite() && (0.0..=1.0).contains(&value)) {
+                return Err(OperatorError::BadParameter { name, value, why: "must lie in [0, 1]" });
+            }
+        }
+        let tables = vec![PositionTables::new(&model, position)?];
+        Ok(Self { rng, model, tables, current: 0, switch_at: None, embodiment: 0, t: 0 })
+    }
+
     /// Schedules a change of cue weighting.
     pub fn with_switch(mut self, switch: TypeSwitch) -> Result<Self, OperatorError> {
         let to = check_position(switch.to)?;

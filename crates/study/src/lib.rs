@@ -9,6 +9,7 @@
 
 pub mod claims;
 pub mod experiment;
+pub mod fit;
 pub mod paper;
 mod runner;
 mod scenario;

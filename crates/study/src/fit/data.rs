@@ -1,0 +1,328 @@
+//! Recorded sessions from files: `uee control` session logs, and rows in CSV or JSON lines.
+//!
+//! A row (one step of one operator): `operator` (text or integer), optional `t` (seconds,
+//! increasing within an operator), `setting` (0..9: the setting in force while the row's signals
+//! were recorded), and either the five bins `pupil`, `gte`, `ghlt`, `lat` (0..=2) and `task`
+//! (0 success, 1 error), or the raw signals `pupil_diameter`, `gaze_entropy`, `gaze_hand_lead`,
+//! `look_ahead_ratio` (numbers, mapped to bins by a `[calibration]`) and `task_success`
+//! (true/false or 1/0). Rows of several operators may interleave; each operator's rows are its
+//! steps in file order. In a session log the setting of a step is the one in force when its line
+//! came in: the config's `start_setting` for the first, then the decision of the line before.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use serde::Deserialize;
+use uee_embodiment::{Calibration, LiveConfig, LogRecord, Observation, NUM_SETTINGS};
+
+use super::{PilotSession, PilotStep};
+
+/// What a file held: its sessions, and what was skipped (a torn last record of a log).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Loaded {
+    pub sessions: Vec<PilotSession>,
+    pub notes: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{origin}:{line}: {why}")]
+pub struct DataError {
+    pub origin: String,
+    /// 1-based; 0 for the file as a whole.
+    pub line: usize,
+    pub why: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Deserialize)]
+#[serde(untagged)]
+enum OperatorId {
+    Number(u64),
+    Text(String),
+}
+
+impl OperatorId {
+    fn text(&self) -> String {
+        match self {
+            Self::Number(n) => n.to_string(),
+            Self::Text(t) => t.clone(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+enum Success {
+    Flag(bool),
+    Number(u8),
+    Text(TextFlag),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum TextFlag {
+    True,
+    False,
+}
+
+/// One row as written, before it is checked.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Row {
+    operator: OperatorId,
+    #[serde(default)]
+    t: Option<f64>,
+    setting: usize,
+    #[serde(default)]
+    pupil: Option<usize>,
+    #[serde(default)]
+    gte: Option<usize>,
+    #[serde(default)]
+    ghlt: Option<usize>,
+    #[serde(default)]
+    lat: Option<usize>,
+    #[serde(default)]
+    task: Option<usize>,
+    #[serde(default)]
+    pupil_diameter: Option<f64>,
+    #[serde(default)]
+    gaze_entropy: Option<f64>,
+    #[serde(default)]
+    gaze_hand_lead: Option<f64>,
+    #[serde(default)]
+    look_ahead_ratio: Option<f64>,
+    #[serde(default)]
+    task_success: Option<Success>,
+}
+
+const BIN_FIELDS: [&str; 5] = ["pupil", "gte", "ghlt", "lat", "task"];
+const RAW_FIELDS: [&str; 5] = ["pupil_diameter", "gaze_entropy", "gaze_hand_lead", "look_ahead_ratio", "task_success"];
+
+impl Row {
+    fn bins(&self, calibration: Option<&Calibration>) -> Result<Observation, String> {
+        if self.setting >= NUM_SETTINGS {
+            return Err(format!("setting must be 0..9, got {}", self.setting));
+        }
+        if let Some(t) = self.t {
+            if !t.is_finite() {
+                return Err(format!("t must be a finite number of seconds, got {t}"));
+            }
+        }
+        let bins = [self.pupil, self.gte, self.ghlt, self.lat, self.task];
+        let raw = [self.pupil_diameter, self.gaze_entropy, self.gaze_hand_lead, self.look_ahead_ratio];
+        let any_bins = bins.iter().any(Option::is_some);
+        let any_raw = raw.iter().any(Option::is_some) || self.task_success.is_some();
+        match (any_bins, any_raw) {
+            (true, true) => Err("give either the five bins or the raw signals, not both".into()),
+            (false, false) => Err(format!(
+                "no observation: give the bins ({}) or the raw signals ({})",
+                BIN_FIELDS.join(", "),
+                RAW_FIELDS.join(", ")
+            )),
+            (true, false) => {
+                let mut out = [0; 5];
+                for (k, (b, name)) in bins.iter().zip(BIN_FIELDS).enumerate() {
+                    let top = if k == 4 { 1 } else { 2 };
+                    out[k] = b
+                        .filter(|&b| b <= top)
+                        .ok_or_else(|| format!("{name} must be an integer 0..={top}, got {}", shown(*b)))?;
+                }
+                Ok(out)
+            }
+            (false, true) => {
+                let cal = calibration
+                    .ok_or("raw signals need a [calibration] (uee fit --calibration FILE.toml); or give the bins")?;
+                let cals = [cal.pupil_diameter, cal.gaze_entropy, cal.gaze_hand_lead, cal.look_ahead_ratio];
+                let mut out = [0; 5];
+                for (k, (v, name)) in raw.iter().zip(RAW_FIELDS).enumerate() {
+                    let v = v.filter(|x| x.is_finite()).ok_or_else(|| format!("{name} must be a finite number"))?;
+                    out[k] = cals[k].bin(v).1;
+                }
+                out[4] = match self.task_success {
+                    Some(Success::Flag(b)) => usize::from(!b),
+                    Some(Success::Number(1)) | Some(Success::Text(TextFlag::True)) => 0,
+                    Some(Success::Number(0)) | Some(Success::Text(TextFlag::False)) => 1,
+                    _ => return Err("task_success must be true/false or 1/0".into()),
+                };
+                Ok(out)
+            }
+        }
+    }
+}
+
+fn shown(b: Option<usize>) -> String {
+    b.map_or("nothing".into(), |b| b.to_string())
+}
+
+/// Groups checked rows into sessions, in order of first appearance.
+#[derive(Default)]
+struct Sessions {
+    order: Vec<OperatorId>,
+    by: HashMap<OperatorId, (Vec<PilotStep>, Option<f64>)>,
+}
+
+impl Sessions {
+    fn push(&mut self, row: &Row, calibration: Option<&Calibration>) -> Result<(), String> {
+        let bins = row.bins(calibration)?;
+        if !self.by.contains_key(&row.operator) {
+            self.order.push(row.operator.clone());
+        }
+        let (steps, last_t) = self.by.entry(row.operator.clone()).or_default();
+        if let (Some(last), Some(t)) = (*last_t, row.t) {
+            if t <= last {
+                return Err(format!("t = {t} does not advance operator {}'s clock (last t = {last})", row.operator.text()));
+            }
+        }
+        if row.t.is_some() != last_t.is_some() && !steps.is_empty() {
+            return Err(format!("operator {}'s rows must all have t or all have none", row.operator.text()));
+        }
+        *last_t = row.t;
+        steps.push(PilotStep { setting: row.setting, bins });
+        Ok(())
+    }
+
+    fn finish(mut self) -> Vec<PilotSession> {
+        self.order
+            .iter()
+            .map(|id| PilotSession { operator: id.text(), steps: self.by.remove(id).map(|v| v.0).unwrap_or_default() })
+            .collect()
+    }
+}
+
+/// Reads CSV rows (a header line naming the columns, in any order).
+pub fn read_csv(text: &str, origin: &str, calibration: Option<&Calibration>) -> Result<Loaded, DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+    let headers = reader.headers().map_err(|e| err(1, format!("not CSV: {e}")))?.clone();
+    let known = ["operator", "t", "setting"].iter().chain(&BIN_FIELDS).chain(&RAW_FIELDS).copied().collect::<Vec<_>>();
+    for h in &headers {
+        if !known.contains(&h) {
+            return Err(err(1, format!("unknown column {h:?}; allowed: {}", known.join(", "))));
+        }
+    }
+    for required in ["operator", "setting"] {
+        if !headers.iter().any(|h| h == required) {
+            return Err(err(1, format!("missing column {required:?}")));
+        }
+    }
+    let mut sessions = Sessions::default();
+    for record in reader.records() {
+        let record = record.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), e.to_string()))?;
+        let line = record.position().map_or(0, |p| p.line() as usize);
+        // Empty cells are absent fields.
+        let cells: Vec<Option<&str>> = record.iter().map(|c| (!c.is_empty()).then_some(c)).collect();
+        let row = row_of_cells(&headers, &cells).map_err(|why| err(line, why))?;
+        sessions.push(&row, calibration).map_err(|why| err(line, why))?;
+    }
+    Ok(Loaded { sessions: sessions.finish(), notes: Vec::new() })
+}
+
+/// A CSV row as a [`Row`], through the JSON a row line would be: numbers stay numbers and the
+/// messages name the column.
+fn row_of_cells(headers: &csv::StringRecord, cells: &[Option<&str>]) -> Result<Row, String> {
+    let mut obj = serde_json::Map::new();
+    for (h, c) in headers.iter().zip(cells) {
+        let Some(c) = c else { continue };
+        let value = match h {
+            "operator" => serde_json::Value::String(c.to_string()),
+            "task_success" if matches!(*c, "true" | "false") => serde_json::Value::Bool(*c == "true"),
+            _ => {
+                let v: f64 = c.parse().map_err(|_| format!("{h} must be a number, got {c:?}"))?;
+                let integer = matches!(h, "setting" | "pupil" | "gte" | "ghlt" | "lat" | "task" | "task_success");
+                if integer {
+                    if v.fract() != 0.0 || v < 0.0 {
+                        return Err(format!("{h} must be a non-negative integer, got {c:?}"));
+                    }
+                    serde_json::Value::from(v as u64)
+                } else {
+                    serde_json::Value::from(v)
+                }
+            }
+        };
+        obj.insert(h.to_string(), value);
+    }
+    serde_json::from_value(serde_json::Value::Object(obj)).map_err(|e| e.to_string())
+}
+
+/// Reads JSON lines: rows, or a `uee control` session log (its first record is a header).
+pub fn read_json_lines(text: &str, origin: &str, calibration: Option<&Calibration>) -> Result<Loaded, DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+    if matches!(serde_json::from_str::<LogRecord>(first), Ok(LogRecord::Header(_))) {
+        return read_log(text, origin);
+    }
+    let mut sessions = Sessions::default();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let row: Row = serde_json::from_str(line).map_err(|e| err(i + 1, e.to_string()))?;
+        sessions.push(&row, calibration).map_err(|why| err(i + 1, why))?;
+    }
+    Ok(Loaded { sessions: sessions.finish(), notes: Vec::new() })
+}
+
+/// Reads a session log of `uee control --log`: one operator, named after the file.
+pub fn read_log(text: &str, origin: &str) -> Result<Loaded, DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let operator = Path::new(origin).file_stem().map_or(origin.to_string(), |s| s.to_string_lossy().into_owned());
+    let mut notes = Vec::new();
+    let mut config: Option<LiveConfig> = None;
+    let mut setting = 0;
+    let mut steps = Vec::new();
+    let lines: Vec<&str> = text.split_inclusive('\n').collect();
+    for (i, raw) in lines.iter().enumerate() {
+        let line = raw.trim_end_matches(['\n', '\r']);
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record = match serde_json::from_str::<LogRecord>(line) {
+            Ok(r) => r,
+            // A session killed mid-write can leave a torn last record: the rest is whole.
+            Err(_) if i + 1 == lines.len() && !raw.ends_with('\n') => {
+                notes.push(format!("{origin}:{}: a torn last record, skipped", i + 1));
+                break;
+            }
+            Err(e) => return Err(err(i + 1, format!("not a session log record: {e}"))),
+        };
+        match (record, &config) {
+            (LogRecord::Header(h), None) => {
+                setting = h.config.controller.start_setting;
+                config = Some(h.config);
+            }
+            (LogRecord::Header(_), Some(_)) => return Err(err(i + 1, "a second session header".into())),
+            (_, None) => return Err(err(i + 1, "a session log starts with its header".into())),
+            (LogRecord::Step(step), Some(_)) => {
+                if step.accepted {
+                    let bins = step.output.bins.ok_or_else(|| err(i + 1, "an accepted step without bins".into()))?;
+                    steps.push(PilotStep { setting, bins });
+                }
+                if step.output.setting >= NUM_SETTINGS {
+                    return Err(err(i + 1, format!("setting {} is not 0..9", step.output.setting)));
+                }
+                setting = step.output.setting;
+            }
+            (LogRecord::Summary(_), Some(_)) => {}
+        }
+    }
+    if config.is_none() {
+        return Err(err(0, "no session header".into()));
+    }
+    Ok(Loaded { sessions: vec![PilotSession { operator, steps }], notes })
+}
+
+/// Reads one file by its kind: `.csv`, or JSON lines (`.jsonl`, `.ndjson`, `.json`, `.log`).
+pub fn read_file(path: &Path, calibration: Option<&Calibration>) -> Result<Loaded, DataError> {
+    let origin = path.display().to_string();
+    let err = |why: String| DataError { origin: origin.clone(), line: 0, why };
+    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        DataError { origin: origin.clone(), line, why: "not UTF-8 text".into() }
+    })?;
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("csv") => read_csv(&text, &origin, calibration),
+        Some("jsonl" | "ndjson" | "json" | "log") => read_json_lines(&text, &origin, calibration),
+        _ => Err(err("unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log".into())),
+    }
+}

@@ -1,0 +1,95 @@
+//! Parameter recovery: sessions simulated from a known homogeneous population are fitted back,
+//! starting from the paper's values, not from the truth.
+
+use uee_embodiment::UeeConfig;
+use uee_study::fit::{
+    fit, log_likelihood_of, simulate_pilot, Estimate, Fit, FitOptions, OperatorModel, Parameter, PilotData, PilotPlan,
+    PilotPopulation, PilotSchedule,
+};
+
+/// The population the sessions come from: the paper's model with other rates, noise and prior.
+fn truth() -> OperatorModel {
+    let mut m = OperatorModel::of_controller(&UeeConfig::default()).unwrap();
+    m.model.rates.up = 0.3;
+    m.model.rates.down = 0.2;
+    m.model.signals.noise = 0.15;
+    m.type_prior = vec![0.1, 0.3, 0.2, 0.25, 0.15];
+    m
+}
+
+fn true_value(e: &Estimate, truth: &OperatorModel) -> f64 {
+    match e.parameter {
+        Parameter::TypePrior => {
+            let k: usize = e.key.trim_start_matches("start_prior[").trim_end_matches(']').parse().unwrap();
+            truth.type_prior[k]
+        }
+        p => p.get(truth),
+    }
+}
+
+fn pilot(operators: usize, seed: u64) -> PilotData {
+    // Without the floor, so that the low-gain penalty is seen in the data.
+    let config = UeeConfig { feedback_floor: false, ..UeeConfig::default() };
+    let plan = PilotPlan { operators, steps: 120, schedule: PilotSchedule::Balanced, dwell: 5 };
+    PilotData::new(simulate_pilot(&PilotPopulation::Homogeneous(truth()), &plan, &config, seed).unwrap()).unwrap()
+}
+
+fn fitted(data: &PilotData) -> Fit {
+    let base = OperatorModel::of_controller(&UeeConfig::default()).unwrap();
+    fit(data, &base, "Gaussian match, 5 types", &FitOptions::default()).unwrap()
+}
+
+#[test]
+fn every_parameter_of_a_homogeneous_population_is_recovered() {
+    let data = pilot(100, 7);
+    let f = fitted(&data);
+    let truth = truth();
+    // The maximum is at least as likely as the truth, and not absurdly more (2 dlnL ~ chi2(12)).
+    let at_truth = log_likelihood_of(&data, &truth, &FitOptions::default().start_embodiment).unwrap();
+    let gain = f.log_likelihood - at_truth;
+    assert!((0.0..20.0).contains(&gain), "ln L at the estimate - at the truth = {gain}");
+    assert_eq!(f.estimates.len(), 8 + 5);
+    assert_eq!(f.parameters, 8 + 4);
+    for e in &f.estimates {
+        let t = true_value(e, &truth);
+        let se = e.se.unwrap_or_else(|| panic!("{}: no standard error ({:?})", e.key, e.note));
+        assert!((e.value - t).abs() < 4.0 * se, "{}: {} vs truth {t} (se {se})", e.key, e.value);
+        let [lo, hi] = e.ci95.unwrap();
+        assert!(lo <= e.value && e.value <= hi && hi - lo < 8.0 * se + 1e-12, "{}: [{lo}, {hi}]", e.key);
+    }
+    let n = data.steps() as f64;
+    assert!((f.aic - (2.0 * 12.0 - 2.0 * f.log_likelihood)).abs() < 1e-9);
+    assert!((f.bic - (12.0 * n.ln() - 2.0 * f.log_likelihood)).abs() < 1e-9);
+    // Each operator's type is mostly recognized: the MAP types are spread as the prior.
+    assert_eq!(f.operators.len(), 100);
+    for (k, &p) in truth.type_prior.iter().enumerate() {
+        let share = f.operators.iter().filter(|o| o.map_type == k).count() as f64 / 100.0;
+        assert!((share - p).abs() < 0.12, "type {k}: {share} of the operators, prior {p}");
+    }
+    // The bin check: predicted frequencies near the observed ones at every applied setting.
+    assert_eq!(f.bins.len(), 9 * (4 * 3 + 2));
+    for b in &f.bins {
+        let sd = (b.predicted * (1.0 - b.predicted) / b.steps as f64).sqrt();
+        assert!((b.observed - b.predicted).abs() < 5.0 * sd + 0.01, "{b:?}");
+    }
+}
+
+/// The 95 % intervals are honest: over 20 pilots of 30 operators, the fraction of intervals
+/// holding the true value is near 95 % (260 intervals: the binomial SD is 1.4 points).
+#[test]
+fn the_intervals_cover_the_truth_about_95_percent_of_the_time() {
+    let truth = truth();
+    let (mut inside, mut total) = (0usize, 0usize);
+    for seed in 0..20 {
+        let f = fitted(&pilot(30, seed));
+        for e in &f.estimates {
+            total += 1;
+            let t = true_value(e, &truth);
+            if e.ci95.is_some_and(|[lo, hi]| lo <= t && t <= hi) {
+                inside += 1;
+            }
+        }
+    }
+    let coverage = inside as f64 / total as f64;
+    assert!((0.90..=0.99).contains(&coverage), "coverage {inside}/{total} = {coverage}");
+}
