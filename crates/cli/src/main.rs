@@ -1,6 +1,7 @@
 //! `uee`: the thin binary over the study and report crates.
 
 mod experiments;
+mod fit;
 mod live;
 mod slurm;
 
@@ -138,11 +139,82 @@ enum Command {
         #[arg(long, value_enum, default_value_t = live::OnBadInput::Hold)]
         on_bad_input: live::OnBadInput,
     },
+    /// Fit the controller's operator model to recorded sessions (maximum likelihood): estimates
+    /// with 95% CIs, AIC/BIC, a fitted [controller] section and a report. See docs/fit.md.
+    Fit {
+        /// Session logs of `uee control --log`, CSV or JSON-lines files of rows, or folders of them.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// The controller to calibrate (TOML, as `uee control --config`): its model is where the
+        /// fit starts and what it holds fixed; its [calibration] maps raw signals to bins.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Parameters to estimate, comma-separated (up, down, low_gain_penalty, lapse, noise,
+        /// pupil_slope, ghlt_slope, match_width, drift, type_prior; all; none). Default: all but drift.
+        #[arg(long, value_delimiter = ',')]
+        free: Option<Vec<String>>,
+        /// The match function to fit (default: the config's).
+        #[arg(long = "match", value_enum)]
+        match_kind: Option<fit::MatchKind>,
+        /// Equally spaced cue-weighting types, 2 to 41 (default: the config's types).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(2..=41))]
+        types: Option<u32>,
+        /// Also fit the other match functions and type grids (5, 9) and compare them (AIC, BIC).
+        #[arg(long)]
+        compare: bool,
+        /// Embodiment before the first step: three probabilities (low, mid, high).
+        #[arg(long, default_value = "1,0,0")]
+        start_embodiment: String,
+        /// Optimizer starts: the config's values, then random points in the bounds.
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+        starts: u32,
+        /// Seed of the random starts.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+        /// Output folder: fit.json, fitted.toml, fit.html, figures/.
+        #[arg(long, default_value = "fit")]
+        out: PathBuf,
+        /// Worker threads, 1 to 256 (default: one per core); results do not depend on it.
+        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..=256))]
+        threads: Option<u16>,
+    },
+    /// Simulate pilot sessions (CSV rows for `uee fit`): synthetic operators under a pilot schedule.
+    Pilot {
+        /// The controller (TOML, as `uee control --config`): the UEE schedule's controller, the
+        /// admissible settings, and with --homogeneous the operators' model.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        operators: u32,
+        #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        steps: u32,
+        /// How settings are chosen: the UEE itself, a balanced sweep, or random.
+        #[arg(long, value_enum, default_value_t = PilotScheduleArg::Balanced)]
+        schedule: PilotScheduleArg,
+        /// Steps each setting is held (balanced and random schedules).
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        dwell: u32,
+        /// Every operator has exactly the config's model (default: drawn as in the study).
+        #[arg(long)]
+        homogeneous: bool,
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+        /// The CSV file to write.
+        #[arg(long, default_value = "pilot.csv")]
+        out: PathBuf,
+    },
     /// Re-run a `uee control` session log and check every decision is reproduced.
     Replay {
         /// The log written by `uee control --log`.
         log: PathBuf,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PilotScheduleArg {
+    Uee,
+    Balanced,
+    Random,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -215,6 +287,39 @@ fn main() -> ExitCode {
         }
         Command::Control { config, log, overwrite, on_bad_input } => {
             live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
+        }
+        Command::Fit {
+            inputs,
+            config,
+            free,
+            match_kind,
+            types,
+            compare,
+            start_embodiment,
+            starts,
+            seed,
+            out,
+            threads,
+        } => fit::fit(fit::FitArgs {
+            inputs,
+            config,
+            free,
+            match_kind,
+            types,
+            compare,
+            start_embodiment,
+            starts,
+            seed,
+            out,
+            threads,
+        }),
+        Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out } => {
+            let schedule = match schedule {
+                PilotScheduleArg::Uee => uee_study::fit::PilotSchedule::Uee,
+                PilotScheduleArg::Balanced => uee_study::fit::PilotSchedule::Balanced,
+                PilotScheduleArg::Random => uee_study::fit::PilotSchedule::Random,
+            };
+            fit::pilot(fit::PilotArgs { config, operators, steps, schedule, dwell, homogeneous, seed, out })
         }
         Command::Replay { log } => live::replay(&log),
     };

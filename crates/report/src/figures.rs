@@ -1106,3 +1106,54 @@ pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Fig
     }
     Ok(out)
 }
+
+/// Observed against predicted bin frequencies, one point per setting and bin, a look per
+/// modality; on the diagonal where the model predicts what was seen.
+struct BinCheckPlot {
+    title: String,
+    series: Vec<(Look, Vec<(f64, f64)>)>,
+}
+
+impl Plot for BinCheckPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, "", &self.title)?;
+        let area = root.margin(40, 10, 10, 20);
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..1f64, 0f64..1f64)
+            .map_err(e)?;
+        house_style(chart.configure_mesh().x_desc("predicted frequency").y_desc("observed frequency"))
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(DashedLineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], 6, 6, GREY.stroke_width(1)))
+            .map_err(e)?;
+        for (l, points) in &self.series {
+            for p in points {
+                root.draw(&mark(l.marker, chart.backend_coord(p), 4, l.color, true)).map_err(e)?;
+            }
+        }
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
+        draw_legend(root, (110, 60), &looks)
+    }
+}
+
+/// The check of a fit: observed against predicted bin frequencies per setting.
+pub fn draw_fit_check(fit: &uee_study::fit::Fit) -> Result<Figure, String> {
+    let series = uee_study::fit::MODALITIES
+        .iter()
+        .enumerate()
+        .map(|(m, name)| {
+            let points = fit.bins.iter().filter(|b| b.modality == m).map(|b| (b.predicted, b.observed)).collect();
+            (generic_look(m, (*name).to_string()), points)
+        })
+        .collect();
+    render(
+        "fit_bin_frequencies",
+        &format!("{}: observed against predicted bin frequencies", fit.label),
+        "Each point is one bin of one modality at one applied setting: the share of steps with that bin, against \
+         the mean one-step-ahead prediction of the fitted model given each session's steps before.",
+        &BinCheckPlot { title: format!("{}: observed against predicted bins", fit.label), series },
+    )
+}

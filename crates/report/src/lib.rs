@@ -7,6 +7,7 @@
 pub mod analyses;
 pub mod figures;
 pub mod files;
+pub mod fit;
 pub mod html;
 mod output;
 pub mod sweep;

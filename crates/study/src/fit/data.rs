@@ -169,7 +169,10 @@ impl Sessions {
         let (steps, last_t) = self.by.entry(row.operator.clone()).or_default();
         if let (Some(last), Some(t)) = (*last_t, row.t) {
             if t <= last {
-                return Err(format!("t = {t} does not advance operator {}'s clock (last t = {last})", row.operator.text()));
+                return Err(format!(
+                    "t = {t} does not advance operator {}'s clock (last t = {last})",
+                    row.operator.text()
+                ));
             }
         }
         if row.t.is_some() != last_t.is_some() && !steps.is_empty() {

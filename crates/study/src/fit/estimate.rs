@@ -220,11 +220,14 @@ impl Objective<'_> {
     }
 }
 
+/// A point, its cost and gradient.
+type Evaluated = (Vec<f64>, f64, Vec<f64>);
+
 /// What argmin minimizes: `-ln L / steps` in the unbounded coordinates.
 struct Problem<'a> {
     objective: Objective<'a>,
     scale: f64,
-    cache: RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>,
+    cache: RefCell<Option<Evaluated>>,
 }
 
 impl Problem<'_> {
@@ -267,7 +270,7 @@ impl Gradient for Problem<'_> {
 fn check_options(options: &FitOptions, base: &OperatorModel) -> Result<Coordinates, FitError> {
     let start = options.start_embodiment;
     let total: f64 = start.iter().sum();
-    if start.iter().any(|p| !(*p >= 0.0)) || (total - 1.0).abs() > 1e-9 {
+    if start.iter().any(|p| p.is_nan() || *p < 0.0) || (total - 1.0).abs() > 1e-9 {
         return Err(FitError::Model(format!("start_embodiment must be a distribution over 3 levels, got {start:?}")));
     }
     if options.starts == 0 {
@@ -276,7 +279,7 @@ fn check_options(options: &FitOptions, base: &OperatorModel) -> Result<Coordinat
     if base.types.is_empty() || base.types.iter().any(|p| !(-1.0..=1.0).contains(p)) {
         return Err(FitError::Model("types must be positions in [-1, 1], at least one".into()));
     }
-    if base.type_prior.len() != base.types.len() || base.type_prior.iter().any(|p| !(*p > 0.0)) {
+    if base.type_prior.len() != base.types.len() || base.type_prior.iter().any(|p| p.is_nan() || *p <= 0.0) {
         return Err(FitError::Model("the type prior needs a positive probability for every type".into()));
     }
     if options.free.contains(&Parameter::TypePrior) && base.types.len() < 2 {
@@ -410,13 +413,18 @@ fn expit(x: f64) -> f64 {
 fn estimates(objective: &Objective<'_>, u: &[f64], model: &OperatorModel) -> Vec<Estimate> {
     let coords = objective.coords;
     let theta = coords.theta_of_u(u);
-    let k = theta.len();
-    let cov = covariance(objective, &theta, model);
-    let (cov, why) = match cov {
+    let (cov, why) = match covariance(objective, &theta, model) {
         Ok(c) => (Some(c), None),
         Err(why) => (None, Some(why)),
     };
-    let var = |j: usize| cov.as_ref().map(|c| c[j * k + j]).filter(|v| *v >= 0.0 && v.is_finite());
+    let var = |j: usize| cov.as_ref().map(|c| c.at(j, j)).filter(|v| *v >= 0.0 && v.is_finite());
+    let note_for = |j: usize| {
+        if cov.as_ref().is_some_and(|c| c.uninformed[j]) {
+            Some(NOT_IDENTIFIED.to_string())
+        } else {
+            why.clone()
+        }
+    };
     let mut out = Vec::new();
     for (p, at) in coords.slots() {
         if p == Parameter::TypePrior {
@@ -430,7 +438,7 @@ fn estimates(objective: &Objective<'_>, u: &[f64], model: &OperatorModel) -> Vec
                         let mut v = 0.0;
                         for a in 0..n - 1 {
                             for b in 0..n - 1 {
-                                v += c[(at + a) * k + at + b];
+                                v += c.at(at + a, at + b);
                             }
                         }
                         v
@@ -447,7 +455,7 @@ fn estimates(objective: &Objective<'_>, u: &[f64], model: &OperatorModel) -> Vec
                         [expit(logit(pi[i]) - half), expit(logit(pi[i]) + half)]
                     }
                 });
-                let note = if se.is_none() { why.clone() } else { None };
+                let note = if se.is_none() { note_for(at + i.saturating_sub(1)) } else { None };
                 out.push(Estimate { parameter: p, key: format!("start_prior[{i}]"), value: pi[i], se, ci95, note });
             }
         } else {
@@ -464,7 +472,7 @@ fn estimates(objective: &Objective<'_>, u: &[f64], model: &OperatorModel) -> Vec
                     [(value - 1.96 * se).max(lo), (value + 1.96 * se).min(hi)]
                 }
             });
-            let note = if se.is_none() { why.clone() } else { None };
+            let note = if se.is_none() { note_for(at) } else { None };
             out.push(Estimate { parameter: p, key: p.key(model).to_string(), value, se, ci95, note });
         }
     }
@@ -477,25 +485,51 @@ fn with(u: &[f64], j: usize, x: f64) -> Vec<f64> {
     v
 }
 
-/// The inverse of the scores' outer product in the reporting coordinates, or why there is none.
-fn covariance(objective: &Objective<'_>, theta: &[f64], model: &OperatorModel) -> Result<Vec<f64>, String> {
+/// Why a coordinate has no standard error.
+const NOT_IDENTIFIED: &str =
+    "not identified: these data carry no information on it (a setting it acts at never applied?)";
+
+/// The inverse of the scores' outer product in the reporting coordinates (NaN for coordinates
+/// the data carry no information on), or why there is none.
+fn covariance(objective: &Objective<'_>, theta: &[f64], model: &OperatorModel) -> Result<Covariance, String> {
     let k = theta.len();
     let scores = objective.scores(theta, model);
-    let mut info = nalgebra::DMatrix::<f64>::zeros(k, k);
+    let mut full = vec![0.0; k * k];
     for sc in &scores {
         for i in 0..k {
             for j in 0..k {
-                info[(i, j)] += sc[i] * sc[j];
+                full[i * k + j] += sc[i] * sc[j];
             }
         }
     }
-    let chol = info.cholesky().ok_or_else(|| {
-        "the information is singular: these data do not identify every free parameter \
-         (a setting never applied, or too few operators)"
-            .to_string()
-    })?;
+    let top = (0..k).map(|i| full[i * k + i]).fold(0.0f64, f64::max);
+    let informed: Vec<usize> = (0..k).filter(|&i| full[i * k + i] > 1e-12 * top.max(1e-300)).collect();
+    let m = informed.len();
+    let info = nalgebra::DMatrix::from_fn(m, m, |a, b| full[informed[a] * k + informed[b]]);
+    let chol = info
+        .cholesky()
+        .ok_or_else(|| "the information is singular: these data do not separate the free parameters".to_string())?;
     let inv = chol.inverse();
-    Ok((0..k * k).map(|x| inv[(x / k, x % k)]).collect())
+    let mut cov = vec![f64::NAN; k * k];
+    for (a, &i) in informed.iter().enumerate() {
+        for (b, &j) in informed.iter().enumerate() {
+            cov[i * k + j] = inv[(a, b)];
+        }
+    }
+    let uninformed = (0..k).map(|i| !informed.contains(&i)).collect();
+    Ok(Covariance { k, cov, uninformed })
+}
+
+struct Covariance {
+    k: usize,
+    cov: Vec<f64>,
+    uninformed: Vec<bool>,
+}
+
+impl Covariance {
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.cov[i * self.k + j]
+    }
 }
 
 /// Each operator's likelihood and type posterior, and the bin check per setting.

@@ -179,8 +179,7 @@ pub(crate) fn session_pass(
         if i == 0 {
             for w in 0..t.n {
                 for e2 in 0..3 {
-                    pred[w * 3 + e2] =
-                        t.prior[w] * (0..3).map(|e| start[e] * t.b_e[t.be(s, w, e) + e2]).sum::<f64>();
+                    pred[w * 3 + e2] = t.prior[w] * (0..3).map(|e| start[e] * t.b_e[t.be(s, w, e) + e2]).sum::<f64>();
                 }
             }
         } else {

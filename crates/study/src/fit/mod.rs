@@ -17,7 +17,10 @@ mod likelihood;
 mod model;
 pub mod pilot;
 
-pub use estimate::{compare, default_candidates, fit, log_likelihood_of, BinCheck, Candidate, Estimate, Fit, FitOptions, OperatorFit, StartOutcome};
+pub use estimate::{
+    compare, default_candidates, fit, log_likelihood_of, BinCheck, Candidate, Estimate, Fit, FitOptions, OperatorFit,
+    StartOutcome,
+};
 pub use model::{Coordinates, OperatorModel, Parameter};
 pub use pilot::{simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule};
 

@@ -32,7 +32,7 @@ impl OperatorModel {
             }
             Some(p) => {
                 let total: f64 = p.iter().sum();
-                if !(total > 0.0 && total.is_finite()) || p.iter().any(|x| !(*x >= 0.0)) {
+                if !(total > 0.0 && total.is_finite()) || p.iter().any(|x| x.is_nan() || *x < 0.0) {
                     return Err(FitError::Model("start_prior must be non-negative with a positive sum".into()));
                 }
                 p.iter().map(|x| x / total).collect()
@@ -269,7 +269,8 @@ impl Coordinates {
             if p == Parameter::TypePrior {
                 let z = &theta[at..at + self.n_types - 1];
                 let top = z.iter().fold(0.0f64, |a, &b| a.max(b));
-                let mut weights: Vec<f64> = std::iter::once(-top).chain(z.iter().map(|x| x - top)).map(f64::exp).collect();
+                let mut weights: Vec<f64> =
+                    std::iter::once(-top).chain(z.iter().map(|x| x - top)).map(f64::exp).collect();
                 let total: f64 = weights.iter().sum();
                 weights.iter_mut().for_each(|w| *w /= total);
                 m.type_prior = weights;

@@ -84,9 +84,7 @@ pub fn simulate_pilot(
         let mut schedule_rng = Generator::from_entropy(&[seed, SCHEDULE_STREAM, i as u64]);
         let mut block_setting = |b: usize| -> Result<usize, FitError> {
             Ok(match plan.schedule {
-                PilotSchedule::Random => {
-                    *schedule_rng.choice(&admissible).map_err(|e| sim(&e))?
-                }
+                PilotSchedule::Random => *schedule_rng.choice(&admissible).map_err(|e| sim(&e))?,
                 _ => admissible[(i + b) % admissible.len()],
             })
         };

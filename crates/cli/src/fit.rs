@@ -1,0 +1,258 @@
+//! `uee fit` (calibrate the controller's operator model from recorded sessions) and `uee pilot`
+//! (simulate pilot sessions as a CSV that `uee fit` reads). See docs/fit.md.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use uee_embodiment::{type_grid, Calibration, LiveConfig, MatchFunction, OperatorSpec, UeeConfig};
+use uee_report::{files, fit as report, OutputDir};
+use uee_study::fit::{
+    self, data, FitOptions, OperatorModel, Parameter, PilotData, PilotPlan, PilotPopulation, PilotSchedule,
+};
+
+use crate::{read_text, usage};
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MatchKind {
+    /// exp(-0.5 ((pos - mpos) / sigma)^2), starting at sigma 0.5.
+    Gaussian,
+    /// max(0, 1 - |pos - mpos| / width), starting at width 1.
+    Triangular,
+}
+
+pub struct FitArgs {
+    pub inputs: Vec<PathBuf>,
+    pub config: Option<PathBuf>,
+    pub free: Option<Vec<String>>,
+    pub match_kind: Option<MatchKind>,
+    pub types: Option<u32>,
+    pub compare: bool,
+    pub start_embodiment: String,
+    pub starts: u32,
+    pub seed: u64,
+    pub out: PathBuf,
+    pub threads: Option<u16>,
+}
+
+/// A `uee control` configuration file (the default UEE without one).
+fn live_config(path: Option<&Path>) -> Result<LiveConfig> {
+    let Some(path) = path else { return Ok(LiveConfig::default()) };
+    let text = read_text(path)?;
+    let config: LiveConfig = toml::from_str(&text).map_err(|e| usage(format!("{}: {e}", path.display())))?;
+    // The same checks as `uee control`, so that what is fitted can be driven live.
+    crate::live::load_config(Some(path))?;
+    Ok(config)
+}
+
+/// The files named, folders expanded to their .csv / .jsonl / .ndjson / .json / .log files in
+/// name order.
+fn input_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(input)
+                .with_context(|| format!("{}: cannot list the folder", input.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.is_file()
+                        && p.extension()
+                            .and_then(|e| e.to_str())
+                            .is_some_and(|e| matches!(e, "csv" | "jsonl" | "ndjson" | "json" | "log"))
+                })
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                return Err(usage(format!("{}: no .csv, .jsonl, .ndjson, .json or .log files in it", input.display())));
+            }
+            files.extend(found);
+        } else {
+            files.push(input.clone());
+        }
+    }
+    Ok(files)
+}
+
+/// Every session of every file; an operator named in two files is an error naming both.
+fn read_sessions(files: &[PathBuf], calibration: Option<&Calibration>) -> Result<PilotData> {
+    let mut sessions = Vec::new();
+    let mut origin: std::collections::HashMap<String, String> = std::collections::HashMap::new();
+    for path in files {
+        let loaded = data::read_file(path, calibration).map_err(|e| usage(e.to_string()))?;
+        for note in &loaded.notes {
+            eprintln!("note: {note}");
+        }
+        for s in loaded.sessions {
+            if let Some(first) = origin.insert(s.operator.clone(), path.display().to_string()) {
+                return Err(usage(format!(
+                    "operator {:?} is in {first} and in {}: name each operator once",
+                    s.operator,
+                    path.display()
+                )));
+            }
+            sessions.push(s);
+        }
+    }
+    PilotData::new(sessions).map_err(|e| usage(e.to_string()))
+}
+
+fn parse_free(names: Option<&[String]>) -> Result<Vec<Parameter>> {
+    let Some(names) = names else { return Ok(Parameter::DEFAULT_FREE.to_vec()) };
+    let mut out = Vec::new();
+    for n in names {
+        match n.trim() {
+            "all" => out.extend(Parameter::ALL),
+            "none" => {}
+            name => out.push(Parameter::parse(name).map_err(|e| usage(format!("--free: {e}, all, none")))?),
+        }
+    }
+    Ok(out)
+}
+
+fn parse_start(text: &str) -> Result<[f64; 3]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let bad = || usage(format!("--start-embodiment {text:?}: give three probabilities summing to 1, e.g. 1,0,0"));
+    let [a, b, c] = parts.as_slice() else { return Err(bad()) };
+    let p = [a, b, c].map(|x| x.parse::<f64>().ok());
+    match p {
+        [Some(a), Some(b), Some(c)] if [a, b, c].iter().all(|x| *x >= 0.0) && (a + b + c - 1.0).abs() < 1e-9 => {
+            Ok([a, b, c])
+        }
+        _ => Err(bad()),
+    }
+}
+
+/// The family to fit: the config's model, with the match function and type grid asked for.
+fn base_model(config: &UeeConfig, match_kind: Option<MatchKind>, types: Option<u32>) -> Result<OperatorModel> {
+    let mut base = OperatorModel::of_controller(config).map_err(|e| usage(format!("--config: {e}")))?;
+    match (match_kind, base.model.match_fn) {
+        (Some(MatchKind::Gaussian), MatchFunction::Triangular { .. }) => {
+            base.model.match_fn = MatchFunction::Gaussian { sigma: 0.5 }
+        }
+        (Some(MatchKind::Triangular), MatchFunction::Gaussian { .. }) => {
+            base.model.match_fn = MatchFunction::Triangular { width: 1.0 }
+        }
+        _ => {}
+    }
+    if let Some(n) = types {
+        base.types = type_grid(n as usize);
+        base.type_prior = vec![1.0 / f64::from(n); n as usize];
+    }
+    Ok(base)
+}
+
+pub fn fit(args: FitArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let live = live_config(args.config.as_deref())?;
+    let files = input_files(&args.inputs)?;
+    let data = read_sessions(&files, live.calibration.as_ref())?;
+    let options = FitOptions {
+        free: parse_free(args.free.as_deref())?,
+        start_embodiment: parse_start(&args.start_embodiment)?,
+        starts: args.starts as usize,
+        seed: args.seed,
+        ..FitOptions::default()
+    };
+    let base = base_model(&live.controller, args.match_kind, args.types)?;
+    let label = family_label(&base);
+    let mut dir = OutputDir::create(&args.out)?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.map_or(0, usize::from)).build()?;
+    let fits = pool.install(|| -> Result<Vec<fit::Fit>> {
+        let main = fit::fit(&data, &base, &label, &options).map_err(|e| usage(e.to_string()))?;
+        let mut fits = vec![main];
+        if args.compare {
+            let others: Vec<_> = fit::default_candidates(&base, &options.free)
+                .into_iter()
+                .filter(|c| c.base.model.match_fn != base.model.match_fn || c.base.types != base.types)
+                .collect();
+            fits.extend(fit::compare(&data, &others, &options).map_err(|e| usage(e.to_string()))?);
+        }
+        Ok(fits)
+    })?;
+    let inputs: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    let seconds = t0.elapsed().as_secs_f64();
+    let mut params = files::run_params(format!("uee fit ({} files)", files.len()), args.threads, seconds);
+    params.push(("sessions".into(), format!("{} ({} steps)", data.sessions().len(), data.steps())));
+    params.push(("free".into(), options.free.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")));
+    let mut out = std::io::stdout().lock();
+    let run = report::FitRun {
+        fits: &fits,
+        options: &options,
+        base: &live.controller,
+        calibration: live.calibration,
+        inputs: &inputs,
+        params,
+    };
+    let written = report::write_fit(&mut dir, &run, &mut out)?;
+    dir.commit()?;
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    writeln!(out, "[fit] {} sessions in {seconds:.2} s; wrote {}", data.sessions().len(), names.join(", "))?;
+    Ok(())
+}
+
+fn family_label(m: &OperatorModel) -> String {
+    let kind = match m.model.match_fn {
+        MatchFunction::Gaussian { .. } => "Gaussian",
+        MatchFunction::Triangular { .. } => "triangular",
+    };
+    format!("{kind} match, {} types", m.types.len())
+}
+
+pub struct PilotArgs {
+    pub config: Option<PathBuf>,
+    pub operators: u32,
+    pub steps: u32,
+    pub schedule: PilotSchedule,
+    pub dwell: u32,
+    pub homogeneous: bool,
+    pub seed: u64,
+    pub out: PathBuf,
+}
+
+/// Simulated pilot sessions as CSV rows (`operator,t,setting,pupil,gte,ghlt,lat,task`),
+/// written whole.
+pub fn pilot(args: PilotArgs) -> Result<()> {
+    let live = live_config(args.config.as_deref())?;
+    let population = if args.homogeneous {
+        let m = OperatorModel::of_controller(&live.controller).map_err(|e| usage(format!("--config: {e}")))?;
+        PilotPopulation::Homogeneous(m)
+    } else {
+        PilotPopulation::Drawn(OperatorSpec::default())
+    };
+    let plan = PilotPlan {
+        operators: args.operators as usize,
+        steps: args.steps as usize,
+        schedule: args.schedule,
+        dwell: args.dwell as usize,
+    };
+    let sessions =
+        fit::simulate_pilot(&population, &plan, &live.controller, args.seed).map_err(|e| usage(e.to_string()))?;
+    let mut text = String::from("operator,t,setting,pupil,gte,ghlt,lat,task\n");
+    for s in &sessions {
+        for (t, step) in s.steps.iter().enumerate() {
+            let b = step.bins;
+            text.push_str(&format!(
+                "{},{t},{},{},{},{},{},{}\n",
+                s.operator, step.setting, b[0], b[1], b[2], b[3], b[4]
+            ));
+        }
+    }
+    let file = args
+        .out
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .ok_or_else(|| usage("--out: give a file name"))?;
+    let parent = args.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut dir = OutputDir::create(parent)?;
+    dir.write(&file, text.as_bytes())?;
+    dir.commit()?;
+    eprintln!(
+        "[pilot] {} operators x {} steps ({} schedule) -> {}",
+        plan.operators,
+        plan.steps,
+        plan.schedule.name(),
+        args.out.display()
+    );
+    Ok(())
+}
