@@ -209,7 +209,15 @@ pub fn read_csv(text: &str, origin: &str, calibration: Option<&Calibration>) -> 
     }
     let mut sessions = Sessions::default();
     for record in reader.records() {
-        let record = record.map_err(|e| err(e.position().map_or(0, |p| p.line() as usize), e.to_string()))?;
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            match e.kind() {
+                csv::ErrorKind::UnequalLengths { len, .. } => {
+                    err(line, format!("a row of {len} cells; the header has {} columns", headers.len()))
+                }
+                _ => err(line, format!("not CSV: {e}")),
+            }
+        })?;
         let line = record.position().map_or(0, |p| p.line() as usize);
         // Empty cells are absent fields.
         let cells: Vec<Option<&str>> = record.iter().map(|c| (!c.is_empty()).then_some(c)).collect();
@@ -327,5 +335,125 @@ pub fn read_file(path: &Path, calibration: Option<&Calibration>) -> Result<Loade
         Some("csv") => read_csv(&text, &origin, calibration),
         Some("jsonl" | "ndjson" | "json" | "log") => read_json_lines(&text, &origin, calibration),
         _ => Err(err("unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log".into())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use uee_embodiment::SignalCalibration;
+
+    #[test]
+    fn csv_rows_become_sessions_in_order_of_appearance() {
+        let text = "operator,t,setting,pupil,gte,ghlt,lat,task\np2,0,7,0,1,2,1,0\np1,0,3,2,2,2,2,1\np2,1,8,1,1,1,1,1\n";
+        let loaded = read_csv(text, "x.csv", None).unwrap();
+        assert_eq!(loaded.sessions.len(), 2);
+        assert_eq!(loaded.sessions[0].operator, "p2");
+        assert_eq!(loaded.sessions[0].steps.len(), 2);
+        assert_eq!(loaded.sessions[0].steps[1], PilotStep { setting: 8, bins: [1, 1, 1, 1, 1] });
+        assert_eq!(loaded.sessions[1].steps[0], PilotStep { setting: 3, bins: [2, 2, 2, 2, 1] });
+    }
+
+    #[test]
+    fn bad_rows_are_refused_with_file_line_and_field() {
+        let cases = [
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,9,0,0,0,0,0\n", "x.csv:2: setting must be 0..9"),
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,1,0,0,3,0,0\n", "x.csv:2: ghlt must be an integer 0..=2"),
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,1,0,0,0,0,2\n", "x.csv:2: task must be an integer 0..=1"),
+            ("operator,setting,pupil,gte,ghlt,lat\na,1,0,0,0,0\n", "x.csv:2: task must be an integer 0..=1, got nothing"),
+            ("operator,setting,pupil,gte,ghlt,lat,task,mood\na,1,0,0,0,0,0,3\n", "x.csv:1: unknown column \"mood\""),
+            ("setting,pupil,gte,ghlt,lat,task\n1,0,0,0,0,0\n", "x.csv:1: missing column \"operator\""),
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,x,0,0,0,0,0\n", "x.csv:2: setting must be a number"),
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,1.5,0,0,0,0,0\n", "x.csv:2: setting must be a non-negative integer"),
+            (
+                "operator,t,setting,pupil,gte,ghlt,lat,task\na,1,1,0,0,0,0,0\na,1,1,0,0,0,0,0\n",
+                "x.csv:3: t = 1 does not advance operator a's clock",
+            ),
+            (
+                "operator,setting,pupil,gte,ghlt,lat,task,pupil_diameter\na,1,0,0,0,0,0,3.2\n",
+                "x.csv:2: give either the five bins or the raw signals",
+            ),
+            (
+                "operator,setting,pupil_diameter,gaze_entropy,gaze_hand_lead,look_ahead_ratio,task_success\na,1,3,1,0.1,0.5,true\n",
+                "x.csv:2: raw signals need a [calibration]",
+            ),
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,1,0,0,0\n", "x.csv:2: a row of 5 cells; the header has 7 columns"),
+        ];
+        for (text, want) in cases {
+            let e = read_csv(text, "x.csv", None).unwrap_err().to_string();
+            assert!(e.starts_with(want), "{want:?}\n got {e:?}");
+        }
+        let json = [
+            ("{\"operator\": 1, \"setting\": 3, \"pupil\": 0, \"gte\": 0, \"ghlt\": 0, \"lat\": 0, \"task\": 0}\nnope\n", "x.jsonl:2:"),
+            ("{\"operator\": 1, \"setting\": 3, \"pupil\": 0, \"pupil\": 1}\n", "x.jsonl:1: duplicate field `pupil`"),
+            ("{\"operator\": 1, \"setting\": 3, \"mood\": 1}\n", "x.jsonl:1: unknown field `mood`"),
+            ("{\"operator\": 1, \"setting\": -3}\n", "x.jsonl:1: invalid value"),
+        ];
+        for (text, want) in json {
+            let e = read_json_lines(text, "x.jsonl", None).unwrap_err().to_string();
+            assert!(e.starts_with(want), "{want:?}\n got {e:?}");
+        }
+    }
+
+    #[test]
+    fn raw_signals_are_binned_by_the_calibration() {
+        let c = SignalCalibration { low: 0.0, high: 3.0, thresholds: [1.0 / 3.0, 2.0 / 3.0] };
+        let cal = Calibration { pupil_diameter: c, gaze_entropy: c, gaze_hand_lead: c, look_ahead_ratio: c };
+        let text = "operator,setting,pupil_diameter,gaze_entropy,gaze_hand_lead,look_ahead_ratio,task_success\n\
+                    a,4,0.5,1.5,2.5,9,true\na,4,0.5,1.5,2.5,-1,0\n";
+        let s = &read_csv(text, "x.csv", Some(&cal)).unwrap().sessions[0];
+        assert_eq!(s.steps[0].bins, [0, 1, 2, 2, 0]);
+        assert_eq!(s.steps[1].bins, [0, 1, 2, 0, 1]);
+        let line = "{\"operator\": \"a\", \"setting\": 4, \"pupil_diameter\": 0.5, \"gaze_entropy\": 1.5, \
+                    \"gaze_hand_lead\": 2.5, \"look_ahead_ratio\": 9, \"task_success\": false}\n";
+        assert_eq!(read_json_lines(line, "x.jsonl", Some(&cal)).unwrap().sessions[0].steps[0].bins, [0, 1, 2, 2, 1]);
+    }
+
+    #[test]
+    fn a_session_log_gives_each_accepted_line_the_setting_in_force() {
+        use uee_embodiment::{LiveConfig, LiveController, LiveSession, Line};
+        let dir = std::env::temp_dir().join(format!("uee-fit-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p07.log");
+        let file = std::fs::File::create(&path).unwrap();
+        let mut session = LiveSession::new(LiveController::new(LiveConfig::default()).unwrap(), Some((file, &path))).unwrap();
+        let mut lines = Vec::new();
+        let mut decisions = Vec::new();
+        for k in 0..23 {
+            let text = if k == 6 {
+                "not json".to_string()
+            } else {
+                format!("{{\"pupil\": {}, \"gte\": {}, \"ghlt\": 2, \"lat\": {}, \"task\": {}}}", k % 3, (k / 2) % 3, (k + 1) % 3, k % 2)
+            };
+            let step = session.step(k + 1, &Line::Bytes(text.clone().into_bytes())).unwrap();
+            lines.push((text, step.rejected.is_none()));
+            decisions.push(step.output.setting);
+        }
+        let _ = session.close(uee_embodiment::Ending::EndOfInput, "end");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let loaded = read_json_lines(&text, &path.display().to_string(), None).unwrap();
+        assert_eq!(loaded.sessions.len(), 1);
+        let s = &loaded.sessions[0];
+        assert_eq!(s.operator, "p07");
+        assert_eq!(s.steps.len(), 22);
+        // The first line came in under the start setting; each later one under the decision before it.
+        let mut in_force = 7;
+        let mut k = 0;
+        for ((_, accepted), decision) in lines.iter().zip(&decisions) {
+            if *accepted {
+                assert_eq!(s.steps[k].setting, in_force, "step {k}");
+                k += 1;
+            }
+            in_force = *decision;
+        }
+        assert!(decisions.iter().any(|&d| d != 7), "the controller changed setting at least once");
+        // A torn last record is skipped with a note; a torn record inside is an error.
+        let torn = format!("{}{{\"kind\": \"step\", \"line\"", text);
+        let loaded = read_json_lines(&torn, "p07.log", None).unwrap();
+        assert_eq!(loaded.sessions[0].steps.len(), 22);
+        assert_eq!(loaded.notes.len(), 1);
+        let inside = torn.replacen("{\"kind\":\"step\"", "{\"kind\":\"stop\"", 1);
+        assert!(read_json_lines(&inside, "p07.log", None).unwrap_err().to_string().starts_with("p07.log:2:"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
