@@ -411,19 +411,26 @@ mod tests {
 
     #[test]
     fn a_session_log_gives_each_accepted_line_the_setting_in_force() {
-        use uee_embodiment::{LiveConfig, LiveController, LiveSession, Line};
+        use uee_embodiment::{Line, LiveConfig, LiveController, LiveSession};
         let dir = std::env::temp_dir().join(format!("uee-fit-log-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("p07.log");
         let file = std::fs::File::create(&path).unwrap();
-        let mut session = LiveSession::new(LiveController::new(LiveConfig::default()).unwrap(), Some((file, &path))).unwrap();
+        let mut session =
+            LiveSession::new(LiveController::new(LiveConfig::default()).unwrap(), Some((file, &path))).unwrap();
         let mut lines = Vec::new();
         let mut decisions = Vec::new();
         for k in 0..23 {
             let text = if k == 6 {
                 "not json".to_string()
             } else {
-                format!("{{\"pupil\": {}, \"gte\": {}, \"ghlt\": 2, \"lat\": {}, \"task\": {}}}", k % 3, (k / 2) % 3, (k + 1) % 3, k % 2)
+                format!(
+                    "{{\"pupil\": {}, \"gte\": {}, \"ghlt\": 2, \"lat\": {}, \"task\": {}}}",
+                    k % 3,
+                    (k / 2) % 3,
+                    (k + 1) % 3,
+                    k % 2
+                )
             };
             let step = session.step(k + 1, &Line::Bytes(text.clone().into_bytes())).unwrap();
             lines.push((text, step.rejected.is_none()));

@@ -601,21 +601,23 @@ fn diagnostics(data: &PilotData, model: &OperatorModel, start: &[f64; 3]) -> (Ve
 }
 
 /// The model families compared by default: the paper's Gaussian match and a triangular one,
-/// over five and nine types (and the "1.6x wider" Gaussian when the width is held fixed).
+/// over the paper's five types and nine equally spaced ones (and the "1.6x wider" Gaussian when
+/// the width is held fixed).
 pub fn default_candidates(base: &OperatorModel, free: &[Parameter]) -> Vec<Candidate> {
     let mut matches = vec![("Gaussian", MatchFunction::Gaussian { sigma: 0.5 })];
     if !free.contains(&Parameter::MatchWidth) {
         matches.push(("Gaussian 1.6x wider", MatchFunction::Gaussian { sigma: 0.8 }));
     }
     matches.push(("triangular", MatchFunction::Triangular { width: 1.0 }));
+    let grids = [("5 types", uee_embodiment::TYPE_POSITIONS.to_vec()), ("9 types", uee_embodiment::type_grid(9))];
     let mut out = Vec::new();
-    for n in [5, 9] {
+    for (grid, types) in &grids {
         for (name, match_fn) in &matches {
             let mut m = base.clone();
             m.model.match_fn = *match_fn;
-            m.types = uee_embodiment::type_grid(n);
-            m.type_prior = vec![1.0 / n as f64; n];
-            out.push(Candidate { label: format!("{name} match, {n} types"), base: m });
+            m.types = types.clone();
+            m.type_prior = vec![1.0 / types.len() as f64; types.len()];
+            out.push(Candidate { label: format!("{name} match, {grid}"), base: m });
         }
     }
     out
