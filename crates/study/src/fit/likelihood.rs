@@ -23,8 +23,8 @@ pub(crate) struct Tables {
     /// `A_m(o | e, w, s)` of the four signals at `[(((m * 9 + s) * n + w) * 3 + e) * 3 + o]`.
     pub signals: Vec<f64>,
     pub prior: Vec<f64>,
-    /// `B_W(w' | w)` at `[w * n + w']`.
-    pub b_w: Vec<f64>,
+    /// The type's drift `d`: `B_W(w' | w) = (1 - d) [w' = w] + d / n`.
+    pub drift: f64,
 }
 
 impl Tables {
@@ -34,7 +34,7 @@ impl Tables {
             b_e: vec![0.0; NUM_SETTINGS * n * 9],
             signals: vec![0.0; 4 * NUM_SETTINGS * n * 9],
             prior: vec![0.0; n],
-            b_w: vec![0.0; n * n],
+            drift: 0.0,
         }
     }
 
@@ -55,12 +55,7 @@ impl Tables {
             }
         }
         t.prior.copy_from_slice(&m.type_prior);
-        let d = m.drift;
-        for w in 0..n {
-            for w2 in 0..n {
-                t.b_w[w * n + w2] = if w == w2 { (1.0 - d) + d / n as f64 } else { d / n as f64 };
-            }
-        }
+        t.drift = m.drift;
         t
     }
 
@@ -88,7 +83,7 @@ impl Tables {
         if self.signals.iter().any(bad) {
             return Some("a signal likelihood is not a distribution".into());
         }
-        if self.prior.iter().any(bad) || self.b_w.iter().any(bad) {
+        if self.prior.iter().any(bad) || !(0.0..=1.0).contains(&self.drift) {
             return Some("the type prior or drift is not a distribution".into());
         }
         None
@@ -100,7 +95,7 @@ impl Tables {
         dot(&self.b_e, &other.b_e)
             + dot(&self.signals, &other.signals)
             + dot(&self.prior, &other.prior)
-            + dot(&self.b_w, &other.b_w)
+            + self.drift * other.drift
     }
 
     pub fn add(&mut self, other: &Self) {
@@ -108,9 +103,10 @@ impl Tables {
     }
 
     pub fn scale(&mut self, k: f64) {
-        for v in [&mut self.b_e, &mut self.signals, &mut self.prior, &mut self.b_w] {
+        for v in [&mut self.b_e, &mut self.signals, &mut self.prior] {
             v.iter_mut().for_each(|x| *x *= k);
         }
+        self.drift *= k;
     }
 
     /// `self += k * other`, entry by entry.
@@ -119,12 +115,23 @@ impl Tables {
         add(&mut self.b_e, &other.b_e);
         add(&mut self.signals, &other.signals);
         add(&mut self.prior, &other.prior);
-        add(&mut self.b_w, &other.b_w);
+        self.drift += k * other.drift;
     }
 
     pub fn drifts(&self) -> bool {
-        let n = self.n;
-        (0..n).any(|w| self.b_w[w * n + w] != 1.0)
+        self.drift != 0.0
+    }
+
+    /// `out(e', w') = sum_w B_W(w' | w) x(e', w)`, in `O(n)` from the structure of `B_W` (it is
+    /// symmetric, so the same serves the backward pass).
+    fn drift_mix(&self, x: &[f64], out: &mut [f64]) {
+        let (n, d) = (self.n, self.drift);
+        for e in 0..3 {
+            let total: f64 = (0..n).map(|w| x[w * 3 + e]).sum();
+            for w in 0..n {
+                out[w * 3 + e] = (1.0 - d) * x[w * 3 + e] + d / n as f64 * total;
+            }
+        }
     }
 
     /// `P(bins | e, w, s)` for every state `w * 3 + e`.
@@ -187,11 +194,7 @@ pub(crate) fn session_pass(
             let target = if drifts { &mut scratch.mix[..] } else { &mut pred[..] };
             moved(t, s, prev, target);
             if drifts {
-                for w2 in 0..t.n {
-                    for e2 in 0..3 {
-                        pred[w2 * 3 + e2] = (0..t.n).map(|w| t.b_w[w * t.n + w2] * scratch.mix[w * 3 + e2]).sum();
-                    }
-                }
+                t.drift_mix(&scratch.mix, pred);
             }
         }
         let emit = &mut scratch.emit[i * k..(i + 1) * k];
@@ -266,12 +269,12 @@ fn backward(t: &Tables, start: &[f64; 3], session: &PilotSession, g: &mut Tables
         let nx = &mut sc.next;
         if drifts {
             moved(t, s, prev, &mut sc.mix);
-            for w in 0..n {
-                for e2 in 0..3 {
-                    nx[w * 3 + e2] = (0..n).map(|w2| t.b_w[w * n + w2] * r[w2 * 3 + e2]).sum();
-                }
+            t.drift_mix(&r, nx);
+            // d pred(e', w') / d drift = -mix(e', w') + sum_w mix(e', w) / n.
+            for e2 in 0..3 {
+                let total: f64 = (0..n).map(|w| sc.mix[w * 3 + e2]).sum();
                 for w2 in 0..n {
-                    g.b_w[w * n + w2] += (0..3).map(|e2| r[w2 * 3 + e2] * sc.mix[w * 3 + e2]).sum::<f64>();
+                    g.drift += r[w2 * 3 + e2] * (total / n as f64 - sc.mix[w2 * 3 + e2]);
                 }
             }
         } else {
@@ -332,7 +335,8 @@ mod tests {
                         let x = c % (3 * n);
                         c /= 3 * n;
                         let (w2, e2) = (x / 3, x % 3);
-                        let move_w = if i == 0 { f64::from(u8::from(w2 == w)) } else { t.b_w[w * n + w2] };
+                        let same = f64::from(u8::from(w2 == w));
+                        let move_w = if i == 0 { same } else { (1.0 - t.drift) * same + t.drift / n as f64 };
                         p *= t.b_e[t.be(step.setting, w, e) + e2] * move_w;
                         let mut emit = vec![0.0; 3 * n];
                         t.emission(step.setting, &step.bins, &mut emit);
@@ -369,8 +373,8 @@ mod tests {
             let ll_at = |t: &Tables| session_pass(t, &start, &session(), None, &mut Scratch::default());
             let h = 1e-6;
             let mut checked = 0;
-            let fields: [fn(&mut Tables) -> &mut Vec<f64>; 4] =
-                [|t| &mut t.b_e, |t| &mut t.signals, |t| &mut t.prior, |t| &mut t.b_w];
+            let fields: [fn(&mut Tables) -> &mut [f64]; 4] =
+                [|t| &mut t.b_e, |t| &mut t.signals, |t| &mut t.prior, |t| std::slice::from_mut(&mut t.drift)];
             for (fi, field) in fields.into_iter().enumerate() {
                 // Without drift B_W is the identity and takes no part (nor gradient).
                 if drift == 0.0 && fi == 3 {
