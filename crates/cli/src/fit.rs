@@ -6,10 +6,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use uee_embodiment::{type_grid, Calibration, LiveConfig, MatchFunction, OperatorSpec, UeeConfig};
+use uee_embodiment::{Calibration, LiveConfig, OperatorSpec};
 use uee_report::{files, fit as report, OutputDir};
 use uee_study::fit::{
-    self, data, FitOptions, OperatorModel, Parameter, PilotData, PilotPlan, PilotPopulation, PilotSchedule,
+    self, data, FitOptions, FitRequest, MatchFamily, OperatorModel, Parameter, PilotData, PilotPlan, PilotPopulation,
+    PilotSchedule,
 };
 
 use crate::{read_text, usage};
@@ -74,40 +75,17 @@ fn input_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
-/// Every session of every file; an operator named in two files is an error naming both.
+/// Every session of every file.
 fn read_sessions(files: &[PathBuf], calibration: Option<&Calibration>) -> Result<PilotData> {
-    let mut sessions = Vec::new();
-    let mut origin: std::collections::HashMap<String, String> = std::collections::HashMap::new();
+    let mut loaded = Vec::new();
     for path in files {
-        let loaded = data::read_file(path, calibration).map_err(|e| usage(e.to_string()))?;
-        for note in &loaded.notes {
+        let l = data::read_file(path, calibration).map_err(|e| usage(e.to_string()))?;
+        for note in &l.notes {
             eprintln!("note: {note}");
         }
-        for s in loaded.sessions {
-            if let Some(first) = origin.insert(s.operator.clone(), path.display().to_string()) {
-                return Err(usage(format!(
-                    "operator {:?} is in {first} and in {}: name each operator once",
-                    s.operator,
-                    path.display()
-                )));
-            }
-            sessions.push(s);
-        }
+        loaded.push((path.display().to_string(), l));
     }
-    PilotData::new(sessions).map_err(|e| usage(e.to_string()))
-}
-
-fn parse_free(names: Option<&[String]>) -> Result<Vec<Parameter>> {
-    let Some(names) = names else { return Ok(Parameter::DEFAULT_FREE.to_vec()) };
-    let mut out = Vec::new();
-    for n in names {
-        match n.trim() {
-            "all" => out.extend(Parameter::ALL),
-            "none" => {}
-            name => out.push(Parameter::parse(name).map_err(|e| usage(format!("--free: {e}, all, none")))?),
-        }
-    }
-    Ok(out)
+    data::combine(loaded).map_err(|e| usage(e.to_string()))
 }
 
 fn parse_start(text: &str) -> Result<[f64; 3]> {
@@ -123,53 +101,36 @@ fn parse_start(text: &str) -> Result<[f64; 3]> {
     }
 }
 
-/// The family to fit: the config's model, with the match function and type grid asked for.
-fn base_model(config: &UeeConfig, match_kind: Option<MatchKind>, types: Option<u32>) -> Result<OperatorModel> {
-    let mut base = OperatorModel::of_controller(config).map_err(|e| usage(format!("--config: {e}")))?;
-    match (match_kind, base.model.match_fn) {
-        (Some(MatchKind::Gaussian), MatchFunction::Triangular { .. }) => {
-            base.model.match_fn = MatchFunction::Gaussian { sigma: 0.5 }
-        }
-        (Some(MatchKind::Triangular), MatchFunction::Gaussian { .. }) => {
-            base.model.match_fn = MatchFunction::Triangular { width: 1.0 }
-        }
-        _ => {}
-    }
-    if let Some(n) = types {
-        base.types = type_grid(n as usize);
-        base.type_prior = vec![1.0 / f64::from(n); n as usize];
-    }
-    Ok(base)
-}
-
 pub fn fit(args: FitArgs) -> Result<()> {
     let t0 = Instant::now();
     let live = live_config(args.config.as_deref())?;
     let files = input_files(&args.inputs)?;
     let data = read_sessions(&files, live.calibration.as_ref())?;
-    let options = FitOptions {
-        free: parse_free(args.free.as_deref())?,
-        start_embodiment: parse_start(&args.start_embodiment)?,
-        starts: args.starts as usize,
-        seed: args.seed,
-        ..FitOptions::default()
+    let free = match &args.free {
+        Some(names) => Parameter::parse_list(names).map_err(|e| usage(format!("--free: {e}")))?,
+        None => Parameter::DEFAULT_FREE.to_vec(),
     };
-    let base = base_model(&live.controller, args.match_kind, args.types)?;
-    let label = family_label(&base);
+    let request = FitRequest {
+        controller: live.controller.clone(),
+        match_family: args.match_kind.map(|m| match m {
+            MatchKind::Gaussian => MatchFamily::Gaussian,
+            MatchKind::Triangular => MatchFamily::Triangular,
+        }),
+        types: args.types.map(|n| n as usize),
+        compare: args.compare,
+        options: FitOptions {
+            free,
+            start_embodiment: parse_start(&args.start_embodiment)?,
+            starts: args.starts as usize,
+            seed: args.seed,
+            ..FitOptions::default()
+        },
+    };
+    request.base().map_err(|e| usage(format!("--config: {e}")))?;
     let mut dir = OutputDir::create(&args.out)?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.map_or(0, usize::from)).build()?;
-    let fits = pool.install(|| -> Result<Vec<fit::Fit>> {
-        let main = fit::fit(&data, &base, &label, &options).map_err(|e| usage(e.to_string()))?;
-        let mut fits = vec![main];
-        if args.compare {
-            let others: Vec<_> = fit::default_candidates(&base, &options.free)
-                .into_iter()
-                .filter(|c| c.base.model.match_fn != base.model.match_fn || c.base.types != base.types)
-                .collect();
-            fits.extend(fit::compare(&data, &others, &options).map_err(|e| usage(e.to_string()))?);
-        }
-        Ok(fits)
-    })?;
+    let fits = pool.install(|| request.run(&data)).map_err(|e| usage(e.to_string()))?;
+    let options = &request.options;
     let inputs: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
     let seconds = t0.elapsed().as_secs_f64();
     let mut params = files::run_params(format!("uee fit ({} files)", files.len()), args.threads, seconds);
@@ -178,7 +139,7 @@ pub fn fit(args: FitArgs) -> Result<()> {
     let mut out = std::io::stdout().lock();
     let run = report::FitRun {
         fits: &fits,
-        options: &options,
+        options,
         base: &live.controller,
         calibration: live.calibration,
         inputs: &inputs,
@@ -189,14 +150,6 @@ pub fn fit(args: FitArgs) -> Result<()> {
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     writeln!(out, "[fit] {} sessions in {seconds:.2} s; wrote {}", data.sessions().len(), names.join(", "))?;
     Ok(())
-}
-
-fn family_label(m: &OperatorModel) -> String {
-    let kind = match m.model.match_fn {
-        MatchFunction::Gaussian { .. } => "Gaussian",
-        MatchFunction::Triangular { .. } => "triangular",
-    };
-    format!("{kind} match, {} types", m.types.len())
 }
 
 pub struct PilotArgs {

@@ -170,7 +170,7 @@ fn bad_input_is_refused_naming_the_file_and_line_and_nothing_is_written() {
     let run = uee(&["fit", s(&dir.join("one.csv")), s(&dir.join("two.csv")), "--out", s(&dir.join("out"))]);
     assert_eq!(run.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&run.stderr).contains("operator \"a\" is in"),
+        String::from_utf8_lossy(&run.stderr).contains("two.csv: operator \"a\" is also in"),
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );

@@ -25,7 +25,7 @@ pub struct Loaded {
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{origin}:{line}: {why}")]
+#[error("{}: {why}", if *line == 0 { origin.clone() } else { format!("{origin}:{line}") })]
 pub struct DataError {
     pub origin: String,
     /// 1-based; 0 for the file as a whole.
@@ -319,6 +319,26 @@ pub fn read_log(text: &str, origin: &str) -> Result<Loaded, DataError> {
         return Err(err(0, "no session header".into()));
     }
     Ok(Loaded { sessions: vec![PilotSession { operator, steps }], notes })
+}
+
+/// The sessions of several files as one data set; an operator named in two files is an error
+/// naming both.
+pub fn combine(files: Vec<(String, Loaded)>) -> Result<super::PilotData, DataError> {
+    let mut sessions = Vec::new();
+    let mut origin: HashMap<String, String> = HashMap::new();
+    for (path, loaded) in files {
+        for s in loaded.sessions {
+            if let Some(first) = origin.insert(s.operator.clone(), path.clone()) {
+                return Err(DataError {
+                    origin: path,
+                    line: 0,
+                    why: format!("operator {:?} is also in {first}: name each operator once", s.operator),
+                });
+            }
+            sessions.push(s);
+        }
+    }
+    super::PilotData::new(sessions).map_err(|e| DataError { origin: "the data".into(), line: 0, why: e.to_string() })
 }
 
 /// Reads one file by its kind: `.csv`, or JSON lines (`.jsonl`, `.ndjson`, `.json`, `.log`).

@@ -21,7 +21,7 @@ pub use estimate::{
     compare, default_candidates, fit, log_likelihood_of, BinCheck, Candidate, Estimate, Fit, FitOptions, OperatorFit,
     StartOutcome,
 };
-pub use model::{Coordinates, OperatorModel, Parameter};
+pub use model::{Coordinates, MatchFamily, OperatorModel, Parameter};
 pub use pilot::{simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule};
 
 use serde::{Deserialize, Serialize};
@@ -88,6 +88,59 @@ impl PilotData {
     pub fn steps(&self) -> usize {
         self.sessions.iter().map(|s| s.steps.len()).sum()
     }
+}
+
+/// What to fit: a controller's model (the starting point and the fixed values), optionally in
+/// another match family or type grid, and whether to compare the other families.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitRequest {
+    pub controller: uee_embodiment::UeeConfig,
+    pub match_family: Option<MatchFamily>,
+    /// `n` equally spaced types instead of the controller's.
+    pub types: Option<usize>,
+    pub compare: bool,
+    pub options: FitOptions,
+}
+
+impl FitRequest {
+    /// The family fitted first: the controller's model in the family and grid asked for.
+    pub fn base(&self) -> Result<OperatorModel, FitError> {
+        let mut base = OperatorModel::of_controller(&self.controller)?;
+        if let Some(family) = self.match_family {
+            base.model.match_fn = family.member(base.model.match_fn);
+        }
+        if let Some(n) = self.types {
+            if !(2..=41).contains(&n) {
+                return Err(FitError::Parameter(format!("types: {n}; allowed: 2 to 41")));
+            }
+            base.types = uee_embodiment::type_grid(n);
+            base.type_prior = vec![1.0 / n as f64; n];
+        }
+        Ok(base)
+    }
+
+    /// The fit of [`FitRequest::base`], then (with `compare`) the other default families.
+    pub fn run(&self, data: &PilotData) -> Result<Vec<Fit>, FitError> {
+        let base = self.base()?;
+        let mut fits = vec![fit(data, &base, &family_label(&base), &self.options)?];
+        if self.compare {
+            let others: Vec<Candidate> = default_candidates(&base, &self.options.free)
+                .into_iter()
+                .filter(|c| c.base.model.match_fn != base.model.match_fn || c.base.types != base.types)
+                .collect();
+            fits.extend(compare(data, &others, &self.options)?);
+        }
+        Ok(fits)
+    }
+}
+
+/// "Gaussian match, 5 types".
+pub fn family_label(m: &OperatorModel) -> String {
+    let kind = match MatchFamily::of(&m.model.match_fn) {
+        MatchFamily::Gaussian => "Gaussian",
+        MatchFamily::Triangular => "triangular",
+    };
+    format!("{kind} match, {} types", m.types.len())
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -52,6 +52,49 @@ impl OperatorModel {
     }
 }
 
+/// A family of match functions; a fit estimates its width.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MatchFamily {
+    /// `exp(-0.5 ((pos - mpos) / sigma)^2)`, starting at sigma 0.5 (the paper's).
+    Gaussian,
+    /// `max(0, 1 - |pos - mpos| / width)`, starting at width 1.
+    Triangular,
+}
+
+impl MatchFamily {
+    pub fn of(m: &MatchFunction) -> Self {
+        match m {
+            MatchFunction::Gaussian { .. } => Self::Gaussian,
+            MatchFunction::Triangular { .. } => Self::Triangular,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Gaussian => "gaussian",
+            Self::Triangular => "triangular",
+        }
+    }
+
+    pub fn parse(name: &str) -> Result<Self, FitError> {
+        match name {
+            "gaussian" => Ok(Self::Gaussian),
+            "triangular" => Ok(Self::Triangular),
+            other => Err(FitError::Parameter(format!("unknown match {other:?}; allowed: gaussian, triangular"))),
+        }
+    }
+
+    /// `m` if it is of this family, else the family's starting member.
+    pub fn member(self, m: MatchFunction) -> MatchFunction {
+        match (self, m) {
+            (Self::Gaussian, MatchFunction::Triangular { .. }) => MatchFunction::Gaussian { sigma: 0.5 },
+            (Self::Triangular, MatchFunction::Gaussian { .. }) => MatchFunction::Triangular { width: 1.0 },
+            _ => m,
+        }
+    }
+}
+
 /// A parameter of the operator model that a fit may estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -137,6 +180,19 @@ impl Parameter {
             let allowed: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
             FitError::Parameter(format!("unknown parameter {name:?}; allowed: {}", allowed.join(", ")))
         })
+    }
+
+    /// A list of names as `--free` takes it: names, `all`, `none`.
+    pub fn parse_list<S: AsRef<str>>(names: &[S]) -> Result<Vec<Self>, FitError> {
+        let mut out = Vec::new();
+        for n in names {
+            match n.as_ref().trim() {
+                "all" => out.extend(Self::ALL),
+                "none" => {}
+                name => out.push(Self::parse(name).map_err(|e| FitError::Parameter(format!("{e}, all, none")))?),
+            }
+        }
+        Ok(out)
     }
 
     /// The open interval a scalar parameter is estimated in. The rate bounds keep every
