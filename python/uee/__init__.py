@@ -8,12 +8,15 @@
   as NumPy arrays, `.to_pandas()`, and `.write(dir)` with the files of `uee run`;
   `uee.reproduce` the same for the paper's analyses (`uee reproduce`); `uee.simulate` one
   operator's session step by step (`uee simulate`).
+- `uee.fit`: the controller's operator model fitted to recorded sessions (`uee fit`): estimates
+  with 95% CIs, the fitted config for `uee.LiveController`, `.write(dir)` with the CLI's files.
 """
 from . import _uee
 from .agent import Agent
+from .fit import Fit, fit
 from .live import LiveController, replay
 from .study import Reproduction, Results, reproduce, run, simulate
 
 construct_policies = _uee.construct_policies
 
-__all__ = ["Agent", "LiveController", "Reproduction", "Results", "construct_policies", "replay", "reproduce", "run", "simulate"]
+__all__ = ["Agent", "Fit", "LiveController", "Reproduction", "Results", "construct_policies", "fit", "replay", "reproduce", "run", "simulate"]

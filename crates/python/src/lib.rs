@@ -4,6 +4,7 @@
 //! Agent's state around them. Every bad argument is a `ValueError` naming it; nothing panics
 //! across into Python.
 
+mod fit;
 mod study;
 
 use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
@@ -483,6 +484,8 @@ fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<study::Reproduction>()?;
     m.add_function(wrap_pyfunction!(study::reproduce, m)?)?;
     m.add_function(wrap_pyfunction!(study::simulate, m)?)?;
+    m.add_class::<fit::FitRun>()?;
+    m.add_function(wrap_pyfunction!(fit::fit, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
     Ok(())

@@ -296,7 +296,7 @@ impl Reproduction {
 }
 
 /// Writes into `dir` through an [`OutputDir`] with the GIL released: every file, or none.
-fn write_whole(
+pub(crate) fn write_whole(
     py: Python<'_>,
     dir: std::path::PathBuf,
     fill: impl FnOnce(&mut OutputDir) -> Result<(), String> + Send,
@@ -318,7 +318,7 @@ fn json_files(output: &AnalysisOutput) -> PyResult<Vec<(String, String)>> {
         .collect()
 }
 
-fn check_threads(threads: Option<u16>) -> PyResult<()> {
+pub(crate) fn check_threads(threads: Option<u16>) -> PyResult<()> {
     match threads {
         Some(t) if !(1..=256).contains(&t) => {
             Err(PyValueError::new_err(format!("threads: {t}; allowed: 1 to 256, or None for one per core")))

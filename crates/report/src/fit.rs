@@ -139,6 +139,18 @@ pub fn bins_table(fit: &Fit) -> Table {
     t
 }
 
+/// Every table of a fit: the estimates, the comparison (with several fits), the starts, the bin
+/// check, the operators.
+pub fn tables(fits: &[Fit]) -> Vec<Table> {
+    let Some(fit) = fits.first() else { return Vec::new() };
+    let mut tables = vec![estimates_table(fit)];
+    if fits.len() > 1 {
+        tables.push(comparison_table(&comparison(fits)));
+    }
+    tables.extend([starts_table(fit), bins_table(fit), operators_table(fit)]);
+    tables
+}
+
 /// The `[controller]` section of a fit: `base` with the fitted model, and the calibration of
 /// raw signals if there was one. `uee control --config` takes the file as it is; its
 /// `[controller]` keys go under `[controllers.NAME]` (with `kind = "uee"`) in an experiment.
@@ -179,11 +191,7 @@ pub fn write_fit(dir: &mut OutputDir, run: &FitRun<'_>, log: &mut dyn Write) -> 
     let FitRun { fits, options, base, calibration, inputs, params } = run.clone();
     let Some(fit) = fits.first() else { return Ok(Vec::new()) };
     let rows = comparison(fits);
-    let mut tables = vec![estimates_table(fit)];
-    if fits.len() > 1 {
-        tables.push(comparison_table(&rows));
-    }
-    tables.extend([starts_table(fit), bins_table(fit), operators_table(fit)]);
+    let tables = tables(fits);
     let figure: Figure = figures::draw_fit_check(fit).map_err(FilesError::Figures)?;
     let mut written = Vec::new();
     let file = FitFile { uee_version: env!("CARGO_PKG_VERSION"), inputs, options, fit, comparison: rows };

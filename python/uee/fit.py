@@ -1,0 +1,155 @@
+"""`uee.fit`: the controller's operator model fitted to recorded sessions (`uee fit`).
+
+    result = uee.fit("pilot/")                       # session logs, CSV or JSON-lines files, folders
+    result = uee.fit(frame)                          # or a pandas DataFrame with the same columns
+    result.to_pandas()                               # the estimates with SEs and 95% CIs
+    live = uee.LiveController(config=result.config)  # the calibrated controller, live
+    result.write("fit")                              # fit.json, fitted.toml, fit.html, figures/
+
+The input columns, the model, the parameters and the intervals: docs/fit.md.
+"""
+import json
+import os
+
+from . import _uee
+
+__all__ = ["fit", "Fit"]
+
+_KINDS = {".csv": "csv", ".jsonl": "jsonl", ".ndjson": "jsonl", ".json": "jsonl", ".log": "jsonl"}
+
+
+class Fit:
+    """A fitted operator model. `estimates`: one dict per estimated number (`key`, `value`, `se`,
+    `ci95`, `note`); `log_likelihood`, `aic`, `bic`, `parameters` (free numbers), `observations`
+    (steps), `sessions`; `operators`: each operator's log-likelihood and posterior over types;
+    `bins`: observed against predicted bin frequencies per setting; `comparison`: the compared
+    models; `model`: the fitted model; `config`: the TOML of `fitted.toml`, which
+    `uee.LiveController(config=...)` and `uee control --config` take."""
+
+    def __init__(self, native):
+        self._native = native
+        data = json.loads(native.json())
+        fitted = data["fit"]
+        self.label = fitted["label"]
+        self.estimates = fitted["estimates"]
+        self.log_likelihood = fitted["log_likelihood"]
+        self.aic = fitted["aic"]
+        self.bic = fitted["bic"]
+        self.parameters = fitted["parameters"]
+        self.observations = fitted["observations"]
+        self.sessions = fitted["sessions"]
+        self.operators = fitted["operators"]
+        self.bins = fitted["bins"]
+        self.starts = fitted["starts"]
+        self.model = fitted["model"]
+        self.comparison = data["comparison"]
+        self.options = data["options"]
+        self.config = native.fitted_toml()
+        self.tables = native.tables()
+        self.seconds = native.seconds
+
+    def estimate(self, key):
+        """The estimate of one key, e.g. `"model.signals.noise"` or `"start_prior[2]"`."""
+        for e in self.estimates:
+            if e["key"] == key:
+                return e
+        raise KeyError(f"{key!r}: estimated keys are {', '.join(e['key'] for e in self.estimates)}")
+
+    def to_pandas(self):
+        """The estimates as a data frame: key, value, se, ci_low, ci_high, note (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Fit.to_pandas() needs pandas: pip install pandas") from None
+        rows = [{"key": e["key"], "value": e["value"], "se": e["se"],
+                 "ci_low": e["ci95"][0] if e["ci95"] else None, "ci_high": e["ci95"][1] if e["ci95"] else None,
+                 "note": e.get("note")} for e in self.estimates]
+        return pd.DataFrame(rows)
+
+    def write(self, directory):
+        """Writes the files `uee fit` writes, all or none; returns the folder."""
+        return self._native.write(os.fspath(directory))
+
+    def __repr__(self):
+        return f"<uee.Fit {self.label}: {self.sessions} sessions, ln L {self.log_likelihood:.2f}>"
+
+
+def _inputs(data):
+    """(origin, kind, text) for each input: paths, folders, a DataFrame."""
+    if hasattr(data, "to_csv") and hasattr(data, "columns"):
+        return [("DataFrame", "csv", data.to_csv(index=False))]
+    items = [data] if isinstance(data, (str, os.PathLike)) else data
+    if isinstance(items, (bytes, dict)) or not hasattr(items, "__iter__"):
+        raise TypeError(f"data must be a path, a list of paths or a pandas DataFrame, got {type(data).__name__}")
+    out = []
+    for item in items:
+        if not isinstance(item, (str, os.PathLike)):
+            raise TypeError(f"data: each input must be a path, got {type(item).__name__}")
+        path = os.fspath(item)
+        if os.path.isdir(path):
+            found = sorted(os.path.join(path, f) for f in os.listdir(path)
+                           if os.path.splitext(f)[1] in _KINDS and os.path.isfile(os.path.join(path, f)))
+            if not found:
+                raise ValueError(f"{path}: no .csv, .jsonl, .ndjson, .json or .log files in it")
+        else:
+            found = [path]
+        for f in found:
+            kind = _KINDS.get(os.path.splitext(f)[1])
+            if kind is None:
+                raise ValueError(f"{f}: unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log")
+            if not os.path.isfile(f):
+                raise FileNotFoundError(f"{f}: no such file")
+            with open(f, "rb") as fh:
+                raw = fh.read()
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as e:
+                line = raw[:e.start].count(b"\n") + 1
+                raise ValueError(f"{f}:{line}: not UTF-8 text") from None
+            out.append((f, kind, text))
+    if not out:
+        raise ValueError("data: no inputs")
+    return out
+
+
+def fit(data, config=None, free=None, match=None, types=None, compare=False, start_embodiment=(1.0, 0.0, 0.0),
+        starts=3, seed=2026, threads=None):
+    """Fits the operator model to recorded sessions, as `uee fit` does.
+
+    `data`: a path (a session log of `uee control --log`, a CSV or JSON-lines file, a folder of
+    them), a list of paths, or a pandas DataFrame with the CSV columns (operator, t, setting, the
+    five bins or the raw signals). `config`: the controller to calibrate (a `uee control --config`
+    file's path or TOML text; None: the paper's UEE). `free`: parameter names (up, down,
+    low_gain_penalty, lapse, noise, pupil_slope, ghlt_slope, match_width, drift, type_prior, or
+    "all"; None: all but drift). `match`: "gaussian" or "triangular"; `types`: n equally spaced
+    types; `compare`: also fit the other match functions and type grids. `threads` (1-256)
+    changes nothing in the result."""
+    if config is not None:
+        if not isinstance(config, (str, os.PathLike)):
+            raise TypeError(f"config must be a TOML file's path or text, got {type(config).__name__}")
+        if os.path.exists(config):
+            with open(config, encoding="utf-8") as f:
+                config = f.read()
+    if free is not None:
+        if isinstance(free, str):
+            free = [free]
+        if not all(isinstance(x, str) for x in free):
+            raise TypeError("free must be a list of parameter names, e.g. ['noise', 'ghlt_slope']")
+        free = list(free)
+    if match is not None and not isinstance(match, str):
+        raise TypeError(f"match must be 'gaussian' or 'triangular', got {type(match).__name__}")
+    for name, value in (("types", types), ("threads", threads)):
+        if value is not None and (not isinstance(value, int) or isinstance(value, bool)):
+            raise TypeError(f"{name} must be an int or None, got {type(value).__name__}")
+    for name, value in (("starts", starts), ("seed", seed)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise TypeError(f"{name} must be a non-negative int, got {value!r}")
+    try:
+        start = tuple(float(x) for x in start_embodiment)
+    except (TypeError, ValueError):
+        raise TypeError(f"start_embodiment must be three probabilities, got {start_embodiment!r}") from None
+    if len(start) != 3:
+        raise ValueError(f"start_embodiment must be three probabilities (low, mid, high), got {len(start)}")
+    native = _uee.fit(_inputs(data), config=config, free=free, match_family=match, types=types,
+                      compare=bool(compare), start_embodiment=start, starts=starts, seed=seed, threads=threads)
+    return Fit(native)
