@@ -171,7 +171,7 @@ pub fn pilot(args: PilotArgs) -> Result<()> {
         let m = OperatorModel::of_controller(&live.controller).map_err(|e| usage(format!("--config: {e}")))?;
         PilotPopulation::Homogeneous(m)
     } else {
-        PilotPopulation::Drawn(OperatorSpec::default())
+        PilotPopulation::Drawn { spec: OperatorSpec::default(), positions: None }
     };
     let plan = PilotPlan {
         operators: args.operators as usize,

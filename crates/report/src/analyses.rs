@@ -131,6 +131,44 @@ pub fn claims_report(results: &Results) -> AnalysisOutput {
     }
 }
 
+/// The fits of the fitted conditions to their scenario's pilot: a table of the scalar estimates
+/// with their 95 % intervals, and `pilot_fits.json` (every fit whole), if there are any.
+fn pilot_fits(results: &[ScenarioResult]) -> Option<(Table, String)> {
+    #[derive(serde::Serialize)]
+    struct Scenario<'a> {
+        label: &'a str,
+        fits: &'a [uee_study::PilotFit],
+    }
+    let with: Vec<&ScenarioResult> = results.iter().filter(|r| !r.pilot_fits.is_empty()).collect();
+    let first = with.first()?.pilot_fits.first()?;
+    let keys: Vec<&str> = first
+        .fit
+        .estimates
+        .iter()
+        .filter(|e| e.parameter != uee_study::fit::Parameter::TypePrior)
+        .map(|e| e.key.as_str())
+        .collect();
+    let mut header = vec!["Scenario, condition", "sessions"];
+    header.extend(keys.iter().map(|k| k.rsplit('.').next().unwrap_or(k)));
+    let mut t = Table::new("Pilot fits: estimate [95% CI]", &header);
+    for r in &with {
+        for f in &r.pilot_fits {
+            let mut row = vec![format!("{}, {}", r.label, f.condition), f.fit.sessions.to_string()];
+            for key in &keys {
+                row.push(f.fit.estimates.iter().find(|e| e.key == *key).map_or("-".into(), |e| match e.ci95 {
+                    Some([lo, hi]) => format!("{:.3} [{lo:.3}, {hi:.3}]", e.value),
+                    None => format!("{:.3}", e.value),
+                }));
+            }
+            t.row(row);
+        }
+    }
+    t.note = Some("Each fitted condition's model, fitted to its scenario's pilot sessions (pilot_fits.json holds every estimate, the type prior included).".into());
+    let all: Vec<Scenario> = with.iter().map(|r| Scenario { label: &r.label, fits: &r.pilot_fits }).collect();
+    let text = serde_json::to_string_pretty(&all).ok()? + "\n";
+    Some((t, text))
+}
+
 /// Any experiment: per scenario, every condition's outcomes (mean and SD), the paired comparisons
 /// the file asks for, and every operator's outcomes.
 pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOutput {
@@ -231,6 +269,10 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
         out.texts.push(("sweep.json".into(), text));
     }
     out.sweep = rows;
+    if let Some((table, text)) = pilot_fits(results) {
+        out.tables.push(table);
+        out.texts.push(("pilot_fits.json".into(), text));
+    }
     // Every operator's outcomes, serialized straight from the results: no JSON tree in memory,
     // which matters for large populations.
     let text = serde_json::to_string_pretty(&PerOperator(results)).expect("numbers serialize") + "\n";

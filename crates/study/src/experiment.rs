@@ -18,7 +18,9 @@ use uee_embodiment::{MatchFunction, OperatorSpec, UeeConfig};
 mod sweep;
 pub use sweep::SweptValue;
 
-use crate::scenario::{ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamLayout};
+use crate::scenario::{
+    ChangeSpec, Condition, ControllerSpec, PilotSpec, PopulationDraw, Recording, Scenario, StreamLayout,
+};
 
 /// A loaded experiment.
 #[derive(Debug, Clone, PartialEq)]
@@ -225,6 +227,8 @@ struct ScenarioFields {
     conditions: Vec<String>,
     #[serde(default)]
     record: Recording,
+    #[serde(default)]
+    pilot: Option<PilotSpec>,
 }
 
 fn default_steps() -> usize {
@@ -281,7 +285,21 @@ fn controller(ctx: &Ctx, name: &str, value: &Spanned<DeValue<'_>>) -> Result<Con
     };
     let rest = Spanned::new(value.span(), DeValue::Table(without(table, "kind")));
     Ok(match kind.as_str() {
-        "uee" => ControllerSpec::Uee(Box::new(ctx.de::<UeeConfig>(&rest, &key)?)),
+        "uee" => match get(table, "model").map(|m| (m.span(), m.get_ref())) {
+            // `model = "fitted"`: the model comes from the scenario's pilot.
+            Some((_, DeValue::String(m))) if m.as_ref() == "fitted" => {
+                let rest = Spanned::new(value.span(), DeValue::Table(without(&without(table, "kind"), "model")));
+                ControllerSpec::FittedUee(Box::new(ctx.de::<UeeConfig>(&rest, &key)?))
+            }
+            Some((span, DeValue::String(_))) => {
+                return Err(ctx.error(
+                    Some(&span),
+                    &format!("{key}.model"),
+                    "must be \"fitted\" (fitted to the scenario's pilot) or a table of the operator model",
+                ))
+            }
+            _ => ControllerSpec::Uee(Box::new(ctx.de::<UeeConfig>(&rest, &key)?)),
+        },
         "mechanical_transparency" | "oracle" | "thompson" => {
             ctx.de::<NoFields>(&rest, &key)?;
             match kind.as_str() {
@@ -327,7 +345,16 @@ fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
         return at(&["steps"], format!("must be 1 to {MAX_STEPS}, got {}", s.steps));
     }
     for c in &s.conditions {
-        if let ControllerSpec::Uee(config) = &c.controller {
+        if matches!(c.controller, ControllerSpec::FittedUee(_)) && s.pilot.is_none() {
+            return at(
+                &["conditions"],
+                format!(
+                    "controller {:?} has model = \"fitted\" but the scenario has no pilot = {{ operators = N, ... }}",
+                    c.name
+                ),
+            );
+        }
+        if let Some(config) = c.controller.uee_config() {
             if config.types.len() > MAX_TYPES {
                 return at(
                     &["conditions"],
@@ -390,6 +417,11 @@ fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
             return at(&["operator", "match_fn", "width"], format!("must be positive, got {width}"))
         }
         _ => {}
+    }
+    if let Some(pilot) = &s.pilot {
+        if let Err((key, why)) = pilot.check() {
+            return at(&["pilot", key], why);
+        }
     }
     if let Some(ChangeSpec::Mirror { at: t }) = s.change {
         if t >= s.steps {
@@ -525,7 +557,7 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                         ));
                     }
                 }
-                if let ControllerSpec::Uee(config) = &spec {
+                if let Some(config) = spec.uee_config() {
                     if let Err(e) = config.build() {
                         let (path, why) = match &e {
                             uee_embodiment::ControllerError::Config { field, why } => {
@@ -570,6 +602,7 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                 change: f.change,
                 conditions,
                 recording: f.record,
+                pilot: f.pilot,
             };
             if let Err((path, why)) = check_scenario(&scenario) {
                 let p: Vec<&str> = path.iter().map(String::as_str).collect();

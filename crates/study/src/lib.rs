@@ -19,7 +19,7 @@ pub mod work;
 
 pub use runner::{
     draw_operator, merge_shards, run_scenario, shard_operators, simulate_operator, ConditionResult, OperatorDraw,
-    RunOptions, ScenarioResult, StudyError,
+    PilotFit, RunOptions, ScenarioResult, StudyError,
 };
 pub use scenario::{
     label_hash, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamKey, StreamLayout,

@@ -7,11 +7,12 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use uee_embodiment::{
     run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError, SessionError,
-    SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeController, UeeDesign, Yoked,
-    FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY,
+    SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeConfig, UeeController, UeeDesign,
+    Yoked, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY,
 };
 use uee_rng::{Generator, RandomError};
 
+use crate::fit;
 use crate::scenario::{ChangeSpec, ControllerSpec, PopulationDraw, Scenario, StreamKey};
 
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +31,8 @@ pub enum StudyError {
     Threads(String),
     #[error("scenario {0:?}: cancelled")]
     Cancelled(String),
+    #[error("scenario {scenario:?}, the pilot of condition {condition:?}: {why}")]
+    Pilot { scenario: String, condition: String, why: String },
 }
 
 /// How a run is carried out (not what it computes).
@@ -101,6 +104,16 @@ pub struct ScenarioResult {
     pub mechanical_transparency: usize,
     pub draws: Vec<OperatorDraw>,
     pub conditions: Vec<ConditionResult>,
+    /// The fits of the scenario's fitted conditions to its pilot sessions.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pilot_fits: Vec<PilotFit>,
+}
+
+/// A fitted condition's model: its fit to the scenario's pilot sessions.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PilotFit {
+    pub condition: String,
+    pub fit: crate::fit::Fit,
 }
 
 impl ScenarioResult {
@@ -133,13 +146,7 @@ fn entropy(keys: &[StreamKey], seed: u64, hash: u64, operator: usize) -> Vec<u64
 pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, RandomError> {
     let mut r =
         Generator::from_entropy(&entropy(&scenario.streams.population, scenario.seed, scenario.label_hash(), i));
-    let position = match &scenario.population {
-        PopulationDraw::UniformTypes => CueWeighting::Type(r.integers(5)? as usize),
-        PopulationDraw::WeightedTypes { .. } | PopulationDraw::BalancedFraction { .. } => {
-            CueWeighting::Type(r.choice_p(&scenario.population.type_weights().expect("typed population"))?)
-        }
-        PopulationDraw::Continuous => CueWeighting::Continuous(r.uniform(-1.0, 1.0)),
-    };
+    let position = scenario.population.draw(&mut r)?;
     let switch = match scenario.change {
         None => None,
         Some(ChangeSpec::Mirror { at }) => {
@@ -154,7 +161,79 @@ pub fn draw_operator(scenario: &Scenario, i: usize) -> Result<OperatorDraw, Rand
     Ok(OperatorDraw { index: i, position, switch })
 }
 
-fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
+/// The fitted conditions' configurations, each fitted to the scenario's pilot sessions (`None`
+/// for the other conditions). The pilot operators are fresh: operator `i` draws its position
+/// from `[seed, 7701, 7701, i, 2]` and its session from `[seed, 7701, 7701, i, 0]`; conditions
+/// with the same configuration share one fit.
+fn fit_pilots(scenario: &Scenario) -> Result<Vec<Option<(UeeConfig, PilotFit)>>, StudyError> {
+    let mut out: Vec<Option<(UeeConfig, PilotFit)>> = vec![None; scenario.conditions.len()];
+    let fitted: Vec<(usize, &UeeConfig)> = scenario
+        .conditions
+        .iter()
+        .enumerate()
+        .filter_map(|(k, c)| match &c.controller {
+            ControllerSpec::FittedUee(config) => Some((k, config.as_ref())),
+            _ => None,
+        })
+        .collect();
+    if fitted.is_empty() {
+        return Ok(out);
+    }
+    let error = |k: usize, why: String| StudyError::Pilot {
+        scenario: scenario.label.clone(),
+        condition: scenario.conditions[k].name.clone(),
+        why,
+    };
+    let Some(pilot) = &scenario.pilot else {
+        return Err(error(fitted[0].0, "model = \"fitted\" needs the scenario's pilot = { operators = N }".into()));
+    };
+    let positions = (0..pilot.operators)
+        .map(|i| {
+            let mut r = Generator::from_entropy(&fit::pilot_stream(scenario.seed, i, fit::pilot::POPULATION_STREAM));
+            scenario.population.draw(&mut r)
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| error(fitted[0].0, e.to_string()))?;
+    let population = fit::PilotPopulation::Drawn { spec: scenario.operator, positions: Some(positions) };
+    let plan = fit::PilotPlan {
+        operators: pilot.operators,
+        steps: pilot.steps.unwrap_or(scenario.steps),
+        schedule: pilot.schedule,
+        dwell: pilot.dwell,
+    };
+    for (k, config) in fitted {
+        if let Some(same) = out.iter().flatten().find(|(_, f)| {
+            scenario.condition_index(&f.condition).and_then(|j| scenario.conditions[j].controller.uee_config())
+                == Some(config)
+        }) {
+            out[k] =
+                Some((same.0.clone(), PilotFit { condition: scenario.conditions[k].name.clone(), ..same.1.clone() }));
+            continue;
+        }
+        let sessions =
+            fit::simulate_pilot(&population, &plan, config, scenario.seed).map_err(|e| error(k, e.to_string()))?;
+        let data = fit::PilotData::new(sessions).map_err(|e| error(k, e.to_string()))?;
+        let request = fit::FitRequest {
+            controller: config.clone(),
+            match_family: None,
+            types: None,
+            compare: false,
+            options: fit::FitOptions {
+                free: pilot.free.clone(),
+                starts: pilot.starts,
+                seed: scenario.seed,
+                ..fit::FitOptions::default()
+            },
+        };
+        let mut fits = request.run(&data).map_err(|e| error(k, e.to_string()))?;
+        let fit = fits.swap_remove(0);
+        let fitted = fit.model.clone().into_controller(config.clone());
+        out[k] = Some((fitted, PilotFit { condition: scenario.conditions[k].name.clone(), fit }));
+    }
+    Ok(out)
+}
+
+fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Result<Vec<Prepared>, StudyError> {
     let config_error = |why: String| StudyError::Config { scenario: scenario.label.clone(), why };
     if scenario.operators == 0 {
         return Err(config_error("needs at least one operator".into()));
@@ -184,7 +263,14 @@ fn prepare(scenario: &Scenario) -> Result<Vec<Prepared>, StudyError> {
                         c.name
                     )))
                 }
-                ControllerSpec::Uee(config) => {
+                ControllerSpec::Uee(_) | ControllerSpec::FittedUee(_) => {
+                    let config = match (&c.controller, fitted.get(k).and_then(Option::as_ref)) {
+                        (ControllerSpec::FittedUee(_), Some((config, _))) => config,
+                        (ControllerSpec::FittedUee(_), None) => {
+                            return Err(config_error(format!("condition {:?}: its model was not fitted", c.name)))
+                        }
+                        (spec, _) => spec.uee_config().expect("a UEE condition"),
+                    };
                     Prepared::Uee(config.build().map_err(|source| StudyError::Controller {
                         scenario: scenario.label.clone(),
                         condition: c.name.clone(),
@@ -224,8 +310,12 @@ struct Runner<'a> {
 }
 
 impl<'a> Runner<'a> {
-    fn new(scenario: &'a Scenario, session_options: SessionOptions) -> Result<Self, StudyError> {
-        Ok(Self { prepared: prepare(scenario)?, hash: scenario.label_hash(), scenario, session_options })
+    fn new(
+        scenario: &'a Scenario,
+        fitted: &[Option<(UeeConfig, PilotFit)>],
+        session_options: SessionOptions,
+    ) -> Result<Self, StudyError> {
+        Ok(Self { prepared: prepare(scenario, fitted)?, hash: scenario.label_hash(), scenario, session_options })
     }
 
     fn draw(&self, i: usize) -> Result<OperatorDraw, StudyError> {
@@ -300,7 +390,8 @@ pub fn simulate_operator(
             scenario.conditions.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
         ),
     })?;
-    let runner = Runner::new(scenario, SessionOptions { record_beliefs: true, record_trace: true })?;
+    let fitted = fit_pilots(scenario)?;
+    let runner = Runner::new(scenario, &fitted, SessionOptions { record_beliefs: true, record_trace: true })?;
     let mut draw = runner.draw(operator)?;
     if let Some(p) = position {
         draw.position = p;
@@ -333,7 +424,6 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     let keep_records = recording.mean_trajectories || recording.beliefs || recording.schedules;
     let session_options =
         SessionOptions { record_beliefs: recording.mean_trajectories || recording.beliefs, record_trace: false };
-    let runner = Runner::new(scenario, session_options)?;
     let mt = scenario.mechanical_transparency();
     let operators = shard_operators(scenario.operators, options.shard);
     let pool = {
@@ -343,6 +433,8 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         }
         b.build().map_err(|e| StudyError::Threads(e.to_string()))?
     };
+    let fitted = pool.install(|| fit_pilots(scenario))?;
+    let runner = Runner::new(scenario, &fitted, session_options)?;
     let is_source: Vec<bool> = (0..runner.prepared.len())
         .map(|j| runner.prepared.iter().any(|p| matches!(p, Prepared::Yoked(s) if *s == j)))
         .collect();
@@ -444,6 +536,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         mechanical_transparency: mt,
         draws,
         conditions,
+        pilot_fits: fitted.into_iter().flatten().map(|(_, f)| f).collect(),
     })
 }
 
@@ -452,6 +545,10 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
 pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<ScenarioResult, String> {
     let first = parts.first().ok_or("no shards to merge")?;
     let label = &scenario.label;
+    // Every shard fits the same pilot the same way.
+    if parts.iter().any(|p| p.pilot_fits != first.pilot_fits) {
+        return Err(format!("the shards of scenario {label:?} hold different pilot fits"));
+    }
     // For each part, the position of each of the scenario's conditions in it.
     let mut columns: Vec<Vec<usize>> = Vec::with_capacity(parts.len());
     let mut order: Vec<(usize, usize, usize)> = Vec::new(); // (operator, part, position)
@@ -529,5 +626,6 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
         mechanical_transparency: first.mechanical_transparency,
         draws: order.iter().map(|&(_, p, pos)| parts[p].draws[pos]).collect(),
         conditions,
+        pilot_fits: first.pilot_fits.clone(),
     })
 }

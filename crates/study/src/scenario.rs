@@ -2,7 +2,12 @@
 //! controllers they meet (SPEC section 6). One [`Scenario`] is one population run under a list of
 //! conditions; an analysis is a list of scenarios.
 
-use uee_embodiment::{mechanical_transparency, OperatorSpec, PopulationModel, Rates, UeeConfig, TYPE_POSITIONS};
+use uee_embodiment::{
+    mechanical_transparency, CueWeighting, OperatorSpec, PopulationModel, Rates, UeeConfig, TYPE_POSITIONS,
+};
+use uee_rng::{Generator, RandomError};
+
+pub use crate::fit::PilotSpec;
 
 /// One element of a stream's entropy list: `rng(seed, i, 0)` is `[Seed, Operator, Const(0)]`.
 /// In files: `"seed"`, `"label_hash"`, `"operator"` or a non-negative integer.
@@ -177,6 +182,17 @@ impl PopulationDraw {
         }
     }
 
+    /// Draws one operator's type or position from its population stream (SPEC section 6).
+    pub fn draw(&self, r: &mut Generator) -> Result<CueWeighting, RandomError> {
+        Ok(match self {
+            Self::UniformTypes => CueWeighting::Type(r.integers(5)? as usize),
+            Self::WeightedTypes { .. } | Self::BalancedFraction { .. } => {
+                CueWeighting::Type(r.choice_p(&self.type_weights().unwrap_or_default())?)
+            }
+            Self::Continuous => CueWeighting::Continuous(r.uniform(-1.0, 1.0)),
+        })
+    }
+
     /// The population as weighted positions, for the Mechanical Transparency setting: the five
     /// types with their weights, or a grid of 41 equally spaced positions for continuous operators.
     pub fn weighted_positions(&self) -> Vec<(f64, f64)> {
@@ -210,6 +226,10 @@ pub enum ControllerSpec {
     },
     /// An active-inference controller.
     Uee(Box<UeeConfig>),
+    /// An active-inference controller whose operator model is first fitted to the scenario's
+    /// pilot sessions (`kind = "uee"` with `model = "fitted"` in files); its configuration is
+    /// what the pilot's UEE schedule runs, where the fit starts and what it holds fixed.
+    FittedUee(Box<UeeConfig>),
     /// Operator i replays the schedule another condition chose for operator i - 1.
     Yoked {
         source: String,
@@ -218,6 +238,16 @@ pub enum ControllerSpec {
     Ucb {
         c: f64,
     },
+}
+
+impl ControllerSpec {
+    /// The configuration of a UEE controller, fitted or not.
+    pub fn uee_config(&self) -> Option<&UeeConfig> {
+        match self {
+            Self::Uee(c) | Self::FittedUee(c) => Some(c),
+            _ => None,
+        }
+    }
 }
 
 /// A named condition.
@@ -268,6 +298,10 @@ pub struct Scenario {
     pub change: Option<ChangeSpec>,
     pub conditions: Vec<Condition>,
     pub recording: Recording,
+    /// Pilot sessions on fresh operators, to which the `FittedUee` conditions' models are fitted
+    /// before the conditions run.
+    #[serde(default)]
+    pub pilot: Option<PilotSpec>,
 }
 
 impl Scenario {

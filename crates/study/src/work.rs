@@ -33,8 +33,14 @@ impl Work {
             let sessions = operators * s.conditions.len() as u128;
             let r = s.recording;
             let recorded = if r.mean_trajectories || r.beliefs || r.schedules { s.steps as u128 } else { 0 };
+            // A pilot runs in every shard (each fits the same pilot), once per fitted condition.
+            let fitted = s.conditions.iter().filter(|c| matches!(c.controller, crate::ControllerSpec::FittedUee(_)));
+            let pilot = s
+                .pilot
+                .as_ref()
+                .map_or(0, |p| fitted.count() as u128 * p.operators as u128 * p.steps.unwrap_or(s.steps) as u128);
             work.sessions += sessions;
-            work.operator_steps += sessions * s.steps as u128;
+            work.operator_steps += sessions * s.steps as u128 + pilot;
             work.memory_bytes += sessions * (BYTES_PER_SESSION + recorded * BYTES_PER_RECORDED_STEP);
         }
         work

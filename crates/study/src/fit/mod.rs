@@ -22,7 +22,7 @@ pub use estimate::{
     StartOutcome,
 };
 pub use model::{Coordinates, MatchFamily, OperatorModel, Parameter};
-pub use pilot::{simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule};
+pub use pilot::{pilot_stream, simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule, PilotSpec};
 
 use serde::{Deserialize, Serialize};
 use uee_embodiment::{Observation, NUM_SETTINGS};

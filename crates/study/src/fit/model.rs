@@ -46,7 +46,6 @@ impl OperatorModel {
         config.model = self.model;
         config.types = self.types;
         config.start_prior = Some(self.type_prior);
-        config.calibration_prior = None;
         config.drift = self.drift;
         config
     }

@@ -7,7 +7,7 @@ use uee_embodiment::{
 };
 use uee_rng::Generator;
 
-use super::model::OperatorModel;
+use super::model::{OperatorModel, Parameter};
 use super::{FitError, PilotSession, PilotStep};
 
 /// How the pilot sessions choose settings. Every schedule keeps to the controller's admissible
@@ -38,8 +38,66 @@ impl PilotSchedule {
 pub enum PilotPopulation {
     /// Every operator has exactly this model; its type is drawn from the type prior.
     Homogeneous(OperatorModel),
-    /// Operators drawn as the study draws them (per-operator rate factors and noise).
-    Drawn(OperatorSpec),
+    /// Operators drawn as the study draws them (per-operator rate factors and noise): operator
+    /// `i` at `positions[i]`, or without positions at a type drawn from its own stream.
+    Drawn { spec: OperatorSpec, positions: Option<Vec<CueWeighting>> },
+}
+
+/// The pilot phase of an experiment's scenario (`pilot = { ... }` in files).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PilotSpec {
+    pub operators: usize,
+    /// Session length (default: the scenario's).
+    #[serde(default)]
+    pub steps: Option<usize>,
+    #[serde(default = "default_schedule")]
+    pub schedule: PilotSchedule,
+    #[serde(default = "default_dwell")]
+    pub dwell: usize,
+    /// The parameters fitted (default: all but the drift).
+    #[serde(default = "default_free")]
+    pub free: Vec<Parameter>,
+    #[serde(default = "default_starts")]
+    pub starts: usize,
+}
+
+fn default_schedule() -> PilotSchedule {
+    PilotSchedule::Balanced
+}
+
+fn default_dwell() -> usize {
+    5
+}
+
+fn default_free() -> Vec<Parameter> {
+    Parameter::DEFAULT_FREE.to_vec()
+}
+
+fn default_starts() -> usize {
+    3
+}
+
+/// The largest pilot an experiment may ask for.
+pub const MAX_PILOT_OPERATORS: usize = 100_000;
+
+impl PilotSpec {
+    /// Why the spec cannot run, as (key, message).
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if !(1..=MAX_PILOT_OPERATORS).contains(&self.operators) {
+            return Err(("operators", format!("must be 1 to {MAX_PILOT_OPERATORS}, got {}", self.operators)));
+        }
+        if self.steps == Some(0) {
+            return Err(("steps", "must be at least 1".into()));
+        }
+        if self.dwell == 0 {
+            return Err(("dwell", "must be at least 1".into()));
+        }
+        if !(1..=100).contains(&self.starts) {
+            return Err(("starts", format!("must be 1 to 100, got {}", self.starts)));
+        }
+        Ok(())
+    }
 }
 
 /// A pilot: how many operators, how many steps each, under which schedule.
@@ -51,12 +109,21 @@ pub struct PilotPlan {
     pub dwell: usize,
 }
 
-/// Stream tags, apart from the study's streams.
-const OPERATOR_STREAM: u64 = 7_701;
-const SCHEDULE_STREAM: u64 = 7_702;
+/// Pilot streams are `[seed, 7701, 7701, i, k]`: five keys, a length no study stream layout
+/// has, so that a pilot never replays a study operator's stream.
+const PILOT_STREAM: u64 = 7_701;
+const OPERATOR_STREAM: u64 = 0;
+const SCHEDULE_STREAM: u64 = 1;
+/// Where an experiment's pilot operator `i` draws its position.
+pub const POPULATION_STREAM: u64 = 2;
 
-/// Runs the pilot: operator `i` draws from stream `[seed, 7701, i]`, a random schedule from
-/// `[seed, 7702, i]`.
+/// The entropy of pilot operator `i`'s stream `k`.
+pub fn pilot_stream(seed: u64, i: usize, k: u64) -> [u64; 5] {
+    [seed, PILOT_STREAM, PILOT_STREAM, i as u64, k]
+}
+
+/// Runs the pilot: operator `i` draws from stream `[seed, 7701, 7701, i, 0]`, a random schedule
+/// from `[seed, 7701, 7701, i, 1]`.
 pub fn simulate_pilot(
     population: &PilotPopulation,
     plan: &PilotPlan,
@@ -71,17 +138,19 @@ pub fn simulate_pilot(
     let admissible = design.admissible().to_vec();
     let mut sessions = Vec::with_capacity(plan.operators);
     for i in 0..plan.operators {
-        let mut rng = Generator::from_entropy(&[seed, OPERATOR_STREAM, i as u64]);
+        let mut rng = Generator::from_entropy(&pilot_stream(seed, i, OPERATOR_STREAM));
         let mut op = match population {
             PilotPopulation::Homogeneous(m) => {
                 let w = rng.choice_p(&m.type_prior).map_err(|e| sim(&e))?;
                 SyntheticOperator::with_model(m.model, CueWeighting::Continuous(m.types[w]), rng)
             }
-            PilotPopulation::Drawn(spec) => SyntheticOperator::draw(spec, None, rng),
+            PilotPopulation::Drawn { spec, positions } => {
+                SyntheticOperator::draw(spec, positions.as_ref().and_then(|p| p.get(i).copied()), rng)
+            }
         }
         .map_err(|e| sim(&e))?;
         let blocks = plan.steps.div_ceil(plan.dwell);
-        let mut schedule_rng = Generator::from_entropy(&[seed, SCHEDULE_STREAM, i as u64]);
+        let mut schedule_rng = Generator::from_entropy(&pilot_stream(seed, i, SCHEDULE_STREAM));
         let mut block_setting = |b: usize| -> Result<usize, FitError> {
             Ok(match plan.schedule {
                 PilotSchedule::Random => *schedule_rng.choice(&admissible).map_err(|e| sim(&e))?,
