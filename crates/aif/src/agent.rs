@@ -483,6 +483,22 @@ impl Agent {
         &self.options.policies
     }
 
+    /// Makes the A of each modality in `which` the expected value of its counts in `pa` (pymdp's
+    /// A after `update_A`), refreshing those modalities' tables only.
+    pub fn set_likelihood_from_counts(&mut self, pa: &[Vec<f64>], which: &[usize]) -> Result<(), ModelError> {
+        let sizes: Vec<usize> = self.model.modalities.iter().map(|m| m.likelihood.len()).collect();
+        check_counts("pA", pa, &sizes)?;
+        for &m in which {
+            let outcomes = self.model.modalities.get(m).ok_or_else(|| ModelError::Invalid {
+                what: "modalities to learn".into(),
+                why: format!("modality {m} is not one of the model's {}", sizes.len()),
+            })?;
+            let a = crate::learning::expected(&pa[m], outcomes.num_outcomes)?;
+            self.set_likelihood(m, a, Some(&pa[m]))?;
+        }
+        Ok(())
+    }
+
     /// Replaces modality `m`'s A (already checked: the expected value of its counts) and, when
     /// the parameter information gain is on, its counts `pa`; refreshes that modality's tables only.
     pub(crate) fn set_likelihood(&mut self, m: usize, a: Vec<f64>, pa: Option<&[f64]>) -> Result<(), ModelError> {

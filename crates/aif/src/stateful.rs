@@ -427,11 +427,7 @@ impl StatefulAgent {
     fn learned_a(&mut self, pa: Vec<Vec<f64>>) -> Result<&[Vec<f64>], AgentError> {
         let n = pa.len();
         let learned: Vec<usize> = self.learning.modalities_to_learn.clone().unwrap_or_else(|| (0..n).collect());
-        for &m in &learned {
-            let outcomes = self.agent.model().modalities[m].num_outcomes;
-            let a = expected(&pa[m], outcomes)?;
-            self.agent.set_likelihood(m, a, Some(&pa[m]))?;
-        }
+        self.agent.set_likelihood_from_counts(&pa, &learned)?;
         self.counts.pa = Some(pa);
         Ok(self.counts.pa.as_deref().unwrap_or_default())
     }

@@ -86,6 +86,41 @@ impl Preferences {
     pub const NAIVE_PREDICTION_ERROR: Self = Self { task: 0.0, embodiment: 0.0, pupil: 2.0 };
 }
 
+/// The modalities' names, in the model's order.
+pub const MODALITY_NAMES: [&str; 5] = ["pupil", "gte", "ghlt", "lat", "task"];
+
+/// Learning the likelihood during a session: Dirichlet counts `pA = prior_strength * A` (so that
+/// the session starts from the model's A), after each step `pA += lr * onehot(bins) x q` for the
+/// learned modalities (pymdp's `update_A`), and `A = E[pA]` from the next step on.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LikelihoodLearning {
+    pub lr: f64,
+    /// By name: pupil, gte, ghlt, lat, task.
+    pub modalities: Vec<String>,
+    /// Pseudo-observations per column of A at the start: how firmly the model is held.
+    pub prior_strength: f64,
+}
+
+impl Default for LikelihoodLearning {
+    fn default() -> Self {
+        Self { lr: 1.0, modalities: MODALITY_NAMES.iter().map(|m| m.to_string()).collect(), prior_strength: 20.0 }
+    }
+}
+
+/// What a UEE controller learns during a session (`learning = { A = { ... } }`).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OnlineLearning {
+    #[serde(rename = "A", default)]
+    pub a: Option<LikelihoodLearning>,
+}
+
+/// The largest learning rate and prior strength taken: beyond them counts overflow in a long
+/// session or a column is pinned for good.
+pub const MAX_LEARNING_RATE: f64 = 1e6;
+pub const MAX_PRIOR_STRENGTH: f64 = 1e9;
+
 /// Everything that defines a UEE controller (the paper's UEE by default).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -115,6 +150,9 @@ pub struct UeeConfig {
     pub embodiment_prior: [f64; 3],
     pub start_setting: usize,
     pub gamma: f64,
+    /// Learning during the session (none: the model is held fixed, as in the paper).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub learning: Option<OnlineLearning>,
 }
 
 /// The largest policy precision and preference magnitude accepted: beyond them `gamma * G`
@@ -139,6 +177,7 @@ impl Default for UeeConfig {
             embodiment_prior: [0.5, 0.35, 0.15],
             start_setting: MECHANICAL_TRANSPARENCY,
             gamma: 16.0,
+            learning: None,
         }
     }
 }
@@ -335,6 +374,7 @@ impl UeeConfig {
                 return Err(config_error("calibration_prior", format!("must lie in [0, 1], got {p}")));
             }
         }
+        let learning = self.likelihood_learning()?;
         let admissible = self.admissible();
         let mut sequences: Vec<Vec<usize>> = vec![Vec::new()];
         for _ in 0..self.horizon {
@@ -361,8 +401,55 @@ impl UeeConfig {
             dwell: self.dwell,
             start_setting: self.start_setting,
             calibration_prior: self.calibration_prior,
+            learning,
         })
     }
+
+    /// The checked likelihood learning, with its modalities as indices.
+    fn likelihood_learning(&self) -> Result<Option<Learning>, ControllerError> {
+        let Some(a) = self.learning.as_ref().and_then(|l| l.a.as_ref()) else { return Ok(None) };
+        if !(a.lr.is_finite() && a.lr > 0.0 && a.lr <= MAX_LEARNING_RATE) {
+            return Err(config_error(
+                "learning.A.lr",
+                format!("must be a number above 0, at most {MAX_LEARNING_RATE:e}, got {}", a.lr),
+            ));
+        }
+        if !(a.prior_strength.is_finite() && a.prior_strength > 0.0 && a.prior_strength <= MAX_PRIOR_STRENGTH) {
+            return Err(config_error(
+                "learning.A.prior_strength",
+                format!("must be a number above 0, at most {MAX_PRIOR_STRENGTH:e}, got {}", a.prior_strength),
+            ));
+        }
+        if a.modalities.is_empty() {
+            return Err(config_error(
+                "learning.A.modalities",
+                format!("name at least one of {}", MODALITY_NAMES.join(", ")),
+            ));
+        }
+        let mut modalities = Vec::new();
+        for name in &a.modalities {
+            let m = MODALITY_NAMES.iter().position(|n| n == name).ok_or_else(|| {
+                config_error(
+                    "learning.A.modalities",
+                    format!("unknown modality {name:?}; allowed: {}", MODALITY_NAMES.join(", ")),
+                )
+            })?;
+            if modalities.contains(&m) {
+                return Err(config_error("learning.A.modalities", format!("{name:?} is named twice")));
+            }
+            modalities.push(m);
+        }
+        modalities.sort_unstable();
+        Ok(Some(Learning { lr: a.lr, prior_strength: a.prior_strength, modalities }))
+    }
+}
+
+/// Likelihood learning, checked: the modalities by index.
+#[derive(Debug, Clone, PartialEq)]
+struct Learning {
+    lr: f64,
+    prior_strength: f64,
+    modalities: Vec<usize>,
 }
 
 /// A built UEE: the agent and its policies, shared by every controller of one condition.
@@ -376,6 +463,7 @@ pub struct UeeDesign {
     dwell: usize,
     start_setting: usize,
     calibration_prior: Option<f64>,
+    learning: Option<Learning>,
 }
 
 impl UeeDesign {
@@ -426,12 +514,35 @@ pub struct UeeController {
     setting: usize,
     initial: Beliefs,
     posterior: Option<Beliefs>,
+    /// With online learning: this session's own agent and its counts.
+    learner: Option<Learner>,
+}
+
+#[derive(Debug, Clone)]
+struct Learner {
+    agent: Agent,
+    pa: Vec<Vec<f64>>,
 }
 
 impl UeeController {
     pub fn new(design: &UeeDesign) -> Self {
         let initial = design.agent.initial_beliefs();
-        Self { design: design.clone(), setting: design.start_setting, initial, posterior: None }
+        let learner = design.learning.as_ref().map(|l| Learner {
+            agent: (*design.agent).clone(),
+            pa: design
+                .agent
+                .model()
+                .modalities
+                .iter()
+                .map(|m| m.likelihood.iter().map(|a| a * l.prior_strength).collect())
+                .collect(),
+        });
+        Self { design: design.clone(), setting: design.start_setting, initial, posterior: None, learner }
+    }
+
+    /// The likelihood counts learned so far (with online learning).
+    pub fn likelihood_counts(&self) -> Option<&[Vec<f64>]> {
+        self.learner.as_ref().map(|l| l.pa.as_slice())
     }
 
     /// A controller whose session-start calibration prior (if the design has one) is centred on
@@ -463,7 +574,7 @@ impl UeeController {
         obs: &Observation,
         choice_step: bool,
     ) -> Result<Decision, ControllerError> {
-        let agent = &self.design.agent;
+        let agent = self.learner.as_ref().map_or(&*self.design.agent, |l| &l.agent);
         let prior = match &self.posterior {
             None => self.initial.clone(),
             Some(q) => agent.predict(q, &[self.setting, 0, self.setting])?,
@@ -486,6 +597,24 @@ impl UeeController {
         };
         if !self.design.admissible.contains(&next) {
             return Err(ControllerError::Inadmissible { t, setting: next });
+        }
+        // Learning from this step's bins and posterior, for the steps after it.
+        let learned = match (&self.learner, &self.design.learning) {
+            (Some(l), Some(how)) => {
+                let pa = uee_aif::update_likelihood(agent.model(), &l.pa, obs, &q, how.lr, Some(&how.modalities))
+                    .map_err(|e| {
+                        ControllerError::Model(ModelError::Invalid { what: "learning".into(), why: e.to_string() })
+                    })?;
+                if pa.iter().flatten().any(|x| !x.is_finite()) {
+                    return Err(ControllerError::NonFinite { t, what: "learned likelihood" });
+                }
+                Some(pa)
+            }
+            _ => None,
+        };
+        if let (Some(pa), Some(l), Some(how)) = (learned, self.learner.as_mut(), &self.design.learning) {
+            l.agent.set_likelihood_from_counts(&pa, &how.modalities)?;
+            l.pa = pa;
         }
         self.setting = next;
         self.posterior = Some(q);

@@ -33,8 +33,9 @@ mod session;
 mod setting;
 
 pub use controller::{
-    type_grid, Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, Preferences, UeeConfig,
-    UeeController, UeeDesign, Yoked, MAX_GAMMA, MAX_PREFERENCE,
+    type_grid, Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, LikelihoodLearning,
+    OnlineLearning, Preferences, UeeConfig, UeeController, UeeDesign, Yoked, MAX_GAMMA, MAX_LEARNING_RATE,
+    MAX_PREFERENCE, MAX_PRIOR_STRENGTH, MODALITY_NAMES,
 };
 pub use live::{
     from_hex, read_line, to_hex, verify_log, BadInput, Calibration, Ending, Line, LiveConfig, LiveController,

@@ -23,7 +23,9 @@ fn truth() -> OperatorModel {
 
 fn true_value(key: &str, p: Parameter, t: &OperatorModel) -> f64 {
     match p {
-        Parameter::TypePrior => t.type_prior[key.trim_start_matches("start_prior[").trim_end_matches(']').parse::<usize>().unwrap()],
+        Parameter::TypePrior => {
+            t.type_prior[key.trim_start_matches("start_prior[").trim_end_matches(']').parse::<usize>().unwrap()]
+        }
         p => p.get(t),
     }
 }
@@ -50,7 +52,8 @@ fn main() {
             let values: Vec<f64> = fits.iter().map(|f| f.estimates[k].value).collect();
             let bias = values.iter().map(|v| v - truth).sum::<f64>() / reps as f64;
             let rmse = (values.iter().map(|v| (v - truth).powi(2)).sum::<f64>() / reps as f64).sqrt();
-            let covered = fits.iter().filter(|f| f.estimates[k].ci95.is_some_and(|[lo, hi]| lo <= truth && truth <= hi)).count();
+            let covered =
+                fits.iter().filter(|f| f.estimates[k].ci95.is_some_and(|[lo, hi]| lo <= truth && truth <= hi)).count();
             let missing = fits.iter().filter(|f| f.estimates[k].ci95.is_none()).count();
             println!(
                 "| {} | {truth:.3} | {n} | {bias:+.4} | {rmse:.4} | {covered}/{reps} ({:.0}%) | {missing} |",

@@ -37,7 +37,10 @@ fn the_fitted_controller_learns_what_the_pilot_shows() {
     let exp = load(FILE, "t.toml").unwrap();
     let s = &exp.scenarios[0];
     assert!(matches!(s.conditions[2].controller, ControllerSpec::FittedUee(_)));
-    assert_eq!(s.pilot.as_ref().unwrap().free, [Parameter::Noise, Parameter::PupilSlope, Parameter::GhltSlope, Parameter::TypePrior]);
+    assert_eq!(
+        s.pilot.as_ref().unwrap().free,
+        [Parameter::Noise, Parameter::PupilSlope, Parameter::GhltSlope, Parameter::TypePrior]
+    );
     let one = run_scenario(s, &RunOptions { threads: Some(1), ..RunOptions::default() }).unwrap();
     let two = run_scenario(s, &RunOptions { threads: Some(2), ..RunOptions::default() }).unwrap();
     assert_eq!(one, two, "the results depend on the thread count");
@@ -72,11 +75,19 @@ fn pilot_and_fitted_mistakes_are_refused_naming_the_key() {
     assert!(e.contains("\"UEE fitted\" has model = \"fitted\" but the scenario has no pilot"), "{e}");
     for (from, to, words) in [
         ("operators = 20, schedule", "operators = 0, schedule", vec!["pilot.operators", "must be 1 to 100000"]),
-        ("schedule = \"balanced\"", "schedule = \"sweep\"", vec!["unknown variant `sweep`", "uee", "balanced", "random"]),
+        (
+            "schedule = \"balanced\"",
+            "schedule = \"sweep\"",
+            vec!["unknown variant `sweep`", "uee", "balanced", "random"],
+        ),
         ("schedule = \"balanced\"", "schedule = \"balanced\", dwell = 0", vec!["pilot.dwell", "at least 1"]),
         ("schedule = \"balanced\"", "schedule = \"balanced\", speed = 2", vec!["unknown field `speed`"]),
         ("\"ghlt_slope\", \"type_prior\"", "\"gaze\"", vec!["unknown variant `gaze`", "ghlt_slope"]),
-        ("model = \"fitted\"", "model = \"learned\"", vec!["t.toml:20: controllers.UEE fitted.model", "must be \"fitted\""]),
+        (
+            "model = \"fitted\"",
+            "model = \"learned\"",
+            vec!["t.toml:20: controllers.UEE fitted.model", "must be \"fitted\""],
+        ),
     ] {
         let text = FILE.replacen(from, to, 1);
         let e = error(&text);
