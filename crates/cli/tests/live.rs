@@ -440,3 +440,40 @@ fn configs_that_would_break_the_floor_or_freeze_the_choice_are_refused() {
     assert_eq!(code, Some(2));
     assert!(err.contains(":2: not UTF-8"), "{err}");
 }
+
+#[test]
+fn a_session_that_learns_its_likelihood_is_logged_and_replayed() {
+    let config = temp("learning.toml");
+    std::fs::write(
+        &config,
+        "[controller]\nlearning = { A = { lr = 1.0, prior_strength = 2.0, modalities = [\"ghlt\", \"task\"] } }\n",
+    )
+    .unwrap();
+    let log = temp("learning.log");
+    let input: String = (0..60)
+        .map(|k| {
+            format!(
+                "{{\"pupil\": {}, \"gte\": {}, \"ghlt\": 0, \"lat\": {}, \"task\": {}}}\n",
+                k % 3,
+                (k / 3) % 3,
+                (k + 2) % 3,
+                k % 2
+            )
+        })
+        .collect();
+    let (code, learned, _) = control(&["--config", config.to_str().unwrap(), "--log", log.to_str().unwrap()], &input);
+    assert_eq!(code, Some(0));
+    let (_, fixed, _) = control(&[], &input);
+    assert_eq!(learned.len(), 60);
+    assert_ne!(learned, fixed, "learning changed nothing");
+    let (code, _) = replay(&log);
+    assert_eq!(code, Some(0));
+    let bad = temp("learning-bad.toml");
+    std::fs::write(&bad, "[controller]\nlearning = { A = { lr = -1.0 } }\n").unwrap();
+    let (code, _, stderr) = control(&["--config", bad.to_str().unwrap()], "");
+    assert_eq!(code, Some(2));
+    assert!(stderr.contains(":2: controller.learning.A.lr: must be a number above 0"), "{stderr}");
+    for p in [config, log, bad] {
+        let _ = std::fs::remove_file(p);
+    }
+}
