@@ -148,12 +148,17 @@ fn pilot_fits(results: &[ScenarioResult]) -> Option<(Table, String)> {
         .filter(|e| e.parameter != uee_study::fit::Parameter::TypePrior)
         .map(|e| e.key.as_str())
         .collect();
-    let mut header = vec!["Scenario, condition", "sessions"];
+    let mut header = vec!["Scenario, condition", "model (lowest BIC of)", "sessions"];
     header.extend(keys.iter().map(|k| k.rsplit('.').next().unwrap_or(k)));
     let mut t = Table::new("Pilot fits: estimate [95% CI]", &header);
     for r in &with {
         for f in &r.pilot_fits {
-            let mut row = vec![format!("{}, {}", r.label, f.condition), f.fit.sessions.to_string()];
+            let model = if f.compared.is_empty() {
+                f.fit.label.clone()
+            } else {
+                format!("{} (of {})", f.fit.label, f.compared.len())
+            };
+            let mut row = vec![format!("{}, {}", r.label, f.condition), model, f.fit.sessions.to_string()];
             for key in &keys {
                 row.push(f.fit.estimates.iter().find(|e| e.key == *key).map_or("-".into(), |e| match e.ci95 {
                     Some([lo, hi]) => format!("{:.3} [{lo:.3}, {hi:.3}]", e.value),

@@ -109,11 +109,23 @@ pub struct ScenarioResult {
     pub pilot_fits: Vec<PilotFit>,
 }
 
-/// A fitted condition's model: its fit to the scenario's pilot sessions.
+/// A fitted condition's model: its fit to the scenario's pilot sessions (with `compare`, the
+/// model of lowest BIC, and every compared model's standing).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PilotFit {
     pub condition: String,
     pub fit: crate::fit::Fit,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub compared: Vec<ComparedModel>,
+}
+
+/// One model family fitted to a pilot.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ComparedModel {
+    pub label: String,
+    pub log_likelihood: f64,
+    pub parameters: usize,
+    pub bic: f64,
 }
 
 impl ScenarioResult {
@@ -217,7 +229,7 @@ fn fit_pilots(scenario: &Scenario) -> Result<Vec<Option<(UeeConfig, PilotFit)>>,
             controller: config.clone(),
             match_family: None,
             types: None,
-            compare: false,
+            compare: pilot.compare,
             options: fit::FitOptions {
                 free: pilot.free.clone(),
                 starts: pilot.starts,
@@ -225,10 +237,24 @@ fn fit_pilots(scenario: &Scenario) -> Result<Vec<Option<(UeeConfig, PilotFit)>>,
                 ..fit::FitOptions::default()
             },
         };
-        let mut fits = request.run(&data).map_err(|e| error(k, e.to_string()))?;
-        let fit = fits.swap_remove(0);
+        let fits = request.run(&data).map_err(|e| error(k, e.to_string()))?;
+        let compared: Vec<ComparedModel> = if fits.len() > 1 {
+            fits.iter()
+                .map(|f| ComparedModel {
+                    label: f.label.clone(),
+                    log_likelihood: f.log_likelihood,
+                    parameters: f.parameters,
+                    bic: f.bic,
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        // The lowest BIC, the first on ties.
+        let best = (1..fits.len()).fold(0, |b, j| if fits[j].bic < fits[b].bic { j } else { b });
+        let fit = fits.into_iter().nth(best).ok_or_else(|| error(k, "no fit".into()))?;
         let fitted = fit.model.clone().into_controller(config.clone());
-        out[k] = Some((fitted, PilotFit { condition: scenario.conditions[k].name.clone(), fit }));
+        out[k] = Some((fitted, PilotFit { condition: scenario.conditions[k].name.clone(), fit, compared }));
     }
     Ok(out)
 }

@@ -340,9 +340,21 @@ pub fn fit(data: &PilotData, base: &OperatorModel, label: &str, options: &FitOpt
         let why = starts.iter().map(|s| s.termination.clone()).collect::<Vec<_>>().join("; ");
         return Err(FitError::Optimizer(why));
     };
-    let theta = coords.theta_of_u(&u);
+    let mut theta = coords.theta_of_u(&u);
+    // A parameter the data say nothing about (every session's score exactly zero, as for the
+    // low-gain penalty when no low-gain setting was applied) keeps its starting value, not the
+    // arbitrary one a random start left it at: the likelihood is the same.
+    let at = coords.model_at(base, &theta);
+    let scores = objective.scores(&theta, &at);
+    let start = coords.theta_of(base);
+    for (p, slot) in coords.slots() {
+        if p.bounds().is_some() && scores.iter().all(|s| s[slot] == 0.0) {
+            theta[slot] = start[slot];
+        }
+    }
+    let u = coords.u_of_theta(&theta);
     let model = coords.model_at(base, &theta);
-    let estimates = estimates(&objective, &u, &model);
+    let estimates = estimates(&objective, &u, &theta, &model);
     let (operators, bins) = diagnostics(data, &model, &options.start_embodiment);
     let k = coords.len();
     let n = data.steps();
@@ -410,10 +422,9 @@ fn expit(x: f64) -> f64 {
 /// optimizer's logit coordinates mapped back (inside the bounds, asymmetric near them), an
 /// interior prior probability's the logit interval; at an edge the interval is
 /// `value +- 1.96 se`, cut at the edge.
-fn estimates(objective: &Objective<'_>, u: &[f64], model: &OperatorModel) -> Vec<Estimate> {
+fn estimates(objective: &Objective<'_>, u: &[f64], theta: &[f64], model: &OperatorModel) -> Vec<Estimate> {
     let coords = objective.coords;
-    let theta = coords.theta_of_u(u);
-    let (cov, why) = match covariance(objective, &theta, model) {
+    let (cov, why) = match covariance(objective, theta, model) {
         Ok(c) => (Some(c), None),
         Err(why) => (None, Some(why)),
     };
@@ -487,7 +498,7 @@ fn with(u: &[f64], j: usize, x: f64) -> Vec<f64> {
 
 /// Why a coordinate has no standard error.
 const NOT_IDENTIFIED: &str =
-    "not identified: these data carry no information on it (a setting it acts at never applied?)";
+    "not identified: these data carry no information on it (a setting it acts at never applied?); held as given";
 
 /// The inverse of the scores' outer product in the reporting coordinates (NaN for coordinates
 /// the data carry no information on), or why there is none.

@@ -60,6 +60,10 @@ pub struct PilotSpec {
     pub free: Vec<Parameter>,
     #[serde(default = "default_starts")]
     pub starts: usize,
+    /// Also fit the other match functions and type grids (as `uee fit --compare`) and keep the
+    /// model with the lowest BIC.
+    #[serde(default)]
+    pub compare: bool,
 }
 
 fn default_schedule() -> PilotSchedule {
