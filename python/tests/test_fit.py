@@ -62,6 +62,20 @@ def test_a_data_frame_is_fitted_as_its_csv(pilot):
     assert [o["operator"] for o in a.operators] == [f"pilot-{k}" for k in range(30)]
 
 
+def test_each_operators_own_noise_and_rates(pilot, tmp_path):
+    result = uee.fit(pilot, per_operator=True)
+    assert [o["operator"] for o in result.own] == [f"pilot-{k}" for k in range(30)]
+    for o in result.own:
+        assert [e["key"] for e in o["estimates"]] == ["model.rates.up", "model.rates.down", "model.signals.noise"]
+    noise = [o["estimates"][2]["value"] for o in result.own]
+    # The study's operators draw their noise from U(0.05, 0.25): the own fits spread around it.
+    assert 0.08 < sum(noise) / len(noise) < 0.22 and max(noise) - min(noise) > 0.05
+    cli = tmp_path / "cli"
+    subprocess.run([UEE, "fit", str(pilot), "--per-operator", "--out", str(cli)], check=True, capture_output=True)
+    result.write(tmp_path / "py")
+    assert (tmp_path / "py" / "fit.json").read_bytes() == (cli / "fit.json").read_bytes()
+
+
 def test_the_fitted_config_drives_a_live_controller(pilot):
     result = uee.fit(pilot, free="noise")
     assert "[controller.model.signals]" in result.config

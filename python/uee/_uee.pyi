@@ -79,5 +79,5 @@ class FitRun:
 
 def fit(inputs: Sequence[Tuple[str, str, str]], config: Optional[str] = ..., free: Optional[Sequence[str]] = ...,
         match_family: Optional[str] = ..., types: Optional[int] = ..., compare: bool = ...,
-        start_embodiment: Tuple[float, float, float] = ..., starts: int = ..., seed: int = ...,
+        per_operator: bool = ..., start_embodiment: Tuple[float, float, float] = ..., starts: int = ..., seed: int = ...,
         threads: Optional[int] = ...) -> FitRun: ...

@@ -23,7 +23,8 @@ class Fit:
     `ci95`, `note`); `log_likelihood`, `aic`, `bic`, `parameters` (free numbers), `observations`
     (steps), `sessions`; `operators`: each operator's log-likelihood and posterior over types;
     `bins`: observed against predicted bin frequencies per setting; `comparison`: the compared
-    models; `model`: the fitted model; `config`: the TOML of `fitted.toml`, which
+    models; `own`: each operator's own noise and rates (with `per_operator=True`); `model`: the
+    fitted model; `config`: the TOML of `fitted.toml`, which
     `uee.LiveController(config=...)` and `uee control --config` take."""
 
     def __init__(self, native):
@@ -42,6 +43,7 @@ class Fit:
         self.bins = fitted["bins"]
         self.starts = fitted["starts"]
         self.model = fitted["model"]
+        self.own = fitted.get("own", [])
         self.comparison = data["comparison"]
         self.options = data["options"]
         self.config = native.fitted_toml()
@@ -112,8 +114,8 @@ def _inputs(data):
     return out
 
 
-def fit(data, config=None, free=None, match=None, types=None, compare=False, start_embodiment=(1.0, 0.0, 0.0),
-        starts=3, seed=2026, threads=None):
+def fit(data, config=None, free=None, match=None, types=None, compare=False, per_operator=False,
+        start_embodiment=(1.0, 0.0, 0.0), starts=3, seed=2026, threads=None):
     """Fits the operator model to recorded sessions, as `uee fit` does.
 
     `data`: a path (a session log of `uee control --log`, a CSV or JSON-lines file, a folder of
@@ -122,8 +124,9 @@ def fit(data, config=None, free=None, match=None, types=None, compare=False, sta
     file's path or TOML text; None: the paper's UEE). `free`: parameter names (up, down,
     low_gain_penalty, lapse, noise, pupil_slope, ghlt_slope, match_width, drift, type_prior, or
     "all"; None: all but drift). `match`: "gaussian" or "triangular"; `types`: n equally spaced
-    types; `compare`: also fit the other match functions and type grids. `threads` (1-256)
-    changes nothing in the result."""
+    types; `compare`: also fit the other match functions and type grids; `per_operator`: also
+    fit each operator's own noise and up/down rates (`Fit.own`). `threads` (1-256) changes
+    nothing in the result."""
     if config is not None:
         if not isinstance(config, (str, os.PathLike)):
             raise TypeError(f"config must be a TOML file's path or text, got {type(config).__name__}")
@@ -151,5 +154,5 @@ def fit(data, config=None, free=None, match=None, types=None, compare=False, sta
     if len(start) != 3:
         raise ValueError(f"start_embodiment must be three probabilities (low, mid, high), got {len(start)}")
     native = _uee.fit(_inputs(data), config=config, free=free, match_family=match, types=types,
-                      compare=bool(compare), start_embodiment=start, starts=starts, seed=seed, threads=threads)
+                      compare=bool(compare), per_operator=bool(per_operator), start_embodiment=start, starts=starts, seed=seed, threads=threads)
     return Fit(native)

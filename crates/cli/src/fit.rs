@@ -30,6 +30,7 @@ pub struct FitArgs {
     pub match_kind: Option<MatchKind>,
     pub types: Option<u32>,
     pub compare: bool,
+    pub per_operator: bool,
     pub start_embodiment: String,
     pub starts: u32,
     pub seed: u64,
@@ -118,6 +119,7 @@ pub fn fit(args: FitArgs) -> Result<()> {
         }),
         types: args.types.map(|n| n as usize),
         compare: args.compare,
+        per_operator: args.per_operator,
         options: FitOptions {
             free,
             start_embodiment: parse_start(&args.start_embodiment)?,

@@ -162,6 +162,10 @@ enum Command {
         /// Also fit the other match functions and type grids (5, 9) and compare them (AIC, BIC).
         #[arg(long)]
         compare: bool,
+        /// Also fit each operator's own noise and up/down rates (its session alone, the rest
+        /// held at the pooled fit).
+        #[arg(long)]
+        per_operator: bool,
         /// Embodiment before the first step: three probabilities (low, mid, high).
         #[arg(long, default_value = "1,0,0")]
         start_embodiment: String,
@@ -295,6 +299,7 @@ fn main() -> ExitCode {
             match_kind,
             types,
             compare,
+            per_operator,
             start_embodiment,
             starts,
             seed,
@@ -307,6 +312,7 @@ fn main() -> ExitCode {
             match_kind,
             types,
             compare,
+            per_operator,
             start_embodiment,
             starts,
             seed,

@@ -25,7 +25,7 @@ pub struct FitRun {
 /// Fits `inputs` (`(origin, kind, text)`: kind `csv` or `jsonl`, a session log being JSON lines).
 #[pyfunction]
 #[pyo3(signature = (inputs, config=None, free=None, match_family=None, types=None, compare=false,
-                    start_embodiment=(1.0, 0.0, 0.0), starts=3, seed=2026, threads=None))]
+                    per_operator=false, start_embodiment=(1.0, 0.0, 0.0), starts=3, seed=2026, threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn fit(
     py: Python<'_>,
@@ -35,6 +35,7 @@ pub fn fit(
     match_family: Option<&str>,
     types: Option<usize>,
     compare: bool,
+    per_operator: bool,
     start_embodiment: (f64, f64, f64),
     starts: usize,
     seed: u64,
@@ -62,6 +63,7 @@ pub fn fit(
         match_family,
         types,
         compare,
+        per_operator,
         options: FitOptions { free, start_embodiment: [a, b, c], starts, seed, ..FitOptions::default() },
     };
     request.base().map_err(|e| PyValueError::new_err(format!("config: {e}")))?;

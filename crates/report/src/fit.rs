@@ -148,7 +148,32 @@ pub fn tables(fits: &[Fit]) -> Vec<Table> {
         tables.push(comparison_table(&comparison(fits)));
     }
     tables.extend([starts_table(fit), bins_table(fit), operators_table(fit)]);
+    if !fit.own.is_empty() {
+        tables.push(own_table(fit));
+    }
     tables
+}
+
+/// Each operator's own noise and rates.
+pub fn own_table(fit: &Fit) -> Table {
+    let keys: Vec<String> = fit.own.first().map_or(Vec::new(), |o| o.estimates.iter().map(|e| e.key.clone()).collect());
+    let mut header = vec!["operator", "ln L"];
+    header.extend(keys.iter().map(|k| k.rsplit('.').next().unwrap_or(k)));
+    let mut t = Table::new("Operators: own noise and rates [95% CI]", &header);
+    for o in &fit.own {
+        let mut row = vec![o.operator.clone(), num(o.log_likelihood, 2)];
+        row.extend(o.estimates.iter().map(|e| match e.ci95 {
+            Some([lo, hi]) => format!("{} [{}, {}]", num(e.value, 3), num(lo, 3), num(hi, 3)),
+            None => num(e.value, 3),
+        }));
+        t.row(row);
+    }
+    t.note = Some(
+        "Each operator's session fitted alone, the other parameters held at the pooled estimates; intervals from \
+         the observed information of one session."
+            .into(),
+    );
+    t
 }
 
 /// The `[controller]` section of a fit: `base` with the fitted model, and the calibration of

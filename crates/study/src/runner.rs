@@ -230,6 +230,7 @@ fn fit_pilots(scenario: &Scenario) -> Result<Vec<Option<(UeeConfig, PilotFit)>>,
             match_family: None,
             types: None,
             compare: pilot.compare,
+            per_operator: false,
             options: fit::FitOptions {
                 free: pilot.free.clone(),
                 starts: pilot.starts,

@@ -95,3 +95,43 @@ fn the_intervals_cover_the_truth_about_95_percent_of_the_time() {
     let coverage = inside as f64 / total as f64;
     assert!((0.91..=0.995).contains(&coverage), "coverage {inside}/{total} = {coverage}");
 }
+
+/// Each operator's own noise: two groups of operators whose noise differs are told apart by
+/// their own fits (each session alone), around a pooled fit of both.
+#[test]
+fn each_operators_own_noise_is_recovered() {
+    use uee_study::fit::{per_operator, PilotSession};
+    let config = UeeConfig { feedback_floor: false, ..UeeConfig::default() };
+    let plan = PilotPlan { operators: 12, steps: 120, schedule: PilotSchedule::Balanced, dwell: 5 };
+    let mut sessions: Vec<PilotSession> = Vec::new();
+    for (group, noise) in [(0, 0.05), (1, 0.3)] {
+        let mut m = truth();
+        m.model.signals.noise = noise;
+        for mut s in simulate_pilot(&PilotPopulation::Homogeneous(m), &plan, &config, 40 + group).unwrap() {
+            s.operator = format!("g{group}-{}", s.operator);
+            sessions.push(s);
+        }
+    }
+    let data = PilotData::new(sessions).unwrap();
+    let pooled = fitted(&data);
+    let own = per_operator(&data, &pooled.model, &FitOptions::default()).unwrap();
+    assert_eq!(own.len(), 24);
+    let noise = |o: &uee_study::fit::OwnParameters| {
+        o.estimates.iter().find(|e| e.parameter == Parameter::Noise).unwrap().clone()
+    };
+    let mut covered = 0;
+    for (k, o) in own.iter().enumerate() {
+        let e = noise(o);
+        let truth = if k < 12 { 0.05 } else { 0.3 };
+        if e.ci95.is_some_and(|[lo, hi]| lo <= truth && truth <= hi) {
+            covered += 1;
+        }
+    }
+    let mean = |r: std::ops::Range<usize>| own[r].iter().map(|o| noise(o).value).sum::<f64>() / 12.0;
+    let (low, high) = (mean(0..12), mean(12..24));
+    eprintln!(
+        "own noise: group means {low:.3} (truth 0.05) and {high:.3} (0.3); {covered} of 24 intervals hold the truth"
+    );
+    assert!((low - 0.05).abs() < 0.04 && (high - 0.3).abs() < 0.06, "own noise: {low} and {high}");
+    assert!(covered >= 20, "{covered} of 24 own-noise intervals hold the truth");
+}

@@ -105,6 +105,38 @@ pub struct Fit {
     pub starts: Vec<StartOutcome>,
     pub operators: Vec<OperatorFit>,
     pub bins: Vec<BinCheck>,
+    /// Each operator's own noise and rates (with [`FitRequest::per_operator`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub own: Vec<OwnParameters>,
+}
+
+/// One operator's own parameters: fitted to its session alone, the others held at the pooled fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OwnParameters {
+    pub operator: String,
+    pub log_likelihood: f64,
+    pub estimates: Vec<Estimate>,
+}
+
+/// What each operator's own fit estimates: its signal noise and its up and down rates.
+pub const OWN_PARAMETERS: [Parameter; 3] = [Parameter::Up, Parameter::Down, Parameter::Noise];
+
+/// Each operator's own noise and rates, fitted to its session alone from the pooled model (one
+/// start; intervals from the observed information), in operator order.
+pub fn per_operator(
+    data: &PilotData,
+    pooled: &OperatorModel,
+    options: &FitOptions,
+) -> Result<Vec<OwnParameters>, FitError> {
+    let own = FitOptions { free: OWN_PARAMETERS.to_vec(), starts: 1, ..options.clone() };
+    data.sessions()
+        .par_iter()
+        .map(|s| {
+            let one = PilotData::new(vec![s.clone()])?;
+            let f = fit(&one, pooled, &s.operator, &own)?;
+            Ok(OwnParameters { operator: s.operator.clone(), log_likelihood: f.log_likelihood, estimates: f.estimates })
+        })
+        .collect()
 }
 
 /// A model family to fit: its label and its base model (match function, types, fixed values).
@@ -372,6 +404,7 @@ pub fn fit(data: &PilotData, base: &OperatorModel, label: &str, options: &FitOpt
         starts,
         operators,
         bins,
+        own: Vec::new(),
     })
 }
 
@@ -414,7 +447,8 @@ fn expit(x: f64) -> f64 {
 
 /// Estimates, standard errors and 95 % intervals.
 ///
-/// The information is the outer product of the operators' scores (BHHH): sessions are
+/// The information is the outer product of the operators' scores (BHHH; with fewer than 10
+/// sessions, or than numbers, the observed information instead): sessions are
 /// independent, and the model's clipping and caps (SPEC section 1) put kinks in the likelihood
 /// where second differences are unreliable. It is taken in the *reporting* coordinates: each
 /// scalar as itself, the type prior as `pi_1 .. pi_{n-1}` (`pi_0 = 1 - sum`), so that it is
@@ -496,6 +530,47 @@ fn with(u: &[f64], j: usize, x: f64) -> Vec<f64> {
     v
 }
 
+/// With fewer sessions than this (or than estimated numbers) the scores' outer product is no
+/// estimate of the information (one session gives a matrix of rank one), and the observed
+/// information (central differences of the gradient) is used instead. The recovery example
+/// checked the outer product's intervals from 20 sessions of 12 numbers on (99 % coverage).
+const MIN_SESSIONS_FOR_SCORES: usize = 10;
+/// The step of those differences, relative to the value (at least 0.1).
+const HESSIAN_STEP: f64 = 1e-3;
+
+/// `-d^2 ln L / d theta^2` by central differences of the analytic gradient (scalar parameters
+/// only: for the type prior, many sessions are needed anyway).
+fn observed_information(objective: &Objective<'_>, theta: &[f64], sessions: usize) -> Result<Vec<f64>, String> {
+    let k = theta.len();
+    if objective.coords.free().contains(&Parameter::TypePrior) {
+        return Err(format!(
+            "{sessions} sessions are too few for intervals of {k} numbers with the type prior among them \
+             (at least {} sessions)",
+            MIN_SESSIONS_FOR_SCORES.max(k + 1)
+        ));
+    }
+    let mut full = vec![0.0; k * k];
+    for j in 0..k {
+        let h = HESSIAN_STEP * theta[j].abs().max(0.1);
+        let (up, down) = (with(theta, j, theta[j] + h), with(theta, j, theta[j] - h));
+        let (Ok((_, gu)), Ok((_, gd))) = (objective.value_and_gradient(&up), objective.value_and_gradient(&down))
+        else {
+            return Err("the likelihood is not defined next to the estimate (a parameter at its bound)".into());
+        };
+        for i in 0..k {
+            full[i * k + j] = -(gu[i] - gd[i]) / (2.0 * h);
+        }
+    }
+    for i in 0..k {
+        for j in 0..i {
+            let mean = 0.5 * (full[i * k + j] + full[j * k + i]);
+            full[i * k + j] = mean;
+            full[j * k + i] = mean;
+        }
+    }
+    Ok(full)
+}
+
 /// Why a coordinate has no standard error.
 const NOT_IDENTIFIED: &str =
     "not identified: these data carry no information on it (a setting it acts at never applied?); held as given";
@@ -504,15 +579,21 @@ const NOT_IDENTIFIED: &str =
 /// the data carry no information on), or why there is none.
 fn covariance(objective: &Objective<'_>, theta: &[f64], model: &OperatorModel) -> Result<Covariance, String> {
     let k = theta.len();
-    let scores = objective.scores(theta, model);
-    let mut full = vec![0.0; k * k];
-    for sc in &scores {
-        for i in 0..k {
-            for j in 0..k {
-                full[i * k + j] += sc[i] * sc[j];
+    let sessions = objective.data.sessions().len();
+    let full = if sessions >= MIN_SESSIONS_FOR_SCORES && sessions > k {
+        let scores = objective.scores(theta, model);
+        let mut full = vec![0.0; k * k];
+        for sc in &scores {
+            for i in 0..k {
+                for j in 0..k {
+                    full[i * k + j] += sc[i] * sc[j];
+                }
             }
         }
-    }
+        full
+    } else {
+        observed_information(objective, theta, sessions)?
+    };
     let top = (0..k).map(|i| full[i * k + i]).fold(0.0f64, f64::max);
     let informed: Vec<usize> = (0..k).filter(|&i| full[i * k + i] > 1e-12 * top.max(1e-300)).collect();
     let m = informed.len();

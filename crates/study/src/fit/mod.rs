@@ -18,8 +18,8 @@ mod model;
 pub mod pilot;
 
 pub use estimate::{
-    compare, default_candidates, fit, log_likelihood_of, BinCheck, Candidate, Estimate, Fit, FitOptions, OperatorFit,
-    StartOutcome,
+    compare, default_candidates, fit, log_likelihood_of, per_operator, BinCheck, Candidate, Estimate, Fit, FitOptions,
+    OperatorFit, OwnParameters, StartOutcome, OWN_PARAMETERS,
 };
 pub use model::{Coordinates, MatchFamily, OperatorModel, Parameter};
 pub use pilot::{pilot_stream, simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule, PilotSpec};
@@ -99,6 +99,8 @@ pub struct FitRequest {
     /// `n` equally spaced types instead of the controller's.
     pub types: Option<usize>,
     pub compare: bool,
+    /// Also fit each operator's own noise and rates from the pooled model.
+    pub per_operator: bool,
     pub options: FitOptions,
 }
 
@@ -122,7 +124,11 @@ impl FitRequest {
     /// The fit of [`FitRequest::base`], then (with `compare`) the other default families.
     pub fn run(&self, data: &PilotData) -> Result<Vec<Fit>, FitError> {
         let base = self.base()?;
-        let mut fits = vec![fit(data, &base, &family_label(&base), &self.options)?];
+        let mut main = fit(data, &base, &family_label(&base), &self.options)?;
+        if self.per_operator {
+            main.own = per_operator(data, &main.model, &self.options)?;
+        }
+        let mut fits = vec![main];
         if self.compare {
             let others: Vec<Candidate> = default_candidates(&base, &self.options.free)
                 .into_iter()
