@@ -7,19 +7,13 @@ import numpy as np
 import pytest
 
 import uee
+from util import files
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 UEE = os.environ.get("UEE_BIN", os.path.join(ROOT, "target", "debug", "uee"))
 MAIN = os.path.join(ROOT, "experiments", "main.toml")
 
 
-def files(d):
-    out = {}
-    for root, _, names in os.walk(d):
-        for n in names:
-            p = os.path.join(root, n)
-            out[os.path.relpath(p, d)] = open(p, "rb").read()
-    return out
 
 
 def test_main_equals_the_cli(tmp_path):

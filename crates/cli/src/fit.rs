@@ -23,18 +23,46 @@ pub enum MatchKind {
     Triangular,
 }
 
+#[derive(clap::Args)]
 pub struct FitArgs {
+    /// Session logs of `uee control --log`, CSV or JSON-lines files of rows, or folders of them.
+    #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
+    /// The controller to calibrate (TOML, as `uee control --config`): its model is where the
+    /// fit starts and what it holds fixed; its [calibration] maps raw signals to bins.
+    #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Parameters to estimate, comma-separated (up, down, low_gain_penalty, lapse, noise,
+    /// pupil_slope, ghlt_slope, match_width, drift, type_prior; all; none). Default: all but drift.
+    #[arg(long, value_delimiter = ',')]
     pub free: Option<Vec<String>>,
+    /// The match function to fit (default: the config's).
+    #[arg(long = "match", value_enum)]
     pub match_kind: Option<MatchKind>,
+    /// Equally spaced cue-weighting types, 2 to 41 (default: the config's types).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(2..=41))]
     pub types: Option<u32>,
+    /// Also fit the other match functions and type grids (5, 9) and compare them (AIC, BIC).
+    #[arg(long)]
     pub compare: bool,
+    /// Also fit each operator's own noise and up/down rates (its session alone, the rest
+    /// held at the pooled fit).
+    #[arg(long)]
     pub per_operator: bool,
+    /// Embodiment before the first step: three probabilities (low, mid, high).
+    #[arg(long, default_value = "1,0,0")]
     pub start_embodiment: String,
+    /// Optimizer starts: the config's values, then random points in the bounds.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub starts: u32,
+    /// Seed of the random starts.
+    #[arg(long, default_value_t = 2026)]
     pub seed: u64,
+    /// Output folder: fit.json, fitted.toml, fit.html, figures/.
+    #[arg(long, default_value = "fit")]
     pub out: PathBuf,
+    /// Worker threads, 1 to 256 (default: one per core); results do not depend on it.
+    #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..=256))]
     pub threads: Option<u16>,
 }
 
@@ -109,7 +137,7 @@ pub fn fit(args: FitArgs) -> Result<()> {
     let data = read_sessions(&files, live.calibration.as_ref())?;
     let free = match &args.free {
         Some(names) => Parameter::parse_list(names).map_err(|e| usage(format!("--free: {e}")))?,
-        None => Parameter::DEFAULT_FREE.to_vec(),
+        None => Parameter::default_free(),
     };
     let request = FitRequest {
         controller: live.controller.clone(),

@@ -141,47 +141,7 @@ enum Command {
     },
     /// Fit the controller's operator model to recorded sessions (maximum likelihood): estimates
     /// with 95% CIs, AIC/BIC, a fitted [controller] section and a report. See docs/fit.md.
-    Fit {
-        /// Session logs of `uee control --log`, CSV or JSON-lines files of rows, or folders of them.
-        #[arg(required = true)]
-        inputs: Vec<PathBuf>,
-        /// The controller to calibrate (TOML, as `uee control --config`): its model is where the
-        /// fit starts and what it holds fixed; its [calibration] maps raw signals to bins.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Parameters to estimate, comma-separated (up, down, low_gain_penalty, lapse, noise,
-        /// pupil_slope, ghlt_slope, match_width, drift, type_prior; all; none). Default: all but drift.
-        #[arg(long, value_delimiter = ',')]
-        free: Option<Vec<String>>,
-        /// The match function to fit (default: the config's).
-        #[arg(long = "match", value_enum)]
-        match_kind: Option<fit::MatchKind>,
-        /// Equally spaced cue-weighting types, 2 to 41 (default: the config's types).
-        #[arg(long, value_parser = clap::value_parser!(u32).range(2..=41))]
-        types: Option<u32>,
-        /// Also fit the other match functions and type grids (5, 9) and compare them (AIC, BIC).
-        #[arg(long)]
-        compare: bool,
-        /// Also fit each operator's own noise and up/down rates (its session alone, the rest
-        /// held at the pooled fit).
-        #[arg(long)]
-        per_operator: bool,
-        /// Embodiment before the first step: three probabilities (low, mid, high).
-        #[arg(long, default_value = "1,0,0")]
-        start_embodiment: String,
-        /// Optimizer starts: the config's values, then random points in the bounds.
-        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
-        starts: u32,
-        /// Seed of the random starts.
-        #[arg(long, default_value_t = 2026)]
-        seed: u64,
-        /// Output folder: fit.json, fitted.toml, fit.html, figures/.
-        #[arg(long, default_value = "fit")]
-        out: PathBuf,
-        /// Worker threads, 1 to 256 (default: one per core); results do not depend on it.
-        #[arg(long, allow_hyphen_values = true, value_parser = clap::value_parser!(u16).range(1..=256))]
-        threads: Option<u16>,
-    },
+    Fit(fit::FitArgs),
     /// Simulate pilot sessions (CSV rows for `uee fit`): synthetic operators under a pilot schedule.
     Pilot {
         /// The controller (TOML, as `uee control --config`): the UEE schedule's controller, the
@@ -292,33 +252,7 @@ fn main() -> ExitCode {
         Command::Control { config, log, overwrite, on_bad_input } => {
             live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
         }
-        Command::Fit {
-            inputs,
-            config,
-            free,
-            match_kind,
-            types,
-            compare,
-            per_operator,
-            start_embodiment,
-            starts,
-            seed,
-            out,
-            threads,
-        } => fit::fit(fit::FitArgs {
-            inputs,
-            config,
-            free,
-            match_kind,
-            types,
-            compare,
-            per_operator,
-            start_embodiment,
-            starts,
-            seed,
-            out,
-            threads,
-        }),
+        Command::Fit(args) => fit::fit(args),
         Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out } => {
             let schedule = match schedule {
                 PilotScheduleArg::Uee => uee_study::fit::PilotSchedule::Uee,

@@ -50,7 +50,7 @@ pub fn fit(
     LiveController::new(config.clone()).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
     let free = match free {
         Some(names) => Parameter::parse_list(&names).map_err(|e| PyValueError::new_err(format!("free: {e}")))?,
-        None => Parameter::DEFAULT_FREE.to_vec(),
+        None => Parameter::default_free(),
     };
     let match_family =
         match_family.map(MatchFamily::parse).transpose().map_err(|e| PyValueError::new_err(format!("match: {e}")))?;

@@ -31,7 +31,7 @@ pub struct FitOptions {
 impl Default for FitOptions {
     fn default() -> Self {
         Self {
-            free: Parameter::DEFAULT_FREE.to_vec(),
+            free: Parameter::default_free(),
             start_embodiment: [1.0, 0.0, 0.0],
             starts: 3,
             seed: 2026,

@@ -127,17 +127,9 @@ impl Parameter {
     ];
 
     /// What a fit frees unless told otherwise: everything but the drift.
-    pub const DEFAULT_FREE: [Parameter; 9] = [
-        Self::Up,
-        Self::Down,
-        Self::LowGainPenalty,
-        Self::Lapse,
-        Self::Noise,
-        Self::PupilSlope,
-        Self::GhltSlope,
-        Self::MatchWidth,
-        Self::TypePrior,
-    ];
+    pub fn default_free() -> Vec<Parameter> {
+        Self::ALL.into_iter().filter(|p| *p != Self::Drift).collect()
+    }
 
     /// The name `--free` takes.
     pub fn name(self) -> &'static str {

@@ -75,7 +75,7 @@ fn default_dwell() -> usize {
 }
 
 fn default_free() -> Vec<Parameter> {
-    Parameter::DEFAULT_FREE.to_vec()
+    Parameter::default_free()
 }
 
 fn default_starts() -> usize {
