@@ -177,15 +177,15 @@ pub fn own_table(fit: &Fit) -> Table {
 }
 
 /// The `[controller]` section of a fit: `base` with the fitted model, and the calibration of
-/// raw signals if there was one. `uee control --config` takes the file as it is; its
-/// `[controller]` keys go under `[controllers.NAME]` (with `kind = "uee"`) in an experiment.
+/// raw signals if there was one. `uee control --config` takes the file as it is, and so does an
+/// experiment file's `[controllers.NAME]` with `kind = "uee"` and `config = "PATH"`.
 pub fn fitted_toml(fit: &Fit, base: &UeeConfig, calibration: Option<Calibration>, inputs: &[String]) -> String {
     let config = LiveConfig { controller: fit.model.clone().into_controller(base.clone()), calibration };
     let body = toml::to_string(&config).unwrap_or_else(|e| format!("# not written: {e}\n"));
     format!(
         "# Written by `uee fit` {} from {} session(s) ({} steps): {}.\n# ln L = {:.3}, AIC {:.2}, BIC {:.2}. \
-         Take it with `uee control --config FILE`, or put the [controller] keys\n# under [controllers.NAME] \
-         (kind = \"uee\") in an experiment file.\n{body}",
+         Take it with `uee control --config FILE`, or in an experiment file as\n# [controllers.NAME] with \
+         kind = \"uee\" and config = \"FILE\".\n{body}",
         env!("CARGO_PKG_VERSION"),
         fit.sessions,
         fit.observations,

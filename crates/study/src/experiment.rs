@@ -285,6 +285,7 @@ fn controller(ctx: &Ctx, name: &str, value: &Spanned<DeValue<'_>>) -> Result<Con
     };
     let rest = Spanned::new(value.span(), DeValue::Table(without(table, "kind")));
     Ok(match kind.as_str() {
+        "uee" if get(table, "config").is_some() => ControllerSpec::Uee(Box::new(controller_file(ctx, &key, table)?)),
         "uee" => match get(table, "model").map(|m| (m.span(), m.get_ref())) {
             // `model = "fitted"`: the model comes from the scenario's pilot.
             Some((_, DeValue::String(m))) if m.as_ref() == "fitted" => {
@@ -330,6 +331,36 @@ fn controller(ctx: &Ctx, name: &str, value: &Spanned<DeValue<'_>>) -> Result<Con
             ))
         }
     })
+}
+
+/// `config = "fitted.toml"`: the `[controller]` of a `uee control --config` file (what `uee fit`
+/// writes), as it is. A relative path is taken from the experiment file's folder.
+fn controller_file(ctx: &Ctx, key: &str, table: &DeTable<'_>) -> Result<UeeConfig, ExperimentError> {
+    let value = get(table, "config").ok_or_else(|| ctx.error(None, key, "needs config"))?;
+    let span = value.span();
+    let DeValue::String(path) = value.get_ref() else {
+        return Err(ctx.error(Some(&span), &format!("{key}.config"), "must be the path of a controller file (TOML)"));
+    };
+    if let Some((k, _)) = table.iter().find(|(k, _)| !["kind", "config"].contains(&key_str(k))) {
+        return Err(ctx.error(
+            Some(&k.span()),
+            &format!("{key}.{}", key_str(k)),
+            "a controller from config = \"...\" is taken as it is: no other keys beside kind and config",
+        ));
+    }
+    let given = std::path::Path::new(path.as_ref());
+    let origin = std::path::Path::new(ctx.origin);
+    let resolved = match origin.parent() {
+        Some(dir) if given.is_relative() && origin.is_file() => dir.join(given),
+        _ => given.to_path_buf(),
+    };
+    let shown = resolved.display();
+    let text = std::fs::read_to_string(&resolved)
+        .map_err(|e| ctx.error(Some(&span), &format!("{key}.config"), format!("cannot read {shown}: {e}")))?;
+    let file: uee_embodiment::LiveConfig = toml::from_str(&text).map_err(|e| {
+        ctx.error(Some(&span), &format!("{key}.config"), format!("{shown}: {}", e.to_string().trim_end()))
+    })?;
+    Ok(file.controller)
 }
 
 /// Semantic checks of a built scenario: (path within the scenario, message).

@@ -97,3 +97,53 @@ fn pilot_and_fitted_mistakes_are_refused_naming_the_key() {
         assert!(e.starts_with("t.toml:"), "{e}");
     }
 }
+
+/// `config = "fitted.toml"` takes the `[controller]` of a `uee control --config` file (what
+/// `uee fit` writes) as it is, from the experiment file's folder.
+#[test]
+fn a_controller_file_is_taken_as_it_is() {
+    let dir = std::env::temp_dir().join(format!("uee-config-file-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fitted = uee_embodiment::LiveConfig {
+        controller: uee_embodiment::UeeConfig {
+            model: uee_embodiment::PopulationModel {
+                signals: uee_embodiment::SignalModel { ghlt_slope: 0.0, ..Default::default() },
+                ..Default::default()
+            },
+            start_prior: Some(vec![0.1, 0.2, 0.3, 0.2, 0.2]),
+            ..Default::default()
+        },
+        calibration: None,
+    };
+    std::fs::write(dir.join("fitted.toml"), toml::to_string(&fitted).unwrap()).unwrap();
+    let text = FILE.replace("kind = \"uee\"\nmodel = \"fitted\"", "kind = \"uee\"\nconfig = \"fitted.toml\"");
+    let path = dir.join("exp.toml");
+    std::fs::write(&path, &text).unwrap();
+    let exp = load(&text, path.to_str().unwrap()).unwrap();
+    let ControllerSpec::Uee(config) = &exp.scenarios[0].conditions[2].controller else { panic!("not a UEE") };
+    assert_eq!(**config, fitted.controller);
+    let shown = path.display().to_string();
+    for (from, to, words) in [
+        (
+            "config = \"fitted.toml\"",
+            "config = \"missing.toml\"",
+            vec!["controllers.UEE fitted.config", "cannot read", "missing.toml"],
+        ),
+        (
+            "config = \"fitted.toml\"",
+            "config = \"fitted.toml\"\ndwell = 3",
+            vec!["controllers.UEE fitted.dwell", "taken as it is"],
+        ),
+        ("config = \"fitted.toml\"", "config = 3", vec!["must be the path of a controller file"]),
+    ] {
+        let bad = text.replacen(from, to, 1);
+        let e = load(&bad, &shown).unwrap_err().to_string();
+        for w in &words {
+            assert!(e.contains(w), "{w:?} not in {e}");
+        }
+    }
+    std::fs::write(dir.join("broken.toml"), "[controller]\ndwel = 3\n").unwrap();
+    let e = load(&text.replace("fitted.toml", "broken.toml"), &shown).unwrap_err().to_string();
+    assert!(e.contains("broken.toml") && e.contains("unknown field `dwel`"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
