@@ -311,11 +311,7 @@ pub(crate) fn write_whole(
 }
 
 fn json_files(output: &AnalysisOutput) -> PyResult<Vec<(String, String)>> {
-    output
-        .files
-        .iter()
-        .map(|(name, value)| Ok((name.clone(), serde_json::to_string_pretty(value).map_err(value_error)?)))
-        .collect()
+    Ok(output.files.clone())
 }
 
 pub(crate) fn check_threads(threads: Option<u16>) -> PyResult<()> {

@@ -15,8 +15,8 @@ use crate::{tables, Table};
 #[derive(Debug, Clone, Default)]
 pub struct AnalysisOutput {
     pub tables: Vec<Table>,
-    /// JSON files to write, by relative path.
-    pub files: Vec<(String, Value)>,
+    /// JSON files to write (their text, typed results serialized), by relative path.
+    pub files: Vec<(String, String)>,
     /// Text files to write (markdown), by relative path.
     pub texts: Vec<(String, String)>,
     /// The points of the experiment's sweep, for its figures (empty without a sweep).
@@ -57,6 +57,12 @@ pub fn select(names: &[String]) -> Result<Vec<&'static str>, String> {
     Ok(known.into_iter().filter(|a| wanted.contains(a)).collect())
 }
 
+/// A JSON file's name and text: pretty-printed, with a final newline.
+fn json_file(name: &str, value: &impl serde::Serialize) -> (String, String) {
+    let text = serde_json::to_string_pretty(value).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    (name.to_string(), text + "\n")
+}
+
 /// The report an experiment asks for.
 pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOutput {
     match experiment.report.as_str() {
@@ -65,42 +71,42 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
             AnalysisOutput {
                 tables: vec![tables::table1(r)],
                 files: vec![
-                    ("per_operator.json".into(), paper::per_operator_json(r)),
-                    ("summary.json".into(), paper::main_summary_json(r)),
-                    ("trajectories.json".into(), paper::main_trajectories_json(r)),
+                    json_file("per_operator.json", &paper::per_operator_json(r)),
+                    json_file("summary.json", &paper::main_summary_json(r)),
+                    json_file("trajectories.json", &paper::main_trajectories_json(r)),
                 ],
                 ..Default::default()
             }
         }
         "ablation" => {
-            let json = paper::ablation_json(&results[0]);
+            let ablation = paper::ablation(&results[0]);
             AnalysisOutput {
-                tables: vec![tables::table2(&json)],
-                files: vec![("ablation.json".into(), json)],
+                tables: vec![tables::table2(&ablation)],
+                files: vec![json_file("ablation.json", &ablation)],
                 ..Default::default()
             }
         }
         "robustness" => {
-            let json = paper::robustness_json(results);
+            let robustness = paper::robustness(results);
             AnalysisOutput {
-                tables: vec![tables::table3(&json)],
-                files: vec![("robustness.json".into(), json)],
+                tables: vec![tables::table3(&robustness)],
+                files: vec![json_file("robustness.json", &robustness)],
                 ..Default::default()
             }
         }
         "generalization" => {
-            let json = paper::generalization_json(results);
+            let generalization = paper::generalization(results);
             AnalysisOutput {
-                tables: vec![tables::out_of_family_table(&json), tables::sweep_table(&json)],
-                files: vec![("generalization.json".into(), json)],
+                tables: vec![tables::out_of_family_table(&generalization), tables::sweep_table(&generalization)],
+                files: vec![json_file("generalization.json", &generalization)],
                 ..Default::default()
             }
         }
         "epistemic" => {
-            let json = paper::epistemic_json(results);
+            let epistemic = paper::epistemic(results);
             AnalysisOutput {
-                tables: vec![tables::epistemic_table(&json)],
-                files: vec![("epistemic.json".into(), json)],
+                tables: vec![tables::epistemic_table(&epistemic)],
+                files: vec![json_file("epistemic.json", &epistemic)],
                 ..Default::default()
             }
         }
@@ -126,7 +132,7 @@ pub fn claims_report(results: &Results) -> AnalysisOutput {
     AnalysisOutput {
         texts: vec![("claims.md".into(), table.to_markdown())],
         tables: vec![table],
-        files: vec![("claims.json".into(), claims::claims_json(&list))],
+        files: vec![json_file("claims.json", &claims::claims_json(&list))],
         ..Default::default()
     }
 }
@@ -263,9 +269,9 @@ pub fn comparison_report(experiment: &Experiment, results: &[ScenarioResult]) ->
             "comparisons": comparisons,
         }));
     }
-    out.files.push((
-        "results.json".into(),
-        json!({"experiment": experiment.name, "description": experiment.description, "scenarios": scenarios}),
+    out.files.push(json_file(
+        "results.json",
+        &json!({"experiment": experiment.name, "description": experiment.description, "scenarios": scenarios}),
     ));
     let rows = crate::sweep::rows(experiment, results);
     if let Some(t) = crate::sweep::table(experiment, &rows) {

@@ -90,8 +90,8 @@ pub fn emit(
         writeln!(log, "{}", table.to_text())?;
     }
     let mut written = Vec::new();
-    for (file, value) in &output.files {
-        written.push(dir.write_json(file, value)?);
+    for (file, text) in &output.files {
+        written.push(dir.write(file, text.as_bytes())?);
     }
     for (file, text) in &output.texts {
         written.push(dir.write(file, text.as_bytes())?);

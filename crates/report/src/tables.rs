@@ -1,6 +1,6 @@
 //! The paper's tables, computed from results.
 
-use uee_study::paper::{METRICS, TABLE1_ROWS};
+use uee_study::paper::{Ablation, EpistemicRow, Generalization, GeneralizationEntry, Robustness, METRICS, TABLE1_ROWS};
 use uee_study::stats::Summary;
 use uee_study::ScenarioResult;
 
@@ -39,16 +39,8 @@ fn pct(x: f64) -> String {
     format!("{:.0}%", 100.0 * x)
 }
 
-fn num(v: &serde_json::Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
-}
-
-fn ci(v: &serde_json::Value) -> [f64; 2] {
-    [num(&v[0]), num(&v[1])]
-}
-
-/// Table 2: the ablation, from `ablation.json`.
-pub fn table2(ablation: &serde_json::Value) -> Table {
+/// Table 2: the ablation.
+pub fn table2(ablation: &Ablation) -> Table {
     let mut t = Table::new(
         "Table 2. Ablation of preferences and safeguards (same 300 operators; means over operators)",
         &[
@@ -60,39 +52,39 @@ pub fn table2(ablation: &serde_json::Value) -> Table {
             "Matched mapping",
         ],
     );
-    for (label, row) in ablation.as_object().into_iter().flatten() {
+    for row in &ablation.rows {
         t.row(vec![
-            label.clone(),
-            format!("{:.2}", num(&row["E"])),
-            format!("{:.2}", num(&row["succ"])),
-            pct(num(&row["lowgain"])),
-            pct(num(&row["midgain_last60"])),
-            pct(num(&row["matched_last60"])),
+            row.label.clone(),
+            format!("{:.2}", row.e),
+            format!("{:.2}", row.succ),
+            pct(row.lowgain),
+            pct(row.midgain_last60),
+            pct(row.matched_last60),
         ]);
     }
     t
 }
 
-/// Table 3: robustness, from `robustness.json`.
-pub fn table3(robustness: &serde_json::Value) -> Table {
+/// Table 3: robustness.
+pub fn table3(robustness: &Robustness) -> Table {
     let mut t = Table::new(
         "Table 3. Robustness (200 synthetic operators per scenario): UEE minus Mechanical Transparency, embodiment over the last 60 s",
         &["Scenario", "UEE", "MT", "Difference [95% CI]", "dz", "Belief"],
     );
-    for e in robustness["scenarios"].as_array().into_iter().flatten() {
+    for e in &robustness.scenarios {
         t.row(vec![
-            e["label"].as_str().unwrap_or("").to_string(),
-            format!("{:.2}", num(&e["UEE"])),
-            format!("{:.2}", num(&e["MT"])),
-            diff_ci(num(&e["diff"]), ci(&e["ci95"]), 2),
-            e["dz"].as_f64().map_or("-".into(), |d| format!("{d:.2}")),
-            format!("{:.2}", num(&e["belief_true_w_end"])),
+            e.label.clone(),
+            format!("{:.2}", e.uee),
+            format!("{:.2}", e.mt),
+            diff_ci(e.diff, e.ci95, 2),
+            e.dz.map_or("-".into(), |d| format!("{d:.2}")),
+            format!("{:.2}", e.belief_true_w_end),
         ]);
     }
     t
 }
 
-fn generalization_table(title: &str, first: &str, entries: &serde_json::Value) -> Table {
+fn generalization_table(title: &str, first: &str, entries: &[GeneralizationEntry]) -> Table {
     let mut t = Table::new(
         title,
         &[
@@ -107,58 +99,54 @@ fn generalization_table(title: &str, first: &str, entries: &serde_json::Value) -
             "Share of Oracle gain",
         ],
     );
-    for e in entries.as_array().into_iter().flatten() {
-        let s = &e["MT_setting"];
-        let setting = uee_embodiment::Setting {
-            gain: s[0].as_u64().unwrap_or(0) as usize,
-            mapping: s[1].as_u64().unwrap_or(0) as usize,
-        };
+    for e in entries {
+        let setting = uee_embodiment::Setting { gain: e.mt_setting[0], mapping: e.mt_setting[1] };
         t.row(vec![
-            e["label"].as_str().unwrap_or("").to_string(),
+            e.label.clone(),
             format!("{}/{}", setting.gain_name(), setting.mapping_name()),
-            format!("{:.2}", num(&e["UEE"])),
-            format!("{:.2}", num(&e["MT"])),
-            format!("{:.2}", num(&e["Oracle"])),
-            diff_ci(num(&e["UEE_minus_MT"]), ci(&e["UEE_minus_MT_ci"]), 2),
-            diff_ci(num(&e["Oracle_minus_MT"]), ci(&e["Oracle_minus_MT_ci"]), 2),
-            diff_ci(num(&e["UEE_minus_Oracle"]), ci(&e["UEE_minus_Oracle_ci"]), 3),
-            e["share_of_oracle_gain"].as_f64().map_or("-".into(), pct),
+            format!("{:.2}", e.uee),
+            format!("{:.2}", e.mt),
+            format!("{:.2}", e.oracle),
+            diff_ci(e.uee_minus_mt, e.uee_minus_mt_ci, 2),
+            diff_ci(e.oracle_minus_mt, e.oracle_minus_mt_ci, 2),
+            diff_ci(e.uee_minus_oracle, e.uee_minus_oracle_ci, 3),
+            e.share_of_oracle_gain.map_or("-".into(), pct),
         ]);
     }
     t
 }
 
-/// The out-of-family table (Figure 4B), from `generalization.json`.
-pub fn out_of_family_table(generalization: &serde_json::Value) -> Table {
+/// The out-of-family table (Figure 4B).
+pub fn out_of_family_table(generalization: &Generalization) -> Table {
     generalization_table(
         "Operators outside the model family (200 operators each; embodiment over the last 60 s)",
         "Population",
-        &generalization["out_of_family"],
+        &generalization.out_of_family,
     )
 }
 
-/// The population sweep table (Figure 4A), from `generalization.json`.
-pub fn sweep_table(generalization: &serde_json::Value) -> Table {
+/// The population sweep table (Figure 4A).
+pub fn sweep_table(generalization: &Generalization) -> Table {
     generalization_table(
         "Population variety: fraction of balanced operators (200 operators each)",
         "Population",
-        &generalization["sweep"],
+        &generalization.sweep,
     )
 }
 
-/// The information-gain table, from `epistemic.json`.
-pub fn epistemic_table(epistemic: &serde_json::Value) -> Table {
+/// The information-gain table.
+pub fn epistemic_table(epistemic: &[EpistemicRow]) -> Table {
     let mut t = Table::new(
         "Information gain: UEE minus the expected-utility controller (embodiment over the last 60 s)",
         &["Scenario", "UEE", "Utility only", "Difference [95% CI]", "Operators differing"],
     );
-    for e in epistemic.as_array().into_iter().flatten() {
+    for e in epistemic {
         t.row(vec![
-            e["label"].as_str().unwrap_or("").to_string(),
-            format!("{:.3}", num(&e["UEE"])),
-            format!("{:.3}", num(&e["utility_only"])),
-            diff_ci(num(&e["diff"]), ci(&e["ci95"]), 3),
-            e["n_differing"].to_string(),
+            e.label.clone(),
+            format!("{:.3}", e.uee),
+            format!("{:.3}", e.utility_only),
+            diff_ci(e.diff, e.ci95, 3),
+            e.n_differing.to_string(),
         ]);
     }
     t

@@ -201,29 +201,70 @@ pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
     })
 }
 
-/// `ablation.json`: an object keyed by the row labels.
-pub fn ablation_json(result: &ScenarioResult) -> Value {
-    let full = &result.conditions[0];
-    let mut out = Map::new();
-    for (k, c) in result.conditions.iter().enumerate() {
-        let e = c.metric(|o| o.e_last60);
-        let succ = c.metric(|o| o.success);
-        let mut row = json!({
-            "E": mean(&e),
-            "E_sd": crate::stats::sd(&e),
-            "succ": mean(&succ),
-            "succ_sd": crate::stats::sd(&succ),
-            "lowgain": mean(&c.metric(|o| o.low_gain)),
-            "midgain_last60": mean(&c.metric(|o| o.mid_gain_last60)),
-            "matched_last60": mean(&c.metric(|o| o.matched_last60)),
-        });
-        if k > 0 {
-            row["E_minus_full"] = json!(Paired::of(&e, &full.metric(|o| o.e_last60)));
-            row["succ_minus_full"] = json!(Paired::of(&succ, &full.metric(|o| o.success)));
+/// One row of the ablation (Table 2): a UEE variant's outcomes, and for every row after the
+/// first its paired difference from the full UEE.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AblationRow {
+    #[serde(skip)]
+    pub label: String,
+    #[serde(rename = "E")]
+    pub e: f64,
+    #[serde(rename = "E_sd")]
+    pub e_sd: f64,
+    pub succ: f64,
+    pub succ_sd: f64,
+    pub lowgain: f64,
+    pub midgain_last60: f64,
+    pub matched_last60: f64,
+    #[serde(rename = "E_minus_full", skip_serializing_if = "Option::is_none")]
+    pub e_minus_full: Option<Paired>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub succ_minus_full: Option<Paired>,
+}
+
+/// The ablation: `ablation.json` is an object keyed by the row labels, in row order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ablation {
+    pub rows: Vec<AblationRow>,
+}
+
+impl serde::Serialize for Ablation {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.rows.len()))?;
+        for row in &self.rows {
+            map.serialize_entry(&row.label, row)?;
         }
-        out.insert(c.name.clone(), row);
+        map.end()
     }
-    Value::Object(out)
+}
+
+/// The ablation of a scenario whose first condition is the full UEE.
+pub fn ablation(result: &ScenarioResult) -> Ablation {
+    let Some(full) = result.conditions.first() else { return Ablation { rows: Vec::new() } };
+    let (full_e, full_succ) = (full.metric(|o| o.e_last60), full.metric(|o| o.success));
+    let rows = result
+        .conditions
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let e = c.metric(|o| o.e_last60);
+            let succ = c.metric(|o| o.success);
+            AblationRow {
+                label: c.name.clone(),
+                e: mean(&e),
+                e_sd: crate::stats::sd(&e),
+                succ: mean(&succ),
+                succ_sd: crate::stats::sd(&succ),
+                lowgain: mean(&c.metric(|o| o.low_gain)),
+                midgain_last60: mean(&c.metric(|o| o.mid_gain_last60)),
+                matched_last60: mean(&c.metric(|o| o.matched_last60)),
+                e_minus_full: (k > 0).then(|| Paired::of(&e, &full_e)),
+                succ_minus_full: (k > 0).then(|| Paired::of(&succ, &full_succ)),
+            }
+        })
+        .collect();
+    Ablation { rows }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -234,38 +275,70 @@ pub fn final_belief(c: &ConditionResult) -> f64 {
     mean(&c.records.iter().map(|r| r.belief_true.last().copied().unwrap_or(f64::NAN)).collect::<Vec<_>>())
 }
 
+/// One robustness scenario (a row of Table 3): the UEE against MT in the last 60 s.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RobustnessEntry {
+    pub label: String,
+    #[serde(rename = "UEE")]
+    pub uee: f64,
+    #[serde(rename = "MT")]
+    pub mt: f64,
+    pub diff: f64,
+    pub ci95: [f64; 2],
+    pub dz: Option<f64>,
+    pub belief_true_w_end: f64,
+}
+
+/// One scenario's mean trajectories (Figure 3B).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RobustnessTrajectory {
+    pub label: String,
+    #[serde(rename = "UEE_E")]
+    pub uee_e: Vec<f64>,
+    #[serde(rename = "MT_E")]
+    pub mt_e: Vec<f64>,
+    #[serde(rename = "UEE_belief_true_W")]
+    pub uee_belief_true_w: Vec<f64>,
+}
+
 /// `robustness.json`: one entry per scenario, and the mean trajectories of Figure 3B.
-pub fn robustness_json(results: &[ScenarioResult]) -> Value {
-    let entries: Vec<Value> = results
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Robustness {
+    pub scenarios: Vec<RobustnessEntry>,
+    pub trajectories: Vec<RobustnessTrajectory>,
+}
+
+pub fn robustness(results: &[ScenarioResult]) -> Robustness {
+    let scenarios = results
         .iter()
         .map(|r| {
             let (uee, mt) = (condition(r, "UEE"), condition(r, "MT"));
             let (e_uee, e_mt) = (uee.metric(|o| o.e_last60), mt.metric(|o| o.e_last60));
             let p = Paired::of(&e_uee, &e_mt);
-            json!({
-                "label": r.label,
-                "UEE": mean(&e_uee),
-                "MT": mean(&e_mt),
-                "diff": p.diff,
-                "ci95": p.ci95,
-                "dz": p.dz,
-                "belief_true_w_end": final_belief(uee),
-            })
+            RobustnessEntry {
+                label: r.label.clone(),
+                uee: mean(&e_uee),
+                mt: mean(&e_mt),
+                diff: p.diff,
+                ci95: p.ci95,
+                dz: p.dz,
+                belief_true_w_end: final_belief(uee),
+            }
         })
         .collect();
-    let trajectories: Vec<Value> = results
+    let trajectories = results
         .iter()
         .map(|r| {
             let (uee, mt) = (condition(r, "UEE"), condition(r, "MT"));
-            json!({
-                "label": r.label,
-                "UEE_E": mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])),
-                "MT_E": mean_trajectory(mt, |rec, t| f64::from(rec.embodiment[t])),
-                "UEE_belief_true_W": mean_trajectory(uee, |rec, t| rec.belief_true[t]),
-            })
+            RobustnessTrajectory {
+                label: r.label.clone(),
+                uee_e: mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])),
+                mt_e: mean_trajectory(mt, |rec, t| f64::from(rec.embodiment[t])),
+                uee_belief_true_w: mean_trajectory(uee, |rec, t| rec.belief_true[t]),
+            }
         })
         .collect();
-    json!({"scenarios": entries, "trajectories": trajectories})
+    Robustness { scenarios, trajectories }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -276,59 +349,116 @@ pub fn share_of_oracle_gain(uee_minus_mt: f64, oracle_minus_mt: f64) -> Option<f
     (oracle_minus_mt > 1e-9).then(|| uee_minus_mt / oracle_minus_mt)
 }
 
-fn generalization_entry(r: &ScenarioResult) -> Value {
+/// One population of the out-of-family analysis or of the sweep (Figure 4): UEE, MT and Oracle
+/// in the last 60 s and their paired differences.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct GeneralizationEntry {
+    pub label: String,
+    /// The Mechanical Transparency setting of the population: (gain, mapping).
+    #[serde(rename = "MT_setting")]
+    pub mt_setting: [usize; 2],
+    #[serde(rename = "UEE")]
+    pub uee: f64,
+    #[serde(rename = "MT")]
+    pub mt: f64,
+    #[serde(rename = "Oracle")]
+    pub oracle: f64,
+    #[serde(rename = "UEE_minus_MT")]
+    pub uee_minus_mt: f64,
+    #[serde(rename = "UEE_minus_MT_ci")]
+    pub uee_minus_mt_ci: [f64; 2],
+    #[serde(rename = "dz_MT")]
+    pub dz_mt: Option<f64>,
+    #[serde(rename = "Oracle_minus_MT")]
+    pub oracle_minus_mt: f64,
+    #[serde(rename = "Oracle_minus_MT_ci")]
+    pub oracle_minus_mt_ci: [f64; 2],
+    #[serde(rename = "UEE_minus_Oracle")]
+    pub uee_minus_oracle: f64,
+    #[serde(rename = "UEE_minus_Oracle_ci")]
+    pub uee_minus_oracle_ci: [f64; 2],
+    pub share_of_oracle_gain: Option<f64>,
+    /// In the sweep: the fraction of balanced operators (null for a population without type
+    /// weights); absent out of family.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p_balanced: Option<Option<f64>>,
+}
+
+fn generalization_entry(r: &ScenarioResult) -> GeneralizationEntry {
     let e = |name: &str| condition(r, name).metric(|o| o.e_last60);
     let (uee, mt, oracle) = (e("UEE"), e("MT"), e("Oracle"));
     let (u_m, o_m, u_o) = (Paired::of(&uee, &mt), Paired::of(&oracle, &mt), Paired::of(&uee, &oracle));
-    let setting = uee_embodiment::Setting::from_index(r.mechanical_transparency).expect("a setting");
-    json!({
-        "label": r.label,
-        "MT_setting": [setting.gain, setting.mapping],
-        "UEE": mean(&uee),
-        "MT": mean(&mt),
-        "Oracle": mean(&oracle),
-        "UEE_minus_MT": u_m.diff,
-        "UEE_minus_MT_ci": u_m.ci95,
-        "dz_MT": u_m.dz,
-        "Oracle_minus_MT": o_m.diff,
-        "Oracle_minus_MT_ci": o_m.ci95,
-        "UEE_minus_Oracle": u_o.diff,
-        "UEE_minus_Oracle_ci": u_o.ci95,
-        "share_of_oracle_gain": share_of_oracle_gain(u_m.diff, o_m.diff),
-    })
+    // s = 3 g + m (SPEC section 1).
+    let mt_setting = [r.mechanical_transparency / 3, r.mechanical_transparency % 3];
+    GeneralizationEntry {
+        label: r.label.clone(),
+        mt_setting,
+        uee: mean(&uee),
+        mt: mean(&mt),
+        oracle: mean(&oracle),
+        uee_minus_mt: u_m.diff,
+        uee_minus_mt_ci: u_m.ci95,
+        dz_mt: u_m.dz,
+        oracle_minus_mt: o_m.diff,
+        oracle_minus_mt_ci: o_m.ci95,
+        uee_minus_oracle: u_o.diff,
+        uee_minus_oracle_ci: u_o.ci95,
+        share_of_oracle_gain: share_of_oracle_gain(u_m.diff, o_m.diff),
+        p_balanced: None,
+    }
 }
 
-/// `generalization.json`: `{out_of_family: [...], sweep: [...]}`, by the scenarios' groups.
-pub fn generalization_json(results: &[ScenarioResult]) -> Value {
+/// `generalization.json`: the out-of-family populations and the sweep, by the scenarios' groups.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Generalization {
+    pub out_of_family: Vec<GeneralizationEntry>,
+    pub sweep: Vec<GeneralizationEntry>,
+}
+
+pub fn generalization(results: &[ScenarioResult]) -> Generalization {
     fn group<'a>(results: &'a [ScenarioResult], g: &'static str) -> impl Iterator<Item = &'a ScenarioResult> {
         results.iter().filter(move |r| r.group.as_deref() == Some(g))
     }
-    let sweep: Vec<Value> = group(results, "sweep")
-        .map(|r| {
-            let mut v = generalization_entry(r);
-            v["p_balanced"] = match r.population.type_weights() {
-                Some(w) => json!(w[2]),
-                None => Value::Null,
-            };
-            v
+    let sweep = group(results, "sweep")
+        .map(|r| GeneralizationEntry {
+            p_balanced: Some(r.population.type_weights().map(|w| w[2])),
+            ..generalization_entry(r)
         })
         .collect();
-    json!({"out_of_family": group(results, "out_of_family").map(generalization_entry).collect::<Vec<_>>(), "sweep": sweep})
+    Generalization { out_of_family: group(results, "out_of_family").map(generalization_entry).collect(), sweep }
 }
 
 // ---------------------------------------------------------------------------------------------
 // Information gain
 
-/// `epistemic.json`.
-pub fn epistemic_json(results: &[ScenarioResult]) -> Value {
-    Value::Array(
-        results
-            .iter()
-            .map(|r| {
-                let (a, b) = (condition(r, "UEE").metric(|o| o.e_last60), condition(r, "utility_only").metric(|o| o.e_last60));
-                let p = Paired::of(&a, &b);
-                json!({"label": r.label, "UEE": mean(&a), "utility_only": mean(&b), "diff": p.diff, "ci95": p.ci95, "n_differing": p.n_differing})
-            })
-            .collect(),
-    )
+/// One scenario of the information-gain analysis: the UEE against the expected-utility
+/// controller (`epistemic.json` is a list of them).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpistemicRow {
+    pub label: String,
+    #[serde(rename = "UEE")]
+    pub uee: f64,
+    pub utility_only: f64,
+    pub diff: f64,
+    pub ci95: [f64; 2],
+    pub n_differing: usize,
+}
+
+pub fn epistemic(results: &[ScenarioResult]) -> Vec<EpistemicRow> {
+    results
+        .iter()
+        .map(|r| {
+            let a = condition(r, "UEE").metric(|o| o.e_last60);
+            let b = condition(r, "utility_only").metric(|o| o.e_last60);
+            let p = Paired::of(&a, &b);
+            EpistemicRow {
+                label: r.label.clone(),
+                uee: mean(&a),
+                utility_only: mean(&b),
+                diff: p.diff,
+                ci95: p.ci95,
+                n_differing: p.n_differing,
+            }
+        })
+        .collect()
 }

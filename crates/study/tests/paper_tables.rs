@@ -3,7 +3,7 @@
 
 use uee_study::claims::{compute, PaperResults};
 use uee_study::paper::{
-    ablation_json, ablation_scenario, epistemic_scenarios, main_scenario, out_of_family_scenarios, robustness_json,
+    ablation, ablation_scenario, epistemic_scenarios, main_scenario, out_of_family_scenarios, robustness,
     robustness_scenarios, sweep_scenarios,
 };
 use uee_study::{run_scenario, RunOptions, ScenarioResult};
@@ -18,7 +18,7 @@ fn pct(x: f64) -> String {
 
 #[test]
 fn table2_ablation_as_printed() {
-    let json = ablation_json(&run_scenario(&ablation_scenario(), &RunOptions::default()).unwrap());
+    let table = ablation(&run_scenario(&ablation_scenario(), &RunOptions::default()).unwrap());
     // (row, embodiment, success, lowest gain, mid gain last 60 s, matched mapping), Table 2.
     let want = [
         ("UEE (preferences + floor)", "1.68", "0.90", "0%", "0%", "99%"),
@@ -32,24 +32,30 @@ fn table2_ablation_as_printed() {
         ("Naive objective, no floor", "1.35", "0.74", "19%", "34%", "98%"),
     ];
     for (row, e, s, low, mid, matched) in want {
-        let r = &json[row];
+        let r = table.rows.iter().find(|r| r.label == row).unwrap();
         let got = (
-            format!("{:.2}", r["E"].as_f64().unwrap()),
-            format!("{:.2}", r["succ"].as_f64().unwrap()),
-            pct(r["lowgain"].as_f64().unwrap()),
-            pct(r["midgain_last60"].as_f64().unwrap()),
-            pct(r["matched_last60"].as_f64().unwrap()),
+            format!("{:.2}", r.e),
+            format!("{:.2}", r.succ),
+            pct(r.lowgain),
+            pct(r.midgain_last60),
+            pct(r.matched_last60),
         );
         assert_eq!(got, (e.into(), s.into(), low.into(), mid.into(), matched.into()), "{row}");
     }
+    assert_eq!(table.rows[0].e_minus_full, None);
+    assert!(table.rows[8].e_minus_full.and_then(|p| p.dz).is_some_and(f64::is_finite));
+    // ablation.json: an object keyed by the labels, in row order, without a difference for the first.
+    let json: serde_json::Value = serde_json::to_value(&table).unwrap();
+    let keys: Vec<&String> = json.as_object().unwrap().keys().collect();
+    assert_eq!(keys.len(), 9);
+    assert_eq!(keys[0], "UEE (preferences + floor)");
     assert!(json["UEE (preferences + floor)"].get("E_minus_full").is_none());
     assert!(json["Naive objective, no floor"]["E_minus_full"]["dz"].is_number());
 }
 
 #[test]
 fn table3_robustness_as_printed() {
-    let json = robustness_json(&run_all(robustness_scenarios()));
-    let entries = json["scenarios"].as_array().unwrap();
+    let entries = robustness(&run_all(robustness_scenarios())).scenarios;
     // (difference, CI low, CI high, belief) of Table 3 in SPEC order; None where the table prints no CI.
     type Row = (&'static str, Option<(&'static str, &'static str)>, &'static str);
     let want: [Row; 22] = [
@@ -78,13 +84,13 @@ fn table3_robustness_as_printed() {
     ];
     assert_eq!(entries.len(), 22);
     for (e, (diff, ci, belief)) in entries.iter().zip(want) {
-        let label = e["label"].as_str().unwrap();
-        assert_eq!(format!("{:+.2}", e["diff"].as_f64().unwrap()), diff, "{label}");
+        let label = &e.label;
+        assert_eq!(format!("{:+.2}", e.diff), diff, "{label}");
         if let Some((lo, hi)) = ci {
-            assert_eq!(format!("{:+.2}", e["ci95"][0].as_f64().unwrap()), lo, "{label}");
-            assert_eq!(format!("{:+.2}", e["ci95"][1].as_f64().unwrap()), hi, "{label}");
+            assert_eq!(format!("{:+.2}", e.ci95[0]), lo, "{label}");
+            assert_eq!(format!("{:+.2}", e.ci95[1]), hi, "{label}");
         }
-        assert_eq!(format!("{:.2}", e["belief_true_w_end"].as_f64().unwrap()), belief, "{label}");
+        assert_eq!(format!("{:.2}", e.belief_true_w_end), belief, "{label}");
     }
 }
 
