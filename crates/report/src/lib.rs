@@ -5,6 +5,7 @@
 //! interrupted run never leaves a half-written result.
 
 pub mod analyses;
+pub mod comparison;
 pub mod figures;
 pub mod files;
 pub mod fit;
