@@ -69,9 +69,9 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
             AnalysisOutput {
                 tables: vec![tables::table1(r)],
                 files: vec![
-                    json_file("per_operator.json", &paper::per_operator_json(r)),
-                    json_file("summary.json", &paper::main_summary_json(r)),
-                    json_file("trajectories.json", &paper::main_trajectories_json(r)),
+                    json_file("per_operator.json", &paper::per_operator(r)),
+                    json_file("summary.json", &paper::main_summary(r)),
+                    json_file("trajectories.json", &paper::main_trajectories(r)),
                 ],
                 ..Default::default()
             }
@@ -130,7 +130,7 @@ pub fn claims_report(results: &Results) -> AnalysisOutput {
     AnalysisOutput {
         texts: vec![("claims.md".into(), table.to_markdown())],
         tables: vec![table],
-        files: vec![json_file("claims.json", &claims::claims_json(&list))],
+        files: vec![json_file("claims.json", &claims::claims_file(&list))],
         ..Default::default()
     }
 }

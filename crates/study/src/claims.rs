@@ -2,7 +2,7 @@
 //! the paper's printed value beside ours. Where they differ, the table says so: nothing here is
 //! fitted to the paper.
 
-use serde_json::{json, Value};
+use serde::Serialize;
 use uee_embodiment::{SessionRecord, TYPE_POSITIONS};
 
 use crate::paper::{belief_at, final_belief, mean_trajectory};
@@ -685,12 +685,27 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
 const TYPE_NAMES: [&str; 5] =
     ["vision-dominant", "mildly vision", "balanced", "mildly proprioceptive", "proprioception-dominant"];
 
+/// One of the five types, by position and name.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TypeName {
+    pub position: f64,
+    pub name: &'static str,
+}
+
 /// `claims.json`.
-pub fn claims_json(claims: &[Claim]) -> Value {
-    json!({
-        "n_compared": claims.iter().filter(|c| c.paper != "-").count(),
-        "n_agree": claims.iter().filter(|c| c.agrees).count(),
-        "types": TYPE_POSITIONS.iter().zip(TYPE_NAMES).map(|(p, n)| json!({"position": p, "name": n})).collect::<Vec<_>>(),
-        "claims": claims,
-    })
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClaimsFile<'a> {
+    pub n_compared: usize,
+    pub n_agree: usize,
+    pub types: Vec<TypeName>,
+    pub claims: &'a [Claim],
+}
+
+pub fn claims_file(claims: &[Claim]) -> ClaimsFile<'_> {
+    ClaimsFile {
+        n_compared: claims.iter().filter(|c| c.paper != "-").count(),
+        n_agree: claims.iter().filter(|c| c.agrees).count(),
+        types: TYPE_POSITIONS.iter().zip(TYPE_NAMES).map(|(&position, name)| TypeName { position, name }).collect(),
+        claims,
+    }
 }

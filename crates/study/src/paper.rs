@@ -1,6 +1,5 @@
 //! The paper's analyses as scenario tables (SPEC section 6) and the summaries each reports.
 
-use serde_json::{json, Map, Value};
 use uee_embodiment::{SessionOutcome, TYPE_POSITIONS};
 
 use crate::experiment::Experiment;
@@ -86,26 +85,60 @@ fn condition<'a>(result: &'a ScenarioResult, name: &str) -> &'a ConditionResult 
     result.condition(name).unwrap_or_else(|| panic!("scenario {:?} has no condition {name:?}", result.label))
 }
 
-/// `per_operator.json`: the reference's layout (`w`, `uee_schedules`, then every condition's metrics).
-pub fn per_operator_json(result: &ScenarioResult) -> Value {
-    let mut out = Map::new();
-    out.insert("w".into(), json!(result.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>()));
-    let uee = condition(result, "UEE");
-    out.insert("uee_schedules".into(), json!(uee.records.iter().map(|r| r.settings.clone()).collect::<Vec<_>>()));
-    for c in &result.conditions {
-        let mut m = Map::new();
-        for (key, f) in METRICS {
-            let values = c.metric(f);
-            let v = if key == "switches" {
-                json!(values.iter().map(|&x| x as u64).collect::<Vec<_>>())
-            } else {
-                json!(values)
-            };
-            m.insert(key.into(), v);
-        }
-        out.insert(c.name.clone(), Value::Object(m));
+/// A list of named values, serialized as a JSON object in its order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Named<T>(pub Vec<(String, T)>);
+
+impl<T: serde::Serialize> serde::Serialize for Named<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(self.0.iter().map(|(k, v)| (k, v)))
     }
-    Value::Object(out)
+}
+
+/// One metric's values over operators (`switches` as counts, as the reference writes them).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(untagged)]
+pub enum MetricValues {
+    Counts(Vec<u64>),
+    Values(Vec<f64>),
+}
+
+/// `per_operator.json`: the reference's layout (`w`, `uee_schedules`, then every condition's
+/// metrics).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PerOperator {
+    pub w: Vec<usize>,
+    pub uee_schedules: Vec<Vec<u8>>,
+    #[serde(flatten)]
+    pub conditions: Named<Named<MetricValues>>,
+}
+
+pub fn per_operator(result: &ScenarioResult) -> PerOperator {
+    let uee = condition(result, "UEE");
+    let conditions = result
+        .conditions
+        .iter()
+        .map(|c| {
+            let metrics = METRICS
+                .iter()
+                .map(|(key, f)| {
+                    let values = c.metric(*f);
+                    let v = if *key == "switches" {
+                        MetricValues::Counts(values.iter().map(|&x| x as u64).collect())
+                    } else {
+                        MetricValues::Values(values)
+                    };
+                    (key.to_string(), v)
+                })
+                .collect();
+            (c.name.clone(), Named(metrics))
+        })
+        .collect();
+    PerOperator {
+        w: result.draws.iter().map(|d| d.initial_type()).collect(),
+        uee_schedules: uee.records.iter().map(|r| r.settings.clone()).collect(),
+        conditions: Named(conditions),
+    }
 }
 
 /// Belief in the true type and MAP accuracy at given times (seconds, i.e. after that many steps).
@@ -133,51 +166,77 @@ pub const MAIN_TESTS: [(&str, &str); 9] = [
     ("UEE_utility", "UEE"),
 ];
 
+/// The number of operators of one type and their mean embodiment in the last 60 s.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TypeMean {
+    pub n: usize,
+    pub mean: f64,
+}
+
 /// `summary.json` of the main experiment.
-pub fn main_summary_json(result: &ScenarioResult) -> Value {
-    let mut conditions = Map::new();
-    for c in &result.conditions {
-        let mut m = Map::new();
-        for (key, f) in METRICS {
-            m.insert(key.into(), json!(Summary::of(&c.metric(f))));
-        }
-        conditions.insert(c.name.clone(), Value::Object(m));
-    }
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MainSummary {
+    pub n_operators: usize,
+    pub mechanical_transparency: usize,
+    /// Per condition, every metric's mean and SD.
+    pub conditions: Named<Named<Summary>>,
+    /// Per condition and type, the last-60-s embodiment.
+    #[serde(rename = "E_by_W")]
+    pub e_by_w: Named<Named<TypeMean>>,
+    /// The UEE's mean belief in the true type (`t10` ...) and MAP accuracy (`map_correct_t10` ...).
+    #[serde(rename = "belief_true_W")]
+    pub belief_true_w: Named<f64>,
+    /// The paired comparisons of [`MAIN_TESTS`] on three metrics.
+    pub tests: Named<Paired>,
+}
+
+pub fn main_summary(result: &ScenarioResult) -> MainSummary {
+    let conditions = result
+        .conditions
+        .iter()
+        .map(|c| {
+            (c.name.clone(), Named(METRICS.iter().map(|(k, f)| (k.to_string(), Summary::of(&c.metric(*f)))).collect()))
+        })
+        .collect();
     let types: Vec<usize> = result.draws.iter().map(|d| d.initial_type()).collect();
-    let mut by_type = Map::new();
-    for c in &result.conditions {
-        let e = c.metric(|o| o.e_last60);
-        let mut m = Map::new();
-        for w in 0..TYPE_POSITIONS.len() {
-            let values: Vec<f64> = e.iter().zip(&types).filter(|(_, &t)| t == w).map(|(&v, _)| v).collect();
-            m.insert(w.to_string(), json!({"n": values.len(), "mean": mean(&values)}));
-        }
-        by_type.insert(c.name.clone(), Value::Object(m));
-    }
+    let e_by_w = result
+        .conditions
+        .iter()
+        .map(|c| {
+            let e = c.metric(|o| o.e_last60);
+            let by_type = (0..TYPE_POSITIONS.len())
+                .map(|w| {
+                    let values: Vec<f64> = e.iter().zip(&types).filter(|(_, &t)| t == w).map(|(&v, _)| v).collect();
+                    (w.to_string(), TypeMean { n: values.len(), mean: mean(&values) })
+                })
+                .collect();
+            (c.name.clone(), Named(by_type))
+        })
+        .collect();
     let uee = condition(result, "UEE");
-    let mut belief = Map::new();
+    let mut belief = Vec::new();
     for t in [10, 30, 60, 120] {
         let (b, c) = belief_at(&uee.records, t);
-        belief.insert(format!("t{t}"), json!(b));
+        belief.push((format!("t{t}"), b));
         if t < 120 {
-            belief.insert(format!("map_correct_t{t}"), json!(c));
+            belief.push((format!("map_correct_t{t}"), c));
         }
     }
-    let mut tests = Map::new();
+    let mut tests = Vec::new();
     for (x, y) in MAIN_TESTS {
         for (key, f) in [("E", METRICS[0].1), ("E_all", METRICS[1].1), ("succ", METRICS[2].1)] {
             let p = Paired::of(&condition(result, x).metric(f), &condition(result, y).metric(f));
-            tests.insert(format!("{x}_vs_{y}_{key}"), json!(p));
+            tests.push((format!("{x}_vs_{y}_{key}"), p));
         }
     }
-    json!({
-        "n_operators": result.draws.len(),
-        "mechanical_transparency": result.mechanical_transparency,
-        "conditions": conditions,
-        "E_by_W": by_type,
-        "belief_true_W": belief,
-        "tests": tests,
-    })
+    MainSummary {
+        n_operators: result.draws.len(),
+        mechanical_transparency: result.mechanical_transparency,
+        conditions: Named(conditions),
+        e_by_w: Named(e_by_w),
+        belief_true_w: Named(belief),
+        tests: Named(tests),
+    }
 }
 
 /// Per-step means over operators of one condition: embodiment and (if recorded) belief in the true type.
@@ -188,17 +247,30 @@ pub fn mean_trajectory(c: &ConditionResult, f: impl Fn(&uee_embodiment::SessionR
 
 /// `trajectories.json` of the main experiment: per-step mean embodiment per condition, and the
 /// UEE's per-step belief in the true type per operator (the data of Figure 2).
-pub fn main_trajectories_json(result: &ScenarioResult) -> Value {
-    let mut embodiment = Map::new();
-    for c in &result.conditions {
-        embodiment.insert(c.name.clone(), json!(mean_trajectory(c, |r, t| f64::from(r.embodiment[t]))));
-    }
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MainTrajectories {
+    pub mean_embodiment: Named<Vec<f64>>,
+    #[serde(rename = "uee_belief_true_W")]
+    pub uee_belief_true_w: Vec<Vec<f64>>,
+    pub uee_map_correct: Vec<Vec<bool>>,
+}
+
+pub fn main_trajectories(result: &ScenarioResult) -> MainTrajectories {
+    let mean_embodiment = result
+        .conditions
+        .iter()
+        .map(|c| (c.name.clone(), mean_trajectory(c, |r, t| f64::from(r.embodiment[t]))))
+        .collect();
     let uee = condition(result, "UEE");
-    json!({
-        "mean_embodiment": embodiment,
-        "uee_belief_true_W": uee.records.iter().map(|r| r.belief_true.clone()).collect::<Vec<_>>(),
-        "uee_map_correct": uee.records.iter().map(|r| r.map_type.iter().zip(&r.belief_type).map(|(a, b)| a == b).collect::<Vec<_>>()).collect::<Vec<_>>(),
-    })
+    MainTrajectories {
+        mean_embodiment: Named(mean_embodiment),
+        uee_belief_true_w: uee.records.iter().map(|r| r.belief_true.clone()).collect(),
+        uee_map_correct: uee
+            .records
+            .iter()
+            .map(|r| r.map_type.iter().zip(&r.belief_type).map(|(a, b)| a == b).collect())
+            .collect(),
+    }
 }
 
 /// One row of the ablation (Table 2): a UEE variant's outcomes, and for every row after the

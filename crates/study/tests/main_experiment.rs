@@ -2,14 +2,15 @@
 //! (`tests/golden/main_per_operator.json`): values within 1e-12, schedules equal.
 
 use serde_json::Value;
-use uee_study::paper::{main_scenario, per_operator_json};
+use uee_study::paper::{main_scenario, per_operator};
 use uee_study::{run_scenario, RunOptions};
 
 #[test]
 fn every_operator_in_every_condition_equals_the_reference() {
     let golden: Value = serde_json::from_str(include_str!("../../../tests/golden/main_per_operator.json")).unwrap();
     let result = run_scenario(&main_scenario(), &RunOptions::default()).unwrap();
-    let ours = per_operator_json(&result);
+    // per_operator.json as it is written.
+    let ours = serde_json::to_value(per_operator(&result)).unwrap();
     assert_eq!(ours["w"], golden["w"], "types");
     assert_eq!(ours["uee_schedules"], golden["uee_schedules"], "UEE schedules");
     let mut compared = 0;
