@@ -227,31 +227,69 @@ pub fn read_csv(text: &str, origin: &str, calibration: Option<&Calibration>) -> 
     Ok(Loaded { sessions: sessions.finish(), notes: Vec::new() })
 }
 
-/// A CSV row as a [`Row`], through the JSON a row line would be: numbers stay numbers and the
-/// messages name the column.
+/// A CSV row as a [`Row`]: each cell parsed as its column's type, the messages naming the
+/// column (the header was checked to hold known columns only).
 fn row_of_cells(headers: &csv::StringRecord, cells: &[Option<&str>]) -> Result<Row, String> {
-    let mut obj = serde_json::Map::new();
+    let number = |h: &str, c: &str| c.parse::<f64>().map_err(|_| format!("{h} must be a number, got {c:?}"));
+    let count = |h: &str, c: &str| -> Result<usize, String> {
+        let v = number(h, c)?;
+        if v.fract() != 0.0 || !(0.0..=1e15).contains(&v) {
+            return Err(format!("{h} must be a non-negative integer, got {c:?}"));
+        }
+        Ok(v as usize)
+    };
+    let mut row = Row {
+        operator: OperatorId::Text(String::new()),
+        t: None,
+        setting: usize::MAX,
+        pupil: None,
+        gte: None,
+        ghlt: None,
+        lat: None,
+        task: None,
+        pupil_diameter: None,
+        gaze_entropy: None,
+        gaze_hand_lead: None,
+        look_ahead_ratio: None,
+        task_success: None,
+    };
+    let (mut operator, mut setting) = (false, false);
     for (h, c) in headers.iter().zip(cells) {
-        let Some(c) = c else { continue };
-        let value = match h {
-            "operator" => serde_json::Value::String(c.to_string()),
-            "task_success" if matches!(*c, "true" | "false") => serde_json::Value::Bool(*c == "true"),
-            _ => {
-                let v: f64 = c.parse().map_err(|_| format!("{h} must be a number, got {c:?}"))?;
-                let integer = matches!(h, "setting" | "pupil" | "gte" | "ghlt" | "lat" | "task" | "task_success");
-                if integer {
-                    if v.fract() != 0.0 || v < 0.0 {
-                        return Err(format!("{h} must be a non-negative integer, got {c:?}"));
-                    }
-                    serde_json::Value::from(v as u64)
-                } else {
-                    serde_json::Value::from(v)
-                }
+        let Some(c) = *c else { continue };
+        match h {
+            "operator" => {
+                row.operator = OperatorId::Text(c.to_string());
+                operator = true;
             }
-        };
-        obj.insert(h.to_string(), value);
+            "t" => row.t = Some(number(h, c)?),
+            "setting" => {
+                row.setting = count(h, c)?;
+                setting = true;
+            }
+            "pupil" => row.pupil = Some(count(h, c)?),
+            "gte" => row.gte = Some(count(h, c)?),
+            "ghlt" => row.ghlt = Some(count(h, c)?),
+            "lat" => row.lat = Some(count(h, c)?),
+            "task" => row.task = Some(count(h, c)?),
+            "pupil_diameter" => row.pupil_diameter = Some(number(h, c)?),
+            "gaze_entropy" => row.gaze_entropy = Some(number(h, c)?),
+            "gaze_hand_lead" => row.gaze_hand_lead = Some(number(h, c)?),
+            "look_ahead_ratio" => row.look_ahead_ratio = Some(number(h, c)?),
+            "task_success" => {
+                row.task_success = Some(match c {
+                    "true" => Success::Flag(true),
+                    "false" => Success::Flag(false),
+                    _ => Success::Number(count(h, c)?.min(255) as u8),
+                })
+            }
+            other => return Err(format!("unknown column {other:?}")),
+        }
     }
-    serde_json::from_value(serde_json::Value::Object(obj)).map_err(|e| e.to_string())
+    match (operator, setting) {
+        (false, _) => Err("missing field `operator`".into()),
+        (_, false) => Err("missing field `setting`".into()),
+        _ => Ok(row),
+    }
 }
 
 /// Reads JSON lines: rows, or a `uee control` session log (its first record is a header).
