@@ -6,6 +6,7 @@
 
 use crate::agent::Beliefs;
 use crate::model::{Model, ModelError};
+use crate::numeric::first_max;
 
 /// pymdp's `epsilon` of `calc_inductive_cost`.
 const EPSILON: f64 = 1e-3;
@@ -112,15 +113,4 @@ impl Inductive {
         }
         cost
     }
-}
-
-/// The index of the first largest value (numpy's `argmax`).
-pub(crate) fn first_max(values: &[f64]) -> usize {
-    let mut best = 0;
-    for (i, &v) in values.iter().enumerate() {
-        if v > values[best] {
-            best = i;
-        }
-    }
-    best
 }

@@ -80,6 +80,6 @@ pub use learning::{
 };
 pub use mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 pub use model::{Factor, Modality, Model, ModelBuilder, ModelError, Policy, Transition};
-pub use numeric::{ln_plus, softmax, LOG_EPS, SPM_EPS};
+pub use numeric::{first_max, ln_plus, softmax, LOG_EPS, SPM_EPS};
 pub use sophisticated::SophisticatedOptions;
 pub use stateful::{AgentError, Counts, EdgeHandling, LearningOptions, StatefulAgent};

@@ -125,13 +125,7 @@ pub fn run_session(
                 let w = nearest(controller.type_positions(), operator.position().value()).unwrap_or(w);
                 rec.belief_type.push(w as u8);
                 rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));
-                let mut map = 0;
-                for k in 1..q.len() {
-                    if q[k] > q[map] {
-                        map = k;
-                    }
-                }
-                rec.map_type.push(map as u8);
+                rec.map_type.push(uee_aif::first_max(q) as u8);
             }
         }
     }

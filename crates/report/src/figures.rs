@@ -13,7 +13,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 use uee_embodiment::{long_run_embodiment, oracle_setting, PopulationModel, SessionRecord, Setting, TYPE_POSITIONS};
 use uee_study::paper::mean_trajectory;
-use uee_study::stats::{mean, sd, Paired};
+use uee_study::stats::{mean_ci95, Paired};
 use uee_study::{ConditionResult, ScenarioResult};
 
 use crate::analyses::Results;
@@ -207,14 +207,12 @@ type Interval = (Look, f64, f64, f64);
 
 /// Mean and normal-approximation 95% CI.
 fn ci(x: &[f64]) -> Ci {
-    let m = mean(x);
-    let h = if x.len() > 1 { 1.96 * sd(x) / (x.len() as f64).sqrt() } else { 0.0 };
-    (m, m - h, m + h)
+    mean_ci95(x)
 }
 
 /// Trailing 5-s moving average.
 fn moving_average(x: &[f64]) -> Vec<f64> {
-    (0..x.len()).map(|t| mean(&x[t.saturating_sub(4)..=t])).collect()
+    uee_study::stats::moving_average(x, 5)
 }
 
 fn embodiment_trajectory(c: &ConditionResult) -> Vec<f64> {

@@ -6,7 +6,7 @@ use serde::Serialize;
 use uee_embodiment::{SessionRecord, TYPE_POSITIONS};
 
 use crate::paper::{belief_at, final_belief, mean_trajectory};
-use crate::stats::{mean, median, Paired};
+use crate::stats::{mean, median, moving_average, Paired};
 use crate::{ConditionResult, ScenarioResult};
 
 /// The results the claims are computed from.
@@ -91,11 +91,6 @@ fn range(values: &[f64], fmt: impl Fn(f64) -> String, sep: &str) -> String {
     } else {
         format!("{}{sep}{}", fmt(lo), fmt(hi))
     }
-}
-
-/// A 5-step trailing moving average.
-fn moving_average(x: &[f64]) -> Vec<f64> {
-    (0..x.len()).map(|t| mean(&x[t.saturating_sub(4)..=t])).collect()
 }
 
 /// Every claim, in the order of the text.
@@ -561,7 +556,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         .iter()
         .map(|d| {
             let res = rob(&format!("weighting flips at 60 s, drift {d}"));
-            let ma = moving_average(&mean_trajectory(cond(res, "UEE"), |rec, t| f64::from(rec.embodiment[t])));
+            let ma = moving_average(&mean_trajectory(cond(res, "UEE"), |rec, t| f64::from(rec.embodiment[t])), 5);
             let pre = mean(&ma[50..60]);
             let dip = (60..ma.len()).min_by(|&a, &b| ma[a].total_cmp(&ma[b])).unwrap_or(60);
             (dip..ma.len()).find(|&t| ma[t] >= 0.9 * pre).map_or("never".into(), |t| format!("{}", t + 1 - 60))

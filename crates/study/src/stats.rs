@@ -25,6 +25,24 @@ impl Summary {
     }
 }
 
+/// A trailing moving average over `window` values (fewer at the start).
+pub fn moving_average(x: &[f64], window: usize) -> Vec<f64> {
+    (0..x.len()).map(|t| mean(&x[(t + 1).saturating_sub(window.max(1))..=t])).collect()
+}
+
+/// The mean with its normal-approximation 95 % interval, `mean +- 1.96 SD / sqrt(n)` (no width
+/// for fewer than two values): (mean, low, high).
+pub fn mean_ci95(x: &[f64]) -> (f64, f64, f64) {
+    let m = mean(x);
+    let h = if x.len() > 1 { half_width(sd(x), x.len()) } else { 0.0 };
+    (m, m - h, m + h)
+}
+
+/// `1.96 SD / sqrt(n)`, the half-width of a normal-approximation 95 % interval.
+pub fn half_width(sd: f64, n: usize) -> f64 {
+    1.96 * sd / (n as f64).sqrt()
+}
+
 /// A paired comparison of x and y: `d = x - y`, its mean, a normal-approximation 95% CI and the
 /// standardized difference `dz = mean / SD` (None when SD = 0).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -43,7 +61,7 @@ impl Paired {
         let d: Vec<f64> = x.iter().zip(y).map(|(a, b)| a - b).collect();
         let m = mean(&d);
         let s = sd(&d);
-        let half = 1.96 * s / (d.len() as f64).sqrt();
+        let half = half_width(s, d.len());
         Self {
             diff: m,
             ci95: [m - half, m + half],
@@ -74,6 +92,15 @@ mod tests {
 
     #[test]
     fn paired_difference_by_hand() {
+        let ma = moving_average(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], 5);
+        assert_eq!(ma, [1.0, 1.5, 2.0, 2.5, 3.0, 4.0]);
+        assert_eq!(mean_ci95(&[2.0]), (2.0, 2.0, 2.0));
+        let (m, lo, hi) = mean_ci95(&[1.0, 3.0]);
+        assert!(
+            (m - 2.0).abs() < 1e-15
+                && (hi - m - 1.96 * 2f64.sqrt() / 2f64.sqrt()).abs() < 1e-12
+                && (m - lo - (hi - m)).abs() < 1e-15
+        );
         let p = Paired::of(&[3.0, 5.0, 7.0], &[1.0, 2.0, 3.0]);
         assert_eq!(p.diff, 3.0);
         assert_eq!(p.dz, Some(3.0));

@@ -638,7 +638,7 @@ fn diagnostics(data: &PilotData, model: &OperatorModel, start: &[f64; 3]) -> (Ve
         let ll = session_pass(&t, start, session, None, &mut scratch);
         let last = &scratch.alpha[(session.steps.len() - 1) * k..];
         let type_posterior: Vec<f64> = (0..n).map(|w| last[w * 3] + last[w * 3 + 1] + last[w * 3 + 2]).collect();
-        let map_type = (1..n).fold(0, |b, w| if type_posterior[w] > type_posterior[b] { w } else { b });
+        let map_type = uee_aif::first_max(&type_posterior);
         operators.push(OperatorFit {
             operator: session.operator.clone(),
             steps: session.steps.len(),
