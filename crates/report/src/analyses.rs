@@ -70,7 +70,7 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
                 tables: vec![tables::table1(r)],
                 files: vec![
                     json_file("per_operator.json", &paper::per_operator(r)),
-                    json_file("summary.json", &paper::main_summary(r)),
+                    json_file("summary.json", &paper::main_summary(&experiment.scenarios[0], r)),
                     json_file("trajectories.json", &paper::main_trajectories(r)),
                 ],
                 ..Default::default()
@@ -88,7 +88,10 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
             let robustness = paper::robustness(results);
             AnalysisOutput {
                 tables: vec![tables::table3(&robustness)],
-                files: vec![json_file("robustness.json", &robustness)],
+                files: vec![
+                    json_file("robustness.json", &robustness.scenarios),
+                    json_file("robustness_trajectories.json", &robustness.trajectories),
+                ],
                 ..Default::default()
             }
         }

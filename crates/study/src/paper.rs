@@ -5,7 +5,7 @@ use uee_embodiment::{SessionOutcome, TYPE_POSITIONS};
 use crate::experiment::Experiment;
 use crate::runner::{ConditionResult, ScenarioResult};
 use crate::scenario::Scenario;
-use crate::stats::{mean, Paired, Summary};
+use crate::stats::{mean, numpy, Paired, Summary};
 
 /// Reads one outcome metric of a session.
 pub type Metric = fn(&SessionOutcome) -> f64;
@@ -144,99 +144,169 @@ pub fn per_operator(result: &ScenarioResult) -> PerOperator {
 /// Belief in the true type and MAP accuracy at given times (seconds, i.e. after that many steps).
 /// Sessions shorter than `seconds` count at their last step; without recorded beliefs both are NaN.
 pub fn belief_at(records: &[uee_embodiment::SessionRecord], seconds: usize) -> (f64, f64) {
-    let at = |r: &uee_embodiment::SessionRecord| seconds.clamp(1, r.belief_true.len().max(1)) - 1;
-    let with_beliefs: Vec<&uee_embodiment::SessionRecord> =
-        records.iter().filter(|r| !r.belief_true.is_empty()).collect();
-    let belief: Vec<f64> = with_beliefs.iter().map(|r| r.belief_true[at(r)]).collect();
-    let correct: Vec<f64> =
-        with_beliefs.iter().map(|r| f64::from(u8::from(r.map_type[at(r)] == r.belief_type[at(r)]))).collect();
+    let (belief, correct) = beliefs_at(records, seconds);
     (mean(&belief), mean(&correct))
 }
 
-/// The paired comparisons the paper reports for the main experiment: (name, x, y).
-pub const MAIN_TESTS: [(&str, &str); 9] = [
-    ("UEE", "MT"),
-    ("UEE", "Yoked"),
-    ("Yoked", "MT"),
-    ("UEE", "Oracle"),
-    ("UEE", "UCB"),
-    ("UEE", "TS"),
-    ("UEE", "NaivePE"),
-    ("UEE_nodwell", "UEE"),
-    ("UEE_utility", "UEE"),
-];
-
-/// The number of operators of one type and their mean embodiment in the last 60 s.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct TypeMean {
-    pub n: usize,
-    pub mean: f64,
+/// Each recorded session's belief in the true type, and whether its MAP type is the true one
+/// (1 or 0), at a given time (as [`belief_at`]).
+fn beliefs_at(records: &[uee_embodiment::SessionRecord], seconds: usize) -> (Vec<f64>, Vec<f64>) {
+    let at = |r: &uee_embodiment::SessionRecord| seconds.clamp(1, r.belief_true.len().max(1)) - 1;
+    let with_beliefs: Vec<&uee_embodiment::SessionRecord> =
+        records.iter().filter(|r| !r.belief_true.is_empty()).collect();
+    let belief = with_beliefs.iter().map(|r| r.belief_true[at(r)]).collect();
+    let correct = with_beliefs.iter().map(|r| f64::from(u8::from(r.map_type[at(r)] == r.belief_type[at(r)]))).collect();
+    (belief, correct)
 }
 
-/// `summary.json` of the main experiment.
+/// The paired comparisons of the main experiment's `summary.json`, (x, y) for `x_vs_y`, in the
+/// reference's order.
+pub const MAIN_TESTS: [(&str, &str); 10] = [
+    ("UEE", "MT"),
+    ("UEE", "Yoked"),
+    ("UEE", "NaivePE"),
+    ("UEE", "Oracle"),
+    ("Yoked", "MT"),
+    ("UEE_nodwell", "UEE"),
+    ("Oracle", "UEE"),
+    ("UEE", "UEE_utility"),
+    ("UEE", "TS"),
+    ("UEE", "UCB"),
+];
+
+/// The metrics of [`MAIN_TESTS`].
+const TESTED_METRICS: [&str; 3] = ["E", "E_all", "succ"];
+
+/// `summary.json` of the main experiment in the reference's layout, computed with its arithmetic
+/// (NumPy's `nanmean`, `nanstd(ddof = 1)`, SciPy's Wilcoxon p). Where the reference writes `NaN`
+/// (a statistic of a zero-variance difference) this file has `null`, as JSON allows no NaN.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MainSummary {
-    pub n_operators: usize,
-    pub mechanical_transparency: usize,
-    /// Per condition, every metric's mean and SD.
-    pub conditions: Named<Named<Summary>>,
-    /// Per condition and type, the last-60-s embodiment.
-    #[serde(rename = "E_by_W")]
-    pub e_by_w: Named<Named<TypeMean>>,
+    pub summary: ConditionSummaries,
+    pub tests: MainTests,
+    pub n_ops: usize,
+    #[serde(rename = "T")]
+    pub steps: usize,
+    pub seed: u64,
+    /// How many operators of each type.
+    pub weighting_counts: Vec<usize>,
+}
+
+/// Per condition, each metric's mean and SD and the mean last-60-s embodiment per type; then
+/// the UEE's belief in the true type.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ConditionSummaries {
+    #[serde(flatten)]
+    pub conditions: Named<ConditionStats>,
     /// The UEE's mean belief in the true type (`t10` ...) and MAP accuracy (`map_correct_t10` ...).
     #[serde(rename = "belief_true_W")]
     pub belief_true_w: Named<f64>,
-    /// The paired comparisons of [`MAIN_TESTS`] on three metrics.
-    pub tests: Named<Paired>,
 }
 
-pub fn main_summary(result: &ScenarioResult) -> MainSummary {
+/// One condition's metrics (NaN statistics written as null).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ConditionStats {
+    #[serde(flatten)]
+    pub metrics: Named<Summary>,
+    /// Mean last-60-s embodiment of the operators of each type.
+    #[serde(rename = "E_by_W")]
+    pub e_by_w: Vec<f64>,
+}
+
+/// The paired comparisons: [`MAIN_TESTS`] on three metrics, and UEE against Mechanical
+/// Transparency within each type.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MainTests {
+    #[serde(flatten)]
+    pub pairs: Named<ReferencePaired>,
+    #[serde(rename = "UEE_vs_MT_E_by_W")]
+    pub uee_vs_mt_by_type: Named<TypeDifference>,
+}
+
+/// A paired comparison as the reference writes it: the mean difference, `mean +- 1.96 SD /
+/// sqrt(n)`, `dz = mean / SD` and the two-sided Wilcoxon signed-rank p.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ReferencePaired {
+    pub diff: f64,
+    pub ci95: [f64; 2],
+    pub dz: f64,
+    pub p: Option<f64>,
+}
+
+/// The UEE's gain over Mechanical Transparency within one type: operators, mean, 95% CI.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TypeDifference {
+    pub n: usize,
+    pub diff: f64,
+    pub ci95: [f64; 2],
+}
+
+/// The mean difference `x - y`, its SD and its normal-approximation 95% interval, with NumPy's
+/// arithmetic.
+fn difference(x: &[f64], y: &[f64]) -> (f64, f64, [f64; 2]) {
+    let d: Vec<f64> = x.iter().zip(y).map(|(a, b)| a - b).collect();
+    let (m, s) = (numpy::nanmean(&d), numpy::nanstd(&d));
+    let h = crate::stats::half_width(s, d.len());
+    (m, s, [m - h, m + h])
+}
+
+pub fn main_summary(scenario: &Scenario, result: &ScenarioResult) -> MainSummary {
+    let types: Vec<usize> = result.draws.iter().map(|d| d.initial_type()).collect();
+    let of_type = |values: &[f64], w: usize| -> Vec<f64> {
+        values.iter().zip(&types).filter(|(_, &t)| t == w).map(|(&v, _)| v).collect()
+    };
     let conditions = result
         .conditions
         .iter()
         .map(|c| {
-            (c.name.clone(), Named(METRICS.iter().map(|(k, f)| (k.to_string(), Summary::of(&c.metric(*f)))).collect()))
-        })
-        .collect();
-    let types: Vec<usize> = result.draws.iter().map(|d| d.initial_type()).collect();
-    let e_by_w = result
-        .conditions
-        .iter()
-        .map(|c| {
-            let e = c.metric(|o| o.e_last60);
-            let by_type = (0..TYPE_POSITIONS.len())
-                .map(|w| {
-                    let values: Vec<f64> = e.iter().zip(&types).filter(|(_, &t)| t == w).map(|(&v, _)| v).collect();
-                    (w.to_string(), TypeMean { n: values.len(), mean: mean(&values) })
+            let metrics = METRICS
+                .iter()
+                .map(|(k, f)| {
+                    let v = c.metric(*f);
+                    (k.to_string(), Summary { mean: numpy::nanmean(&v), sd: numpy::nanstd(&v) })
                 })
                 .collect();
-            (c.name.clone(), Named(by_type))
+            let e = c.metric(|o| o.e_last60);
+            let e_by_w = (0..TYPE_POSITIONS.len()).map(|w| numpy::nanmean(&of_type(&e, w))).collect();
+            (c.name.clone(), ConditionStats { metrics: Named(metrics), e_by_w })
         })
         .collect();
-    let uee = condition(result, "UEE");
-    let mut belief = Vec::new();
-    for t in [10, 30, 60, 120] {
-        let (b, c) = belief_at(&uee.records, t);
-        belief.push((format!("t{t}"), b));
-        if t < 120 {
-            belief.push((format!("map_correct_t{t}"), c));
-        }
-    }
-    let mut tests = Vec::new();
+    let mut pairs = Vec::new();
     for (x, y) in MAIN_TESTS {
-        for (key, f) in [("E", METRICS[0].1), ("E_all", METRICS[1].1), ("succ", METRICS[2].1)] {
-            let p = Paired::of(&condition(result, x).metric(f), &condition(result, y).metric(f));
-            tests.push((format!("{x}_vs_{y}_{key}"), p));
+        for key in TESTED_METRICS {
+            let f = METRICS.iter().find(|(k, _)| *k == key).map(|(_, f)| *f).expect("a metric of METRICS");
+            let (a, b) = (condition(result, x).metric(f), condition(result, y).metric(f));
+            let (diff, sd, ci95) = difference(&a, &b);
+            let p = numpy::wilcoxon_p(&a, &b);
+            pairs.push((format!("{x}_vs_{y}_{key}"), ReferencePaired { diff, ci95, dz: diff / sd, p }));
         }
     }
+    let (uee, mt) = (condition(result, "UEE").metric(|o| o.e_last60), condition(result, "MT").metric(|o| o.e_last60));
+    let by_type = (0..TYPE_POSITIONS.len())
+        .map(|w| {
+            let (diff, _, ci95) = difference(&of_type(&uee, w), &of_type(&mt, w));
+            (w.to_string(), TypeDifference { n: of_type(&uee, w).len(), diff, ci95 })
+        })
+        .collect();
     MainSummary {
-        n_operators: result.draws.len(),
-        mechanical_transparency: result.mechanical_transparency,
-        conditions: Named(conditions),
-        e_by_w: Named(e_by_w),
-        belief_true_w: Named(belief),
-        tests: Named(tests),
+        summary: ConditionSummaries { conditions: Named(conditions), belief_true_w: uee_beliefs(result) },
+        tests: MainTests { pairs: Named(pairs), uee_vs_mt_by_type: Named(by_type) },
+        n_ops: result.draws.len(),
+        steps: scenario.steps,
+        seed: scenario.seed,
+        weighting_counts: (0..TYPE_POSITIONS.len()).map(|w| types.iter().filter(|&&t| t == w).count()).collect(),
     }
+}
+
+/// The UEE's mean belief in the true type after 10, 30, 60 and 120 s, then its MAP accuracy
+/// after 10, 30 and 60 s.
+fn uee_beliefs(result: &ScenarioResult) -> Named<f64> {
+    let records = &condition(result, "UEE").records;
+    let times = [10, 30, 60, 120];
+    let at = |t| beliefs_at(records, t);
+    let beliefs = times.iter().map(|&t| (format!("t{t}"), numpy::nanmean(&at(t).0)));
+    let correct = times[..3].iter().map(|&t| (format!("map_correct_t{t}"), numpy::nanmean(&at(t).1)));
+    Named(beliefs.chain(correct).collect())
 }
 
 /// Per-step means over operators of one condition: embodiment and (if recorded) belief in the true type.
@@ -373,7 +443,8 @@ pub struct RobustnessTrajectory {
     pub uee_belief_true_w: Vec<f64>,
 }
 
-/// `robustness.json`: one entry per scenario, and the mean trajectories of Figure 3B.
+/// The robustness analysis: one entry per scenario (`robustness.json`, the reference's list), and
+/// the mean trajectories of Figure 3B (`robustness_trajectories.json`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Robustness {
     pub scenarios: Vec<RobustnessEntry>,

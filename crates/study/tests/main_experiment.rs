@@ -1,16 +1,64 @@
 //! The main experiment, every operator in every condition, against the reference
-//! (`tests/golden/main_per_operator.json`): values within 1e-12, schedules equal.
+//! (`tests/golden/main_per_operator.json`): values within 1e-12, schedules equal; and its
+//! `summary.json` against the reference's own (`tests/golden/reference/summary.json`).
 
 use serde_json::Value;
-use uee_study::paper::{main_scenario, per_operator};
-use uee_study::{run_scenario, RunOptions};
+use uee_study::paper::{main_scenario, main_summary, per_operator};
+use uee_study::{run_scenario, RunOptions, ScenarioResult};
 
 #[test]
-fn every_operator_in_every_condition_equals_the_reference() {
-    let golden: Value = serde_json::from_str(include_str!("../../../tests/golden/main_per_operator.json")).unwrap();
+fn the_main_experiment_equals_the_reference() {
     let result = run_scenario(&main_scenario(), &RunOptions::default()).unwrap();
+    every_operator_in_every_condition_equals_the_reference(&result);
+    the_summary_is_the_references(&result);
+}
+
+/// `summary.json` has the reference's keys in its order and its values: every mean, SD,
+/// difference, interval and dz of the metrics to the bit (NumPy's pairwise sums); Wilcoxon p to
+/// 1e-12 relative (SciPy's erfc against libm's); the mean belief in the true type to 1e-12 (the
+/// engine's posteriors equal the reference's within 1e-12, `tests/golden/main_traces.json`, not
+/// to the bit); null where the reference writes NaN.
+fn the_summary_is_the_references(result: &ScenarioResult) {
+    let text = include_str!("../../../tests/golden/reference/summary.json").replace("NaN", "null");
+    let golden: Value = serde_json::from_str(&text).unwrap();
+    let ours = serde_json::to_value(main_summary(&main_scenario(), result)).unwrap();
+    let mut compared = 0;
+    same(&ours, &golden, "summary.json", &mut compared);
+    assert_eq!(compared, 350, "values compared");
+}
+
+fn same(ours: &Value, golden: &Value, at: &str, compared: &mut usize) {
+    match (ours, golden) {
+        (Value::Object(a), Value::Object(b)) => {
+            let (ka, kb): (Vec<&String>, Vec<&String>) = (a.keys().collect(), b.keys().collect());
+            assert_eq!(ka, kb, "{at}: keys");
+            for (k, v) in b {
+                same(&a[k], v, &format!("{at}.{k}"), compared);
+            }
+        }
+        (Value::Array(a), Value::Array(b)) => {
+            assert_eq!(a.len(), b.len(), "{at}: length");
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                same(x, y, &format!("{at}[{i}]"), compared);
+            }
+        }
+        (Value::Number(a), Value::Number(b)) => {
+            let (x, y) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            if at.ends_with(".p") || at.contains("belief_true_W.t") {
+                assert!(((x - y) / y).abs() < 1e-12, "{at}: {x} against {y}");
+            } else {
+                assert_eq!(x.to_bits(), y.to_bits(), "{at}: {x} against {y}");
+            }
+            *compared += 1;
+        }
+        (a, b) => assert_eq!(a, b, "{at}"),
+    }
+}
+
+fn every_operator_in_every_condition_equals_the_reference(result: &ScenarioResult) {
+    let golden: Value = serde_json::from_str(include_str!("../../../tests/golden/main_per_operator.json")).unwrap();
     // per_operator.json as it is written.
-    let ours = serde_json::to_value(per_operator(&result)).unwrap();
+    let ours = serde_json::to_value(per_operator(result)).unwrap();
     assert_eq!(ours["w"], golden["w"], "types");
     assert_eq!(ours["uee_schedules"], golden["uee_schedules"], "UEE schedules");
     let mut compared = 0;
