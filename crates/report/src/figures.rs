@@ -881,8 +881,8 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
             "Paired difference in embodiment (last 60 s) between the UEE and Mechanical Transparency, with 95% CI, for every robustness scenario (200 operators each). Filled: the CI excludes zero; open: it does not. Dotted: the reference scenario.",
             &Forest { letter: "A", title: "UEE minus Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference, x_desc: "difference in embodiment (95% CI)", legend_at: (600, 600) },
         )?);
-        let flip = rob.iter().find(|r| r.label == "weighting flips at 60 s, no drift");
-        let drift = rob.iter().find(|r| r.label == "weighting flips at 60 s, drift 0.010");
+        let flip = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_NO_DRIFT);
+        let drift = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_DRIFT_010);
         if let (Some(flip), Some(drift)) = (flip, drift) {
             if let (Some(mt), Some(u0), Some(u1)) =
                 (condition(flip, "MT"), condition(flip, "UEE"), condition(drift, "UEE"))

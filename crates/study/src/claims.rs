@@ -5,7 +5,7 @@
 use serde::Serialize;
 use uee_embodiment::{SessionRecord, TYPE_POSITIONS};
 
-use crate::paper::{belief_at, final_belief, mean_trajectory};
+use crate::paper::{belief_at, final_belief, ids, mean_trajectory};
 use crate::stats::{mean, median, moving_average, Paired};
 use crate::{ConditionResult, ScenarioResult};
 
@@ -71,8 +71,8 @@ fn cond<'a>(r: &'a ScenarioResult, name: &str) -> &'a ConditionResult {
     r.condition(name).unwrap_or_else(|| panic!("{} has no condition {name}", r.label))
 }
 
-fn scenario<'a>(rs: &'a [ScenarioResult], label: &str) -> &'a ScenarioResult {
-    rs.iter().find(|r| r.label == label).unwrap_or_else(|| panic!("no scenario {label:?}"))
+fn scenario<'a>(rs: &'a [ScenarioResult], id: &str) -> &'a ScenarioResult {
+    rs.iter().find(|r| r.id == id).unwrap_or_else(|| panic!("no scenario {id:?}"))
 }
 
 fn e60(c: &ConditionResult) -> Vec<f64> {
@@ -417,16 +417,10 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
     claim(s, "last-60-s difference [95% CI]", "0.00 [-0.00, 0.00]", ci(&Paired::of(&e60(nodwell), &e_uee), 2), None);
 
     let s = "Robustness";
-    let rob = |label: &str| scenario(r.robustness, label);
+    let rob = |id: &str| scenario(r.robustness, id);
     let diff = |res: &ScenarioResult| Paired::of(&e60(cond(res, "UEE")), &e60(cond(res, "MT")));
-    claim(
-        s,
-        "matched model: UEE minus MT [95% CI]",
-        "+0.92 [+0.82, +1.03]",
-        sci(&diff(rob("matched model (reference)")), 2),
-        None,
-    );
-    let n45 = rob("signal noise 0.45 (model assumes 0.10)");
+    claim(s, "matched model: UEE minus MT [95% CI]", "+0.92 [+0.82, +1.03]", sci(&diff(rob(ids::MATCHED)), 2), None);
+    let n45 = rob(ids::NOISE_045);
     claim(
         s,
         "noise 0.45: benefit, final belief",
@@ -434,7 +428,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         format!("{}, {}", sf(diff(n45).diff, 2), f(final_belief(cond(n45, "UEE")), 2)),
         None,
     );
-    let unaware = rob("gaze lead uninformative, controller unaware");
+    let unaware = rob(ids::GHLT_UNAWARE);
     claim(
         s,
         "GHLT uninformative, controller unaware: benefit [95% CI]",
@@ -449,7 +443,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         .collect();
     claim(s, "GHLT unaware: time at the mixed mapping, last 60 s", "90%", pct(mean(&mixed)), None);
     claim(s, "GHLT unaware: final belief in the true type", "0.27", f(final_belief(cond(unaware, "UEE")), 2), None);
-    let calibrated = rob("gaze lead uninformative, controller calibrated");
+    let calibrated = rob(ids::GHLT_CALIBRATED);
     claim(
         s,
         "GHLT uninformative, controller calibrated: benefit [95% CI]",
@@ -457,11 +451,11 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         sci(&diff(calibrated), 2),
         None,
     );
-    let epi = |label: &str| {
-        let res = scenario(r.epistemic, label);
+    let epi = |id: &str| {
+        let res = scenario(r.epistemic, id);
         Paired::of(&e60(cond(res, "UEE")), &e60(cond(res, "utility_only")))
     };
-    let p = epi("GHLT uninformative, controller calibrated");
+    let p = epi(ids::GHLT_CALIBRATED);
     claim(
         s,
         "calibrated: UEE minus expected utility [95% CI]",
@@ -473,15 +467,10 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         s,
         "calibrated: operators whose embodiment differs with and without information gain",
         "23 of 200",
-        format!(
-            "{} of {}",
-            p.n_differing,
-            scenario(r.epistemic, "GHLT uninformative, controller calibrated").draws.len()
-        ),
+        format!("{} of {}", p.n_differing, scenario(r.epistemic, ids::GHLT_CALIBRATED).draws.len()),
         None,
     );
-    let others = ["GHLT uninformative, controller unaware", "signal noise 0.45", "continuous cue weighting"]
-        .map(|l| epi(l).diff.abs());
+    let others = [ids::GHLT_UNAWARE, ids::NOISE_045, ids::CONTINUOUS].map(|id| epi(id).diff.abs());
     claim(
         s,
         "other scenarios: largest |UEE minus expected utility|",
@@ -504,7 +493,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         s,
         "matched model: the same medians",
         "5-15 s",
-        format!("{} s", range(&medians(rob("matched model (reference)"), &[0, 1, 2, 3, 4]), |x| f(x, 0), "-")),
+        format!("{} s", range(&medians(rob(ids::MATCHED), &[0, 1, 2, 3, 4]), |x| f(x, 0), "-")),
         Some("over all five types"),
     );
     let matched = cond(calibrated, "UEE").metric(|o| o.matched_last60);
@@ -521,14 +510,10 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         s,
         "calibration prior 0.6 and 0.8: benefit",
         "+0.85 and +0.89",
-        format!(
-            "{} and {}",
-            sf(diff(rob("  + session-start calibration prior 0.6")).diff, 2),
-            sf(diff(rob("  + session-start calibration prior 0.8")).diff, 2)
-        ),
+        format!("{} and {}", sf(diff(rob(ids::GHLT_PRIOR_06)).diff, 2), sf(diff(rob(ids::GHLT_PRIOR_08)).diff, 2)),
         None,
     );
-    let flip = rob("weighting flips at 60 s, no drift");
+    let flip = rob(ids::FLIP_NO_DRIFT);
     claim(s, "mirrored, no drift: final belief in the new type", "0.15", f(final_belief(cond(flip, "UEE")), 2), None);
     let ue = mean_trajectory(cond(flip, "UEE"), |rec, t| f64::from(rec.embodiment[t]));
     let me = mean_trajectory(cond(flip, "MT"), |rec, t| f64::from(rec.embodiment[t]));
@@ -549,13 +534,12 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
     );
     claim(s, "mirrored, no drift: benefit [95% CI]", "+0.06 [-0.00, +0.12]", sci(&diff(flip), 2), None);
     let drifts = ["0.005", "0.010", "0.020"];
-    let flips: Vec<f64> =
-        drifts.iter().map(|d| diff(rob(&format!("weighting flips at 60 s, drift {d}"))).diff).collect();
+    let flips: Vec<f64> = drifts.iter().map(|d| diff(rob(&ids::flip_with_drift(d))).diff).collect();
     claim(s, "mirrored with drift 0.005-0.02: benefit", "+0.91 to +0.96", range(&flips, |x| sf(x, 2), " to "), None);
     let recovery: Vec<String> = drifts
         .iter()
         .map(|d| {
-            let res = rob(&format!("weighting flips at 60 s, drift {d}"));
+            let res = rob(&ids::flip_with_drift(d));
             let ma = moving_average(&mean_trajectory(cond(res, "UEE"), |rec, t| f64::from(rec.embodiment[t])), 5);
             let pre = mean(&ma[50..60]);
             let dip = (60..ma.len()).min_by(|&a, &b| ma[a].total_cmp(&ma[b])).unwrap_or(60);
@@ -563,13 +547,10 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         })
         .collect();
     claim(s, "mirrored with drift: seconds after the change to regain 90% of the pre-change level", "about 35", recovery.join(", "), Some("5-s moving average of the UEE's mean embodiment; pre-change level = its mean over 50-60 s; first time after the dip; drift 0.005, 0.010, 0.020"));
-    let costs: Vec<String> =
-        drifts.iter().map(|d| sf(diff(rob(&format!("matched model, drift {d} (cost check)"))).diff, 2)).collect();
+    let costs: Vec<String> = drifts.iter().map(|d| sf(diff(rob(&ids::matched_with_drift(d))).diff, 2)).collect();
     claim(s, "no change, drift in the model: benefit", "+0.90, +0.89, +0.86", costs.join(", "), None);
-    let beliefs: Vec<f64> = drifts
-        .iter()
-        .map(|d| final_belief(cond(rob(&format!("matched model, drift {d} (cost check)")), "UEE")))
-        .collect();
+    let beliefs: Vec<f64> =
+        drifts.iter().map(|d| final_belief(cond(rob(&ids::matched_with_drift(d)), "UEE"))).collect();
     claim(
         s,
         "no change, drift in the model: final belief",
@@ -583,10 +564,10 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         let (u, t, o) = (e60(cond(res, "UEE")), e60(cond(res, "MT")), e60(cond(res, "Oracle")));
         (Paired::of(&u, &t), Paired::of(&o, &t), Paired::of(&u, &o))
     };
-    let oof = |label: &str| gen(scenario(r.out_of_family, label));
+    let oof = |id: &str| gen(scenario(r.out_of_family, id));
     let share = |(um, om, _): &(Paired, Paired, Paired)| pct(um.diff / om.diff);
-    let fam = oof("five types, Gaussian match (in family)");
-    let cont = oof("continuous cue weighting");
+    let fam = oof(ids::IN_FAMILY);
+    let cont = oof(ids::CONTINUOUS);
     claim(
         s,
         "in family: UEE minus MT [95% CI]",
@@ -616,7 +597,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         None,
     );
     claim(s, "continuous: the Oracle's own gain", "+0.62", sf(cont.1.diff, 2), None);
-    let tri = oof("five types, triangular match");
+    let tri = oof(ids::TRIANGULAR);
     claim(
         s,
         "triangular match: benefit, share of the Oracle's gain",
@@ -624,7 +605,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         format!("{}, {}", sf(tri.0.diff, 2), share(&tri)),
         None,
     );
-    let wide = oof("five types, match 1.6x wider");
+    let wide = oof(ids::WIDER);
     claim(
         s,
         "match 1.6x wider: benefit, Oracle's gain",
@@ -632,7 +613,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         format!("{}, {}", sf(wide.0.diff, 2), sf(wide.1.diff, 2)),
         None,
     );
-    let ct = oof("continuous cue weighting, triangular match");
+    let ct = oof(ids::CONTINUOUS_TRIANGULAR);
     claim(
         s,
         "continuous + triangular: benefit [95% CI], share",
@@ -642,21 +623,21 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
     );
 
     let s = "Population variety";
-    let sw = |label: &str| gen(scenario(r.sweep, label));
+    let sw = |id: &str| gen(scenario(r.sweep, id));
     claim(
         s,
         "no balanced operators: MT mapping, UEE minus MT [95% CI]",
         "visual, +0.84 [0.72, 0.96]",
         {
-            let res = scenario(r.sweep, "fraction balanced 0.0");
-            let p = sw("fraction balanced 0.0").0;
+            let res = scenario(r.sweep, &ids::balanced_fraction("0.0"));
+            let p = sw(&ids::balanced_fraction("0.0")).0;
             let mapping =
                 uee_embodiment::Setting::from_index(res.mechanical_transparency).map_or("?", |s| s.mapping_name());
             format!("{mapping}, {} [{}, {}]", sf(p.diff, 2), f(p.ci95[0], 2), f(p.ci95[1], 2))
         },
         None,
     );
-    let p = sw("fraction balanced 0.8").0;
+    let p = sw(&ids::balanced_fraction("0.8")).0;
     claim(
         s,
         "80% balanced: UEE minus MT [95% CI]",
@@ -664,7 +645,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
         format!("{} [{}, {}]", sf(p.diff, 2), f(p.ci95[0], 2), f(p.ci95[1], 2)),
         None,
     );
-    let p = sw("fraction balanced 1.0").0;
+    let p = sw(&ids::balanced_fraction("1.0")).0;
     claim(s, "all balanced: UEE minus MT [95% CI]", "-0.02 [-0.04, -0.01]", ci(&p, 2), None);
     let worst = r.sweep.iter().map(|res| gen(res).2.diff.abs()).fold(0.0, f64::max);
     claim(

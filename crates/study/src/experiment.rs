@@ -209,6 +209,8 @@ fn default_report() -> String {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ScenarioFields {
+    #[serde(default)]
+    id: Option<String>,
     label: String,
     #[serde(default)]
     group: Option<String>,
@@ -554,13 +556,20 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                 None => controllers.clone(),
             };
             let f: ScenarioFields = ctx.de(&Spanned::new(value.span(), DeValue::Table(merged.clone())), &key)?;
-            let label = if swept.is_empty() {
-                f.label.clone()
-            } else {
-                let point: Vec<String> = swept.iter().map(|v| format!("{}={}", v.key, v.value)).collect();
-                format!("{} [{}]", f.label, point.join(", "))
+            let at_point = |name: &str| {
+                if swept.is_empty() {
+                    name.to_string()
+                } else {
+                    let point: Vec<String> = swept.iter().map(|v| format!("{}={}", v.key, v.value)).collect();
+                    format!("{name} [{}]", point.join(", "))
+                }
             };
-            let key = format!("scenario {label:?}");
+            let (id, label) = (at_point(f.id.as_deref().unwrap_or(&f.label)), at_point(&f.label));
+            let key = format!("scenario {id:?}");
+            if id.trim().is_empty() {
+                let field = if f.id.is_some() { "id" } else { "label" };
+                return Err(ctx.error(span_at(own, &[field]).as_ref(), &format!("{key}.{field}"), "must not be empty"));
+            }
             let mut conditions = Vec::with_capacity(f.conditions.len());
             for (c, name) in f.conditions.iter().enumerate() {
                 let spec = match get(&scenario_controllers, name) {
@@ -621,6 +630,7 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                 ));
             }
             let scenario = Scenario {
+                id,
                 label,
                 sweep: swept,
                 group: f.group,
@@ -640,11 +650,12 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                 let span = span_at(&merged, &p).unwrap_or(value.span());
                 return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));
             }
-            if scenarios.iter().any(|s: &Scenario| s.label == scenario.label) {
+            if scenarios.iter().any(|s: &Scenario| s.id == scenario.id) {
+                let field = if f.id.is_some() { "id" } else { "label" };
                 return Err(ctx.error(
-                    span_at(own, &["label"]).as_ref(),
-                    &format!("{key}.label"),
-                    "is used by another scenario",
+                    span_at(own, &[field]).as_ref(),
+                    &format!("{key}.{field}"),
+                    "is the id of another scenario (scenarios without an `id` are named by their label)",
                 ));
             }
             scenarios.push(scenario);

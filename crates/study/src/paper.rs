@@ -31,6 +31,39 @@ pub const EXPERIMENT_FILES: [(&str, &str); 5] = [
     ("epistemic", include_str!("../../../experiments/epistemic.toml")),
 ];
 
+/// The ids of the shipped scenarios the claims and figures refer to (`id` in `experiments/*.toml`;
+/// the labels are free to change).
+pub mod ids {
+    pub const MATCHED: &str = "matched";
+    pub const NOISE_045: &str = "noise-0.45";
+    pub const GHLT_UNAWARE: &str = "ghlt-uninformative-unaware";
+    pub const GHLT_CALIBRATED: &str = "ghlt-uninformative-calibrated";
+    pub const GHLT_PRIOR_06: &str = "ghlt-calibrated-prior-0.6";
+    pub const GHLT_PRIOR_08: &str = "ghlt-calibrated-prior-0.8";
+    pub const FLIP_NO_DRIFT: &str = "flip-60s";
+    pub const FLIP_DRIFT_010: &str = "flip-60s-drift-0.010";
+    pub const IN_FAMILY: &str = "five types, Gaussian match (in family)";
+    pub const CONTINUOUS: &str = "continuous cue weighting";
+    pub const TRIANGULAR: &str = "five types, triangular match";
+    pub const WIDER: &str = "five types, match 1.6x wider";
+    pub const CONTINUOUS_TRIANGULAR: &str = "continuous cue weighting, triangular match";
+
+    /// The weighting flips at 60 s with the model's drift `d` (`"0.005"` ...).
+    pub fn flip_with_drift(d: &str) -> String {
+        format!("flip-60s-drift-{d}")
+    }
+
+    /// The matched model with drift `d` in the controller's model (the cost check).
+    pub fn matched_with_drift(d: &str) -> String {
+        format!("matched-drift-{d}")
+    }
+
+    /// The sweep's point with a fraction `p` (`"0.0"` ... `"1.0"`) of balanced operators.
+    pub fn balanced_fraction(p: &str) -> String {
+        format!("fraction balanced {p}")
+    }
+}
+
 /// One of the paper's analyses, loaded from its shipped file (checked by the tests, so it loads).
 pub fn experiment(name: &str) -> Experiment {
     let (_, text) =

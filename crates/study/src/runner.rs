@@ -94,6 +94,9 @@ impl ConditionResult {
 /// Everything a scenario produced.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScenarioResult {
+    /// The scenario's id (what code and merges refer to).
+    pub id: String,
+    /// The scenario's display label.
     pub label: String,
     /// The point of the experiment's sweep (empty outside a sweep).
     #[serde(default)]
@@ -556,6 +559,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         }
     }
     Ok(ScenarioResult {
+        id: scenario.id.clone(),
         label: scenario.label.clone(),
         sweep: scenario.sweep.clone(),
         group: scenario.group.clone(),
@@ -571,7 +575,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
 /// operators in index order, each exactly once, conditions matched by name.
 pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<ScenarioResult, String> {
     let first = parts.first().ok_or("no shards to merge")?;
-    let label = &scenario.label;
+    let label = &scenario.id;
     // Every shard fits the same pilot the same way.
     if parts.iter().any(|p| p.pilot_fits != first.pilot_fits) {
         return Err(format!("the shards of scenario {label:?} hold different pilot fits"));
@@ -580,8 +584,8 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
     let mut columns: Vec<Vec<usize>> = Vec::with_capacity(parts.len());
     let mut order: Vec<(usize, usize, usize)> = Vec::new(); // (operator, part, position)
     for (p, part) in parts.iter().enumerate() {
-        if part.label != *label || part.conditions.len() != scenario.conditions.len() {
-            return Err(format!("a shard of {:?} does not belong to scenario {label:?}", part.label));
+        if part.id != *label || part.conditions.len() != scenario.conditions.len() {
+            return Err(format!("a shard of {:?} does not belong to scenario {label:?}", part.id));
         }
         let cols = scenario
             .conditions
@@ -646,7 +650,8 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
         })
         .collect::<Result<Vec<_>, String>>()?;
     Ok(ScenarioResult {
-        label: first.label.clone(),
+        id: first.id.clone(),
+        label: scenario.label.clone(),
         sweep: first.sweep.clone(),
         group: first.group.clone(),
         population: first.population.clone(),

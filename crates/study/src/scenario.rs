@@ -282,6 +282,10 @@ pub struct Recording {
 /// One population under a list of conditions.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scenario {
+    /// The scenario's stable name: what code, shard merges and the `labelled` streams' hash refer
+    /// to (in the shipped files of the reference's labelled analyses, the reference's own name).
+    pub id: String,
+    /// What tables, figures and files show; free to change.
     pub label: String,
     /// The point of the experiment's sweep this scenario is (empty outside a sweep).
     #[serde(default)]
@@ -316,9 +320,10 @@ impl Scenario {
         mechanical_transparency(&self.reference_model(), &self.population.weighted_positions())
     }
 
-    /// `crc32(label) % 1_000_000`.
+    /// `crc32(id) % 1_000_000`, the hash of the `labelled` streams (the reference hashes its
+    /// scenario names, which are the shipped files' ids).
     pub fn label_hash(&self) -> u64 {
-        label_hash(&self.label)
+        label_hash(&self.id)
     }
 
     pub fn condition_index(&self, name: &str) -> Option<usize> {

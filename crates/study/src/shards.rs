@@ -4,7 +4,7 @@
 //! A shard file carries the experiment's source text, the version that wrote it and a CRC-32 of
 //! its results as written, so that a merge can refuse shards of another experiment or version,
 //! edited or half-written files, and a missing or doubled slice, before anything is written.
-//! Scenarios are matched by label and conditions by name, never by position.
+//! Scenarios are matched by id and conditions by name, never by position.
 
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
@@ -134,7 +134,7 @@ pub fn merge(mut shards: Vec<Shard>, ours: &str) -> Result<(Experiment, Vec<Scen
         return Err(ShardError::Missing { k, n });
     }
     let exp = experiment::load(&first.header.experiment_source, &first.header.experiment_file)?;
-    let foreign = |s: &&Shard| s.results.iter().any(|r| exp.scenarios.iter().all(|e| e.label != r.label));
+    let foreign = |s: &&Shard| s.results.iter().any(|r| exp.scenarios.iter().all(|e| e.id != r.id));
     if let Some(s) = shards.iter().find(foreign) {
         return Err(ShardError::Content {
             file: s.file.clone(),
@@ -147,8 +147,8 @@ pub fn merge(mut shards: Vec<Shard>, ours: &str) -> Result<(Experiment, Vec<Scen
         for s in shards.iter_mut() {
             let file = s.file.clone();
             let content = |why: String| ShardError::Content { file: file.clone(), why };
-            let mut matching = s.results.iter().enumerate().filter(|(_, r)| r.label == scenario.label).map(|(k, _)| k);
-            let at = matching.next().ok_or_else(|| content(format!("no results of scenario {:?}", scenario.label)))?;
+            let mut matching = s.results.iter().enumerate().filter(|(_, r)| r.id == scenario.id).map(|(k, _)| k);
+            let at = matching.next().ok_or_else(|| content(format!("no results of scenario {:?}", scenario.id)))?;
             if matching.next().is_some() {
                 return Err(content(format!("scenario {:?} appears twice", scenario.label)));
             }
