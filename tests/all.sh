@@ -3,6 +3,7 @@
 # from PyPI) against pymdp 1.0.4.   bash tests/all.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+python3 tests/architecture.py
 cargo test --workspace --locked
 source tests/venv.sh
 echo "== pip install ./python (builds the native module with maturin)"

@@ -6,29 +6,12 @@
 //! Modalities that depend on the same factors are grouped, so their log-likelihoods are summed once
 //! per observation.
 
+use crate::beliefs::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, Scratch};
+pub use crate::beliefs::{Beliefs, InputError};
 use crate::inductive::{Inductive, InductiveOptions};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
 use crate::numeric::{ln_plus, softmax, LOG_EPS};
-
-/// Beliefs over every factor: one distribution per factor (pymdp's `qs`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Beliefs {
-    pub factors: Vec<Vec<f64>>,
-}
-
-impl Beliefs {
-    pub fn new(factors: Vec<Vec<f64>>) -> Self {
-        Self { factors }
-    }
-}
-
-impl std::ops::Index<usize> for Beliefs {
-    type Output = [f64];
-    fn index(&self, f: usize) -> &[f64] {
-        &self.factors[f]
-    }
-}
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,31 +65,6 @@ impl AgentOptions {
             inductive: None,
         }
     }
-}
-
-/// Bad input at run time: observations or beliefs that do not fit the model.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum InputError {
-    #[error("expected {expected} observations (one per modality), got {got}")]
-    ObservationCount { expected: usize, got: usize },
-    #[error("observation of modality {modality:?} is {value}; allowed: 0..{num_outcomes}")]
-    OutcomeOutOfRange { modality: String, value: usize, num_outcomes: usize },
-    #[error("the observed distribution of modality {modality:?} needs {num_outcomes} finite, non-negative entries")]
-    NotAnOutcomeDistribution { modality: String, num_outcomes: usize },
-    #[error("beliefs have {got} factors; the model has {expected}")]
-    FactorCount { expected: usize, got: usize },
-    #[error("beliefs over factor {factor:?} have {got} entries; the factor has {expected} states")]
-    FactorSize { factor: String, expected: usize, got: usize },
-    #[error("beliefs over factor {factor:?} must be finite and non-negative")]
-    NotADistribution { factor: String },
-    #[error("{0} actions given; the model has {1} factors")]
-    ActionCount(usize, usize),
-    #[error("action {action} for factor {factor:?} is not below its {controls} controls")]
-    ActionOutOfRange { factor: String, action: usize, controls: usize },
-    #[error("an MMP window needs at least one observation and one action fewer; got {observations} observations and {actions} actions")]
-    Window { observations: usize, actions: usize },
-    #[error("{what}: {why}")]
-    Unsupported { what: &'static str, why: &'static str },
 }
 
 /// The result of evaluating every policy.
@@ -295,85 +253,6 @@ struct SolveScratch {
 
 thread_local! {
     static SOLVE_SCRATCH: std::cell::RefCell<SolveScratch> = std::cell::RefCell::default();
-}
-
-/// Reusable buffers for the joint weights, so that hot loops do not allocate.
-#[derive(Default)]
-pub(crate) struct Scratch {
-    pub(crate) weights: Vec<(usize, f64)>,
-    next: Vec<(usize, f64)>,
-}
-
-/// Beliefs that fit the model: one distribution per factor, finite and non-negative.
-pub(crate) fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError> {
-    if q.factors.len() != model.factors.len() {
-        return Err(InputError::FactorCount { expected: model.factors.len(), got: q.factors.len() });
-    }
-    for (qf, factor) in q.factors.iter().zip(&model.factors) {
-        if qf.len() != factor.num_states {
-            return Err(InputError::FactorSize {
-                factor: factor.name.clone(),
-                expected: factor.num_states,
-                got: qf.len(),
-            });
-        }
-        if qf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-            return Err(InputError::NotADistribution { factor: factor.name.clone() });
-        }
-    }
-    Ok(())
-}
-
-/// One action per factor, each below the factor's number of controls.
-pub(crate) fn check_actions(model: &Model, actions: &[usize]) -> Result<(), InputError> {
-    if actions.len() != model.factors.len() {
-        return Err(InputError::ActionCount(actions.len(), model.factors.len()));
-    }
-    for (&a, factor) in actions.iter().zip(&model.factors) {
-        if a >= factor.num_controls {
-            return Err(InputError::ActionOutOfRange {
-                factor: factor.name.clone(),
-                action: a,
-                controls: factor.num_controls,
-            });
-        }
-    }
-    Ok(())
-}
-
-/// One outcome per modality, each in range.
-pub(crate) fn check_outcomes(model: &Model, observation: &[usize]) -> Result<(), InputError> {
-    let modalities = &model.modalities;
-    if observation.len() != modalities.len() {
-        return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
-    }
-    for (&o, modality) in observation.iter().zip(modalities) {
-        if o >= modality.num_outcomes {
-            return Err(InputError::OutcomeOutOfRange {
-                modality: modality.name.clone(),
-                value: o,
-                num_outcomes: modality.num_outcomes,
-            });
-        }
-    }
-    Ok(())
-}
-
-/// One distribution over outcomes per modality, of the modality's size, finite and non-negative.
-pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Result<(), InputError> {
-    let modalities = &model.modalities;
-    if observation.len() != modalities.len() {
-        return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
-    }
-    for (p, modality) in observation.iter().zip(modalities) {
-        if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-            return Err(InputError::NotAnOutcomeDistribution {
-                modality: modality.name.clone(),
-                num_outcomes: modality.num_outcomes,
-            });
-        }
-    }
-    Ok(())
 }
 
 impl Agent {
@@ -937,28 +816,5 @@ impl Agent {
             ig -= value;
         }
         ig
-    }
-}
-
-/// The non-zero entries of the outer product of the beliefs over `factors`, in C order, as
-/// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
-/// leaves every sum unchanged.
-pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
-    let Scratch { weights: out, next } = scratch;
-    out.clear();
-    out.push((0, 1.0));
-    for (&f, &n) in factors.iter().zip(dims) {
-        next.clear();
-        for &(c, w) in out.iter() {
-            for (x, &p) in q[f].iter().enumerate() {
-                if p != 0.0 {
-                    let wp = w * p;
-                    if wp != 0.0 {
-                        next.push((c * n + x, wp));
-                    }
-                }
-            }
-        }
-        std::mem::swap(out, next);
     }
 }

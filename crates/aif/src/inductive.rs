@@ -4,7 +4,7 @@
 //! transition probability exceeds the threshold. A policy is charged `ln(1e-3)` for the expected
 //! probability of states off the paths that lead, one step sooner, to the goal.
 
-use crate::agent::Beliefs;
+use crate::beliefs::Beliefs;
 use crate::model::{Model, ModelError};
 use crate::numeric::first_max;
 

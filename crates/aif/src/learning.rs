@@ -12,7 +12,7 @@
 //! control]`). `modalities` and `factors` restrict learning to some of them (pymdp's
 //! `modalities_to_learn`, `factors_to_learn`; `None` is `"all"`).
 
-use crate::agent::{
+use crate::beliefs::{
     check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, Beliefs, InputError, Scratch,
 };
 use crate::model::{Model, ModelError};

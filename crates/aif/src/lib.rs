@@ -61,6 +61,7 @@
 //! ```
 
 mod agent;
+mod beliefs;
 pub mod control;
 pub mod inductive;
 pub mod learning;

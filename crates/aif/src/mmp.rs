@@ -15,8 +15,9 @@
 //! same steps as the utility (what pymdp's `calc_pA_info_gain_factorized` computes on them), and
 //! the novelty of B under MMP is refused, since pymdp gives it no meaning.
 
-use crate::agent::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights};
-use crate::agent::{Agent, Beliefs, InputError, PolicyEvaluation, Scratch, StepWork};
+use crate::agent::{Agent, PolicyEvaluation, StepWork};
+use crate::beliefs::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights};
+use crate::beliefs::{Beliefs, InputError, Scratch};
 use crate::numeric::{ln_plus, softmax, SPM_EPS};
 
 /// One observation: an outcome per modality, or a distribution over each modality's outcomes

@@ -7,7 +7,8 @@
 //! probability, is added. The others lose `si_prune_penalty`. As in pymdp, the search uses
 //! `gamma = 1` and neither E, the G switches nor the parameter information gain.
 
-use crate::agent::{check_beliefs, Agent, Beliefs, InputError, PolicyEvaluation, StepWork, Terms};
+use crate::agent::{Agent, PolicyEvaluation, StepWork, Terms};
+use crate::beliefs::{check_beliefs, Beliefs, InputError};
 use crate::numeric::softmax;
 
 /// pymdp's `si_horizon`, `si_policy_prune_threshold`, `si_state_prune_threshold`,

@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
-use uee_embodiment::{CueWeighting, Setting};
+use uee_embodiment::{factor, CueWeighting, Setting};
 use uee_study::{paper, simulate_operator};
 
 #[derive(Parser)]
@@ -340,8 +340,8 @@ fn simulate(
                     u8::from(rec.success[t]),
                     rec.true_type[t],
                     u8::from(rec.choice_steps[t]),
-                    fmt(q.map(|q| &q[0]), 3),
-                    fmt(q.map(|q| &q[1]), 5),
+                    fmt(q.map(|q| &q[factor::E]), 3),
+                    fmt(q.map(|q| &q[factor::W]), 5),
                 )?;
             }
             Format::Jsonl => {
@@ -355,7 +355,7 @@ fn simulate(
                     "success": rec.success[t],
                     "true_type": rec.true_type[t],
                     "choice_step": rec.choice_steps[t],
-                    "belief": q.map(|q| serde_json::json!({"E": q[0], "W": q[1]})),
+                    "belief": q.map(|q| serde_json::json!({"E": q[factor::E], "W": q[factor::W]})),
                 });
                 writeln!(out, "{line}")?;
             }

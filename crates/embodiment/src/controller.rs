@@ -7,9 +7,21 @@ use std::sync::Arc;
 use uee_aif::{Agent, AgentOptions, Beliefs, InputError, ModelBuilder, ModelError, Policy, PolicyEvaluation};
 use uee_rng::{Generator, RandomError};
 
+use crate::observation::{Observation, GTE, LAT, TASK};
 use crate::population::{PopulationModel, TYPE_POSITIONS};
-use crate::session::{Observation, GTE, LAT, TASK};
 use crate::setting::{FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};
+
+/// The hidden-state factors of the UEE's generative model, in the model's order.
+pub mod factor {
+    /// Embodiment: low, mid, high.
+    pub const E: usize = 0;
+    /// Cue weighting: one state per type of the controller's grid.
+    pub const W: usize = 1;
+    /// The device setting in force.
+    pub const S: usize = 2;
+    /// The factors' names in the model (`E`, `W`, `S`).
+    pub const NAMES: [&str; 3] = ["E", "W", "S"];
+}
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControllerError {
@@ -279,13 +291,13 @@ impl UeeConfig {
         }
         let Preferences { task: c_t, embodiment: c_e, pupil: c_p } = self.preferences;
         let [pupil, gte, ghlt, lat] = <[Vec<f64>; 4]>::try_from(signals).expect("four signal modalities");
-        let deps = ["E", "W", "S"];
+        let deps = factor::NAMES;
         let mut d_s = vec![0.0; NUM_SETTINGS];
         d_s[self.start_setting] = 1.0;
         let mut builder = ModelBuilder::new()
-            .factor("E", 3, NUM_SETTINGS)
-            .factor("W", n, 1)
-            .factor("S", NUM_SETTINGS, NUM_SETTINGS)
+            .factor(factor::NAMES[factor::E], 3, NUM_SETTINGS)
+            .factor(factor::NAMES[factor::W], n, 1)
+            .factor(factor::NAMES[factor::S], NUM_SETTINGS, NUM_SETTINGS)
             .likelihood("pupil", 3, &deps, pupil)
             .likelihood("gte", 3, &deps, gte)
             .likelihood("ghlt", 3, &deps, ghlt)
@@ -550,13 +562,13 @@ impl UeeController {
     pub fn for_operator(design: &UeeDesign, w: usize) -> Self {
         let mut c = Self::new(design);
         if let Some(p) = design.calibration_prior {
-            let n = c.initial.factors[1].len();
+            let n = c.initial.factors[factor::W].len();
             if n > 1 && w < n {
                 let rest = (1.0 - p) / (n - 1) as f64;
                 let mut prior: Vec<f64> = (0..n).map(|k| if k == w { p } else { rest }).collect();
                 let total: f64 = prior.iter().sum();
                 prior.iter_mut().for_each(|x| *x /= total);
-                c.initial.factors[1] = prior;
+                c.initial.factors[factor::W] = prior;
             }
         }
         c
@@ -633,7 +645,7 @@ impl Controller for UeeController {
     }
 
     fn type_belief(&self) -> Option<&[f64]> {
-        self.posterior.as_ref().map(|q| &q[1])
+        self.posterior.as_ref().map(|q| &q[factor::W])
     }
 
     fn beliefs(&self) -> Option<&Beliefs> {

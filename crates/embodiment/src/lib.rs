@@ -27,13 +27,14 @@
 
 mod controller;
 mod live;
+mod observation;
 mod operator;
 mod population;
 mod session;
 mod setting;
 
 pub use controller::{
-    type_grid, Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, LikelihoodLearning,
+    factor, type_grid, Bandit, BanditRule, Controller, ControllerError, Decision, FixedSetting, LikelihoodLearning,
     OnlineLearning, Preferences, UeeConfig, UeeController, UeeDesign, Yoked, MAX_GAMMA, MAX_LEARNING_RATE,
     MAX_PREFERENCE, MAX_PRIOR_STRENGTH, MODALITY_NAMES,
 };
@@ -42,13 +43,13 @@ pub use live::{
     LiveOutput, LiveSession, LiveStep, LogError, LogRecord, ReplayError, SignalCalibration, StepRecord, Summary,
     Verified, MAX_LINE_BYTES,
 };
+pub use observation::{Observation, GHLT, GTE, LAT, PUPIL, TASK};
 pub use operator::{CueWeighting, OperatorError, OperatorSpec, SyntheticOperator, TypeSwitch};
 pub use population::{
     long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel,
     TYPE_POSITIONS,
 };
 pub use session::{
-    outcome_window, run_session, Observation, SessionError, SessionOptions, SessionOutcome, SessionRecord, GHLT, GTE,
-    LAT, PUPIL, SESSION_STEPS, TASK,
+    outcome_window, run_session, SessionError, SessionOptions, SessionOutcome, SessionRecord, SESSION_STEPS,
 };
 pub use setting::{Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};

@@ -3,8 +3,8 @@
 
 use uee_rng::{validate_probabilities, Generator, RandomError};
 
+use crate::observation::Observation;
 use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS};
-use crate::session::Observation;
 use crate::setting::NUM_SETTINGS;
 
 /// An operator's visuo-proprioceptive cue weighting: where it sits on the axis from

@@ -1,18 +1,9 @@
 //! Sessions and their outcomes (SPEC section 5).
 
 use crate::controller::{Controller, ControllerError};
+use crate::observation::{Observation, TASK};
 use crate::operator::{OperatorError, SyntheticOperator};
 use crate::setting::{gain_of, mapping_of};
-
-/// The five binned observations of one second: pupil, GTE, GHLT, LAT (0-2), task (0 success, 1 error).
-pub type Observation = [usize; 5];
-
-/// Modality indices in an [`Observation`].
-pub const PUPIL: usize = 0;
-pub const GTE: usize = 1;
-pub const GHLT: usize = 2;
-pub const LAT: usize = 3;
-pub const TASK: usize = 4;
 
 /// The paper's session length, in one-second steps.
 pub const SESSION_STEPS: usize = 120;

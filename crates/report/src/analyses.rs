@@ -7,19 +7,9 @@ use uee_study::experiment::Experiment;
 use uee_study::paper;
 use uee_study::{claims, ScenarioResult};
 
-use crate::{tables, Table};
-
-/// What a report produced.
-#[derive(Debug, Clone, Default)]
-pub struct AnalysisOutput {
-    pub tables: Vec<Table>,
-    /// JSON files to write (their text, typed results serialized), by relative path.
-    pub files: Vec<(String, String)>,
-    /// Text files to write (markdown), by relative path.
-    pub texts: Vec<(String, String)>,
-    /// The points of the experiment's sweep, for its figures (empty without a sweep).
-    pub sweep: Vec<crate::sweep::SweepRow>,
-}
+use crate::analysis::json_file;
+pub use crate::analysis::AnalysisOutput;
+use crate::tables;
 
 /// The results of the experiments run so far, by experiment name.
 pub type Results = BTreeMap<String, Vec<ScenarioResult>>;
@@ -53,12 +43,6 @@ pub fn select(names: &[String]) -> Result<Vec<&'static str>, String> {
         }
     }
     Ok(known.into_iter().filter(|a| wanted.contains(a)).collect())
-}
-
-/// A JSON file's name and text: pretty-printed, with a final newline.
-pub(crate) fn json_file(name: &str, value: &impl serde::Serialize) -> (String, String) {
-    let text = serde_json::to_string_pretty(value).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
-    (name.to_string(), text + "\n")
 }
 
 /// The report an experiment asks for.

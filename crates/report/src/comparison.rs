@@ -9,7 +9,7 @@ use uee_study::paper::{self, METRICS};
 use uee_study::stats::{Paired, Summary};
 use uee_study::{ConditionResult, ScenarioResult};
 
-use crate::analyses::{json_file, AnalysisOutput};
+use crate::analysis::{json_file, AnalysisOutput};
 use crate::{tables, Table};
 
 /// One condition of a scenario: its gain over the baseline (with a baseline and an Oracle), every

@@ -5,6 +5,7 @@
 //! interrupted run never leaves a half-written result.
 
 pub mod analyses;
+mod analysis;
 pub mod comparison;
 pub mod figures;
 pub mod files;

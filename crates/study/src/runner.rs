@@ -100,7 +100,7 @@ pub struct ScenarioResult {
     pub label: String,
     /// The point of the experiment's sweep (empty outside a sweep).
     #[serde(default)]
-    pub sweep: Vec<crate::experiment::SweptValue>,
+    pub sweep: Vec<crate::scenario::SweptValue>,
     /// The scenario's group within its experiment (e.g. `sweep`), if any.
     pub group: Option<String>,
     pub population: PopulationDraw,

@@ -279,6 +279,17 @@ pub struct Recording {
     pub schedules: bool,
 }
 
+/// One swept key and its value at a point of the sweep.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweptValue {
+    /// The dotted key, e.g. `controllers.UEE.drift`.
+    pub key: String,
+    /// The value as written (or computed, for a range).
+    pub value: String,
+    /// The value as a number, when it is one.
+    pub number: Option<f64>,
+}
+
 /// One population under a list of conditions.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scenario {
@@ -289,7 +300,7 @@ pub struct Scenario {
     pub label: String,
     /// The point of the experiment's sweep this scenario is (empty outside a sweep).
     #[serde(default)]
-    pub sweep: Vec<crate::experiment::SweptValue>,
+    pub sweep: Vec<SweptValue>,
     /// A group within the experiment (e.g. `out_of_family`, `sweep`), for its report.
     #[serde(default)]
     pub group: Option<String>,

@@ -25,8 +25,9 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use self::input::Members;
+use crate::controller::factor::{self, E, W};
 use crate::controller::{Controller, ControllerError, UeeConfig, UeeController, UeeDesign};
-use crate::session::Observation;
+use crate::observation::Observation;
 use crate::setting::Setting;
 
 /// How a raw signal maps to [0, 1] and to its bin.
@@ -319,7 +320,7 @@ impl LiveController {
 
     /// The current posterior over embodiment (`E`) and cue weighting (`W`), once there is one.
     pub fn belief(&self) -> Option<BTreeMap<String, Vec<f64>>> {
-        self.uee.beliefs().map(|q| BTreeMap::from([("E".to_string(), q[0].to_vec()), ("W".to_string(), q[1].to_vec())]))
+        self.uee.beliefs().map(|q| BTreeMap::from([E, W].map(|f| (factor::NAMES[f].to_string(), q[f].to_vec()))))
     }
 
     fn output(

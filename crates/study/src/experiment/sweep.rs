@@ -19,6 +19,7 @@ use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
 use super::{get, key_str, merge, Ctx, ExperimentError, MAX_SCENARIOS};
+pub use crate::scenario::SweptValue;
 
 /// The keys a sweep may start with (besides `controllers`).
 const SCENARIO_KEYS: [&str; 10] =
@@ -26,17 +27,6 @@ const SCENARIO_KEYS: [&str; 10] =
 
 /// The most values one swept key may take.
 const MAX_VALUES: usize = 10_000;
-
-/// One swept key and its value at a point of the sweep.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SweptValue {
-    /// The dotted key, e.g. `controllers.UEE.drift`.
-    pub key: String,
-    /// The value as written (or computed, for a range).
-    pub value: String,
-    /// The value as a number, when it is one.
-    pub number: Option<f64>,
-}
 
 /// A key's values before ranges are parsed: from the file, or a range's numbers as TOML text.
 enum Values<'i> {

@@ -1,0 +1,89 @@
+"""Checks the workspace's architecture (run by tests/all.sh; Python's standard library only):
+- each crate depends only on the crates of lower layers (README: rng, aif, embodiment, study,
+  report, then the front ends cli and python);
+- inside a crate, no module imports another in a circle (`crate::a` in b and `crate::b` in a,
+  or longer), tests aside;
+- no `serde_json::Value` in crates/report/src (typed results between the study and the report).
+Exits 1 naming what is wrong."""
+import os
+import re
+import sys
+
+LAYERS = {"rng": 1, "aif": 2, "embodiment": 3, "study": 4, "report": 5, "cli": 6, "python": 6}
+CRATE_OF = {"uee-rng": "rng", "uee-aif": "aif", "uee-embodiment": "embodiment", "uee-study": "study",
+            "uee-report": "report", "uee": "cli", "uee-python": "python"}
+root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+problems = []
+
+
+def crate_dependencies(crate):
+    text = open(os.path.join(root, "crates", crate, "Cargo.toml")).read()
+    deps = text.split("[dependencies]", 1)[1].split("\n[", 1)[0]
+    return [CRATE_OF[m] for m in re.findall(r"^(uee[-a-z]*)\s*(?:\.workspace|=)", deps, re.M) if m in CRATE_OF]
+
+
+def module_graph(src):
+    graph = {}
+    for dirpath, _, files in os.walk(src):
+        for f in files:
+            if not f.endswith(".rs"):
+                continue
+            path = os.path.join(dirpath, f)
+            parts = os.path.relpath(path, src)[:-3].split(os.sep)
+            if parts[-1] in ("mod", "lib", "main"):
+                parts = parts[:-1]
+            if not parts:
+                continue
+            text = open(path).read()
+            text = re.sub(r"#\[cfg\(test\)\]\s*mod tests\s*\{.*", "", text, flags=re.S)
+            text = re.sub(r"//.*", "", text)
+            used = graph.setdefault(parts[0], set())
+            used.update(m for m in re.findall(r"crate::([a-z_0-9]+)", text) if m != parts[0])
+    return graph
+
+
+def cycle(graph):
+    state, stack = {}, []
+
+    def visit(u):
+        state[u] = 1
+        stack.append(u)
+        for v in sorted(graph.get(u, ())):
+            if v not in graph:
+                continue
+            if state.get(v) == 1:
+                return stack[stack.index(v):] + [v]
+            if not state.get(v):
+                found = visit(v)
+                if found:
+                    return found
+        stack.pop()
+        state[u] = 2
+        return None
+
+    for u in sorted(graph):
+        if not state.get(u):
+            found = visit(u)
+            if found:
+                return found
+    return None
+
+
+for crate, layer in LAYERS.items():
+    for dep in crate_dependencies(crate):
+        if LAYERS[dep] >= layer:
+            problems.append(f"crates/{crate} (layer {layer}) depends on crates/{dep} (layer {LAYERS[dep]})")
+    found = cycle(module_graph(os.path.join(root, "crates", crate, "src")))
+    if found:
+        problems.append(f"crates/{crate}: modules import each other in a circle: {' -> '.join(found)}")
+
+for dirpath, _, files in os.walk(os.path.join(root, "crates", "report", "src")):
+    for f in files:
+        text = open(os.path.join(dirpath, f)).read()
+        if re.search(r"serde_json::Value|use serde_json::\{[^}]*\bValue\b", text):
+            problems.append(f"{os.path.join(dirpath, f)}: uses serde_json::Value")
+
+if problems:
+    print("architecture:", *problems, sep="\n  ")
+    sys.exit(1)
+print("architecture: layers respected, no circular imports, no serde_json::Value in the report")
