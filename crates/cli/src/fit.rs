@@ -217,7 +217,13 @@ pub fn pilot(args: PilotArgs) -> Result<()> {
             let b = step.bins;
             text.push_str(&format!(
                 "{},{t},{},{},{},{},{},{}\n",
-                s.operator, step.setting, b[0], b[1], b[2], b[3], b[4]
+                s.operator,
+                step.setting.index(),
+                b[0],
+                b[1],
+                b[2],
+                b[3],
+                b[4]
             ));
         }
     }

@@ -9,7 +9,7 @@ use uee_rng::{Generator, RandomError};
 
 use crate::observation::{Observation, GTE, LAT, TASK};
 use crate::population::{PopulationModel, TYPE_POSITIONS};
-use crate::setting::{FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};
+use crate::setting::{Setting, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};
 
 /// The hidden-state factors of the UEE's generative model, in the model's order.
 pub mod factor {
@@ -160,7 +160,7 @@ pub struct UeeConfig {
     /// Policies look this many choice periods ahead (each step repeats... one setting per step).
     pub horizon: usize,
     pub embodiment_prior: [f64; 3],
-    pub start_setting: usize,
+    pub start_setting: Setting,
     pub gamma: f64,
     /// Learning during the session (none: the model is held fixed, as in the paper).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -248,7 +248,7 @@ impl UeeConfig {
     /// The settings the controller may choose.
     pub fn admissible(&self) -> Vec<usize> {
         if self.feedback_floor {
-            FEEDBACK_FLOOR.collect()
+            Setting::above_floor().map(Setting::index).collect()
         } else {
             (0..NUM_SETTINGS).collect()
         }
@@ -263,18 +263,19 @@ impl UeeConfig {
         let mut task = vec![0.0; 2 * 3 * n * NUM_SETTINGS];
         let mut b_e = vec![0.0; 3 * 3 * n * NUM_SETTINGS];
         for (w, &pos) in self.types.iter().enumerate() {
-            for s in 0..NUM_SETTINGS {
+            for setting in Setting::ALL {
+                let s = setting.index();
                 for e in 0..3 {
-                    let lik = m.signal_likelihoods(pos, s, e);
+                    let lik = m.signal_likelihoods(pos, setting, e);
                     for (k, dist) in lik.iter().enumerate() {
                         for (o, &p) in dist.iter().enumerate() {
                             signals[k][idx(o, e, w, s)] = p;
                         }
                     }
-                    for (o, &p) in PopulationModel::task_likelihood(s, e).iter().enumerate() {
+                    for (o, &p) in PopulationModel::task_likelihood(setting, e).iter().enumerate() {
                         task[idx(o, e, w, s)] = p;
                     }
-                    for (e2, &p) in m.embodiment_transition(pos, s, e).iter().enumerate() {
+                    for (e2, &p) in m.embodiment_transition(pos, setting, e).iter().enumerate() {
                         b_e[idx(e2, e, w, s)] = p;
                     }
                 }
@@ -293,7 +294,7 @@ impl UeeConfig {
         let [pupil, gte, ghlt, lat] = <[Vec<f64>; 4]>::try_from(signals).expect("four signal modalities");
         let deps = factor::NAMES;
         let mut d_s = vec![0.0; NUM_SETTINGS];
-        d_s[self.start_setting] = 1.0;
+        d_s[self.start_setting.index()] = 1.0;
         let mut builder = ModelBuilder::new()
             .factor(factor::NAMES[factor::E], 3, NUM_SETTINGS)
             .factor(factor::NAMES[factor::W], n, 1)
@@ -336,17 +337,14 @@ impl UeeConfig {
         if !(0.0..=1.0).contains(&self.drift) {
             return Err(config_error("drift", format!("must lie in [0, 1], got {}", self.drift)));
         }
-        if self.start_setting >= NUM_SETTINGS {
-            return Err(config_error("start_setting", format!("must be a setting 0..9, got {}", self.start_setting)));
-        }
-        if self.feedback_floor && !FEEDBACK_FLOOR.contains(&self.start_setting) {
+        if self.feedback_floor && !self.start_setting.admitted_by_floor() {
+            let admitted: Vec<String> = Setting::above_floor().map(|s| s.index().to_string()).collect();
             return Err(config_error(
                 "start_setting",
                 format!(
-                    "setting {} has low gain, below the feedback floor; with feedback_floor = true it must be {} to {}",
+                    "setting {} has low gain, below the feedback floor; with feedback_floor = true it must be one of {}",
                     self.start_setting,
-                    FEEDBACK_FLOOR.start(),
-                    FEEDBACK_FLOOR.end()
+                    admitted.join(", ")
                 ),
             ));
         }
@@ -473,7 +471,7 @@ pub struct UeeDesign {
     types: Vec<f64>,
     first_actions: Vec<usize>,
     dwell: usize,
-    start_setting: usize,
+    start_setting: Setting,
     calibration_prior: Option<f64>,
     learning: Option<Learning>,
 }
@@ -549,7 +547,7 @@ impl UeeController {
                 .map(|m| m.likelihood.iter().map(|a| a * l.prior_strength).collect())
                 .collect(),
         });
-        Self { design: design.clone(), setting: design.start_setting, initial, posterior: None, learner }
+        Self { design: design.clone(), setting: design.start_setting.index(), initial, posterior: None, learner }
     }
 
     /// The likelihood counts learned so far (with online learning).
@@ -771,14 +769,26 @@ impl Bandit {
 
     /// Thompson sampling over the feedback floor, starting at MT (the paper's TS).
     pub fn thompson(rng: Generator) -> Self {
-        Self::new(BanditRule::Thompson, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng)
-            .expect("valid bandit")
+        Self::new(
+            BanditRule::Thompson,
+            Setting::above_floor().map(Setting::index).collect(),
+            MECHANICAL_TRANSPARENCY.index(),
+            5,
+            rng,
+        )
+        .expect("valid bandit")
     }
 
     /// UCB with c = 0.1 over the feedback floor, starting at MT (the paper's UCB).
     pub fn ucb(rng: Generator) -> Self {
-        Self::new(BanditRule::Ucb { c: 0.1 }, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng)
-            .expect("valid bandit")
+        Self::new(
+            BanditRule::Ucb { c: 0.1 },
+            Setting::above_floor().map(Setting::index).collect(),
+            MECHANICAL_TRANSPARENCY.index(),
+            5,
+            rng,
+        )
+        .expect("valid bandit")
     }
 
     fn pick(&mut self) -> Result<usize, ControllerError> {

@@ -52,4 +52,4 @@ pub use population::{
 pub use session::{
     outcome_window, run_session, SessionError, SessionOptions, SessionOutcome, SessionRecord, SESSION_STEPS,
 };
-pub use setting::{Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};
+pub use setting::{Gain, Mapping, NotASetting, Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};

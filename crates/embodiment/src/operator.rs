@@ -5,7 +5,7 @@ use uee_rng::{validate_probabilities, Generator, RandomError};
 
 use crate::observation::Observation;
 use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS};
-use crate::setting::NUM_SETTINGS;
+use crate::setting::{Setting, NUM_SETTINGS};
 
 /// An operator's visuo-proprioceptive cue weighting: where it sits on the axis from
 /// vision-dominant (-1) to proprioception-dominant (+1).
@@ -104,7 +104,7 @@ struct PositionTables {
     transition: [[[f64; 3]; 3]; NUM_SETTINGS],
     /// `[s][e][modality]` -> bin distribution, for pupil, GTE, GHLT, LAT.
     signals: [[[[f64; 3]; 4]; 3]; NUM_SETTINGS],
-    oracle: usize,
+    oracle: Setting,
 }
 
 impl PositionTables {
@@ -112,20 +112,22 @@ impl PositionTables {
         let pos = position.value();
         let mut transition = [[[0.0; 3]; 3]; NUM_SETTINGS];
         let mut signals = [[[[0.0; 3]; 4]; 3]; NUM_SETTINGS];
-        for s in 0..NUM_SETTINGS {
+        for setting in Setting::ALL {
+            let s = setting.index();
             for e in 0..3 {
-                transition[s][e] = own.embodiment_transition(pos, s, e);
-                signals[s][e] = own.signal_likelihoods(pos, s, e);
+                transition[s][e] = own.embodiment_transition(pos, setting, e);
+                signals[s][e] = own.signal_likelihoods(pos, setting, e);
             }
         }
         // Every distribution is checked once here, so that steps can draw without checking.
-        for s in 0..NUM_SETTINGS {
+        for setting in Setting::ALL {
+            let s = setting.index();
             for e in 0..3 {
                 validate_probabilities(&transition[s][e])?;
                 for m in 0..4 {
                     validate_probabilities(&signals[s][e][m])?;
                 }
-                validate_probabilities(&PopulationModel::task_likelihood(s, e))?;
+                validate_probabilities(&PopulationModel::task_likelihood(setting, e))?;
             }
         }
         // The Oracle knows the operator's match, with the population's rates.
@@ -247,7 +249,7 @@ impl SyntheticOperator {
     }
 
     /// The Oracle setting for the current position.
-    pub fn oracle(&self) -> usize {
+    pub fn oracle(&self) -> Setting {
         self.tables[self.current].oracle
     }
 
@@ -257,9 +259,7 @@ impl SyntheticOperator {
 
     /// One second under setting `s`: apply a scheduled switch, move embodiment, emit the bins.
     pub fn step(&mut self, s: usize) -> Result<Observation, OperatorError> {
-        if s >= NUM_SETTINGS {
-            return Err(OperatorError::BadSetting(s));
-        }
+        let setting = Setting::from_index(s).ok_or(OperatorError::BadSetting(s))?;
         if self.switch_at == Some(self.t) && self.tables.len() > 1 {
             self.current = 1;
         }
@@ -271,7 +271,7 @@ impl SyntheticOperator {
         for (m, slot) in bins.iter_mut().take(4).enumerate() {
             *slot = self.rng.choice_p_prevalidated(&tables.signals[s][e][m]);
         }
-        bins[4] = self.rng.choice_p_prevalidated(&PopulationModel::task_likelihood(s, e));
+        bins[4] = self.rng.choice_p_prevalidated(&PopulationModel::task_likelihood(setting, e));
         Ok(bins)
     }
 }

@@ -2,7 +2,7 @@
 //! signals and the task outcome look like at each embodiment level, long-run embodiment, and the
 //! Oracle and Mechanical Transparency settings.
 
-use crate::setting::{gain_of, mapping_of, KAPPA, MAPPING_POSITIONS, NUM_SETTINGS};
+use crate::setting::{Gain, Mapping, Setting, MAPPING_POSITIONS};
 
 /// The five cue-weighting types on [-1, 1]: strongly visual ... strongly proprioceptive.
 pub const TYPE_POSITIONS: [f64; 5] = [-1.0, -0.6, 0.0, 0.6, 1.0];
@@ -108,13 +108,12 @@ fn softbins(nu: f64, width: f64) -> [f64; 3] {
 
 impl PopulationModel {
     /// `B_E[:, e, pos, s]` as a row: the distribution of the next embodiment level from `e`.
-    pub fn embodiment_transition(&self, position: f64, s: usize, e: usize) -> [f64; 3] {
-        let g = gain_of(s);
-        let mu = self.match_fn.eval(position, mapping_of(s));
-        let kappa = KAPPA[g];
+    pub fn embodiment_transition(&self, position: f64, s: Setting, e: usize) -> [f64; 3] {
+        let mu = self.match_fn.eval(position, s.mapping().index());
+        let kappa = s.gain().kappa();
         let r = &self.rates;
         let mut p_up = (r.up * mu * kappa).min(MAX_MOVE);
-        let penalty = if g == 0 { r.low_gain_penalty } else { 0.0 };
+        let penalty = if s.gain() == Gain::Low { r.low_gain_penalty } else { 0.0 };
         let mut p_down = (r.down * (1.0 - mu) + penalty + r.lapse).min(MAX_MOVE);
         if e == 2 {
             p_up = 0.0;
@@ -135,10 +134,10 @@ impl PopulationModel {
 
     /// The distributions of the four implicit signals (pupil, GTE, GHLT, LAT) at embodiment `e`,
     /// position `position`, setting `s`, each mixed with the noise.
-    pub fn signal_likelihoods(&self, position: f64, s: usize, e: usize) -> [[f64; 3]; 4] {
+    pub fn signal_likelihoods(&self, position: f64, s: Setting, e: usize) -> [[f64; 3]; 4] {
         let e_n = e as f64 / 2.0;
-        let kappa = KAPPA[gain_of(s)];
-        let conflict = kappa * (1.0 - self.match_fn.eval(position, mapping_of(s)));
+        let kappa = s.gain().kappa();
+        let conflict = kappa * (1.0 - self.match_fn.eval(position, s.mapping().index()));
         let sig = &self.signals;
         let pupil = (0.75 - 0.5 * e_n + sig.pupil_slope * conflict).clamp(0.0, 1.0);
         let gte = 1.0 - e_n;
@@ -153,14 +152,14 @@ impl PopulationModel {
     }
 
     /// P(task outcome) at embodiment `e` and setting `s`: (success, error).
-    pub fn task_likelihood(s: usize, e: usize) -> [f64; 2] {
-        let p = TASK_SUCCESS_BY_GAIN[gain_of(s)] + TASK_SUCCESS_BY_EMBODIMENT[e];
+    pub fn task_likelihood(s: Setting, e: usize) -> [f64; 2] {
+        let p = TASK_SUCCESS_BY_GAIN[s.gain().index()] + TASK_SUCCESS_BY_EMBODIMENT[e];
         [p, 1.0 - p]
     }
 
     /// The stationary distribution of embodiment when held at `s`. The chain only moves one level
     /// at a time, so detailed balance gives it exactly.
-    pub fn stationary(&self, position: f64, s: usize) -> [f64; 3] {
+    pub fn stationary(&self, position: f64, s: Setting) -> [f64; 3] {
         let up0 = self.embodiment_transition(position, s, 0)[1];
         let row1 = self.embodiment_transition(position, s, 1);
         let down2 = self.embodiment_transition(position, s, 2)[1];
@@ -173,17 +172,17 @@ impl PopulationModel {
 }
 
 /// Long-run embodiment of an operator at `position` held at `s`: the mean stationary level.
-pub fn long_run_embodiment(model: &PopulationModel, position: f64, s: usize) -> f64 {
+pub fn long_run_embodiment(model: &PopulationModel, position: f64, s: Setting) -> f64 {
     let pi = model.stationary(position, s);
     pi[1] + 2.0 * pi[2]
 }
 
 /// The Oracle setting for a position: the maximal key `(round(long-run level, 9), gain)` over all
 /// nine settings, the first on full ties.
-pub fn oracle_setting(model: &PopulationModel, position: f64) -> usize {
-    let key = |s: usize| ((long_run_embodiment(model, position, s) * 1e9).round() as i64, gain_of(s));
-    let mut best = 0;
-    for s in 1..NUM_SETTINGS {
+pub fn oracle_setting(model: &PopulationModel, position: f64) -> Setting {
+    let key = |s: Setting| ((long_run_embodiment(model, position, s) * 1e9).round() as i64, s.gain());
+    let mut best = Setting::ALL[0];
+    for s in Setting::ALL.into_iter().skip(1) {
         if key(s) > key(best) {
             best = s;
         }
@@ -192,11 +191,12 @@ pub fn oracle_setting(model: &PopulationModel, position: f64) -> usize {
 }
 
 /// The Mechanical Transparency setting for a population given as weighted positions: over the
-/// high-gain settings 6, 7, 8, the first maximal weighted mean long-run level.
-pub fn mechanical_transparency(model: &PopulationModel, positions: &[(f64, f64)]) -> usize {
-    let score = |s: usize| -> f64 { positions.iter().map(|&(pos, w)| w * long_run_embodiment(model, pos, s)).sum() };
-    let mut best = 6;
-    for s in 7..NUM_SETTINGS {
+/// high-gain settings (6, 7, 8), the first maximal weighted mean long-run level.
+pub fn mechanical_transparency(model: &PopulationModel, positions: &[(f64, f64)]) -> Setting {
+    let score = |s: Setting| -> f64 { positions.iter().map(|&(pos, w)| w * long_run_embodiment(model, pos, s)).sum() };
+    let mut high = Mapping::ALL.into_iter().map(|m| Setting::new(Gain::High, m));
+    let mut best = high.next().expect("three mappings");
+    for s in high {
         if score(s) > score(best) {
             best = s;
         }

@@ -99,7 +99,7 @@ pub fn run_session(
         rec.settings.push(s as u8);
         rec.embodiment.push(operator.embodiment() as u8);
         rec.success.push(obs[TASK] == 0);
-        rec.matched.push(mapping_of(s) == mapping_of(operator.oracle()));
+        rec.matched.push(mapping_of(s) == operator.oracle().mapping().index());
         let w = operator.true_type();
         rec.true_type.push(w as u8);
         let decision = controller.observe(t, &obs)?;

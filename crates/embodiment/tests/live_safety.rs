@@ -3,7 +3,7 @@
 //! generated lines: valid observations, near misses, JSON of every shape, and raw bytes.
 
 use proptest::prelude::*;
-use uee_embodiment::{Line, LiveConfig, LiveController, UeeConfig, FEEDBACK_FLOOR, MAX_LINE_BYTES};
+use uee_embodiment::{Line, LiveConfig, LiveController, Setting, UeeConfig, MAX_LINE_BYTES};
 
 const KEYS: [&str; 13] = [
     "pupil",
@@ -92,7 +92,7 @@ proptest! {
             let (steps_before, belief_before) = (live.steps(), live.belief());
             let step = live.handle(&line);
             let out = &step.output;
-            prop_assert!(FEEDBACK_FLOOR.contains(&out.setting), "setting {} below the floor", out.setting);
+            prop_assert!(Setting::from_index(out.setting).is_some_and(Setting::admitted_by_floor), "setting {} below the floor", out.setting);
             prop_assert!(out.t >= last_t || last_t == f64::NEG_INFINITY, "the clock went back: {} after {}", out.t, last_t);
             prop_assert!(out.t.is_finite());
             last_t = last_t.max(out.t);

@@ -4,7 +4,8 @@
 use serde_json::Value;
 use uee_embodiment::{
     long_run_embodiment, mechanical_transparency, oracle_setting, run_session, Controller, CueWeighting, MatchFunction,
-    OperatorSpec, PopulationModel, SessionOptions, SyntheticOperator, UeeConfig, UeeController, TYPE_POSITIONS,
+    OperatorSpec, PopulationModel, SessionOptions, Setting, SyntheticOperator, UeeConfig, UeeController,
+    TYPE_POSITIONS,
 };
 use uee_rng::Generator;
 
@@ -49,34 +50,34 @@ fn stationary_oracle_and_mechanical_transparency() {
     let pop = PopulationModel::default();
     for (s, row) in golden["stationary_E"].as_array().unwrap().iter().enumerate() {
         for (w, want) in floats(row).iter().enumerate() {
-            let got = long_run_embodiment(&pop, TYPE_POSITIONS[w], s);
+            let got = long_run_embodiment(&pop, TYPE_POSITIONS[w], Setting::ALL[s]);
             assert!((got - want).abs() <= 1e-12, "stationary s={s} w={w}: {got} vs {want}");
         }
     }
-    let oracle: Vec<usize> = TYPE_POSITIONS.iter().map(|&p| oracle_setting(&pop, p)).collect();
+    let oracle: Vec<usize> = TYPE_POSITIONS.iter().map(|&p| oracle_setting(&pop, p).index()).collect();
     let want: Vec<usize> =
         golden["oracle_setting"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect();
     assert_eq!(oracle, want);
     for case in golden["oracle_continuous_examples"].as_array().unwrap() {
         let model = PopulationModel { match_fn: match_named(case["match"].as_str().unwrap()), ..pop };
         let pos = case["pos"].as_f64().unwrap();
-        assert_eq!(oracle_setting(&model, pos) as u64, case["setting"].as_u64().unwrap(), "{case}");
+        assert_eq!(oracle_setting(&model, pos).index() as u64, case["setting"].as_u64().unwrap(), "{case}");
     }
     let uniform: Vec<(f64, f64)> = TYPE_POSITIONS.iter().map(|&p| (p, 0.2)).collect();
     let grid: Vec<(f64, f64)> = (0..41).map(|k| (-1.0 + 0.05 * k as f64, 1.0 / 41.0)).collect();
     for (name, want) in golden["mt_setting_five_types"].as_object().unwrap() {
         let model = PopulationModel { match_fn: match_named(name), ..pop };
-        assert_eq!(mechanical_transparency(&model, &uniform) as u64, want.as_u64().unwrap(), "{name}");
+        assert_eq!(mechanical_transparency(&model, &uniform).index() as u64, want.as_u64().unwrap(), "{name}");
     }
     for (name, want) in golden["mt_setting_continuous"].as_object().unwrap() {
         let model = PopulationModel { match_fn: match_named(name), ..pop };
-        assert_eq!(mechanical_transparency(&model, &grid) as u64, want.as_u64().unwrap(), "{name}");
+        assert_eq!(mechanical_transparency(&model, &grid).index() as u64, want.as_u64().unwrap(), "{name}");
     }
     for (p, want) in golden["mt_setting_sweep"].as_object().unwrap() {
         let p: f64 = p.parse().unwrap();
         let q = (1.0 - p) / 4.0;
         let weights: Vec<(f64, f64)> = TYPE_POSITIONS.iter().zip([q, q, p, q, q]).map(|(&x, w)| (x, w)).collect();
-        assert_eq!(mechanical_transparency(&pop, &weights) as u64, want.as_u64().unwrap(), "balanced {p}");
+        assert_eq!(mechanical_transparency(&pop, &weights).index() as u64, want.as_u64().unwrap(), "balanced {p}");
     }
 }
 

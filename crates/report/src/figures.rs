@@ -358,14 +358,16 @@ impl LongRunHeatmap {
     fn new() -> Self {
         let model = PopulationModel::default();
         Self {
-            values: (0..9)
+            values: Setting::ALL
+                .into_iter()
                 .map(|s| TYPE_POSITIONS.iter().map(|&p| long_run_embodiment(&model, p, s)).collect())
                 .collect(),
-            oracle: TYPE_POSITIONS.iter().map(|&p| oracle_setting(&model, p)).collect(),
+            oracle: TYPE_POSITIONS.iter().map(|&p| oracle_setting(&model, p).index()).collect(),
             mt: uee_embodiment::mechanical_transparency(
                 &model,
                 &TYPE_POSITIONS.iter().map(|&p| (p, 0.2)).collect::<Vec<_>>(),
-            ),
+            )
+            .index(),
         }
     }
 }

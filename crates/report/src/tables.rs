@@ -100,7 +100,7 @@ fn generalization_table(title: &str, first: &str, entries: &[GeneralizationEntry
         ],
     );
     for e in entries {
-        let setting = uee_embodiment::Setting { gain: e.mt_setting[0], mapping: e.mt_setting[1] };
+        let setting = e.mt_setting;
         t.row(vec![
             e.label.clone(),
             format!("{}/{}", setting.gain_name(), setting.mapping_name()),

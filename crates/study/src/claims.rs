@@ -33,8 +33,15 @@ pub struct Claim {
     pub note: Option<String>,
 }
 
-/// The Oracle settings of the five types (SPEC section 1).
-const TYPE_ORACLE: [usize; 5] = [6, 6, 7, 8, 8];
+/// The Oracle setting of each of the five types under the population model (SPEC section 1).
+fn type_oracle(w: u8) -> uee_embodiment::Setting {
+    uee_embodiment::oracle_setting(&uee_embodiment::PopulationModel::default(), TYPE_POSITIONS[usize::from(w)])
+}
+
+/// Whether a recorded setting has the mixed mapping.
+fn is_mixed(s: u8) -> bool {
+    uee_embodiment::Setting::from_index(usize::from(s)).is_some_and(|s| s.mapping() == uee_embodiment::Mapping::Mixed)
+}
 
 /// Fixed decimals; a small negative value keeps its sign (`-0.00`), as the paper prints it.
 fn f(x: f64, d: usize) -> String {
@@ -118,10 +125,8 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
     let at30: Vec<&SessionRecord> = uee.records.iter().filter(|rec| rec.map_type[29] != rec.belief_type[29]).collect();
     let neighbours =
         at30.iter().filter(|rec| (i16::from(rec.map_type[29]) - i16::from(rec.belief_type[29])).abs() == 1).count();
-    let same_setting = at30
-        .iter()
-        .filter(|rec| TYPE_ORACLE[usize::from(rec.map_type[29])] == TYPE_ORACLE[usize::from(rec.belief_type[29])])
-        .count();
+    let same_setting =
+        at30.iter().filter(|rec| type_oracle(rec.map_type[29]) == type_oracle(rec.belief_type[29])).count();
     claim(s, "MAP errors at 30 s", "79", at30.len().to_string(), None);
     claim(s, "of them, confusing neighbouring types", "78", neighbours.to_string(), None);
     claim(s, "of them, confusing types that call for the same setting", "57", same_setting.to_string(), None);
@@ -439,7 +444,7 @@ pub fn compute(r: &PaperResults) -> Vec<Claim> {
     let mixed: Vec<f64> = cond(unaware, "UEE")
         .records
         .iter()
-        .map(|rec| mean(&rec.settings[60..].iter().map(|&s| f64::from(u8::from(s % 3 == 1))).collect::<Vec<_>>()))
+        .map(|rec| mean(&rec.settings[60..].iter().map(|&s| f64::from(u8::from(is_mixed(s)))).collect::<Vec<_>>()))
         .collect();
     claim(s, "GHLT unaware: time at the mixed mapping, last 60 s", "90%", pct(mean(&mixed)), None);
     claim(s, "GHLT unaware: final belief in the true type", "0.27", f(final_belief(cond(unaware, "UEE")), 2), None);

@@ -252,7 +252,7 @@ struct NoFields {}
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FixedFields {
-    setting: usize,
+    setting: uee_embodiment::Setting,
 }
 
 #[derive(Deserialize)]
@@ -607,16 +607,6 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                         };
                         let span = span_at(&scenario_controllers, &path);
                         return Err(ctx.error(span.as_ref(), &format!("controllers.{}", path.join(".")), why));
-                    }
-                }
-                if let ControllerSpec::Fixed { setting } = &spec {
-                    if *setting >= uee_embodiment::NUM_SETTINGS {
-                        let span = span_at(&scenario_controllers, &[name, "setting"]);
-                        return Err(ctx.error(
-                            span.as_ref(),
-                            &format!("controllers.{name}.setting"),
-                            format!("must be a setting 0..9, got {setting}"),
-                        ));
                     }
                 }
                 conditions.push(Condition { name: name.clone(), controller: spec });

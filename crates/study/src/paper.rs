@@ -1,6 +1,6 @@
 //! The paper's analyses as scenario tables (SPEC section 6) and the summaries each reports.
 
-use uee_embodiment::{SessionOutcome, TYPE_POSITIONS};
+use uee_embodiment::{SessionOutcome, Setting, TYPE_POSITIONS};
 
 use crate::experiment::Experiment;
 use crate::runner::{ConditionResult, ScenarioResult};
@@ -525,6 +525,11 @@ pub fn share_of_oracle_gain(uee_minus_mt: f64, oracle_minus_mt: f64) -> Option<f
     (oracle_minus_mt > 1e-9).then(|| uee_minus_mt / oracle_minus_mt)
 }
 
+/// A setting as the reference writes it in `generalization.json`: `[gain, mapping]`.
+fn gain_and_mapping<S: serde::Serializer>(s: &Setting, to: S) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&[s.gain().index(), s.mapping().index()], to)
+}
+
 /// One population of the out-of-family analysis or of the sweep (Figure 4): UEE, MT and Oracle
 /// in the last 60 s and their paired differences.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -532,7 +537,8 @@ pub struct GeneralizationEntry {
     pub label: String,
     /// The Mechanical Transparency setting of the population: (gain, mapping).
     #[serde(rename = "MT_setting")]
-    pub mt_setting: [usize; 2],
+    #[serde(serialize_with = "gain_and_mapping")]
+    pub mt_setting: Setting,
     #[serde(rename = "UEE")]
     pub uee: f64,
     #[serde(rename = "MT")]
@@ -565,7 +571,7 @@ fn generalization_entry(r: &ScenarioResult) -> GeneralizationEntry {
     let (uee, mt, oracle) = (e("UEE"), e("MT"), e("Oracle"));
     let (u_m, o_m, u_o) = (Paired::of(&uee, &mt), Paired::of(&oracle, &mt), Paired::of(&uee, &oracle));
     // s = 3 g + m (SPEC section 1).
-    let mt_setting = [r.mechanical_transparency / 3, r.mechanical_transparency % 3];
+    let mt_setting = Setting::from_index(r.mechanical_transparency).expect("the runner's MT is a setting");
     GeneralizationEntry {
         label: r.label.clone(),
         mt_setting,

@@ -7,8 +7,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use uee_embodiment::{
     run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError, SessionError,
-    SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeConfig, UeeController, UeeDesign,
-    Yoked, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY,
+    SessionOptions, SessionOutcome, SessionRecord, Setting, SyntheticOperator, TypeSwitch, UeeConfig, UeeController,
+    UeeDesign, Yoked, MECHANICAL_TRANSPARENCY,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -274,7 +274,7 @@ fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Res
     if scenario.conditions.is_empty() {
         return Err(config_error("needs at least one condition".into()));
     }
-    let mt = scenario.mechanical_transparency();
+    let mt = scenario.mechanical_transparency().index();
     scenario
         .conditions
         .iter()
@@ -286,13 +286,7 @@ fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Res
             Ok(match &c.controller {
                 ControllerSpec::MechanicalTransparency => Prepared::Fixed(mt),
                 ControllerSpec::Oracle => Prepared::Oracle,
-                ControllerSpec::Fixed { setting } if *setting < 9 => Prepared::Fixed(*setting),
-                ControllerSpec::Fixed { setting } => {
-                    return Err(config_error(format!(
-                        "condition {:?}: setting {setting} is not a setting 0..9",
-                        c.name
-                    )))
-                }
+                ControllerSpec::Fixed { setting } => Prepared::Fixed(setting.index()),
                 ControllerSpec::Uee(_) | ControllerSpec::FittedUee(_) => {
                     let config = match (&c.controller, fitted.get(k).and_then(Option::as_ref)) {
                         (ControllerSpec::FittedUee(_), Some((config, _))) => config,
@@ -370,16 +364,21 @@ impl<'a> Runner<'a> {
         let i = draw.index;
         let mut controller: Box<dyn Controller> = match &self.prepared[k] {
             Prepared::Fixed(s) => Box::new(FixedSetting(*s)),
-            Prepared::Oracle => Box::new(FixedSetting(uee_embodiment::oracle_setting(
-                &scenario.reference_model(),
-                draw.position.value(),
-            ))),
+            Prepared::Oracle => Box::new(FixedSetting(
+                uee_embodiment::oracle_setting(&scenario.reference_model(), draw.position.value()).index(),
+            )),
             Prepared::Uee(design) => Box::new(UeeController::for_operator(design, draw.initial_type())),
             Prepared::Bandit(rule) => {
                 let rng = Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, self.hash, i));
                 Box::new(
-                    Bandit::new(*rule, FEEDBACK_FLOOR.collect(), MECHANICAL_TRANSPARENCY, 5, rng)
-                        .map_err(|e| self.controller_error(k, e))?,
+                    Bandit::new(
+                        *rule,
+                        Setting::above_floor().map(Setting::index).collect(),
+                        MECHANICAL_TRANSPARENCY.index(),
+                        5,
+                        rng,
+                    )
+                    .map_err(|e| self.controller_error(k, e))?,
                 )
             }
             Prepared::Yoked(_) => {
@@ -454,7 +453,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     let keep_records = recording.mean_trajectories || recording.beliefs || recording.schedules;
     let session_options =
         SessionOptions { record_beliefs: recording.mean_trajectories || recording.beliefs, record_trace: false };
-    let mt = scenario.mechanical_transparency();
+    let mt = scenario.mechanical_transparency().index();
     let operators = shard_operators(scenario.operators, options.shard);
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();

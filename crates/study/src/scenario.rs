@@ -222,7 +222,7 @@ pub enum ControllerSpec {
     Oracle,
     /// One setting for everyone.
     Fixed {
-        setting: usize,
+        setting: uee_embodiment::Setting,
     },
     /// An active-inference controller.
     Uee(Box<UeeConfig>),
@@ -327,7 +327,7 @@ impl Scenario {
     }
 
     /// The Mechanical Transparency setting of this scenario's population.
-    pub fn mechanical_transparency(&self) -> usize {
+    pub fn mechanical_transparency(&self) -> uee_embodiment::Setting {
         mechanical_transparency(&self.reference_model(), &self.population.weighted_positions())
     }
 

@@ -216,8 +216,8 @@ mod never_panics {
                             let design = config.build();
                             prop_assert!(design.is_ok());
                             if config.feedback_floor {
-                                prop_assert!(uee_embodiment::FEEDBACK_FLOOR.contains(&config.start_setting));
-                                prop_assert!(design.unwrap().admissible().iter().all(|a| uee_embodiment::FEEDBACK_FLOOR.contains(a)));
+                                prop_assert!(config.start_setting.admitted_by_floor());
+                                prop_assert!(design.unwrap().admissible().iter().all(|&a| uee_embodiment::Setting::from_index(a).is_some_and(uee_embodiment::Setting::admitted_by_floor)));
                             }
                             prop_assert!(config.gamma.is_finite());
                         }

@@ -13,7 +13,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use serde::Deserialize;
-use uee_embodiment::{Calibration, LiveConfig, LogRecord, Observation, NUM_SETTINGS};
+use uee_embodiment::{Calibration, LiveConfig, LogRecord, Observation, Setting};
 
 use super::{PilotSession, PilotStep};
 
@@ -98,10 +98,8 @@ const BIN_FIELDS: [&str; 5] = ["pupil", "gte", "ghlt", "lat", "task"];
 const RAW_FIELDS: [&str; 5] = ["pupil_diameter", "gaze_entropy", "gaze_hand_lead", "look_ahead_ratio", "task_success"];
 
 impl Row {
-    fn bins(&self, calibration: Option<&Calibration>) -> Result<Observation, String> {
-        if self.setting >= NUM_SETTINGS {
-            return Err(format!("setting must be 0..9, got {}", self.setting));
-        }
+    fn bins(&self, calibration: Option<&Calibration>) -> Result<(Setting, Observation), String> {
+        let setting = Setting::try_from(self.setting).map_err(|e| format!("setting: {e}"))?;
         if let Some(t) = self.t {
             if !t.is_finite() {
                 return Err(format!("t must be a finite number of seconds, got {t}"));
@@ -126,7 +124,7 @@ impl Row {
                         .filter(|&b| b <= top)
                         .ok_or_else(|| format!("{name} must be an integer 0..={top}, got {}", shown(*b)))?;
                 }
-                Ok(out)
+                Ok((setting, out))
             }
             (false, true) => {
                 let cal = calibration
@@ -143,7 +141,7 @@ impl Row {
                     Some(Success::Number(0)) | Some(Success::Text(TextFlag::False)) => 1,
                     _ => return Err("task_success must be true/false or 1/0".into()),
                 };
-                Ok(out)
+                Ok((setting, out))
             }
         }
     }
@@ -162,7 +160,7 @@ struct Sessions {
 
 impl Sessions {
     fn push(&mut self, row: &Row, calibration: Option<&Calibration>) -> Result<(), String> {
-        let bins = row.bins(calibration)?;
+        let (setting, bins) = row.bins(calibration)?;
         if !self.by.contains_key(&row.operator) {
             self.order.push(row.operator.clone());
         }
@@ -179,7 +177,7 @@ impl Sessions {
             return Err(format!("operator {}'s rows must all have t or all have none", row.operator.text()));
         }
         *last_t = row.t;
-        steps.push(PilotStep { setting: row.setting, bins });
+        steps.push(PilotStep { setting, bins });
         Ok(())
     }
 
@@ -316,7 +314,7 @@ pub fn read_log(text: &str, origin: &str) -> Result<Loaded, DataError> {
     let operator = Path::new(origin).file_stem().map_or(origin.to_string(), |s| s.to_string_lossy().into_owned());
     let mut notes = Vec::new();
     let mut config: Option<LiveConfig> = None;
-    let mut setting = 0;
+    let mut setting = uee_embodiment::MECHANICAL_TRANSPARENCY;
     let mut steps = Vec::new();
     let lines: Vec<&str> = text.split_inclusive('\n').collect();
     for (i, raw) in lines.iter().enumerate() {
@@ -345,10 +343,7 @@ pub fn read_log(text: &str, origin: &str) -> Result<Loaded, DataError> {
                     let bins = step.output.bins.ok_or_else(|| err(i + 1, "an accepted step without bins".into()))?;
                     steps.push(PilotStep { setting, bins });
                 }
-                if step.output.setting >= NUM_SETTINGS {
-                    return Err(err(i + 1, format!("setting {} is not 0..9", step.output.setting)));
-                }
-                setting = step.output.setting;
+                setting = Setting::try_from(step.output.setting).map_err(|e| err(i + 1, format!("setting: {e}")))?;
             }
             (LogRecord::Summary(_), Some(_)) => {}
         }
@@ -408,14 +403,14 @@ mod tests {
         assert_eq!(loaded.sessions.len(), 2);
         assert_eq!(loaded.sessions[0].operator, "p2");
         assert_eq!(loaded.sessions[0].steps.len(), 2);
-        assert_eq!(loaded.sessions[0].steps[1], PilotStep { setting: 8, bins: [1, 1, 1, 1, 1] });
-        assert_eq!(loaded.sessions[1].steps[0], PilotStep { setting: 3, bins: [2, 2, 2, 2, 1] });
+        assert_eq!(loaded.sessions[0].steps[1], PilotStep { setting: Setting::ALL[8], bins: [1, 1, 1, 1, 1] });
+        assert_eq!(loaded.sessions[1].steps[0], PilotStep { setting: Setting::ALL[3], bins: [2, 2, 2, 2, 1] });
     }
 
     #[test]
     fn bad_rows_are_refused_with_file_line_and_field() {
         let cases = [
-            ("operator,setting,pupil,gte,ghlt,lat,task\na,9,0,0,0,0,0\n", "x.csv:2: setting must be 0..9"),
+            ("operator,setting,pupil,gte,ghlt,lat,task\na,9,0,0,0,0,0\n", "x.csv:2: setting: 9 is not a setting: allowed 0..9"),
             ("operator,setting,pupil,gte,ghlt,lat,task\na,1,0,0,3,0,0\n", "x.csv:2: ghlt must be an integer 0..=2"),
             ("operator,setting,pupil,gte,ghlt,lat,task\na,1,0,0,0,0,2\n", "x.csv:2: task must be an integer 0..=1"),
             ("operator,setting,pupil,gte,ghlt,lat\na,1,0,0,0,0\n", "x.csv:2: task must be an integer 0..=1, got nothing"),
@@ -506,7 +501,7 @@ mod tests {
         let mut k = 0;
         for ((_, accepted), decision) in lines.iter().zip(&decisions) {
             if *accepted {
-                assert_eq!(s.steps[k].setting, in_force, "step {k}");
+                assert_eq!(s.steps[k].setting.index(), in_force, "step {k}");
                 k += 1;
             }
             in_force = *decision;

@@ -647,7 +647,7 @@ fn diagnostics(data: &PilotData, model: &OperatorModel, start: &[f64; 3]) -> (Ve
             map_type,
         });
         for (i, step) in session.steps.iter().enumerate() {
-            let s = step.setting;
+            let s = step.setting.index();
             steps_at[s] += 1;
             let pred = &scratch.pred[i * k..(i + 1) * k];
             for (m, &nb) in BINS.iter().enumerate() {
@@ -657,7 +657,7 @@ fn diagnostics(data: &PilotData, model: &OperatorModel, start: &[f64; 3]) -> (Ve
                     for w in 0..n {
                         for e in 0..3 {
                             let a = if m == 4 {
-                                PopulationModel::task_likelihood(s, e)[b]
+                                PopulationModel::task_likelihood(step.setting, e)[b]
                             } else {
                                 t.signals[t.a(m, s, w, e) + b]
                             };

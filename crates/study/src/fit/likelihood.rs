@@ -9,7 +9,7 @@
 //! `(e', w', s)` (`A_m`). Per step the forward messages are normalized (`c_t`), so
 //! `ln L = sum_t ln c_t` and the backward messages give the posteriors and the gradient.
 
-use uee_embodiment::{Observation, PopulationModel, NUM_SETTINGS};
+use uee_embodiment::{Observation, PopulationModel, Setting, NUM_SETTINGS};
 
 use super::model::OperatorModel;
 use super::PilotSession;
@@ -41,13 +41,14 @@ impl Tables {
     pub fn of(m: &OperatorModel) -> Self {
         let n = m.types.len();
         let mut t = Self::zeros(n);
-        for s in 0..NUM_SETTINGS {
+        for setting in Setting::ALL {
+            let s = setting.index();
             for (w, &pos) in m.types.iter().enumerate() {
                 for e in 0..3 {
-                    let row = m.model.embodiment_transition(pos, s, e);
+                    let row = m.model.embodiment_transition(pos, setting, e);
                     let at = t.be(s, w, e);
                     t.b_e[at..at + 3].copy_from_slice(&row);
-                    for (k, dist) in m.model.signal_likelihoods(pos, s, e).iter().enumerate() {
+                    for (k, dist) in m.model.signal_likelihoods(pos, setting, e).iter().enumerate() {
                         let at = t.a(k, s, w, e);
                         t.signals[at..at + 3].copy_from_slice(dist);
                     }
@@ -138,7 +139,7 @@ impl Tables {
     fn emission(&self, s: usize, bins: &Observation, out: &mut [f64]) {
         for w in 0..self.n {
             for e in 0..3 {
-                let mut l = PopulationModel::task_likelihood(s, e)[bins[4]];
+                let mut l = PopulationModel::task_likelihood(Setting::ALL[s], e)[bins[4]];
                 for m in 0..4 {
                     l *= self.signals[self.a(m, s, w, e) + bins[m]];
                 }
@@ -181,7 +182,7 @@ pub(crate) fn session_pass(
     let drifts = t.drifts();
     let mut ll = 0.0;
     for (i, step) in steps.iter().enumerate() {
-        let s = step.setting;
+        let s = step.setting.index();
         let pred = &mut scratch.pred[i * k..(i + 1) * k];
         if i == 0 {
             for w in 0..t.n {
@@ -235,7 +236,7 @@ fn backward(t: &Tables, start: &[f64; 3], session: &PilotSession, g: &mut Tables
     sc.beta.resize(k, 1.0);
     sc.next.resize(k, 0.0);
     for (i, step) in session.steps.iter().enumerate().rev() {
-        let s = step.setting;
+        let s = step.setting.index();
         let alpha = &sc.alpha[i * k..(i + 1) * k];
         let emit = &sc.emit[i * k..(i + 1) * k];
         let c = sc.c[i];
@@ -314,7 +315,7 @@ mod tests {
         let bins = [[0, 1, 2, 1, 0], [2, 2, 0, 1, 1], [1, 0, 1, 2, 0], [0, 0, 2, 2, 0]];
         PilotSession {
             operator: "a".into(),
-            steps: settings.iter().zip(bins).map(|(&setting, bins)| PilotStep { setting, bins }).collect(),
+            steps: settings.iter().zip(bins).map(|(&s, bins)| PilotStep { setting: Setting::ALL[s], bins }).collect(),
         }
     }
 
@@ -337,9 +338,9 @@ mod tests {
                         let (w2, e2) = (x / 3, x % 3);
                         let same = f64::from(u8::from(w2 == w));
                         let move_w = if i == 0 { same } else { (1.0 - t.drift) * same + t.drift / n as f64 };
-                        p *= t.b_e[t.be(step.setting, w, e) + e2] * move_w;
+                        p *= t.b_e[t.be(step.setting.index(), w, e) + e2] * move_w;
                         let mut emit = vec![0.0; 3 * n];
-                        t.emission(step.setting, &step.bins, &mut emit);
+                        t.emission(step.setting.index(), &step.bins, &mut emit);
                         p *= emit[x];
                         e = e2;
                         w = w2;

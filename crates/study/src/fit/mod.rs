@@ -25,12 +25,12 @@ pub use model::{Coordinates, MatchFamily, OperatorModel, Parameter};
 pub use pilot::{pilot_stream, simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule, PilotSpec};
 
 use serde::{Deserialize, Serialize};
-use uee_embodiment::{Observation, NUM_SETTINGS};
+use uee_embodiment::{Observation, Setting};
 
 /// One step of a recorded session: the setting in force and the bins observed under it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PilotStep {
-    pub setting: usize,
+    pub setting: Setting,
     pub bins: Observation,
 }
 
@@ -67,9 +67,6 @@ impl PilotData {
             }
             for (i, step) in s.steps.iter().enumerate() {
                 let at = || format!("operator {:?} step {i}", s.operator);
-                if step.setting >= NUM_SETTINGS {
-                    return Err(FitError::Data(format!("{}: setting {} is not 0..9", at(), step.setting)));
-                }
                 for (m, (&b, &n)) in step.bins.iter().zip(&BINS).enumerate() {
                     if b >= n {
                         return Err(FitError::Data(format!("{}: {} bin {b} is not 0..{n}", at(), MODALITIES[m])));
