@@ -803,165 +803,200 @@ pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
     ];
     if let Some(main) = results.get("main").and_then(|r| r.first()) {
         if let Some(uee) = condition(main, "UEE").filter(|c| !c.records.is_empty()) {
-            let steps = uee.records[0].belief_true.len();
-            let cis: Vec<Ci> =
-                (0..steps).map(|t| ci(&uee.records.iter().map(|r| r.belief_true[t]).collect::<Vec<_>>())).collect();
-            let band = Band {
-                mean: cis.iter().map(|c| c.0).collect(),
-                lo: cis.iter().map(|c| c.1).collect(),
-                hi: cis.iter().map(|c| c.2).collect(),
-            };
-            out.push(render("fig2a_belief_true_type", "Figure 2A. Belief in the true type", "Posterior probability of the operator's true cue-weighting type under the UEE (mean over 300 operators and 95% CI); chance is 1/5.", &band)?);
-            let names = ["MT", "Yoked", "NaivePE", "Oracle", "UEE"];
-            let series = names
-                .iter()
-                .filter_map(|n| {
-                    condition(main, n)
-                        .filter(|c| !c.records.is_empty())
-                        .map(|c| (look(n), moving_average(&embodiment_trajectory(c))))
-                })
-                .collect();
-            out.push(render(
-                "fig2b_embodiment_over_time",
-                "Figure 2B. Embodiment over the session",
-                "Mean embodiment level across operators, 5-s moving average; the shaded region is the window of the primary outcome (last 60 s).",
-                &Curves { letter: "B", title: "Embodiment over the session (5-s moving average)".into(), series, shade: Some((60.0, 120.0)), vline: None, y_desc: "embodiment level (0-2)", legend_at: None },
-            )?);
-            let names = ["MT", "Yoked", "NaivePE", "UEE", "UEE_nodwell", "TS", "UCB", "Oracle"];
-            let points = names
-                .iter()
-                .filter_map(|n| condition(main, n).map(|c| (look(n), ci(&c.metric(|o| o.success)), ci(&e60(c)))))
-                .collect();
-            out.push(render("fig2c_embodiment_vs_success", "Figure 2C. Embodiment against task success", "Embodiment in the last 60 s and task-success rate (means and 95% CIs), bandits included; the expected-utility controller coincides with the UEE and is not shown.", &Scatter { points })?);
-            let types: Vec<usize> = main.draws.iter().map(|d| d.initial_type()).collect();
-            let names = ["MT", "NaivePE", "UEE", "Oracle"];
-            let categories =
-                (0..5).map(|w| format!("{} ({})", TYPE_SHORT[w], types.iter().filter(|&&t| t == w).count())).collect();
-            let series = names
-                .iter()
-                .filter_map(|n| {
-                    condition(main, n).map(|c| {
-                        let v = e60(c);
-                        (
-                            look(n),
-                            (0..5)
-                                .map(|w| {
-                                    ci(&v
-                                        .iter()
-                                        .zip(&types)
-                                        .filter(|(_, &t)| t == w)
-                                        .map(|(&x, _)| x)
-                                        .collect::<Vec<_>>())
-                                })
-                                .collect(),
-                        )
-                    })
-                })
-                .collect();
-            out.push(render(
-                "fig2d_embodiment_by_type",
-                "Figure 2D. Embodiment by type",
-                "Embodiment in the last 60 s by the operator's type (number of operators in brackets), means and 95% CIs.",
-                &Grouped { letter: "D", title: "Embodiment (last 60 s) by cue-weighting type".into(), categories, series, y_range: (0.0, 2.0), y_desc: "embodiment, last 60 s", zero_line: false, legend_at: (640, 200) },
-            )?);
+            out.push(figure_2a(uee)?);
+            out.push(figure_2b(main)?);
+            out.push(figure_2c(main)?);
+            out.push(figure_2d(main)?);
         }
     }
     if let Some(rob) = results.get("robustness") {
-        let uee = look("UEE");
-        let rows: Vec<(String, Vec<Interval>)> = rob
-            .iter()
-            .filter_map(|r| {
-                let (u, m) = (condition(r, "UEE")?, condition(r, "MT")?);
-                let p = Paired::of(&e60(u), &e60(m));
-                Some((r.label.clone(), vec![(uee.clone(), p.diff, p.ci95[0], p.ci95[1])]))
-            })
-            .collect();
-        let reference = rows.first().map(|r| r.1[0].1);
-        out.push(render(
+        out.extend(figures_3(rob)?);
+    }
+    if let Some(gen) = results.get("generalization") {
+        out.extend(figures_4(gen)?);
+    }
+    Ok(out)
+}
+
+/// The mean belief in the true type over operators at each step, with its 95% interval.
+fn belief_band(uee: &ConditionResult) -> Band {
+    let steps = uee.records.first().map_or(0, |r| r.belief_true.len());
+    let cis: Vec<Ci> =
+        (0..steps).map(|t| ci(&uee.records.iter().map(|r| r.belief_true[t]).collect::<Vec<_>>())).collect();
+    Band {
+        mean: cis.iter().map(|c| c.0).collect(),
+        lo: cis.iter().map(|c| c.1).collect(),
+        hi: cis.iter().map(|c| c.2).collect(),
+    }
+}
+
+/// Figure 2A: the UEE's belief in the true type over the session.
+fn figure_2a(uee: &ConditionResult) -> Result<Figure, String> {
+    let band = belief_band(uee);
+    render("fig2a_belief_true_type", "Figure 2A. Belief in the true type", "Posterior probability of the operator's true cue-weighting type under the UEE (mean over 300 operators and 95% CI); chance is 1/5.", &band)
+}
+
+/// Figure 2B: embodiment over the session, by condition.
+fn figure_2b(main: &ScenarioResult) -> Result<Figure, String> {
+    let names = ["MT", "Yoked", "NaivePE", "Oracle", "UEE"];
+    let series = names
+        .iter()
+        .filter_map(|n| {
+            condition(main, n)
+                .filter(|c| !c.records.is_empty())
+                .map(|c| (look(n), moving_average(&embodiment_trajectory(c))))
+        })
+        .collect();
+    render(
+            "fig2b_embodiment_over_time",
+            "Figure 2B. Embodiment over the session",
+            "Mean embodiment level across operators, 5-s moving average; the shaded region is the window of the primary outcome (last 60 s).",
+            &Curves { letter: "B", title: "Embodiment over the session (5-s moving average)".into(), series, shade: Some((60.0, 120.0)), vline: None, y_desc: "embodiment level (0-2)", legend_at: None },
+        )
+}
+
+/// Figure 2C: embodiment against task success, by condition.
+fn figure_2c(main: &ScenarioResult) -> Result<Figure, String> {
+    let names = ["MT", "Yoked", "NaivePE", "UEE", "UEE_nodwell", "TS", "UCB", "Oracle"];
+    let points = names
+        .iter()
+        .filter_map(|n| condition(main, n).map(|c| (look(n), ci(&c.metric(|o| o.success)), ci(&e60(c)))))
+        .collect();
+    render("fig2c_embodiment_vs_success", "Figure 2C. Embodiment against task success", "Embodiment in the last 60 s and task-success rate (means and 95% CIs), bandits included; the expected-utility controller coincides with the UEE and is not shown.", &Scatter { points })
+}
+
+/// Each type's values (the operators of that type, by their initial type) and 95% interval.
+fn cis_by_type(values: &[f64], types: &[usize]) -> Vec<Ci> {
+    (0..TYPE_SHORT.len())
+        .map(|w| ci(&values.iter().zip(types).filter(|(_, &t)| t == w).map(|(&x, _)| x).collect::<Vec<_>>()))
+        .collect()
+}
+
+/// Figure 2D: embodiment by type, by condition.
+fn figure_2d(main: &ScenarioResult) -> Result<Figure, String> {
+    let types: Vec<usize> = main.draws.iter().map(|d| d.initial_type()).collect();
+    let names = ["MT", "NaivePE", "UEE", "Oracle"];
+    let categories =
+        (0..5).map(|w| format!("{} ({})", TYPE_SHORT[w], types.iter().filter(|&&t| t == w).count())).collect();
+    let series =
+        names.iter().filter_map(|n| condition(main, n).map(|c| (look(n), cis_by_type(&e60(c), &types)))).collect();
+    render(
+        "fig2d_embodiment_by_type",
+        "Figure 2D. Embodiment by type",
+        "Embodiment in the last 60 s by the operator's type (number of operators in brackets), means and 95% CIs.",
+        &Grouped {
+            letter: "D",
+            title: "Embodiment (last 60 s) by cue-weighting type".into(),
+            categories,
+            series,
+            y_range: (0.0, 2.0),
+            y_desc: "embodiment, last 60 s",
+            zero_line: false,
+            legend_at: (640, 200),
+        },
+    )
+}
+
+/// Figure 3: the robustness forest plot and, where its scenarios ran, the mirror at 60 s.
+fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
+    let mut out = Vec::new();
+    let uee = look("UEE");
+    let rows: Vec<(String, Vec<Interval>)> = rob
+        .iter()
+        .filter_map(|r| {
+            let (u, m) = (condition(r, "UEE")?, condition(r, "MT")?);
+            let p = Paired::of(&e60(u), &e60(m));
+            Some((r.label.clone(), vec![(uee.clone(), p.diff, p.ci95[0], p.ci95[1])]))
+        })
+        .collect();
+    let reference = rows.first().map(|r| r.1[0].1);
+    out.push(render(
             "fig3a_robustness_forest",
             "Figure 3A. Where the controller fails",
             "Paired difference in embodiment (last 60 s) between the UEE and Mechanical Transparency, with 95% CI, for every robustness scenario (200 operators each). Filled: the CI excludes zero; open: it does not. Dotted: the reference scenario.",
             &Forest { letter: "A", title: "UEE minus Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference, x_desc: "difference in embodiment (95% CI)", legend_at: (600, 600) },
         )?);
-        let flip = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_NO_DRIFT);
-        let drift = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_DRIFT_010);
-        if let (Some(flip), Some(drift)) = (flip, drift) {
-            if let (Some(mt), Some(u0), Some(u1)) =
-                (condition(flip, "MT"), condition(flip, "UEE"), condition(drift, "UEE"))
-            {
-                if !u0.records.is_empty() && !u1.records.is_empty() && !mt.records.is_empty() {
-                    let series = vec![
-                        (look("MT"), moving_average(&embodiment_trajectory(mt))),
-                        (
-                            Look { label: "UEE, no drift in the model".into(), ..look("UEE") },
-                            moving_average(&embodiment_trajectory(u0)),
-                        ),
-                        (
-                            Look {
-                                color: GREEN,
-                                dashed: true,
-                                marker: Marker::Triangle,
-                                label: "UEE, drift 0.010 in the model".into(),
-                            },
-                            moving_average(&embodiment_trajectory(u1)),
-                        ),
-                    ];
-                    out.push(render(
+    let flip = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_NO_DRIFT);
+    let drift = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_DRIFT_010);
+    if let (Some(flip), Some(drift)) = (flip, drift) {
+        if let (Some(mt), Some(u0), Some(u1)) = (condition(flip, "MT"), condition(flip, "UEE"), condition(drift, "UEE"))
+        {
+            if !u0.records.is_empty() && !u1.records.is_empty() && !mt.records.is_empty() {
+                let series = vec![
+                    (look("MT"), moving_average(&embodiment_trajectory(mt))),
+                    (
+                        Look { label: "UEE, no drift in the model".into(), ..look("UEE") },
+                        moving_average(&embodiment_trajectory(u0)),
+                    ),
+                    (
+                        Look {
+                            color: GREEN,
+                            dashed: true,
+                            marker: Marker::Triangle,
+                            label: "UEE, drift 0.010 in the model".into(),
+                        },
+                        moving_average(&embodiment_trajectory(u1)),
+                    ),
+                ];
+                out.push(render(
                         "fig3b_mirror_at_60s",
                         "Figure 3B. Cue weighting mirrored at 60 s",
                         "Mean embodiment across operators (5-s moving average) when each operator's cue weighting is mirrored at 60 s (dashed line), for Mechanical Transparency and the UEE without and with drift in its model.",
                         &Curves { letter: "B", title: "Embodiment when cue weighting is mirrored at 60 s".into(), series, shade: None, vline: Some(60.0), y_desc: "embodiment level (0-2)", legend_at: Some((100, 395)) },
                     )?);
-                }
             }
         }
     }
-    if let Some(gen) = results.get("generalization") {
-        let sweep: Vec<&ScenarioResult> = gen.iter().filter(|r| r.group.as_deref() == Some("sweep")).collect();
-        if !sweep.is_empty() {
-            let x = sweep.iter().map(|r| r.population.type_weights().map_or(f64::NAN, |w| w[2])).collect();
-            let series = ["UEE", "MT", "Oracle"]
-                .iter()
-                .map(|n| {
-                    (
-                        look(n),
-                        sweep
-                            .iter()
-                            .map(|r| condition(r, n).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&e60(c))))
-                            .collect(),
-                    )
-                })
-                .collect();
-            out.push(render(
+    Ok(out)
+}
+
+/// Figure 4: the population sweep and the out-of-family gains, where they ran.
+fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
+    let mut out = Vec::new();
+    let sweep: Vec<&ScenarioResult> = gen.iter().filter(|r| r.group.as_deref() == Some("sweep")).collect();
+    if !sweep.is_empty() {
+        let x = sweep.iter().map(|r| r.population.type_weights().map_or(f64::NAN, |w| w[2])).collect();
+        let series = ["UEE", "MT", "Oracle"]
+            .iter()
+            .map(|n| {
+                (
+                    look(n),
+                    sweep
+                        .iter()
+                        .map(|r| condition(r, n).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&e60(c))))
+                        .collect(),
+                )
+            })
+            .collect();
+        out.push(render(
                 "fig4a_population_sweep",
                 "Figure 4A. Population variety",
                 "Embodiment in the last 60 s (mean and 95% CI, 200 operators per point) as the fraction of balanced operators varies, the rest split evenly over the other four types; Mechanical Transparency is recomputed for each population.",
                 &Sweep::population(x, series),
             )?);
-        }
-        let oof: Vec<&ScenarioResult> = gen.iter().filter(|r| r.group.as_deref() == Some("out_of_family")).collect();
-        if !oof.is_empty() {
-            let rows = oof
-                .iter()
-                .filter_map(|r| {
-                    let (u, m, o) = (condition(r, "UEE")?, condition(r, "MT")?, condition(r, "Oracle")?);
-                    let (pu, po) = (Paired::of(&e60(u), &e60(m)), Paired::of(&e60(o), &e60(m)));
-                    Some((
-                        r.label.clone(),
-                        vec![
-                            (look("UEE"), pu.diff, pu.ci95[0], pu.ci95[1]),
-                            (look("Oracle"), po.diff, po.ci95[0], po.ci95[1]),
-                        ],
-                    ))
-                })
-                .collect();
-            out.push(render(
+    }
+    let oof: Vec<&ScenarioResult> = gen.iter().filter(|r| r.group.as_deref() == Some("out_of_family")).collect();
+    if !oof.is_empty() {
+        let rows = oof
+            .iter()
+            .filter_map(|r| {
+                let (u, m, o) = (condition(r, "UEE")?, condition(r, "MT")?, condition(r, "Oracle")?);
+                let (pu, po) = (Paired::of(&e60(u), &e60(m)), Paired::of(&e60(o), &e60(m)));
+                Some((
+                    r.label.clone(),
+                    vec![
+                        (look("UEE"), pu.diff, pu.ci95[0], pu.ci95[1]),
+                        (look("Oracle"), po.diff, po.ci95[0], po.ci95[1]),
+                    ],
+                ))
+            })
+            .collect();
+        out.push(render(
                 "fig4b_out_of_family_gains",
                 "Figure 4B. Operators outside the model family",
                 "Gain over Mechanical Transparency (mean and 95% CI, 200 operators each) of the UEE and of the Oracle for operators whose cue weighting is continuous or whose match function differs from the one the controller assumes. The controller is unchanged throughout.",
                 &Forest { letter: "B", title: "Gain over Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference: None, x_desc: "gain in embodiment (95% CI)", legend_at: (440, 50) },
             )?);
-        }
     }
     Ok(out)
 }
@@ -1156,4 +1191,33 @@ pub fn draw_fit_check(fit: &uee_study::fit::Fit) -> Result<Figure, String> {
          the mean one-step-ahead prediction of the fitted model given each session's steps before.",
         &BinCheckPlot { title: format!("{}: observed against predicted bins", fit.label), series },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use uee_embodiment::SessionRecord;
+
+    fn with_beliefs(beliefs: &[&[f64]]) -> ConditionResult {
+        let records = beliefs.iter().map(|b| SessionRecord { belief_true: b.to_vec(), ..Default::default() }).collect();
+        ConditionResult { name: "UEE".into(), outcomes: Vec::new(), records }
+    }
+
+    #[test]
+    fn the_belief_band_is_the_mean_and_interval_over_operators_at_each_step() {
+        let band = belief_band(&with_beliefs(&[&[0.2, 0.4, 1.0], &[0.2, 0.8, 0.6]]));
+        assert_eq!(band.mean, [0.2, 0.6000000000000001, 0.8]);
+        assert_eq!((band.lo[0], band.hi[0]), (0.2, 0.2));
+        let h = 1.96 * (0.08f64).sqrt() / 2f64.sqrt();
+        assert!((band.hi[1] - band.mean[1] - h).abs() < 1e-12 && (band.mean[1] - band.lo[1] - h).abs() < 1e-12);
+        assert!(belief_band(&with_beliefs(&[])).mean.is_empty());
+    }
+
+    #[test]
+    fn values_by_type_go_to_their_operators_type() {
+        let cis = cis_by_type(&[1.0, 2.0, 3.0, 5.0], &[0, 4, 0, 4]);
+        assert_eq!(cis.len(), 5);
+        assert_eq!((cis[0].0, cis[4].0), (2.0, 3.5));
+        assert!(cis[1].0.is_nan() && cis[2].0.is_nan() && cis[3].0.is_nan(), "types with no operators have no mean");
+    }
 }
