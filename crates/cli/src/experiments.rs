@@ -76,7 +76,7 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     }
     let selected = match only {
         None => analyses::analysis_names(),
-        Some(names) => analyses::select(&names).map_err(usage)?,
+        Some(names) => analyses::select(&names).map_err(|e| usage(format!("--only: {e}")))?,
     };
     let mut dir = output_dir(&out)?;
     let started = Instant::now();

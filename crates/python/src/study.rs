@@ -219,7 +219,7 @@ pub fn reproduce(py: Python<'_>, only: Option<Vec<String>>, threads: Option<u16>
     check_threads(threads)?;
     let selected = match only {
         None => analyses::analysis_names(),
-        Some(names) => analyses::select(&names).map_err(PyValueError::new_err)?,
+        Some(names) => analyses::select(&names).map_err(|e| PyValueError::new_err(format!("only: {e}")))?,
     };
     let t0 = std::time::Instant::now();
     let cancel = Arc::new(AtomicBool::new(false));

@@ -27,14 +27,22 @@ pub fn descriptions() -> Vec<(&'static str, String)> {
     out
 }
 
+/// A name that is not one of the paper's analyses.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unknown analysis {name:?}; allowed: {allowed}")]
+pub struct UnknownAnalysis {
+    pub name: String,
+    pub allowed: String,
+}
+
 /// The analyses to run for the names asked for (claims needs all the others), in order; an
 /// unknown name is an error listing the known ones.
-pub fn select(names: &[String]) -> Result<Vec<&'static str>, String> {
+pub fn select(names: &[String]) -> Result<Vec<&'static str>, UnknownAnalysis> {
     let known = analysis_names();
     let mut wanted: Vec<&str> = Vec::new();
     for n in names {
         if !known.contains(&n.as_str()) {
-            return Err(format!("unknown analysis {n:?} in --only; allowed: {}", known.join(", ")));
+            return Err(UnknownAnalysis { name: n.clone(), allowed: known.join(", ") });
         }
         if n == "claims" {
             wanted.extend(known.iter().copied());

@@ -113,7 +113,19 @@ trait Plot {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R;
 }
 
-fn render<P: Plot>(name: &str, title: &str, caption: &str, plot: &P) -> Result<Figure, String> {
+/// A figure that could not be drawn or encoded: which one, and the drawing library's reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("figure {figure}: {why}")]
+pub struct FigureError {
+    pub figure: String,
+    pub why: String,
+}
+
+fn render<P: Plot>(name: &str, title: &str, caption: &str, plot: &P) -> Result<Figure, FigureError> {
+    draw_figure(name, title, caption, plot).map_err(|why| FigureError { figure: name.to_string(), why })
+}
+
+fn draw_figure<P: Plot>(name: &str, title: &str, caption: &str, plot: &P) -> Result<Figure, String> {
     register_fonts();
     let h = plot.height();
     let mut svg = String::new();
@@ -796,7 +808,7 @@ fn e60(c: &ConditionResult) -> Vec<f64> {
 }
 
 /// Every figure the available results allow, in the paper's order.
-pub fn draw_all(results: &Results) -> Result<Vec<Figure>, String> {
+pub fn draw_all(results: &Results) -> Result<Vec<Figure>, FigureError> {
     let mut out = vec![
         render("fig1a_generative_model", "Figure 1a. The controller's generative model", "One step: embodiment E and cue weighting W are hidden; the five observation modalities o are observed; the action u sets the device, S(t+1) = u(t), and changes the embodiment dynamics.", &ModelDiagram)?,
         render("fig1b_long_run_embodiment", "Figure 1b. Long-run embodiment by setting and type", "Mean stationary embodiment level of an operator held at each setting (rows) for each cue-weighting type (columns), under the population model. Dashed: the Oracle setting for each type; outlined: Mechanical Transparency; below the thick line: the low-gain settings the feedback floor excludes.", &LongRunHeatmap::new())?,
@@ -831,13 +843,13 @@ fn belief_band(uee: &ConditionResult) -> Band {
 }
 
 /// Figure 2A: the UEE's belief in the true type over the session.
-fn figure_2a(uee: &ConditionResult) -> Result<Figure, String> {
+fn figure_2a(uee: &ConditionResult) -> Result<Figure, FigureError> {
     let band = belief_band(uee);
     render("fig2a_belief_true_type", "Figure 2A. Belief in the true type", "Posterior probability of the operator's true cue-weighting type under the UEE (mean over 300 operators and 95% CI); chance is 1/5.", &band)
 }
 
 /// Figure 2B: embodiment over the session, by condition.
-fn figure_2b(main: &ScenarioResult) -> Result<Figure, String> {
+fn figure_2b(main: &ScenarioResult) -> Result<Figure, FigureError> {
     let names = ["MT", "Yoked", "NaivePE", "Oracle", "UEE"];
     let series = names
         .iter()
@@ -856,7 +868,7 @@ fn figure_2b(main: &ScenarioResult) -> Result<Figure, String> {
 }
 
 /// Figure 2C: embodiment against task success, by condition.
-fn figure_2c(main: &ScenarioResult) -> Result<Figure, String> {
+fn figure_2c(main: &ScenarioResult) -> Result<Figure, FigureError> {
     let names = ["MT", "Yoked", "NaivePE", "UEE", "UEE_nodwell", "TS", "UCB", "Oracle"];
     let points = names
         .iter()
@@ -873,7 +885,7 @@ fn cis_by_type(values: &[f64], types: &[usize]) -> Vec<Ci> {
 }
 
 /// Figure 2D: embodiment by type, by condition.
-fn figure_2d(main: &ScenarioResult) -> Result<Figure, String> {
+fn figure_2d(main: &ScenarioResult) -> Result<Figure, FigureError> {
     let types: Vec<usize> = main.draws.iter().map(|d| d.initial_type()).collect();
     let names = ["MT", "NaivePE", "UEE", "Oracle"];
     let categories =
@@ -898,7 +910,7 @@ fn figure_2d(main: &ScenarioResult) -> Result<Figure, String> {
 }
 
 /// Figure 3: the robustness forest plot and, where its scenarios ran, the mirror at 60 s.
-fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
+fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, FigureError> {
     let mut out = Vec::new();
     let uee = look("UEE");
     let rows: Vec<(String, Vec<Interval>)> = rob
@@ -951,7 +963,7 @@ fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
 }
 
 /// Figure 4: the population sweep and the out-of-family gains, where they ran.
-fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
+fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, FigureError> {
     let mut out = Vec::new();
     let sweep: Vec<&ScenarioResult> = gen.iter().filter(|r| r.group.as_deref() == Some("sweep")).collect();
     if !sweep.is_empty() {
@@ -1003,7 +1015,7 @@ fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
 
 /// Figures for any experiment (the comparison report): embodiment in the last 60 s by condition
 /// for every scenario, and embodiment over time where trajectories were recorded.
-pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Figure>, String> {
+pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Figure>, FigureError> {
     let Some(first) = results.first() else { return Ok(Vec::new()) };
     let looks: Vec<Look> = first.conditions.iter().enumerate().map(|(k, c)| generic_look(k, c.name.clone())).collect();
     let series = looks
@@ -1066,7 +1078,7 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
 /// The figures of an experiment's `[sweep]`: the first compared pair's difference and, with a
 /// baseline and an Oracle, the first condition's share of the Oracle's gain, over the first
 /// numeric swept key, one line per value of the other keys.
-pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Figure>, String> {
+pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Figure>, FigureError> {
     let mut out = Vec::new();
     // One set of figures per `[[scenario]]` the sweep was applied to.
     let mut bases: Vec<&str> = Vec::new();
@@ -1080,38 +1092,39 @@ pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Fig
         let Some(first) = rows.first() else { continue };
         let suffix = if bases.len() > 1 { format!("_scenario{b}") } else { String::new() };
         let about = if bases.len() > 1 { format!(" ({base})") } else { String::new() };
-        let mut figure = |file: &str, title: String, y_desc: String, lines: crate::sweep::SweepLines| -> R {
-            let series: Vec<(Look, Vec<Ci>)> = lines
-                .lines
-                .iter()
-                .enumerate()
-                .map(|(k, (label, v))| (generic_look(k, label.clone()), v.clone()))
-                .collect();
-            let y_range = padded(series.iter().flat_map(|(_, v)| v.iter().flat_map(|c| [c.1, c.2])).chain([0.0]));
-            let x_range = padded(lines.x.iter().copied());
-            out.push(render(
-                &format!("{name}_{file}{suffix}"),
-                &format!("{name}: {title}"),
-                &format!(
-                    "{title} (means and 95% CIs) over {}; one line per value of the other swept keys.",
-                    lines.x_key
-                ),
-                &Sweep {
-                    letter: "",
-                    title,
-                    x_desc: lines.x_key.clone(),
-                    y_desc,
-                    x: lines.x,
-                    series,
-                    jitter: 0.007 * (x_range.1 - x_range.0),
-                    x_range,
-                    y_range,
-                    // Low on the right, above the axis labels, whatever the number of lines.
-                    legend_at: (520, 470 - 25 * lines.lines.len().min(12) as i32),
-                },
-            )?);
-            Ok(())
-        };
+        let mut figure =
+            |file: &str, title: String, y_desc: String, lines: crate::sweep::SweepLines| -> Result<(), FigureError> {
+                let series: Vec<(Look, Vec<Ci>)> = lines
+                    .lines
+                    .iter()
+                    .enumerate()
+                    .map(|(k, (label, v))| (generic_look(k, label.clone()), v.clone()))
+                    .collect();
+                let y_range = padded(series.iter().flat_map(|(_, v)| v.iter().flat_map(|c| [c.1, c.2])).chain([0.0]));
+                let x_range = padded(lines.x.iter().copied());
+                out.push(render(
+                    &format!("{name}_{file}{suffix}"),
+                    &format!("{name}: {title}"),
+                    &format!(
+                        "{title} (means and 95% CIs) over {}; one line per value of the other swept keys.",
+                        lines.x_key
+                    ),
+                    &Sweep {
+                        letter: "",
+                        title,
+                        x_desc: lines.x_key.clone(),
+                        y_desc,
+                        x: lines.x,
+                        series,
+                        jitter: 0.007 * (x_range.1 - x_range.0),
+                        x_range,
+                        y_range,
+                        // Low on the right, above the axis labels, whatever the number of lines.
+                        legend_at: (520, 470 - 25 * lines.lines.len().min(12) as i32),
+                    },
+                )?);
+                Ok(())
+            };
         if let Some(c) = first.comparisons.first() {
             let (x, y) = (c.x.clone(), c.y.clone());
             let diff = |r: &crate::sweep::SweepRow| {
@@ -1175,7 +1188,7 @@ impl Plot for BinCheckPlot {
 }
 
 /// The check of a fit: observed against predicted bin frequencies per setting.
-pub fn draw_fit_check(fit: &uee_study::fit::Fit) -> Result<Figure, String> {
+pub fn draw_fit_check(fit: &uee_study::fit::Fit) -> Result<Figure, FigureError> {
     let series = uee_study::fit::MODALITIES
         .iter()
         .enumerate()

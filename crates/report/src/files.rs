@@ -19,7 +19,7 @@ pub enum FilesError {
     #[error("printing the tables: {0}")]
     Print(#[from] std::io::Error),
     #[error("drawing the figures: {0}")]
-    Figures(String),
+    Figures(#[from] crate::figures::FigureError),
 }
 
 /// The date and time now, UTC, as `YYYY-MM-DD HH:MM:SS UTC`.

@@ -372,7 +372,7 @@ fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
         return at(&["operators"], "must be at least 1 (an empty population)".into());
     }
     if s.operators > MAX_OPERATORS {
-        return at(&["operators"], format!("must be at most {MAX_OPERATORS} per run; split larger runs with --shard"));
+        return at(&["operators"], format!("must be at most {MAX_OPERATORS} per run; split larger runs into shards"));
     }
     if s.steps == 0 || s.steps > MAX_STEPS {
         return at(&["steps"], format!("must be 1 to {MAX_STEPS}, got {}", s.steps));

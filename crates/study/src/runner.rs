@@ -570,21 +570,54 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     })
 }
 
+/// Why the shards of a scenario cannot be merged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MergeError {
+    #[error("no shards to merge")]
+    NoShards,
+    #[error("scenario {scenario:?}: {why}")]
+    Scenario { scenario: String, why: MergeProblem },
+}
+
+/// What is wrong with the shards of one scenario.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MergeProblem {
+    #[error("the shards hold different pilot fits")]
+    DifferentPilotFits,
+    #[error("a shard of scenario {0:?} does not belong to it")]
+    ForeignShard(String),
+    #[error("a shard has no condition {0:?}")]
+    NoCondition(String),
+    #[error(
+        "condition {condition:?}: a shard holds {operators} operators but {outcomes} outcomes and {records} records"
+    )]
+    Ragged { condition: String, operators: usize, outcomes: usize, records: usize },
+    #[error("operator {0} is in more than one shard")]
+    Twice(usize),
+    #[error("operator {0} is in no shard")]
+    Missing(usize),
+    #[error("the shards hold {held} of its {operators} operators")]
+    Count { held: usize, operators: usize },
+    #[error("condition {0:?}: some shards hold records, some not")]
+    SomeRecords(String),
+}
+
 /// Combines the results of shards of one scenario into the result of the whole scenario: the
 /// operators in index order, each exactly once, conditions matched by name.
-pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<ScenarioResult, String> {
-    let first = parts.first().ok_or("no shards to merge")?;
+pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<ScenarioResult, MergeError> {
+    let first = parts.first().ok_or(MergeError::NoShards)?;
     let label = &scenario.id;
+    let err = |why: MergeProblem| MergeError::Scenario { scenario: label.clone(), why };
     // Every shard fits the same pilot the same way.
     if parts.iter().any(|p| p.pilot_fits != first.pilot_fits) {
-        return Err(format!("the shards of scenario {label:?} hold different pilot fits"));
+        return Err(err(MergeProblem::DifferentPilotFits));
     }
     // For each part, the position of each of the scenario's conditions in it.
     let mut columns: Vec<Vec<usize>> = Vec::with_capacity(parts.len());
     let mut order: Vec<(usize, usize, usize)> = Vec::new(); // (operator, part, position)
     for (p, part) in parts.iter().enumerate() {
         if part.id != *label || part.conditions.len() != scenario.conditions.len() {
-            return Err(format!("a shard of {:?} does not belong to scenario {label:?}", part.id));
+            return Err(err(MergeProblem::ForeignShard(part.id.clone())));
         }
         let cols = scenario
             .conditions
@@ -593,18 +626,18 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
                 part.conditions
                     .iter()
                     .position(|pc| pc.name == c.name)
-                    .ok_or_else(|| format!("scenario {label:?}: a shard has no condition {:?}", c.name))
+                    .ok_or_else(|| err(MergeProblem::NoCondition(c.name.clone())))
             })
             .collect::<Result<Vec<_>, _>>()?;
         let n = part.draws.len();
         for c in &part.conditions {
             if c.outcomes.len() != n || !(c.records.is_empty() || c.records.len() == n) {
-                return Err(format!(
-                    "scenario {label:?}, condition {:?}: a shard holds {n} operators but {} outcomes and {} records",
-                    c.name,
-                    c.outcomes.len(),
-                    c.records.len()
-                ));
+                return Err(err(MergeProblem::Ragged {
+                    condition: c.name.clone(),
+                    operators: n,
+                    outcomes: c.outcomes.len(),
+                    records: c.records.len(),
+                }));
             }
         }
         columns.push(cols);
@@ -613,19 +646,11 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
     order.sort_unstable();
     for (want, &(got, _, _)) in order.iter().enumerate() {
         if got != want {
-            return Err(if got < want {
-                format!("scenario {label:?}: operator {got} is in more than one shard")
-            } else {
-                format!("scenario {label:?}: operator {want} is in no shard")
-            });
+            return Err(err(if got < want { MergeProblem::Twice(got) } else { MergeProblem::Missing(want) }));
         }
     }
     if order.len() != scenario.operators {
-        return Err(format!(
-            "scenario {label:?}: the shards hold {} of its {} operators",
-            order.len(),
-            scenario.operators
-        ));
+        return Err(err(MergeProblem::Count { held: order.len(), operators: scenario.operators }));
     }
     let conditions = scenario
         .conditions
@@ -635,7 +660,7 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
             let col = |p: usize| &parts[p].conditions[columns[p][k]];
             let recorded = (0..parts.len()).filter(|&p| !col(p).records.is_empty()).count();
             if recorded != 0 && recorded != parts.len() {
-                return Err(format!("scenario {label:?}, condition {:?}: some shards hold records, some not", c.name));
+                return Err(err(MergeProblem::SomeRecords(c.name.clone())));
             }
             Ok(ConditionResult {
                 name: c.name.clone(),
@@ -647,7 +672,7 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
                 },
             })
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, MergeError>>()?;
     Ok(ScenarioResult {
         id: first.id.clone(),
         label: scenario.label.clone(),

@@ -44,7 +44,7 @@ struct ShardIn {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ShardError {
-    #[error("{file}: not a shard file of `uee run --shard`: {why}")]
+    #[error("{file}: not a shard file: {why}")]
     NotAShard { file: String, why: String },
     #[error("{file}: the results do not match their checksum (edited, or written by a task that did not finish); run shard {k}/{n} again")]
     Checksum { file: String, k: usize, n: usize },
@@ -170,7 +170,8 @@ pub fn merge(mut shards: Vec<Shard>, ours: &str) -> Result<(Experiment, Vec<Scen
             parts.push(part);
         }
         merged.push(
-            merge_shards(scenario, &parts).map_err(|why| ShardError::Content { file: "the shards".into(), why })?,
+            merge_shards(scenario, &parts)
+                .map_err(|e| ShardError::Content { file: "the shards".into(), why: e.to_string() })?,
         );
     }
     Ok((exp, merged))

@@ -135,7 +135,7 @@ fn the_paper_reports_name_the_conditions_they_need() {
 
 #[test]
 fn absurd_sizes_are_refused_before_allocating() {
-    expect(&format!("{BASE}operators = 1000000000000\n"), "operators = 1000000000000", &["at most", "--shard"]);
+    expect(&format!("{BASE}operators = 1000000000000\n"), "operators = 1000000000000", &["at most", "into shards"]);
     expect(&format!("{BASE}steps = 0\n"), "steps = 0", &["steps", "1 to"]);
 }
 

@@ -127,8 +127,7 @@ impl Row {
                 Ok((setting, out))
             }
             (false, true) => {
-                let cal = calibration
-                    .ok_or("raw signals need a [calibration] (uee fit --calibration FILE.toml); or give the bins")?;
+                let cal = calibration.ok_or("raw signals need a [calibration] of the signals; or give the bins")?;
                 let cals = [cal.pupil_diameter, cal.gaze_entropy, cal.gaze_hand_lead, cal.look_ahead_ratio];
                 let mut out = [0; 5];
                 for (k, (v, name)) in raw.iter().zip(RAW_FIELDS).enumerate() {
