@@ -13,7 +13,7 @@ use std::ops::Range;
 use serde::Deserialize;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 use toml::Spanned;
-use uee_embodiment::{MatchFunction, OperatorSpec, UeeConfig};
+use uee_embodiment::{OperatorSpec, UeeConfig};
 
 mod sweep;
 pub use sweep::SweptValue;
@@ -60,10 +60,7 @@ const REPORT_NEEDS: [(&str, &[&str]); 4] = [
     ("epistemic", &["UEE", "utility_only"]),
 ];
 
-/// Upper limits that keep a typo from asking for more memory than any machine has.
-const MAX_OPERATORS: usize = 100_000_000;
-const MAX_STEPS: usize = 1_000_000;
-const MAX_TYPES: usize = 1_000;
+pub use crate::scenario::{ScenarioProblem, MAX_OPERATORS, MAX_STEPS, MAX_TYPES};
 /// An experiment file's size and its number of scenarios: beyond them the file alone would take
 /// gigabytes to hold.
 pub const MAX_FILE_BYTES: usize = 4 << 20;
@@ -365,105 +362,6 @@ fn controller_file(ctx: &Ctx, key: &str, table: &DeTable<'_>) -> Result<UeeConfi
     Ok(file.controller)
 }
 
-/// Semantic checks of a built scenario: (path within the scenario, message).
-fn check_scenario(s: &Scenario) -> Result<(), (Vec<String>, String)> {
-    let at = |p: &[&str], m: String| Err((p.iter().map(|x| x.to_string()).collect(), m));
-    if s.operators == 0 {
-        return at(&["operators"], "must be at least 1 (an empty population)".into());
-    }
-    if s.operators > MAX_OPERATORS {
-        return at(&["operators"], format!("must be at most {MAX_OPERATORS} per run; split larger runs into shards"));
-    }
-    if s.steps == 0 || s.steps > MAX_STEPS {
-        return at(&["steps"], format!("must be 1 to {MAX_STEPS}, got {}", s.steps));
-    }
-    for c in &s.conditions {
-        if matches!(c.controller, ControllerSpec::FittedUee(_)) && s.pilot.is_none() {
-            return at(
-                &["conditions"],
-                format!(
-                    "controller {:?} has model = \"fitted\" but the scenario has no pilot = {{ operators = N, ... }}",
-                    c.name
-                ),
-            );
-        }
-        if let Some(config) = c.controller.uee_config() {
-            if config.types.len() > MAX_TYPES {
-                return at(
-                    &["conditions"],
-                    format!("controller {:?} has {} types; at most {MAX_TYPES}", c.name, config.types.len()),
-                );
-            }
-        }
-    }
-    if s.conditions.is_empty() {
-        return at(&["conditions"], "needs at least one condition".into());
-    }
-    if let PopulationDraw::BalancedFraction { p } = s.population {
-        if !(0.0..=1.0).contains(&p) {
-            return at(&["population", "p"], format!("a fraction must lie in [0, 1], got {p}"));
-        }
-    }
-    if let PopulationDraw::WeightedTypes { weights } = &s.population {
-        if weights.len() != 5 {
-            return at(&["population", "weights"], format!("needs 5 weights (one per type), got {}", weights.len()));
-        }
-        if let Some(w) = weights.iter().find(|w| !(w.is_finite() && (0.0..=1.0).contains(*w))) {
-            return at(&["population", "weights"], format!("probabilities must lie in [0, 1], got {w}"));
-        }
-        let total: f64 = weights.iter().sum();
-        if (total - 1.0).abs() > 1e-8 {
-            return at(&["population", "weights"], format!("must sum to 1, got {total}"));
-        }
-    }
-    let o = &s.operator;
-    for (name, v) in [("rate_scale", o.rate_scale), ("lapse_scale", o.lapse_scale)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return at(&["operator", name], format!("must be a non-negative number, got {v}"));
-        }
-    }
-    for (name, v) in [
-        ("up", o.rates.up),
-        ("down", o.rates.down),
-        ("low_gain_penalty", o.rates.low_gain_penalty),
-        ("lapse", o.rates.lapse),
-    ] {
-        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-            return at(&["operator", "rates", name], format!("must be a rate in [0, 1], got {v}"));
-        }
-    }
-    if let Some(eps) = o.fixed_noise {
-        if !(0.0..=1.0).contains(&eps) {
-            return at(&["operator", "fixed_noise"], format!("must be a probability in [0, 1], got {eps}"));
-        }
-    }
-    for (name, v) in [("pupil_slope", o.pupil_slope), ("ghlt_slope", o.ghlt_slope)] {
-        if !v.is_finite() {
-            return at(&["operator", name], format!("must be a finite number, got {v}"));
-        }
-    }
-    match o.match_fn {
-        MatchFunction::Gaussian { sigma } if !(sigma.is_finite() && sigma > 0.0) => {
-            return at(&["operator", "match_fn", "sigma"], format!("must be positive, got {sigma}"))
-        }
-        MatchFunction::Triangular { width } if !(width.is_finite() && width > 0.0) => {
-            return at(&["operator", "match_fn", "width"], format!("must be positive, got {width}"))
-        }
-        _ => {}
-    }
-    if let Some(pilot) = &s.pilot {
-        if let Err((key, why)) = pilot.check() {
-            return at(&["pilot", key], why);
-        }
-    }
-    if let Some(ChangeSpec::Mirror { at: t }) = s.change {
-        if t >= s.steps {
-            return at(&["change", "at"], format!("must be a step before the end ({}), got {t}", s.steps));
-        }
-    }
-    Ok(())
-}
-
 /// The line (1-based) of the value at a dotted key path in TOML text, or of the deepest table
 /// on the path that exists; `None` if the text does not parse or the first key is absent.
 pub fn line_of_key(text: &str, path: &[&str]) -> Option<usize> {
@@ -611,14 +509,6 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                 }
                 conditions.push(Condition { name: name.clone(), controller: spec });
             }
-            if let Some((i, name)) = f.conditions.iter().enumerate().find(|(i, c)| f.conditions[..*i].contains(c)) {
-                let span = span_at(&merged, &["conditions"]);
-                return Err(ctx.error(
-                    span.as_ref(),
-                    &format!("{key}: conditions[{i}]"),
-                    format!("{name:?} is listed twice"),
-                ));
-            }
             let scenario = Scenario {
                 id,
                 label,
@@ -635,7 +525,7 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
                 recording: f.record,
                 pilot: f.pilot,
             };
-            if let Err((path, why)) = check_scenario(&scenario) {
+            if let Err(ScenarioProblem { path, why }) = scenario.check() {
                 let p: Vec<&str> = path.iter().map(String::as_str).collect();
                 let span = span_at(&merged, &p).unwrap_or(value.span());
                 return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));

@@ -265,24 +265,13 @@ fn fit_pilots(scenario: &Scenario) -> Result<Vec<Option<(UeeConfig, PilotFit)>>,
 
 fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Result<Vec<Prepared>, StudyError> {
     let config_error = |why: String| StudyError::Config { scenario: scenario.label.clone(), why };
-    if scenario.operators == 0 {
-        return Err(config_error("needs at least one operator".into()));
-    }
-    if scenario.steps == 0 {
-        return Err(config_error("needs at least one step".into()));
-    }
-    if scenario.conditions.is_empty() {
-        return Err(config_error("needs at least one condition".into()));
-    }
+    scenario.check().map_err(|problem| config_error(problem.to_string()))?;
     let mt = scenario.mechanical_transparency().index();
     scenario
         .conditions
         .iter()
         .enumerate()
         .map(|(k, c)| {
-            if scenario.conditions[..k].iter().any(|d| d.name == c.name) {
-                return Err(config_error(format!("condition {:?} is named twice", c.name)));
-            }
             Ok(match &c.controller {
                 ControllerSpec::MechanicalTransparency => Prepared::Fixed(mt),
                 ControllerSpec::Oracle => Prepared::Oracle,

@@ -3,7 +3,8 @@
 //! conditions; an analysis is a list of scenarios.
 
 use uee_embodiment::{
-    mechanical_transparency, CueWeighting, OperatorSpec, PopulationModel, Rates, UeeConfig, TYPE_POSITIONS,
+    mechanical_transparency, CueWeighting, MatchFunction, OperatorSpec, PopulationModel, Rates, UeeConfig,
+    TYPE_POSITIONS,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -212,8 +213,10 @@ pub enum ChangeSpec {
     Mirror { at: usize },
 }
 
-/// A controller, as data.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+/// A controller, as data. Files are read by the experiment loader's own `kind` parser (which keeps
+/// each key's TOML span for its messages), so this type only serializes (for `--dry-run` and the
+/// results), in that same schema: `kind` and the controller's keys.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ControllerSpec {
     /// The population's Mechanical Transparency setting.
@@ -251,7 +254,7 @@ impl ControllerSpec {
 }
 
 /// A named condition.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Condition {
     pub name: String,
     pub controller: ControllerSpec,
@@ -290,8 +293,21 @@ pub struct SweptValue {
     pub number: Option<f64>,
 }
 
+/// Upper limits that keep a typo from asking for more memory than any machine has.
+pub const MAX_OPERATORS: usize = 100_000_000;
+pub const MAX_STEPS: usize = 1_000_000;
+pub const MAX_TYPES: usize = 1_000;
+
+/// What is wrong with a scenario: the key path within it and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {why}", path.join("."))]
+pub struct ScenarioProblem {
+    pub path: Vec<String>,
+    pub why: String,
+}
+
 /// One population under a list of conditions.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Scenario {
     /// The scenario's stable name: what code, shard merges and the `labelled` streams' hash refer
     /// to (in the shipped files of the reference's labelled analyses, the reference's own name).
@@ -320,6 +336,119 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// Every check a scenario must pass before it runs: the one validation of a scenario, whether
+    /// it comes from a file (which adds the key's line) or is built in code (the runner calls it).
+    pub fn check(&self) -> Result<(), ScenarioProblem> {
+        let s = self;
+        let at =
+            |p: &[&str], m: String| Err(ScenarioProblem { path: p.iter().map(|x| x.to_string()).collect(), why: m });
+        if s.operators == 0 {
+            return at(&["operators"], "must be at least 1 (an empty population)".into());
+        }
+        if s.operators > MAX_OPERATORS {
+            return at(
+                &["operators"],
+                format!("must be at most {MAX_OPERATORS} per run; split larger runs into shards"),
+            );
+        }
+        if s.steps == 0 || s.steps > MAX_STEPS {
+            return at(&["steps"], format!("must be 1 to {MAX_STEPS}, got {}", s.steps));
+        }
+        for c in &s.conditions {
+            if matches!(c.controller, ControllerSpec::FittedUee(_)) && s.pilot.is_none() {
+                return at(
+                    &["conditions"],
+                    format!(
+                        "controller {:?} has model = \"fitted\" but the scenario has no pilot = {{ operators = N, ... }}",
+                        c.name
+                    ),
+                );
+            }
+            if let Some(config) = c.controller.uee_config() {
+                if config.types.len() > MAX_TYPES {
+                    return at(
+                        &["conditions"],
+                        format!("controller {:?} has {} types; at most {MAX_TYPES}", c.name, config.types.len()),
+                    );
+                }
+            }
+        }
+        if s.conditions.is_empty() {
+            return at(&["conditions"], "needs at least one condition".into());
+        }
+        if let Some((i, c)) =
+            s.conditions.iter().enumerate().find(|(i, c)| s.conditions[..*i].iter().any(|d| d.name == c.name))
+        {
+            return at(&["conditions"], format!("condition {:?} (conditions[{i}]) is listed twice", c.name));
+        }
+        if let PopulationDraw::BalancedFraction { p } = s.population {
+            if !(0.0..=1.0).contains(&p) {
+                return at(&["population", "p"], format!("a fraction must lie in [0, 1], got {p}"));
+            }
+        }
+        if let PopulationDraw::WeightedTypes { weights } = &s.population {
+            if weights.len() != 5 {
+                return at(
+                    &["population", "weights"],
+                    format!("needs 5 weights (one per type), got {}", weights.len()),
+                );
+            }
+            if let Some(w) = weights.iter().find(|w| !(w.is_finite() && (0.0..=1.0).contains(*w))) {
+                return at(&["population", "weights"], format!("probabilities must lie in [0, 1], got {w}"));
+            }
+            let total: f64 = weights.iter().sum();
+            if (total - 1.0).abs() > 1e-8 {
+                return at(&["population", "weights"], format!("must sum to 1, got {total}"));
+            }
+        }
+        let o = &s.operator;
+        for (name, v) in [("rate_scale", o.rate_scale), ("lapse_scale", o.lapse_scale)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return at(&["operator", name], format!("must be a non-negative number, got {v}"));
+            }
+        }
+        for (name, v) in [
+            ("up", o.rates.up),
+            ("down", o.rates.down),
+            ("low_gain_penalty", o.rates.low_gain_penalty),
+            ("lapse", o.rates.lapse),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return at(&["operator", "rates", name], format!("must be a rate in [0, 1], got {v}"));
+            }
+        }
+        if let Some(eps) = o.fixed_noise {
+            if !(0.0..=1.0).contains(&eps) {
+                return at(&["operator", "fixed_noise"], format!("must be a probability in [0, 1], got {eps}"));
+            }
+        }
+        for (name, v) in [("pupil_slope", o.pupil_slope), ("ghlt_slope", o.ghlt_slope)] {
+            if !v.is_finite() {
+                return at(&["operator", name], format!("must be a finite number, got {v}"));
+            }
+        }
+        match o.match_fn {
+            MatchFunction::Gaussian { sigma } if !(sigma.is_finite() && sigma > 0.0) => {
+                return at(&["operator", "match_fn", "sigma"], format!("must be positive, got {sigma}"))
+            }
+            MatchFunction::Triangular { width } if !(width.is_finite() && width > 0.0) => {
+                return at(&["operator", "match_fn", "width"], format!("must be positive, got {width}"))
+            }
+            _ => {}
+        }
+        if let Some(pilot) = &s.pilot {
+            if let Err((key, why)) = pilot.check() {
+                return at(&["pilot", key], why);
+            }
+        }
+        if let Some(ChangeSpec::Mirror { at: t }) = s.change {
+            if t >= s.steps {
+                return at(&["change", "at"], format!("must be a step before the end ({}), got {t}", s.steps));
+            }
+        }
+        Ok(())
+    }
+
     /// The population model the Oracle and Mechanical Transparency are computed with: the
     /// population's rates and the operators' match function.
     pub fn reference_model(&self) -> PopulationModel {
