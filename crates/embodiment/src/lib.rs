@@ -47,7 +47,7 @@ pub use observation::{Observation, GHLT, GTE, LAT, PUPIL, TASK};
 pub use operator::{CueWeighting, OperatorError, OperatorSpec, SyntheticOperator, TypeSwitch};
 pub use population::{
     long_run_embodiment, mechanical_transparency, oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel,
-    TYPE_POSITIONS,
+    TYPE_NAMES, TYPE_POSITIONS,
 };
 pub use session::{
     outcome_window, run_session, SessionError, SessionOptions, SessionOutcome, SessionRecord, SESSION_STEPS,

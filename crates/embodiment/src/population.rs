@@ -7,6 +7,10 @@ use crate::setting::{Gain, Mapping, Setting, MAPPING_POSITIONS};
 /// The five cue-weighting types on [-1, 1]: strongly visual ... strongly proprioceptive.
 pub const TYPE_POSITIONS: [f64; 5] = [-1.0, -0.6, 0.0, 0.6, 1.0];
 
+/// The names of the five types, in the order of [`TYPE_POSITIONS`].
+pub const TYPE_NAMES: [&str; 5] =
+    ["vision-dominant", "mildly vision", "balanced", "mildly proprioceptive", "proprioception-dominant"];
+
 /// Centres of the three signal bins.
 const BIN_CENTRES: [f64; 3] = [0.0, 0.5, 1.0];
 /// Widths of the soft bins: pupil, GTE, GHLT, LAT.

@@ -263,8 +263,6 @@ struct PerOperator<'a>(&'a [ScenarioResult]);
 
 struct ScenarioOperators<'a>(&'a ScenarioResult);
 
-struct ConditionOperators<'a>(&'a uee_study::ConditionResult);
-
 impl serde::Serialize for PerOperator<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.collect_map(self.0.iter().map(|r| (&r.label, ScenarioOperators(r))))
@@ -279,18 +277,7 @@ impl serde::Serialize for ScenarioOperators<'_> {
         m.serialize_entry("w", &r.draws.iter().map(|d| d.initial_type()).collect::<Vec<_>>())?;
         m.serialize_entry("position", &r.draws.iter().map(|d| d.position.value()).collect::<Vec<_>>())?;
         for c in &r.conditions {
-            m.serialize_entry(&c.name, &ConditionOperators(c))?;
-        }
-        m.end()
-    }
-}
-
-impl serde::Serialize for ConditionOperators<'_> {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeMap;
-        let mut m = s.serialize_map(Some(METRICS.len()))?;
-        for (key, f) in METRICS {
-            m.serialize_entry(key, &self.0.metric(f))?;
+            m.serialize_entry(&c.name, &paper::condition_metrics(c))?;
         }
         m.end()
     }

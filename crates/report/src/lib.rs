@@ -18,3 +18,8 @@ pub mod tables;
 
 pub use output::{OutputDir, OutputError};
 pub use table::Table;
+
+/// Text made safe inside HTML elements and attribute values.
+pub(crate) fn escape_html(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}

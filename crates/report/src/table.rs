@@ -93,7 +93,7 @@ impl Table {
 
     /// An HTML table (text escaped).
     pub fn to_html(&self) -> String {
-        let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+        let esc = crate::escape_html;
         let mut out = format!("<table>\n<caption>{}</caption>\n<thead><tr>", esc(&self.title));
         for h in &self.header {
             out.push_str(&format!("<th>{}</th>", esc(h)));

@@ -3,7 +3,7 @@
 //! fitted to the paper.
 
 use serde::Serialize;
-use uee_embodiment::{SessionRecord, TYPE_POSITIONS};
+use uee_embodiment::{SessionRecord, TYPE_NAMES, TYPE_POSITIONS};
 
 use crate::paper::{belief_at, final_belief, ids, mean_trajectory};
 use crate::stats::{mean, median, moving_average, Paired};
@@ -799,9 +799,6 @@ fn population_variety(claims: &mut Claims, r: &PaperResults) {
         Some("rounded up to the next hundredth"),
     );
 }
-
-const TYPE_NAMES: [&str; 5] =
-    ["vision-dominant", "mildly vision", "balanced", "mildly proprioceptive", "proprioception-dominant"];
 
 /// One of the five types, by position and name.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -146,27 +146,22 @@ pub struct PerOperator {
     pub conditions: Named<Named<MetricValues>>,
 }
 
+/// Every metric of one condition over its operators, as `per_operator.json` files write them
+/// (the reference's layout: `switches` as counts).
+pub fn condition_metrics(c: &ConditionResult) -> Named<MetricValues> {
+    let metric = |key: &str, values: Vec<f64>| {
+        if key == "switches" {
+            MetricValues::Counts(values.iter().map(|&x| x as u64).collect())
+        } else {
+            MetricValues::Values(values)
+        }
+    };
+    Named(METRICS.iter().map(|(key, f)| (key.to_string(), metric(key, c.metric(*f)))).collect())
+}
+
 pub fn per_operator(result: &ScenarioResult) -> PerOperator {
     let uee = condition(result, "UEE");
-    let conditions = result
-        .conditions
-        .iter()
-        .map(|c| {
-            let metrics = METRICS
-                .iter()
-                .map(|(key, f)| {
-                    let values = c.metric(*f);
-                    let v = if *key == "switches" {
-                        MetricValues::Counts(values.iter().map(|&x| x as u64).collect())
-                    } else {
-                        MetricValues::Values(values)
-                    };
-                    (key.to_string(), v)
-                })
-                .collect();
-            (c.name.clone(), Named(metrics))
-        })
-        .collect();
+    let conditions = result.conditions.iter().map(|c| (c.name.clone(), condition_metrics(c))).collect();
     PerOperator {
         w: result.draws.iter().map(|d| d.initial_type()).collect(),
         uee_schedules: uee.records.iter().map(|r| r.settings.clone()).collect(),
