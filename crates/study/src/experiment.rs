@@ -448,103 +448,149 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         for point in &combinations {
             let (own, swept) = sweep::apply(base, &axes, point);
             let own = &own;
-            let merged = merge(&defaults, &without(own, "controllers"));
-            let scenario_controllers = match get(own, "controllers") {
-                Some(v) => merge(&controllers, as_table(&ctx, v, &format!("{key}.controllers"))?),
-                None => controllers.clone(),
-            };
-            let f: ScenarioFields = ctx.de(&Spanned::new(value.span(), DeValue::Table(merged.clone())), &key)?;
-            let at_point = |name: &str| {
-                if swept.is_empty() {
-                    name.to_string()
-                } else {
-                    let point: Vec<String> = swept.iter().map(|v| format!("{}={}", v.key, v.value)).collect();
-                    format!("{name} [{}]", point.join(", "))
-                }
-            };
-            let (id, label) = (at_point(f.id.as_deref().unwrap_or(&f.label)), at_point(&f.label));
-            let key = format!("scenario {id:?}");
-            if id.trim().is_empty() {
-                let field = if f.id.is_some() { "id" } else { "label" };
-                return Err(ctx.error(span_at(own, &[field]).as_ref(), &format!("{key}.{field}"), "must not be empty"));
-            }
-            let mut conditions = Vec::with_capacity(f.conditions.len());
-            for (c, name) in f.conditions.iter().enumerate() {
-                let spec = match get(&scenario_controllers, name) {
-                    Some(v) => controller(&ctx, name, v)?,
-                    None => {
-                        let span = span_at(&merged, &["conditions"]);
-                        let known: Vec<&str> = scenario_controllers.iter().map(|(k, _)| key_str(k)).collect();
-                        return Err(ctx.error(
-                            span.as_ref(),
-                            &format!("{key}: conditions[{c}]"),
-                            format!("no controller named {name:?}; defined: {}", known.join(", ")),
-                        ));
-                    }
-                };
-                if let ControllerSpec::Yoked { source } = &spec {
-                    if !f.conditions.contains(source) || source == name {
-                        let span = span_at(&scenario_controllers, &[name, "source"]);
-                        return Err(ctx.error(
-                            span.as_ref(),
-                            &format!("controllers.{name}.source"),
-                            format!(
-                                "replays {source:?}, which is not another condition of {key}; its conditions: {}",
-                                f.conditions.join(", ")
-                            ),
-                        ));
-                    }
-                }
-                if let Some(config) = spec.uee_config() {
-                    if let Err(e) = config.build() {
-                        let (path, why) = match &e {
-                            uee_embodiment::ControllerError::Config { field, why } => {
-                                (vec![name.as_str(), *field], why.clone())
-                            }
-                            other => (vec![name.as_str()], other.to_string()),
-                        };
-                        let span = span_at(&scenario_controllers, &path);
-                        return Err(ctx.error(span.as_ref(), &format!("controllers.{}", path.join(".")), why));
-                    }
-                }
-                conditions.push(Condition { name: name.clone(), controller: spec });
-            }
-            let scenario = Scenario {
-                id,
-                label,
-                sweep: swept,
-                group: f.group,
-                seed: f.seed,
-                operators: f.operators,
-                steps: f.steps,
-                streams: f.streams,
-                population: f.population,
-                operator: f.operator,
-                change: f.change,
-                conditions,
-                recording: f.record,
-                pilot: f.pilot,
-            };
-            if let Err(ScenarioProblem { path, why }) = scenario.check() {
-                let p: Vec<&str> = path.iter().map(String::as_str).collect();
-                let span = span_at(&merged, &p).unwrap_or(value.span());
-                return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));
-            }
+            let (scenario, id_field) = scenario_at_point(&ctx, &key, value, own, swept, &defaults, &controllers)?;
             if scenarios.iter().any(|s: &Scenario| s.id == scenario.id) {
-                let field = if f.id.is_some() { "id" } else { "label" };
                 return Err(ctx.error(
-                    span_at(own, &[field]).as_ref(),
-                    &format!("{key}.{field}"),
+                    span_at(own, &[id_field]).as_ref(),
+                    &format!("scenario {:?}.{id_field}", scenario.id),
                     "is the id of another scenario (scenarios without an `id` are named by their label)",
                 ));
             }
             scenarios.push(scenario);
         }
     }
+    check_reports(&ctx, &header, header_value, &scenarios)?;
+    Ok(Experiment {
+        name: header.name,
+        description: header.description,
+        report: header.report,
+        compare: header.compare,
+        baseline: header.baseline,
+        oracle: header.oracle,
+        scenarios,
+    })
+}
+
+/// The conditions of a scenario: each name's controller, parsed and built once to check it.
+fn scenario_conditions(
+    ctx: &Ctx<'_>,
+    key: &str,
+    names: &[String],
+    scenario_controllers: &DeTable<'_>,
+    merged: &DeTable<'_>,
+) -> Result<Vec<Condition>, ExperimentError> {
+    let mut conditions = Vec::with_capacity(names.len());
+    for (c, name) in names.iter().enumerate() {
+        let spec = match get(scenario_controllers, name) {
+            Some(v) => controller(ctx, name, v)?,
+            None => {
+                let span = span_at(merged, &["conditions"]);
+                let known: Vec<&str> = scenario_controllers.iter().map(|(k, _)| key_str(k)).collect();
+                return Err(ctx.error(
+                    span.as_ref(),
+                    &format!("{key}: conditions[{c}]"),
+                    format!("no controller named {name:?}; defined: {}", known.join(", ")),
+                ));
+            }
+        };
+        if let ControllerSpec::Yoked { source } = &spec {
+            if !names.contains(source) || source == name {
+                let span = span_at(scenario_controllers, &[name, "source"]);
+                return Err(ctx.error(
+                    span.as_ref(),
+                    &format!("controllers.{name}.source"),
+                    format!(
+                        "replays {source:?}, which is not another condition of {key}; its conditions: {}",
+                        names.join(", ")
+                    ),
+                ));
+            }
+        }
+        if let Some(config) = spec.uee_config() {
+            if let Err(e) = config.build() {
+                let (path, why) = match &e {
+                    uee_embodiment::ControllerError::Config { field, why } => {
+                        (vec![name.as_str(), *field], why.clone())
+                    }
+                    other => (vec![name.as_str()], other.to_string()),
+                };
+                let span = span_at(scenario_controllers, &path);
+                return Err(ctx.error(span.as_ref(), &format!("controllers.{}", path.join(".")), why));
+            }
+        }
+        conditions.push(Condition { name: name.clone(), controller: spec });
+    }
+    Ok(conditions)
+}
+
+/// One scenario at one point of the sweep: the defaults, the scenario's own keys and the swept
+/// values merged, parsed, its conditions built and the whole checked; with the key that names it
+/// (`id`, or `label` without one).
+fn scenario_at_point(
+    ctx: &Ctx<'_>,
+    key: &str,
+    value: &Spanned<DeValue<'_>>,
+    own: &DeTable<'_>,
+    swept: Vec<SweptValue>,
+    defaults: &DeTable<'_>,
+    controllers: &DeTable<'_>,
+) -> Result<(Scenario, &'static str), ExperimentError> {
+    let merged = merge(defaults, &without(own, "controllers"));
+    let scenario_controllers = match get(own, "controllers") {
+        Some(v) => merge(controllers, as_table(ctx, v, &format!("{key}.controllers"))?),
+        None => controllers.clone(),
+    };
+    let f: ScenarioFields = ctx.de(&Spanned::new(value.span(), DeValue::Table(merged.clone())), key)?;
+    let at_point = |name: &str| {
+        if swept.is_empty() {
+            name.to_string()
+        } else {
+            let point: Vec<String> = swept.iter().map(|v| format!("{}={}", v.key, v.value)).collect();
+            format!("{name} [{}]", point.join(", "))
+        }
+    };
+    let (id, label) = (at_point(f.id.as_deref().unwrap_or(&f.label)), at_point(&f.label));
+    let key = format!("scenario {id:?}");
+    if id.trim().is_empty() {
+        let field = if f.id.is_some() { "id" } else { "label" };
+        return Err(ctx.error(span_at(own, &[field]).as_ref(), &format!("{key}.{field}"), "must not be empty"));
+    }
+    let conditions = scenario_conditions(ctx, &key, &f.conditions, &scenario_controllers, &merged)?;
+    let scenario = Scenario {
+        id,
+        label,
+        sweep: swept,
+        group: f.group,
+        seed: f.seed,
+        operators: f.operators,
+        steps: f.steps,
+        streams: f.streams,
+        population: f.population,
+        operator: f.operator,
+        change: f.change,
+        conditions,
+        recording: f.record,
+        pilot: f.pilot,
+    };
+    if let Err(ScenarioProblem { path, why }) = scenario.check() {
+        let p: Vec<&str> = path.iter().map(String::as_str).collect();
+        let span = span_at(&merged, &p).unwrap_or(value.span());
+        return Err(ctx.error(Some(&span), &format!("{key}: {}", path.join(".")), why));
+    }
+    Ok((scenario, if f.id.is_some() { "id" } else { "label" }))
+}
+
+/// What the experiment's report and comparisons need of every scenario.
+fn check_reports(
+    ctx: &Ctx<'_>,
+    header: &Header,
+    header_value: &Spanned<DeValue<'_>>,
+    scenarios: &[Scenario],
+) -> Result<(), ExperimentError> {
     if let Some((report, needs)) = REPORT_NEEDS.iter().find(|(r, _)| *r == header.report) {
-        for s in &scenarios {
+        for s in scenarios {
             if let Some(missing) = needs.iter().find(|n| s.condition_index(n).is_none()) {
-                let span = span_at(as_table(&ctx, header_value, "experiment")?, &["report"]);
+                let span = span_at(as_table(ctx, header_value, "experiment")?, &["report"]);
                 return Err(ctx.error(
                     span.as_ref(),
                     "experiment.report",
@@ -557,7 +603,7 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
     for (x, y) in header.compare.iter().map(|(x, y)| (x, y)).chain(named.map(|n| (n, n))) {
         for name in [x, y] {
             if !scenarios.iter().all(|s| s.condition_index(name).is_some()) {
-                let span = span_at(as_table(&ctx, header_value, "experiment")?, &["compare"]);
+                let span = span_at(as_table(ctx, header_value, "experiment")?, &["compare"]);
                 return Err(ctx.error(
                     span.as_ref(),
                     "experiment.compare",
@@ -566,13 +612,5 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
             }
         }
     }
-    Ok(Experiment {
-        name: header.name,
-        description: header.description,
-        report: header.report,
-        compare: header.compare,
-        baseline: header.baseline,
-        oracle: header.oracle,
-        scenarios,
-    })
+    Ok(())
 }
