@@ -381,61 +381,8 @@ impl Scenario {
         {
             return at(&["conditions"], format!("condition {:?} (conditions[{i}]) is listed twice", c.name));
         }
-        if let PopulationDraw::BalancedFraction { p } = s.population {
-            if !(0.0..=1.0).contains(&p) {
-                return at(&["population", "p"], format!("a fraction must lie in [0, 1], got {p}"));
-            }
-        }
-        if let PopulationDraw::WeightedTypes { weights } = &s.population {
-            if weights.len() != 5 {
-                return at(
-                    &["population", "weights"],
-                    format!("needs 5 weights (one per type), got {}", weights.len()),
-                );
-            }
-            if let Some(w) = weights.iter().find(|w| !(w.is_finite() && (0.0..=1.0).contains(*w))) {
-                return at(&["population", "weights"], format!("probabilities must lie in [0, 1], got {w}"));
-            }
-            let total: f64 = weights.iter().sum();
-            if (total - 1.0).abs() > 1e-8 {
-                return at(&["population", "weights"], format!("must sum to 1, got {total}"));
-            }
-        }
-        let o = &s.operator;
-        for (name, v) in [("rate_scale", o.rate_scale), ("lapse_scale", o.lapse_scale)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return at(&["operator", name], format!("must be a non-negative number, got {v}"));
-            }
-        }
-        for (name, v) in [
-            ("up", o.rates.up),
-            ("down", o.rates.down),
-            ("low_gain_penalty", o.rates.low_gain_penalty),
-            ("lapse", o.rates.lapse),
-        ] {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return at(&["operator", "rates", name], format!("must be a rate in [0, 1], got {v}"));
-            }
-        }
-        if let Some(eps) = o.fixed_noise {
-            if !(0.0..=1.0).contains(&eps) {
-                return at(&["operator", "fixed_noise"], format!("must be a probability in [0, 1], got {eps}"));
-            }
-        }
-        for (name, v) in [("pupil_slope", o.pupil_slope), ("ghlt_slope", o.ghlt_slope)] {
-            if !v.is_finite() {
-                return at(&["operator", name], format!("must be a finite number, got {v}"));
-            }
-        }
-        match o.match_fn {
-            MatchFunction::Gaussian { sigma } if !(sigma.is_finite() && sigma > 0.0) => {
-                return at(&["operator", "match_fn", "sigma"], format!("must be positive, got {sigma}"))
-            }
-            MatchFunction::Triangular { width } if !(width.is_finite() && width > 0.0) => {
-                return at(&["operator", "match_fn", "width"], format!("must be positive, got {width}"))
-            }
-            _ => {}
-        }
+        check_population(&s.population)?;
+        check_operator(&s.operator)?;
         if let Some(pilot) = &s.pilot {
             if let Err((key, why)) = pilot.check() {
                 return at(&["pilot", key], why);
@@ -469,6 +416,76 @@ impl Scenario {
     pub fn condition_index(&self, name: &str) -> Option<usize> {
         self.conditions.iter().position(|c| c.name == name)
     }
+}
+
+/// A problem at a key path within a scenario.
+fn problem(path: &[&str], why: String) -> Result<(), ScenarioProblem> {
+    Err(ScenarioProblem { path: path.iter().map(|x| x.to_string()).collect(), why })
+}
+
+/// The population's parameters: a fraction in [0, 1], five type weights that sum to 1.
+fn check_population(population: &PopulationDraw) -> Result<(), ScenarioProblem> {
+    if let PopulationDraw::BalancedFraction { p } = *population {
+        if !(0.0..=1.0).contains(&p) {
+            return problem(&["population", "p"], format!("a fraction must lie in [0, 1], got {p}"));
+        }
+    }
+    if let PopulationDraw::WeightedTypes { weights } = population {
+        if weights.len() != 5 {
+            return problem(
+                &["population", "weights"],
+                format!("needs 5 weights (one per type), got {}", weights.len()),
+            );
+        }
+        if let Some(w) = weights.iter().find(|w| !(w.is_finite() && (0.0..=1.0).contains(*w))) {
+            return problem(&["population", "weights"], format!("probabilities must lie in [0, 1], got {w}"));
+        }
+        let total: f64 = weights.iter().sum();
+        if (total - 1.0).abs() > 1e-8 {
+            return problem(&["population", "weights"], format!("must sum to 1, got {total}"));
+        }
+    }
+    Ok(())
+}
+
+/// The operators' parameters: rates in [0, 1], non-negative scales, finite slopes, a positive
+/// match width.
+fn check_operator(o: &OperatorSpec) -> Result<(), ScenarioProblem> {
+    for (name, v) in [("rate_scale", o.rate_scale), ("lapse_scale", o.lapse_scale)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return problem(&["operator", name], format!("must be a non-negative number, got {v}"));
+        }
+    }
+    for (name, v) in [
+        ("up", o.rates.up),
+        ("down", o.rates.down),
+        ("low_gain_penalty", o.rates.low_gain_penalty),
+        ("lapse", o.rates.lapse),
+    ] {
+        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+            return problem(&["operator", "rates", name], format!("must be a rate in [0, 1], got {v}"));
+        }
+    }
+    if let Some(eps) = o.fixed_noise {
+        if !(0.0..=1.0).contains(&eps) {
+            return problem(&["operator", "fixed_noise"], format!("must be a probability in [0, 1], got {eps}"));
+        }
+    }
+    for (name, v) in [("pupil_slope", o.pupil_slope), ("ghlt_slope", o.ghlt_slope)] {
+        if !v.is_finite() {
+            return problem(&["operator", name], format!("must be a finite number, got {v}"));
+        }
+    }
+    match o.match_fn {
+        MatchFunction::Gaussian { sigma } if !(sigma.is_finite() && sigma > 0.0) => {
+            return problem(&["operator", "match_fn", "sigma"], format!("must be positive, got {sigma}"))
+        }
+        MatchFunction::Triangular { width } if !(width.is_finite() && width > 0.0) => {
+            return problem(&["operator", "match_fn", "width"], format!("must be positive, got {width}"))
+        }
+        _ => {}
+    }
+    Ok(())
 }
 
 /// `crc32(label, UTF-8) % 1_000_000`, the label's share of the out-of-family streams.
