@@ -433,6 +433,55 @@ struct Kept {
     schedule: Option<Vec<u8>>,
 }
 
+/// One operator's draw and, per condition, what its session kept (None for yoked conditions until
+/// the second pass).
+type OperatorRuns = (OperatorDraw, Vec<Option<Kept>>);
+
+/// The schedule a yoked condition replays: its source's settings for the previous operator, as
+/// kept by the first pass, or run again when that operator is in another shard.
+fn source_schedule(
+    runner: &Runner<'_>,
+    source: usize,
+    prev: usize,
+    kept: Option<&Kept>,
+) -> Result<Vec<u8>, StudyError> {
+    Ok(match kept {
+        Some(kept) => {
+            kept.record.as_ref().map(|r| r.settings.clone()).or_else(|| kept.schedule.clone()).unwrap_or_default()
+        }
+        None => runner.run(source, &runner.draw(prev)?, None)?.settings,
+    })
+}
+
+/// The draws and the conditions' outcomes (and records) in operator order, from both passes.
+fn assemble(
+    scenario: &Scenario,
+    first: Vec<OperatorRuns>,
+    second: Vec<Vec<(usize, Kept)>>,
+) -> (Vec<OperatorDraw>, Vec<ConditionResult>) {
+    let n = first.len();
+    let mut conditions: Vec<ConditionResult> = scenario
+        .conditions
+        .iter()
+        .map(|c| ConditionResult { name: c.name.clone(), outcomes: Vec::with_capacity(n), records: Vec::new() })
+        .collect();
+    let mut draws = Vec::with_capacity(n);
+    for ((draw, mut runs), yoked_runs) in first.into_iter().zip(second) {
+        draws.push(draw);
+        for (k, kept) in yoked_runs {
+            runs[k] = Some(kept);
+        }
+        for (k, run) in runs.into_iter().enumerate() {
+            let kept = run.expect("every condition ran");
+            conditions[k].outcomes.push(kept.outcome);
+            if let Some(rec) = kept.record {
+                conditions[k].records.push(*rec);
+            }
+        }
+    }
+    (draws, conditions)
+}
+
 /// Runs a scenario. Per-step records are kept only when the scenario records something, so memory
 /// grows with the number of operators only by their outcomes (64 bytes per operator and condition).
 /// With a shard, a yoked condition still replays the schedule of operator `i - 1` of the whole
@@ -471,7 +520,6 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     };
 
     // Pass 1: every condition but the yoked ones.
-    type OperatorRuns = (OperatorDraw, Vec<Option<Kept>>);
     let first: Vec<OperatorRuns> = pool.install(|| {
         operators
             .par_iter()
@@ -503,16 +551,8 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
                 let runs = (0..runner.prepared.len())
                     .filter_map(|k| match runner.prepared[k] {
                         Prepared::Yoked(source) => Some((|| {
-                            let schedule: Vec<u8> = match position.get(&prev).and_then(|&p| first[p].1[source].as_ref())
-                            {
-                                Some(kept) => kept
-                                    .record
-                                    .as_ref()
-                                    .map(|r| r.settings.clone())
-                                    .or_else(|| kept.schedule.clone())
-                                    .unwrap_or_default(),
-                                None => runner.run(source, &runner.draw(prev)?, None)?.settings,
-                            };
+                            let kept = position.get(&prev).and_then(|&p| first[p].1[source].as_ref());
+                            let schedule = source_schedule(&runner, source, prev, kept)?;
                             runner.run(k, draw, Some(&schedule)).map(|rec| (k, keep(k, rec)))
                         })()),
                         _ => None,
@@ -526,26 +566,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
             .collect::<Result<Vec<_>, _>>()
     })?;
 
-    let n = first.len();
-    let mut conditions: Vec<ConditionResult> = scenario
-        .conditions
-        .iter()
-        .map(|c| ConditionResult { name: c.name.clone(), outcomes: Vec::with_capacity(n), records: Vec::new() })
-        .collect();
-    let mut draws = Vec::with_capacity(n);
-    for ((draw, mut runs), yoked_runs) in first.into_iter().zip(second) {
-        draws.push(draw);
-        for (k, kept) in yoked_runs {
-            runs[k] = Some(kept);
-        }
-        for (k, run) in runs.into_iter().enumerate() {
-            let kept = run.expect("every condition ran");
-            conditions[k].outcomes.push(kept.outcome);
-            if let Some(rec) = kept.record {
-                conditions[k].records.push(*rec);
-            }
-        }
-    }
+    let (draws, conditions) = assemble(scenario, first, second);
     Ok(ScenarioResult {
         id: scenario.id.clone(),
         label: scenario.label.clone(),
