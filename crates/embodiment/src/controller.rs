@@ -767,28 +767,20 @@ impl Bandit {
         })
     }
 
+    /// The paper's bandit of a rule: over the feedback floor, starting at MT, a new arm every 5
+    /// steps.
+    pub fn paper(rule: BanditRule, rng: Generator) -> Result<Self, ControllerError> {
+        Self::new(rule, Setting::above_floor().map(Setting::index).collect(), MECHANICAL_TRANSPARENCY.index(), 5, rng)
+    }
+
     /// Thompson sampling over the feedback floor, starting at MT (the paper's TS).
     pub fn thompson(rng: Generator) -> Self {
-        Self::new(
-            BanditRule::Thompson,
-            Setting::above_floor().map(Setting::index).collect(),
-            MECHANICAL_TRANSPARENCY.index(),
-            5,
-            rng,
-        )
-        .expect("valid bandit")
+        Self::paper(BanditRule::Thompson, rng).expect("valid bandit")
     }
 
     /// UCB with c = 0.1 over the feedback floor, starting at MT (the paper's UCB).
     pub fn ucb(rng: Generator) -> Self {
-        Self::new(
-            BanditRule::Ucb { c: 0.1 },
-            Setting::above_floor().map(Setting::index).collect(),
-            MECHANICAL_TRANSPARENCY.index(),
-            5,
-            rng,
-        )
-        .expect("valid bandit")
+        Self::paper(BanditRule::Ucb { c: 0.1 }, rng).expect("valid bandit")
     }
 
     fn pick(&mut self) -> Result<usize, ControllerError> {

@@ -8,8 +8,7 @@
 
 use uee_embodiment::{OperatorSpec, UeeConfig};
 use uee_study::fit::{
-    fit, simulate_pilot, Fit, FitOptions, OperatorModel, Parameter, PilotData, PilotPlan, PilotPopulation,
-    PilotSchedule,
+    fit, simulate_pilot, Fit, FitOptions, OperatorModel, PilotData, PilotPlan, PilotPopulation, PilotSchedule,
 };
 
 fn truth() -> OperatorModel {
@@ -19,15 +18,6 @@ fn truth() -> OperatorModel {
     m.model.signals.noise = 0.15;
     m.type_prior = vec![0.1, 0.3, 0.2, 0.25, 0.15];
     m
-}
-
-fn true_value(key: &str, p: Parameter, t: &OperatorModel) -> f64 {
-    match p {
-        Parameter::TypePrior => {
-            t.type_prior[key.trim_start_matches("start_prior[").trim_end_matches(']').parse::<usize>().unwrap()]
-        }
-        p => p.get(t),
-    }
 }
 
 fn run(population: &PilotPopulation, operators: usize, seed: u64) -> Fit {
@@ -48,7 +38,7 @@ fn main() {
     for n in [20, 50, 200] {
         let fits: Vec<Fit> = (0..reps).map(|r| run(&population, n, 1000 + r)).collect();
         for (k, e) in fits[0].estimates.iter().enumerate() {
-            let truth = true_value(&e.key, e.parameter, &t);
+            let truth = e.value_in(&t);
             let values: Vec<f64> = fits.iter().map(|f| f.estimates[k].value).collect();
             let bias = values.iter().map(|v| v - truth).sum::<f64>() / reps as f64;
             let rmse = (values.iter().map(|v| (v - truth).powi(2)).sum::<f64>() / reps as f64).sqrt();
@@ -73,7 +63,7 @@ fn main() {
     for n in [50, 200] {
         let f = run(&PilotPopulation::Drawn { spec: OperatorSpec::default(), positions: None }, n, 2026);
         for e in &f.estimates {
-            let truth = true_value(&e.key, e.parameter, &means);
+            let truth = e.value_in(&means);
             let ci = e.ci95.map_or("-".into(), |[lo, hi]| format!("[{lo:.3}, {hi:.3}]"));
             println!("| {} | {truth:.3} | {n} | {:.3} | {ci} |", e.key, e.value);
         }

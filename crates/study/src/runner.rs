@@ -7,8 +7,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use uee_embodiment::{
     run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError, SessionError,
-    SessionOptions, SessionOutcome, SessionRecord, Setting, SyntheticOperator, TypeSwitch, UeeConfig, UeeController,
-    UeeDesign, Yoked, MECHANICAL_TRANSPARENCY,
+    SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeConfig, UeeController, UeeDesign,
+    Yoked,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -359,16 +359,7 @@ impl<'a> Runner<'a> {
             Prepared::Uee(design) => Box::new(UeeController::for_operator(design, draw.initial_type())),
             Prepared::Bandit(rule) => {
                 let rng = Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, self.hash, i));
-                Box::new(
-                    Bandit::new(
-                        *rule,
-                        Setting::above_floor().map(Setting::index).collect(),
-                        MECHANICAL_TRANSPARENCY.index(),
-                        5,
-                        rng,
-                    )
-                    .map_err(|e| self.controller_error(k, e))?,
-                )
+                Box::new(Bandit::paper(*rule, rng).map_err(|e| self.controller_error(k, e))?)
             }
             Prepared::Yoked(_) => {
                 let schedule = schedule.unwrap_or_default().iter().map(|&s| usize::from(s)).collect();

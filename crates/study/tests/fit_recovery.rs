@@ -3,7 +3,7 @@
 
 use uee_embodiment::UeeConfig;
 use uee_study::fit::{
-    fit, log_likelihood_of, simulate_pilot, Estimate, Fit, FitOptions, OperatorModel, Parameter, PilotData, PilotPlan,
+    fit, log_likelihood_of, simulate_pilot, Fit, FitOptions, OperatorModel, Parameter, PilotData, PilotPlan,
     PilotPopulation, PilotSchedule,
 };
 
@@ -15,16 +15,6 @@ fn truth() -> OperatorModel {
     m.model.signals.noise = 0.15;
     m.type_prior = vec![0.1, 0.3, 0.2, 0.25, 0.15];
     m
-}
-
-fn true_value(e: &Estimate, truth: &OperatorModel) -> f64 {
-    match e.parameter {
-        Parameter::TypePrior => {
-            let k: usize = e.key.trim_start_matches("start_prior[").trim_end_matches(']').parse().unwrap();
-            truth.type_prior[k]
-        }
-        p => p.get(truth),
-    }
 }
 
 fn pilot(operators: usize, seed: u64) -> PilotData {
@@ -51,7 +41,7 @@ fn every_parameter_of_a_homogeneous_population_is_recovered() {
     assert_eq!(f.estimates.len(), 8 + 5);
     assert_eq!(f.parameters, 8 + 4);
     for e in &f.estimates {
-        let t = true_value(e, &truth);
+        let t = e.value_in(&truth);
         let se = e.se.unwrap_or_else(|| panic!("{}: no standard error ({:?})", e.key, e.note));
         assert!((e.value - t).abs() < 4.0 * se, "{}: {} vs truth {t} (se {se})", e.key, e.value);
         let [lo, hi] = e.ci95.unwrap();
@@ -86,7 +76,7 @@ fn the_intervals_cover_the_truth_about_95_percent_of_the_time() {
         let f = fitted(&pilot(50, 100 + seed));
         for e in &f.estimates {
             total += 1;
-            let t = true_value(e, &truth);
+            let t = e.value_in(&truth);
             if e.ci95.is_some_and(|[lo, hi]| lo <= t && t <= hi) {
                 inside += 1;
             }

@@ -55,6 +55,20 @@ pub struct Estimate {
     pub note: Option<String>,
 }
 
+impl Estimate {
+    /// This estimate's parameter in another model (for the type prior, the component its key
+    /// `start_prior[k]` names): the value it estimates, where that model is the truth.
+    pub fn value_in(&self, m: &OperatorModel) -> f64 {
+        match self.parameter {
+            Parameter::TypePrior => {
+                let k = self.key.strip_prefix("start_prior[").and_then(|r| r.strip_suffix(']'));
+                k.and_then(|k| k.parse::<usize>().ok()).and_then(|k| m.type_prior.get(k).copied()).unwrap_or(f64::NAN)
+            }
+            p => p.get(m),
+        }
+    }
+}
+
 /// How one optimizer start ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StartOutcome {
