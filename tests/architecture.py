@@ -3,7 +3,8 @@
   report, then the front ends cli and python);
 - inside a crate, no module imports another in a circle (`crate::a` in b and `crate::b` in a,
   or longer), tests aside;
-- no `serde_json::Value` in crates/report/src (typed results between the study and the report).
+- no `serde_json::Value` in crates/report/src (typed results between the study and the report);
+- no function in crates/*/src longer than 80 lines, test modules and generated tables aside.
 Exits 1 naming what is wrong."""
 import os
 import re
@@ -83,7 +84,46 @@ for dirpath, _, files in os.walk(os.path.join(root, "crates", "report", "src")):
         if re.search(r"serde_json::Value|use serde_json::\{[^}]*\bValue\b", text):
             problems.append(f"{os.path.join(dirpath, f)}: uses serde_json::Value")
 
+MAX_FUNCTION_LINES = 80
+FN = re.compile(r"^(\s*)(?:pub(?:\([a-z]+\))? )?(?:const )?(?:unsafe )?fn (\w+)")
+
+
+def long_functions(path):
+    """(name, first line, length) of each function over MAX_FUNCTION_LINES lines, from its `fn`
+    line to the `}` at the same indentation (rustfmt's layout), the test module aside."""
+    lines = open(path).read().split("\n")
+    end = next((i for i, l in enumerate(lines) if l.startswith("#[cfg(test)]")), len(lines))
+    i = 0
+    while i < end:
+        m = FN.match(lines[i])
+        if not m:
+            i += 1
+            continue
+        j = i
+        while j < end and not lines[j].rstrip().endswith(("{", ";")):
+            j += 1
+        if j >= end or lines[j].rstrip().endswith(";"):
+            i = j + 1
+            continue
+        k = j + 1
+        while k < end and lines[k] != m.group(1) + "}":
+            k += 1
+        if k - i + 1 > MAX_FUNCTION_LINES:
+            yield m.group(2), i + 1, k - i + 1
+        i = k + 1
+
+
+for crate in LAYERS:
+    for dirpath, _, files in os.walk(os.path.join(root, "crates", crate, "src")):
+        for f in sorted(files):
+            if f.endswith(".rs") and not f.endswith("_tables.rs"):
+                path = os.path.join(dirpath, f)
+                for name, line, n in long_functions(path):
+                    problems.append(f"{os.path.relpath(path, root)}:{line}: fn {name} has {n} lines "
+                                    f"(at most {MAX_FUNCTION_LINES}; split it)")
+
 if problems:
     print("architecture:", *problems, sep="\n  ")
     sys.exit(1)
-print("architecture: layers respected, no circular imports, no serde_json::Value in the report")
+print("architecture: layers respected, no circular imports, no serde_json::Value in the report, "
+      f"no function over {MAX_FUNCTION_LINES} lines")

@@ -255,6 +255,57 @@ thread_local! {
     static SOLVE_SCRATCH: std::cell::RefCell<SolveScratch> = std::cell::RefCell::default();
 }
 
+/// E as given (checked: `n` finite, non-negative entries), or uniform.
+fn checked_policy_prior(e: Option<&[f64]>, n: usize) -> Result<Vec<f64>, ModelError> {
+    Ok(match e {
+        None => vec![1.0 / n as f64; n],
+        Some(e) => {
+            if e.len() != n {
+                return Err(ModelError::Shape { tensor: "E".into(), shape: vec![n], expected: n, got: e.len() });
+            }
+            if e.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+                return Err(ModelError::Invalid {
+                    what: "E".into(),
+                    why: "entries must be finite and non-negative".into(),
+                });
+            }
+            e.to_vec()
+        }
+    })
+}
+
+/// Each modality's precomputed tables, and the modalities grouped by the factors they depend on
+/// (one joint table per group, laid out for the inner loops).
+fn group_modalities(model: &Model, policies: &[Policy]) -> Result<(Vec<Group>, Vec<Precomputed>), ModelError> {
+    let mut groups: Vec<Group> = Vec::new();
+    let mut modalities = Vec::with_capacity(model.modalities.len());
+    for (m, modality) in model.modalities.iter().enumerate() {
+        let g = match groups.iter().position(|g| g.factors == modality.factors) {
+            Some(g) => g,
+            None => {
+                let dims: Vec<usize> = modality.factors.iter().map(|&f| model.factors[f].num_states).collect();
+                groups.push(Group {
+                    factors: modality.factors.clone(),
+                    columns: dims.iter().product(),
+                    dims,
+                    members: Vec::new(),
+                    table: Vec::new(),
+                    offsets: Vec::new(),
+                    outcomes: 0,
+                    entropy: Vec::new(),
+                });
+                groups.len() - 1
+            }
+        };
+        groups[g].members.push(m);
+        modalities.push(Precomputed::new(modality, groups[g].columns, policies)?);
+    }
+    for g in &mut groups {
+        g.lay_out(model, &modalities);
+    }
+    Ok((groups, modalities))
+}
+
 impl Agent {
     /// Builds an agent, checking the policies and the policy prior against the model.
     pub fn new(model: Model, options: AgentOptions) -> Result<Self, ModelError> {
@@ -265,21 +316,7 @@ impl Agent {
             model.check_policy(i, p)?;
         }
         let n = options.policies.len();
-        let prior = match &options.policy_prior {
-            None => vec![1.0 / n as f64; n],
-            Some(e) => {
-                if e.len() != n {
-                    return Err(ModelError::Shape { tensor: "E".into(), shape: vec![n], expected: n, got: e.len() });
-                }
-                if e.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-                    return Err(ModelError::Invalid {
-                        what: "E".into(),
-                        why: "entries must be finite and non-negative".into(),
-                    });
-                }
-                e.clone()
-            }
-        };
+        let prior = checked_policy_prior(options.policy_prior.as_deref(), n)?;
         if !options.gamma.is_finite() {
             return Err(ModelError::Invalid {
                 what: "gamma".into(),
@@ -288,32 +325,7 @@ impl Agent {
         }
         let ln_policy_prior = prior.iter().map(|&e| ln_plus(e)).collect();
 
-        let mut groups: Vec<Group> = Vec::new();
-        let mut modalities = Vec::with_capacity(model.modalities.len());
-        for (m, modality) in model.modalities.iter().enumerate() {
-            let g = match groups.iter().position(|g| g.factors == modality.factors) {
-                Some(g) => g,
-                None => {
-                    let dims: Vec<usize> = modality.factors.iter().map(|&f| model.factors[f].num_states).collect();
-                    groups.push(Group {
-                        factors: modality.factors.clone(),
-                        columns: dims.iter().product(),
-                        dims,
-                        members: Vec::new(),
-                        table: Vec::new(),
-                        offsets: Vec::new(),
-                        outcomes: 0,
-                        entropy: Vec::new(),
-                    });
-                    groups.len() - 1
-                }
-            };
-            groups[g].members.push(m);
-            modalities.push(Precomputed::new(modality, groups[g].columns, &options.policies)?);
-        }
-        for g in &mut groups {
-            g.lay_out(&model, &modalities);
-        }
+        let (groups, modalities) = group_modalities(&model, &options.policies)?;
         let transition_dims = model
             .transitions
             .iter()

@@ -18,6 +18,7 @@
 use crate::agent::{Agent, PolicyEvaluation, StepWork};
 use crate::beliefs::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights};
 use crate::beliefs::{Beliefs, InputError, Scratch};
+use crate::model::Model;
 use crate::numeric::{ln_plus, softmax, SPM_EPS};
 
 /// One observation: an outcome per modality, or a distribution over each modality's outcomes
@@ -135,7 +136,7 @@ struct Plan {
 }
 
 impl Plan {
-    fn new(model: &crate::model::Model) -> Self {
+    fn new(model: &Model) -> Self {
         let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
         let dims_of = |factors: &[usize]| -> Vec<usize> { factors.iter().map(|&g| sizes[g]).collect() };
         let nf = sizes.len();
@@ -157,6 +158,114 @@ impl Plan {
         let children = plans(model.transitions.iter().map(|t| t.factors.as_slice()).collect());
         let transition_dims = model.transitions.iter().map(|t| dims_of(&t.factors)).collect();
         Self { likelihood, children, transition_dims }
+    }
+}
+
+/// The messages one factor at one time step receives in MMP, and the buffers they are built in
+/// (reused across steps, factors and iterations).
+#[derive(Default)]
+struct Messages {
+    /// From the observation at this step, through every modality that depends on the factor.
+    ln_a: Vec<f64>,
+    /// From the step before (or the prior at the window's first step).
+    ln_past: Vec<f64>,
+    /// From the step after, through every factor whose B depends on this one (halved).
+    ln_future: Vec<f64>,
+    msg: Vec<f64>,
+    b: Vec<f64>,
+    scratch: Scratch,
+}
+
+impl Messages {
+    /// Adds to `ln_a` the log of each modality's likelihood with the other factors averaged out.
+    fn likelihood(&mut self, plan: &Plan, lh: &[Vec<f64>], q: &[Vec<f64>], f: usize, n: usize) {
+        for (m, plan) in &plan.likelihood[f] {
+            let l = &lh[*m];
+            joint_weights(&plan.other_dims, &plan.other_factors, q, &mut self.scratch);
+            self.msg.clear();
+            self.msg.resize(n, 0.0);
+            for &(c, w) in &self.scratch.weights {
+                let base = plan.bases[c];
+                for (s, x) in self.msg.iter_mut().enumerate() {
+                    *x += l[base + s * plan.stride] * w;
+                }
+            }
+            for (acc, &x) in self.ln_a.iter_mut().zip(&self.msg) {
+                *acc += ln_plus(x);
+            }
+        }
+    }
+
+    /// Sets `ln_past` to the log of B (under `actions[f]`) applied to the beliefs one step before.
+    fn past(&mut self, model: &Model, plan: &Plan, q_prev: &[Vec<f64>], actions: &[usize], f: usize, n: usize) {
+        let tr = &model.transitions[f];
+        let (controls, a) = (model.factors[f].num_controls, actions[f]);
+        let columns: usize = plan.transition_dims[f].iter().product();
+        joint_weights(&plan.transition_dims[f], &tr.factors, q_prev, &mut self.scratch);
+        let weights = &self.scratch.weights;
+        self.ln_past.extend((0..n).map(|s| {
+            let x: f64 = weights.iter().map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w).sum();
+            ln_plus(x)
+        }));
+    }
+
+    /// Sets `ln_future` to half the summed log messages back from every child factor at the next
+    /// step (`spm_norm(b.T) . q_{t+1}[child]`).
+    fn future(&mut self, model: &Model, plan: &Plan, q_next: &[Vec<f64>], actions: &[usize], f: usize, n: usize) {
+        for (i, plan_i) in &plan.children[f] {
+            let i = *i;
+            let tr = &model.transitions[i];
+            let (controls, a) = (model.factors[i].num_controls, actions[i]);
+            let columns: usize = plan.transition_dims[i].iter().product();
+            let ni = model.factors[i].num_states;
+            // b[s', s_f]: B of child i with its other parents averaged out.
+            joint_weights(&plan_i.other_dims, &plan_i.other_factors, q_next, &mut self.scratch);
+            self.b.clear();
+            self.b.resize(ni * n, 0.0);
+            for next in 0..ni {
+                let row = &mut self.b[next * n..(next + 1) * n];
+                for &(c, w) in &self.scratch.weights {
+                    let base = next * columns + plan_i.bases[c];
+                    for (s, x) in row.iter_mut().enumerate() {
+                        *x += tr.tensor[(base + s * plan_i.stride) * controls + a] * w;
+                    }
+                }
+            }
+            self.msg.clear();
+            self.msg.resize(n, 0.0);
+            for next in 0..ni {
+                let row = &self.b[next * n..(next + 1) * n];
+                let total: f64 = row.iter().map(|&x| x + SPM_EPS).sum();
+                for (s, slot) in self.msg.iter_mut().enumerate() {
+                    *slot += (row[s] + SPM_EPS) / total * q_next[i][next];
+                }
+            }
+            for (acc, &x) in self.ln_future.iter_mut().zip(&self.msg) {
+                *acc += ln_plus(x);
+            }
+        }
+        self.ln_future.iter_mut().for_each(|x| *x *= 0.5);
+    }
+
+    /// One gradient step of `q` on the free energy (`tau`); returns this marginal's share of F.
+    /// `coeff` is 2 where a future message exists, else 1; `edge`: the window's first or last step.
+    fn gradient_step(&self, q: &mut Vec<f64>, coeff: f64, edge: bool, nf: usize, tau: f64) -> f64 {
+        let n = q.len();
+        let (ln_a, ln_past, ln_future) = (&self.ln_a, &self.ln_past, &self.ln_future);
+        let mut ln_q: Vec<f64> = q.iter().map(|&x| ln_plus(x)).collect();
+        let err: Vec<f64> = (0..n).map(|s| (coeff * ln_a[s] + ln_past[s] + ln_future[s]) - coeff * ln_q[s]).collect();
+        let mean = err.iter().sum::<f64>() / n as f64;
+        for (lq, &e) in ln_q.iter_mut().zip(&err) {
+            *lq += tau * (e - mean);
+        }
+        softmax(&mut ln_q);
+        let sx = std::mem::replace(q, ln_q);
+        (0..n)
+            .map(|s| {
+                let e = if edge { err[s] } else { err[s] - (nf - 1) as f64 * ln_a[s] / nf as f64 };
+                sx[s] * (0.5 * e)
+            })
+            .sum::<f64>()
     }
 }
 
@@ -259,112 +368,36 @@ impl Agent {
         let future_cutoff = infer_len - 2;
         let mut qs: Vec<Vec<Vec<f64>>> =
             (0..infer_len).map(|_| sizes.iter().map(|&s| vec![1.0 / s as f64; s]).collect()).collect();
-        let transition_dims = &plan.transition_dims;
         let ln_prior: Vec<Vec<f64>> = prior.factors.iter().map(|p| p.iter().map(|&x| ln_plus(x)).collect()).collect();
-        let mut scratch = Scratch::default();
+        let mut m = Messages::default();
         let mut free_energy = 0.0;
-        let (mut ln_a, mut ln_past, mut ln_future, mut msg, mut b) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..options.num_iter {
             free_energy = 0.0;
             for t in 0..infer_len {
                 for f in 0..nf {
                     let n = sizes[f];
-                    ln_a.clear();
-                    ln_a.resize(n, 0.0);
+                    m.ln_a.clear();
+                    m.ln_a.resize(n, 0.0);
                     if t < past_len {
-                        for (m, plan) in &plan.likelihood[f] {
-                            let l = &lh[t][*m];
-                            joint_weights(&plan.other_dims, &plan.other_factors, &qs[t], &mut scratch);
-                            msg.clear();
-                            msg.resize(n, 0.0);
-                            for &(c, w) in &scratch.weights {
-                                let base = plan.bases[c];
-                                for (s, x) in msg.iter_mut().enumerate() {
-                                    *x += l[base + s * plan.stride] * w;
-                                }
-                            }
-                            for (acc, &x) in ln_a.iter_mut().zip(&msg) {
-                                *acc += ln_plus(x);
-                            }
-                        }
+                        m.likelihood(plan, &lh[t], &qs[t], f, n);
                     }
-                    ln_past.clear();
+                    m.ln_past.clear();
                     if t == 0 {
-                        ln_past.extend_from_slice(&ln_prior[f]);
+                        m.ln_past.extend_from_slice(&ln_prior[f]);
                     } else {
-                        let tr = &model.transitions[f];
-                        let (controls, a) = (model.factors[f].num_controls, actions[t - 1][f]);
-                        let columns: usize = transition_dims[f].iter().product();
-                        joint_weights(&transition_dims[f], &tr.factors, &qs[t - 1], &mut scratch);
-                        ln_past.extend((0..n).map(|s| {
-                            let x: f64 = scratch
-                                .weights
-                                .iter()
-                                .map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w)
-                                .sum();
-                            ln_plus(x)
-                        }));
+                        m.past(model, plan, &qs[t - 1], actions[t - 1], f, n);
                     }
-                    ln_future.clear();
-                    ln_future.resize(n, 0.0);
+                    m.ln_future.clear();
+                    m.ln_future.resize(n, 0.0);
                     if t < future_cutoff {
-                        for (i, plan) in &plan.children[f] {
-                            let i = *i;
-                            let tr = &model.transitions[i];
-                            let (controls, a) = (model.factors[i].num_controls, actions[t][i]);
-                            let columns: usize = transition_dims[i].iter().product();
-                            let ni = sizes[i];
-                            // b[s', s_f]: B of child i with its other parents averaged out.
-                            joint_weights(&plan.other_dims, &plan.other_factors, &qs[t + 1], &mut scratch);
-                            b.clear();
-                            b.resize(ni * n, 0.0);
-                            for next in 0..ni {
-                                let row = &mut b[next * n..(next + 1) * n];
-                                for &(c, w) in &scratch.weights {
-                                    let base = next * columns + plan.bases[c];
-                                    for (s, x) in row.iter_mut().enumerate() {
-                                        *x += tr.tensor[(base + s * plan.stride) * controls + a] * w;
-                                    }
-                                }
-                            }
-                            // spm_norm(b.T) . q_{t+1}[i]
-                            msg.clear();
-                            msg.resize(n, 0.0);
-                            for next in 0..ni {
-                                let row = &b[next * n..(next + 1) * n];
-                                let total: f64 = row.iter().map(|&x| x + SPM_EPS).sum();
-                                for (s, slot) in msg.iter_mut().enumerate() {
-                                    *slot += (row[s] + SPM_EPS) / total * qs[t + 1][i][next];
-                                }
-                            }
-                            for (acc, &x) in ln_future.iter_mut().zip(&msg) {
-                                *acc += ln_plus(x);
-                            }
-                        }
-                        ln_future.iter_mut().for_each(|x| *x *= 0.5);
+                        m.future(model, plan, &qs[t + 1], actions[t], f, n);
                     }
                     if options.grad_descent {
-                        let sx = qs[t][f].clone();
                         let coeff = if t >= future_cutoff { 1.0 } else { 2.0 };
-                        let mut ln_q: Vec<f64> = sx.iter().map(|&x| ln_plus(x)).collect();
-                        let err: Vec<f64> =
-                            (0..n).map(|s| (coeff * ln_a[s] + ln_past[s] + ln_future[s]) - coeff * ln_q[s]).collect();
-                        let mean = err.iter().sum::<f64>() / n as f64;
-                        for (lq, &e) in ln_q.iter_mut().zip(&err) {
-                            *lq += options.tau * (e - mean);
-                        }
-                        softmax(&mut ln_q);
-                        qs[t][f] = ln_q;
                         let edge = t == 0 || t == infer_len - 1;
-                        free_energy += (0..n)
-                            .map(|s| {
-                                let e = if edge { err[s] } else { err[s] - (nf - 1) as f64 * ln_a[s] / nf as f64 };
-                                sx[s] * (0.5 * e)
-                            })
-                            .sum::<f64>();
+                        free_energy += m.gradient_step(&mut qs[t][f], coeff, edge, nf, options.tau);
                     } else {
-                        let mut x: Vec<f64> = (0..n).map(|s| ln_a[s] + ln_past[s] + ln_future[s]).collect();
+                        let mut x: Vec<f64> = (0..n).map(|s| m.ln_a[s] + m.ln_past[s] + m.ln_future[s]).collect();
                         softmax(&mut x);
                         qs[t][f] = x;
                     }

@@ -115,7 +115,7 @@ fn join(index: &[usize]) -> String {
 #[derive(Debug, Clone, Default)]
 pub struct ModelBuilder {
     factors: Vec<Factor>,
-    likelihoods: Vec<(String, usize, Vec<String>, Vec<f64>)>,
+    likelihoods: Vec<Likelihood>,
     transitions: Vec<(String, Vec<String>, Vec<f64>)>,
     preferences: Vec<(String, usize, Vec<f64>)>,
     initial: Vec<(String, Vec<f64>)>,
@@ -195,117 +195,145 @@ impl ModelBuilder {
         if self.likelihoods.is_empty() {
             return Err(ModelError::Empty("modalities"));
         }
-        let names: Vec<&str> = self.factors.iter().map(|f| f.name.as_str()).collect();
-        for (i, f) in self.factors.iter().enumerate() {
-            if names[..i].contains(&f.name.as_str()) {
-                return Err(ModelError::Duplicate { kind: "factor", name: f.name.clone() });
-            }
-            if f.num_states == 0 {
-                return Err(ModelError::ZeroSize { what: format!("the number of states of factor {:?}", f.name) });
-            }
-            if f.num_controls == 0 {
-                return Err(ModelError::ZeroSize { what: format!("the number of controls of factor {:?}", f.name) });
-            }
-        }
-        let factor_index = |name: &str| -> Result<usize, ModelError> {
-            names
-                .iter()
-                .position(|n| *n == name)
-                .ok_or_else(|| ModelError::UnknownFactor(name.to_string(), names.join(", ")))
-        };
-        let dependency_list = |tensor: &str, deps: &[String]| -> Result<Vec<usize>, ModelError> {
-            let mut out = Vec::with_capacity(deps.len());
-            for d in deps {
-                let i = factor_index(d)?;
-                if out.contains(&i) {
-                    return Err(ModelError::RepeatedDependency { tensor: tensor.to_string(), factor: d.clone() });
-                }
-                out.push(i);
-            }
-            Ok(out)
-        };
-
-        let mut modalities: Vec<Modality> = Vec::with_capacity(self.likelihoods.len());
-        for (name, num_outcomes, deps, a) in self.likelihoods {
-            if modalities.iter().any(|m| m.name == name) {
-                return Err(ModelError::Duplicate { kind: "modality", name });
-            }
-            if num_outcomes == 0 {
-                return Err(ModelError::ZeroSize { what: format!("the number of outcomes of modality {name:?}") });
-            }
-            let tensor = format!("A[{name}]");
-            if deps.is_empty() {
-                return Err(ModelError::Invalid {
-                    what: tensor,
-                    why: "depends on no factor; a modality must depend on at least one".into(),
-                });
-            }
-            let factors = dependency_list(&tensor, &deps)?;
-            let mut shape = vec![num_outcomes];
-            shape.extend(factors.iter().map(|&f| self.factors[f].num_states));
-            check_stochastic(&tensor, &shape, &a, "outcome")?;
-            modalities.push(Modality {
-                name,
-                num_outcomes,
-                factors,
-                likelihood: a,
-                preferences: vec![0.0; num_outcomes],
-                preference_steps: 1,
-            });
-        }
-        for (name, steps, c) in self.preferences {
-            let known = || modalities.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ");
-            let m = modalities
-                .iter()
-                .position(|m| m.name == name)
-                .ok_or_else(|| ModelError::UnknownModality(name.clone(), known()))?;
-            let tensor = format!("C[{name}]");
-            if steps == 0 {
-                return Err(ModelError::ZeroSize { what: format!("the number of steps of {tensor}") });
-            }
-            let shape =
-                if steps == 1 { vec![modalities[m].num_outcomes] } else { vec![modalities[m].num_outcomes, steps] };
-            check_len(&tensor, &shape, c.len())?;
-            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
-                return Err(ModelError::Invalid {
-                    what: format!("{tensor}[{i}]"),
-                    why: format!("must be finite, got {}", c[i]),
-                });
-            }
-            modalities[m].preferences = c;
-            modalities[m].preference_steps = steps;
-        }
-
-        let mut transitions: Vec<Option<Transition>> = vec![None; self.factors.len()];
-        for (name, deps, b) in self.transitions {
-            let f = factor_index(&name)?;
-            if transitions[f].is_some() {
-                return Err(ModelError::Duplicate { kind: "transition of factor", name });
-            }
-            let tensor = format!("B[{name}]");
-            let factors = dependency_list(&tensor, &deps)?;
-            let mut shape = vec![self.factors[f].num_states];
-            shape.extend(factors.iter().map(|&g| self.factors[g].num_states));
-            shape.push(self.factors[f].num_controls);
-            check_stochastic(&tensor, &shape, &b, "next state")?;
-            transitions[f] = Some(Transition { factors, tensor: b });
-        }
-        let transitions = transitions
-            .into_iter()
-            .enumerate()
-            .map(|(f, t)| t.ok_or_else(|| ModelError::MissingTransition(self.factors[f].name.clone())))
-            .collect::<Result<Vec<_>, _>>()?;
-
+        check_factors(&self.factors)?;
+        let mut modalities = build_modalities(&self.factors, self.likelihoods)?;
+        apply_preferences(&mut modalities, self.preferences)?;
+        let transitions = build_transitions(&self.factors, self.transitions)?;
         let mut initial: Vec<Vec<f64>> =
             self.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
         for (name, d) in self.initial {
-            let f = factor_index(&name)?;
+            let f = factor_index(&self.factors, &name)?;
             let tensor = format!("D[{name}]");
             check_stochastic(&tensor, &[self.factors[f].num_states], &d, "state")?;
             initial[f] = d;
         }
         Ok(Model { factors: self.factors, modalities, transitions, initial })
     }
+}
+
+/// Factor names are unique and every size is at least one.
+fn check_factors(factors: &[Factor]) -> Result<(), ModelError> {
+    for (i, f) in factors.iter().enumerate() {
+        if factors[..i].iter().any(|g| g.name == f.name) {
+            return Err(ModelError::Duplicate { kind: "factor", name: f.name.clone() });
+        }
+        if f.num_states == 0 {
+            return Err(ModelError::ZeroSize { what: format!("the number of states of factor {:?}", f.name) });
+        }
+        if f.num_controls == 0 {
+            return Err(ModelError::ZeroSize { what: format!("the number of controls of factor {:?}", f.name) });
+        }
+    }
+    Ok(())
+}
+
+fn factor_index(factors: &[Factor], name: &str) -> Result<usize, ModelError> {
+    factors.iter().position(|f| f.name == name).ok_or_else(|| {
+        let names: Vec<&str> = factors.iter().map(|f| f.name.as_str()).collect();
+        ModelError::UnknownFactor(name.to_string(), names.join(", "))
+    })
+}
+
+/// The factor indices of a tensor's dependencies, each named once.
+fn dependency_list(factors: &[Factor], tensor: &str, deps: &[String]) -> Result<Vec<usize>, ModelError> {
+    let mut out = Vec::with_capacity(deps.len());
+    for d in deps {
+        let i = factor_index(factors, d)?;
+        if out.contains(&i) {
+            return Err(ModelError::RepeatedDependency { tensor: tensor.to_string(), factor: d.clone() });
+        }
+        out.push(i);
+    }
+    Ok(out)
+}
+
+type Likelihood = (String, usize, Vec<String>, Vec<f64>);
+
+fn build_modalities(factors: &[Factor], likelihoods: Vec<Likelihood>) -> Result<Vec<Modality>, ModelError> {
+    let mut modalities: Vec<Modality> = Vec::with_capacity(likelihoods.len());
+    for (name, num_outcomes, deps, a) in likelihoods {
+        if modalities.iter().any(|m| m.name == name) {
+            return Err(ModelError::Duplicate { kind: "modality", name });
+        }
+        if num_outcomes == 0 {
+            return Err(ModelError::ZeroSize { what: format!("the number of outcomes of modality {name:?}") });
+        }
+        let tensor = format!("A[{name}]");
+        if deps.is_empty() {
+            return Err(ModelError::Invalid {
+                what: tensor,
+                why: "depends on no factor; a modality must depend on at least one".into(),
+            });
+        }
+        let deps = dependency_list(factors, &tensor, &deps)?;
+        let mut shape = vec![num_outcomes];
+        shape.extend(deps.iter().map(|&f| factors[f].num_states));
+        check_stochastic(&tensor, &shape, &a, "outcome")?;
+        modalities.push(Modality {
+            name,
+            num_outcomes,
+            factors: deps,
+            likelihood: a,
+            preferences: vec![0.0; num_outcomes],
+            preference_steps: 1,
+        });
+    }
+    Ok(modalities)
+}
+
+/// C of each named modality (`steps` columns; 1: one C for every step).
+fn apply_preferences(
+    modalities: &mut [Modality],
+    preferences: Vec<(String, usize, Vec<f64>)>,
+) -> Result<(), ModelError> {
+    for (name, steps, c) in preferences {
+        let known = || modalities.iter().map(|m| m.name.as_str()).collect::<Vec<_>>().join(", ");
+        let m = modalities
+            .iter()
+            .position(|m| m.name == name)
+            .ok_or_else(|| ModelError::UnknownModality(name.clone(), known()))?;
+        let tensor = format!("C[{name}]");
+        if steps == 0 {
+            return Err(ModelError::ZeroSize { what: format!("the number of steps of {tensor}") });
+        }
+        let shape = if steps == 1 { vec![modalities[m].num_outcomes] } else { vec![modalities[m].num_outcomes, steps] };
+        check_len(&tensor, &shape, c.len())?;
+        if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+            return Err(ModelError::Invalid {
+                what: format!("{tensor}[{i}]"),
+                why: format!("must be finite, got {}", c[i]),
+            });
+        }
+        modalities[m].preferences = c;
+        modalities[m].preference_steps = steps;
+    }
+    Ok(())
+}
+
+/// One B for every factor, in factor order.
+fn build_transitions(
+    factors: &[Factor],
+    given: Vec<(String, Vec<String>, Vec<f64>)>,
+) -> Result<Vec<Transition>, ModelError> {
+    let mut transitions: Vec<Option<Transition>> = vec![None; factors.len()];
+    for (name, deps, b) in given {
+        let f = factor_index(factors, &name)?;
+        if transitions[f].is_some() {
+            return Err(ModelError::Duplicate { kind: "transition of factor", name });
+        }
+        let tensor = format!("B[{name}]");
+        let deps = dependency_list(factors, &tensor, &deps)?;
+        let mut shape = vec![factors[f].num_states];
+        shape.extend(deps.iter().map(|&g| factors[g].num_states));
+        shape.push(factors[f].num_controls);
+        check_stochastic(&tensor, &shape, &b, "next state")?;
+        transitions[f] = Some(Transition { factors: deps, tensor: b });
+    }
+    transitions
+        .into_iter()
+        .enumerate()
+        .map(|(f, t)| t.ok_or_else(|| ModelError::MissingTransition(factors[f].name.clone())))
+        .collect()
 }
 
 fn check_len(tensor: &str, shape: &[usize], got: usize) -> Result<(), ModelError> {

@@ -158,7 +158,7 @@ pub fn fit(args: FitArgs) -> Result<()> {
     };
     request.base().map_err(|e| usage(format!("--config: {e}")))?;
     let mut dir = OutputDir::create(&args.out)?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.map_or(0, usize::from)).build()?;
+    let pool = uee_study::thread_pool(args.threads.map(usize::from))?;
     let fits = pool.install(|| request.run(&data)).map_err(|e| usage(e.to_string()))?;
     let options = &request.options;
     let inputs: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();

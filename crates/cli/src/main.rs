@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
-use uee_embodiment::{factor, CueWeighting, Setting};
+use uee_embodiment::{factor, CueWeighting, SessionRecord, Setting};
 use uee_study::{paper, simulate_operator};
 
 #[derive(Parser)]
@@ -316,49 +316,10 @@ fn simulate(
         )?;
     }
     for t in 0..rec.settings.len() {
-        let s = Setting::from_index(usize::from(rec.settings[t])).expect("valid setting");
-        let obs = rec.observations[t];
-        let q = rec.posteriors.get(t);
+        let row = SimulatedStep::of(&rec, t)?;
         match format {
-            Format::Csv => {
-                let fmt = |v: Option<&Vec<f64>>, n: usize| match v {
-                    Some(v) => v.iter().map(|x| format!(",{x}")).collect::<String>(),
-                    None => ",".repeat(n),
-                };
-                writeln!(
-                    out,
-                    "{t},{},{},{},{},{},{},{},{},{},{},{},{}{}{}",
-                    s.index(),
-                    s.gain_name(),
-                    s.mapping_name(),
-                    rec.embodiment[t],
-                    obs[0],
-                    obs[1],
-                    obs[2],
-                    obs[3],
-                    obs[4],
-                    u8::from(rec.success[t]),
-                    rec.true_type[t],
-                    u8::from(rec.choice_steps[t]),
-                    fmt(q.map(|q| &q[factor::E]), 3),
-                    fmt(q.map(|q| &q[factor::W]), 5),
-                )?;
-            }
-            Format::Jsonl => {
-                let line = serde_json::json!({
-                    "t": t,
-                    "setting": s.index(),
-                    "gain": s.gain_name(),
-                    "mapping": s.mapping_name(),
-                    "E": rec.embodiment[t],
-                    "bins": {"pupil": obs[0], "gte": obs[1], "ghlt": obs[2], "lat": obs[3], "task": obs[4]},
-                    "success": rec.success[t],
-                    "true_type": rec.true_type[t],
-                    "choice_step": rec.choice_steps[t],
-                    "belief": q.map(|q| serde_json::json!({"E": q[factor::E], "W": q[factor::W]})),
-                });
-                writeln!(out, "{line}")?;
-            }
+            Format::Csv => writeln!(out, "{}", row.csv())?,
+            Format::Jsonl => writeln!(out, "{}", serde_json::to_string(&row)?)?,
         }
     }
     out.flush()?;
@@ -368,4 +329,84 @@ fn simulate(
         draw.index, draw.position, outcome.e_last60, outcome.e_all, outcome.success, outcome.switches
     );
     Ok(())
+}
+
+/// One step of `uee simulate`'s output (a CSV row or a JSON line).
+#[derive(serde::Serialize)]
+struct SimulatedStep<'a> {
+    t: usize,
+    setting: usize,
+    gain: &'static str,
+    mapping: &'static str,
+    #[serde(rename = "E")]
+    embodiment: u8,
+    bins: Bins,
+    success: bool,
+    true_type: u8,
+    choice_step: bool,
+    belief: Option<StepBelief<'a>>,
+}
+
+/// The observed bins, by modality.
+#[derive(serde::Serialize)]
+struct Bins {
+    pupil: usize,
+    gte: usize,
+    ghlt: usize,
+    lat: usize,
+    task: usize,
+}
+
+#[derive(serde::Serialize)]
+struct StepBelief<'a> {
+    #[serde(rename = "E")]
+    embodiment: &'a [f64],
+    #[serde(rename = "W")]
+    weighting: &'a [f64],
+}
+
+impl<'a> SimulatedStep<'a> {
+    fn of(rec: &'a SessionRecord, t: usize) -> Result<Self> {
+        let s = Setting::from_index(usize::from(rec.settings[t]))
+            .ok_or_else(|| anyhow::anyhow!("step {t}: recorded setting {} is not a setting", rec.settings[t]))?;
+        let [pupil, gte, ghlt, lat, task] = rec.observations[t];
+        Ok(Self {
+            t,
+            setting: s.index(),
+            gain: s.gain_name(),
+            mapping: s.mapping_name(),
+            embodiment: rec.embodiment[t],
+            bins: Bins { pupil, gte, ghlt, lat, task },
+            success: rec.success[t],
+            true_type: rec.true_type[t],
+            choice_step: rec.choice_steps[t],
+            belief: rec.posteriors.get(t).map(|q| StepBelief { embodiment: &q[factor::E], weighting: &q[factor::W] }),
+        })
+    }
+
+    fn csv(&self) -> String {
+        let cells = |v: Option<&[f64]>, n: usize| match v {
+            Some(v) => v.iter().map(|x| format!(",{x}")).collect::<String>(),
+            None => ",".repeat(n),
+        };
+        let b = &self.bins;
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}{}{}",
+            self.t,
+            self.setting,
+            self.gain,
+            self.mapping,
+            self.embodiment,
+            b.pupil,
+            b.gte,
+            b.ghlt,
+            b.lat,
+            b.task,
+            u8::from(self.success),
+            self.true_type,
+            u8::from(self.choice_step),
+            cells(self.belief.as_ref().map(|q| q.embodiment), 3),
+            cells(self.belief.as_ref().map(|q| q.weighting), 5),
+        )
+    }
 }

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{anyhow, Context, Result};
+use uee_study::experiment::Experiment;
 use uee_study::shards;
 use uee_study::work::Work;
 
@@ -115,83 +116,32 @@ pub fn slurm(args: SlurmArgs) -> Result<()> {
     if args.tasks == 0 {
         return Err(usage("--tasks must be at least 1"));
     }
-    let partition = args.partition.as_deref().map(|p| sbatch_value("partition", p)).transpose()?;
-    let time = args.time.as_deref().map(|t| sbatch_value("time", t)).transpose()?;
-    // As many tasks as asked, or more where one task's results would not fit its memory.
-    let mut tasks = args.tasks;
-    let per_task = |n: usize| Work::of(&exp, Some((0, n))).memory_bytes;
-    if let Some(mem) = args.mem_mib {
-        let budget = u128::from(mem.saturating_sub(256)) << 20;
-        while per_task(tasks) * 2 > budget && tasks < 1 << 20 {
-            tasks *= 2;
-        }
-        if tasks != args.tasks {
-            eprintln!("uee slurm: {} tasks would need more than --mem {mem}M each; using {tasks} tasks", args.tasks);
-        }
-    }
-    let mem = args.mem_mib.unwrap_or_else(|| default_mem_mib(per_task(tasks)));
-    if let Some(why) = Work::of(&exp, Some((0, tasks))).over_bounds() {
-        return Err(usage(format!("{}: one of {tasks} tasks: {why}; use more --tasks", args.file.display())));
-    }
-
+    let (tasks, mem) = task_count_and_memory(&args, &exp)?;
+    let common = sbatch_common(&args, mem)?;
     std::fs::create_dir_all(&args.out).map_err(|e| usage(format!("--out {}: {e}", args.out.display())))?;
     let out = args.out.canonicalize().with_context(|| format!("--out {}", args.out.display()))?;
-    let (job_dir, shard_dir, results) = (out.join("slurm"), out.join("shards"), out.join("results"));
-    for d in [&job_dir, &job_dir.join("logs"), &shard_dir] {
+    let job = Job {
+        dir: out.join("slurm"),
+        shards: out.join("shards"),
+        results: out.join("results"),
+        experiment: out.join("slurm").join("experiment.toml"),
+    };
+    for d in [&job.dir, &job.dir.join("logs"), &job.shards] {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
     // The tasks run a copy, so that editing the file later cannot mix two experiments.
-    let experiment = job_dir.join("experiment.toml");
-    std::fs::write(&experiment, &source).with_context(|| format!("writing {}", experiment.display()))?;
-    let uee = std::env::current_exe().context("locating the uee binary")?;
-
-    let mut common = format!("#SBATCH --mem={mem}M\n");
-    if let Some(p) = &partition {
-        common += &format!("#SBATCH --partition={p}\n");
-    }
-    if let Some(t) = &time {
-        common += &format!("#SBATCH --time={t}\n");
-    }
-    let name = sbatch_value(
-        "name",
-        &exp.name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect::<String>(),
-    )
-    .unwrap_or_else(|_| "experiment".into());
-    let array = format!(
-        "#!/bin/bash\n#SBATCH --job-name=uee-{name}\n#SBATCH --cpus-per-task={cpus}\n{common}#SBATCH --output={logs}/shard-%a-of-{tasks}.out\n\
-         # One shard per array task: operators K, K+{tasks}, K+2*{tasks}, ... of every scenario.\n\
-         set -euo pipefail\n\
-         exec {uee} run {experiment} --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\" --out {shards}\n",
-        cpus = args.cpus,
-        logs = job_dir.join("logs").display(),
-        uee = quoted(&uee),
-        experiment = quoted(&experiment),
-        shards = quoted(&shard_dir),
-    );
-    let merge = format!(
-        "#!/bin/bash\n#SBATCH --job-name=uee-{name}-merge\n{common}#SBATCH --output={logs}/merge.out\n\
-         # Runs once every shard task has succeeded (submitted with --dependency=afterok).\n\
-         set -euo pipefail\n\
-         exec {uee} merge {shards} --out {results}\n",
-        logs = job_dir.join("logs").display(),
-        uee = quoted(&uee),
-        shards = quoted(&shard_dir),
-        results = quoted(&results),
-    );
-    let (array_path, merge_path) = (job_dir.join("array.sh"), job_dir.join("merge.sh"));
-    std::fs::write(&array_path, array).with_context(|| format!("writing {}", array_path.display()))?;
-    std::fs::write(&merge_path, merge).with_context(|| format!("writing {}", merge_path.display()))?;
-    let work = Work::of(&exp, None);
+    std::fs::write(&job.experiment, &source).with_context(|| format!("writing {}", job.experiment.display()))?;
+    let (array_path, merge_path) = job.write_scripts(&common, args.cpus, &exp.name, tasks)?;
     println!(
         "[{}] {} scenarios, {} operator-steps in {tasks} tasks of about {} MiB (given {mem} MiB each); wrote {} and {}",
         exp.name,
         exp.scenarios.len(),
-        work.operator_steps,
-        (per_task(tasks) >> 20).max(1),
+        Work::of(&exp, None).operator_steps,
+        (Work::of(&exp, Some((0, tasks))).memory_bytes >> 20).max(1),
         array_path.display(),
         merge_path.display()
     );
-    let done = done_shards(&shard_dir, &source, tasks);
+    let done = done_shards(&job.shards, &source, tasks);
     let missing: Vec<usize> = (0..tasks).filter(|&k| !done[k]).collect();
     if !args.submit {
         println!(
@@ -216,8 +166,92 @@ pub fn slurm(args: SlurmArgs) -> Result<()> {
     }
     let array_id = sbatch(&array_path, &[format!("--array={}", array_spec(&missing))])?;
     let merge_id = sbatch(&merge_path, &[format!("--dependency=afterok:{array_id}")])?;
-    println!("array job {array_id} ({} tasks), merge job {merge_id}; results in {}", missing.len(), results.display());
+    println!(
+        "array job {array_id} ({} tasks), merge job {merge_id}; results in {}",
+        missing.len(),
+        job.results.display()
+    );
     Ok(())
+}
+
+/// As many tasks as asked, or more where one task's results would not fit its memory; and the
+/// memory each is given (MiB).
+fn task_count_and_memory(args: &SlurmArgs, exp: &Experiment) -> Result<(usize, u64)> {
+    let mut tasks = args.tasks;
+    let per_task = |n: usize| Work::of(exp, Some((0, n))).memory_bytes;
+    if let Some(mem) = args.mem_mib {
+        let budget = u128::from(mem.saturating_sub(256)) << 20;
+        while per_task(tasks) * 2 > budget && tasks < 1 << 20 {
+            tasks *= 2;
+        }
+        if tasks != args.tasks {
+            eprintln!("uee slurm: {} tasks would need more than --mem {mem}M each; using {tasks} tasks", args.tasks);
+        }
+    }
+    let mem = args.mem_mib.unwrap_or_else(|| default_mem_mib(per_task(tasks)));
+    if let Some(why) = Work::of(exp, Some((0, tasks))).over_bounds() {
+        return Err(usage(format!("{}: one of {tasks} tasks: {why}; use more --tasks", args.file.display())));
+    }
+    Ok((tasks, mem))
+}
+
+/// The `#SBATCH` lines of both scripts: memory, and the partition and time limit if given.
+fn sbatch_common(args: &SlurmArgs, mem: u64) -> Result<String> {
+    let mut common = format!("#SBATCH --mem={mem}M\n");
+    if let Some(p) = &args.partition {
+        common += &format!("#SBATCH --partition={}\n", sbatch_value("partition", p)?);
+    }
+    if let Some(t) = &args.time {
+        common += &format!("#SBATCH --time={}\n", sbatch_value("time", t)?);
+    }
+    Ok(common)
+}
+
+/// Where a job's files go: the scripts and logs, the shards, the merged results, and the copy of
+/// the experiment file the tasks run.
+struct Job {
+    dir: PathBuf,
+    shards: PathBuf,
+    results: PathBuf,
+    experiment: PathBuf,
+}
+
+impl Job {
+    /// Writes `array.sh` (one shard per array task) and `merge.sh`; returns their paths.
+    /// `common`: the `#SBATCH` lines both scripts share.
+    fn write_scripts(&self, common: &str, cpus: u16, name: &str, tasks: usize) -> Result<(PathBuf, PathBuf)> {
+        let uee = std::env::current_exe().context("locating the uee binary")?;
+        let name = sbatch_value(
+            "name",
+            &name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect::<String>(),
+        )
+        .unwrap_or_else(|_| "experiment".into());
+        let logs = self.dir.join("logs");
+        let array = format!(
+            "#!/bin/bash\n#SBATCH --job-name=uee-{name}\n#SBATCH --cpus-per-task={cpus}\n{common}#SBATCH --output={logs}/shard-%a-of-{tasks}.out\n\
+             # One shard per array task: operators K, K+{tasks}, K+2*{tasks}, ... of every scenario.\n\
+             set -euo pipefail\n\
+             exec {uee} run {experiment} --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\" --out {shards}\n",
+            logs = logs.display(),
+            uee = quoted(&uee),
+            experiment = quoted(&self.experiment),
+            shards = quoted(&self.shards),
+        );
+        let merge = format!(
+            "#!/bin/bash\n#SBATCH --job-name=uee-{name}-merge\n{common}#SBATCH --output={logs}/merge.out\n\
+             # Runs once every shard task has succeeded (submitted with --dependency=afterok).\n\
+             set -euo pipefail\n\
+             exec {uee} merge {shards} --out {results}\n",
+            logs = logs.display(),
+            uee = quoted(&uee),
+            shards = quoted(&self.shards),
+            results = quoted(&self.results),
+        );
+        let (array_path, merge_path) = (self.dir.join("array.sh"), self.dir.join("merge.sh"));
+        std::fs::write(&array_path, array).with_context(|| format!("writing {}", array_path.display()))?;
+        std::fs::write(&merge_path, merge).with_context(|| format!("writing {}", merge_path.display()))?;
+        Ok((array_path, merge_path))
+    }
 }
 
 #[cfg(test)]

@@ -320,8 +320,8 @@ impl UeeConfig {
         Ok(builder.build()?)
     }
 
-    /// Checks the configuration and builds the agent once; controllers share it.
-    pub fn build(&self) -> Result<UeeDesign, ControllerError> {
+    /// Checks every field but the learning (see [`UeeConfig::likelihood_learning`]).
+    fn check(&self) -> Result<(), ControllerError> {
         if self.dwell == 0 {
             return Err(config_error("dwell", "must be at least 1"));
         }
@@ -384,6 +384,12 @@ impl UeeConfig {
                 return Err(config_error("calibration_prior", format!("must lie in [0, 1], got {p}")));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the configuration and builds the agent once; controllers share it.
+    pub fn build(&self) -> Result<UeeDesign, ControllerError> {
+        self.check()?;
         let learning = self.likelihood_learning()?;
         let admissible = self.admissible();
         let mut sequences: Vec<Vec<usize>> = vec![Vec::new()];

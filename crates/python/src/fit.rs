@@ -90,8 +90,8 @@ pub fn fit(
     Ok(FitRun { fits, options: request.options, config, inputs: origins, threads, seconds: t0.elapsed().as_secs_f64() })
 }
 
-fn pool(threads: Option<u16>) -> Result<rayon::ThreadPool, String> {
-    rayon::ThreadPoolBuilder::new().num_threads(threads.map_or(0, usize::from)).build().map_err(|e| e.to_string())
+fn pool(threads: Option<u16>) -> Result<uee_study::ThreadPool, String> {
+    uee_study::thread_pool(threads.map(usize::from)).map_err(|e| e.to_string())
 }
 
 #[pymethods]

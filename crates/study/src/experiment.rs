@@ -430,35 +430,7 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
             format!("{} scenarios; an experiment may have at most {MAX_SCENARIOS}", scenario_values.len()),
         ));
     }
-    let sweep = match get(&root, "sweep") {
-        Some(v) => {
-            let parsed = sweep::parse(&ctx, v, &controllers)?;
-            sweep::check_size(&ctx, v.span(), scenario_values.len(), parsed.points())?;
-            Some(parsed)
-        }
-        None => None,
-    };
-    let range_texts = sweep.as_ref().map(|s| s.range_texts()).unwrap_or_default();
-    let axes = sweep.as_ref().map(|s| s.axes(&ctx, &range_texts)).unwrap_or_default();
-    let combinations = sweep.as_ref().map_or_else(|| vec![Vec::new()], |s| s.combinations());
-    let mut scenarios = Vec::with_capacity(scenario_values.len() * combinations.len());
-    for (n, value) in scenario_values.iter().enumerate() {
-        let key = format!("scenario[{n}]");
-        let base = as_table(&ctx, value, &key)?;
-        for point in &combinations {
-            let (own, swept) = sweep::apply(base, &axes, point);
-            let own = &own;
-            let (scenario, id_field) = scenario_at_point(&ctx, &key, value, own, swept, &defaults, &controllers)?;
-            if scenarios.iter().any(|s: &Scenario| s.id == scenario.id) {
-                return Err(ctx.error(
-                    span_at(own, &[id_field]).as_ref(),
-                    &format!("scenario {:?}.{id_field}", scenario.id),
-                    "is the id of another scenario (scenarios without an `id` are named by their label)",
-                ));
-            }
-            scenarios.push(scenario);
-        }
-    }
+    let scenarios = expand_scenarios(&ctx, &scenario_values, get(&root, "sweep"), &defaults, &controllers)?;
     check_reports(&ctx, &header, header_value, &scenarios)?;
     Ok(Experiment {
         name: header.name,
@@ -469,6 +441,47 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         oracle: header.oracle,
         scenarios,
     })
+}
+
+/// Every scenario at every point of the sweep (one point, none swept, without a sweep), in file
+/// order then point order; ids are unique.
+fn expand_scenarios(
+    ctx: &Ctx<'_>,
+    scenario_values: &[Spanned<DeValue<'_>>],
+    sweep_value: Option<&Spanned<DeValue<'_>>>,
+    defaults: &DeTable<'_>,
+    controllers: &DeTable<'_>,
+) -> Result<Vec<Scenario>, ExperimentError> {
+    let sweep = match sweep_value {
+        Some(v) => {
+            let parsed = sweep::parse(ctx, v, controllers)?;
+            sweep::check_size(ctx, v.span(), scenario_values.len(), parsed.points())?;
+            Some(parsed)
+        }
+        None => None,
+    };
+    let range_texts = sweep.as_ref().map(|s| s.range_texts()).unwrap_or_default();
+    let axes = sweep.as_ref().map(|s| s.axes(ctx, &range_texts)).unwrap_or_default();
+    let combinations = sweep.as_ref().map_or_else(|| vec![Vec::new()], |s| s.combinations());
+    let mut scenarios = Vec::with_capacity(scenario_values.len() * combinations.len());
+    for (n, value) in scenario_values.iter().enumerate() {
+        let key = format!("scenario[{n}]");
+        let base = as_table(ctx, value, &key)?;
+        for point in &combinations {
+            let (own, swept) = sweep::apply(base, &axes, point);
+            let own = &own;
+            let (scenario, id_field) = scenario_at_point(ctx, &key, value, own, swept, defaults, controllers)?;
+            if scenarios.iter().any(|s: &Scenario| s.id == scenario.id) {
+                return Err(ctx.error(
+                    span_at(own, &[id_field]).as_ref(),
+                    &format!("scenario {:?}.{id_field}", scenario.id),
+                    "is the id of another scenario (scenarios without an `id` are named by their label)",
+                ));
+            }
+            scenarios.push(scenario);
+        }
+    }
+    Ok(scenarios)
 }
 
 /// The conditions of a scenario: each name's controller, parsed and built once to check it.

@@ -17,9 +17,10 @@ pub mod shards;
 pub mod stats;
 pub mod work;
 
+pub use rayon::ThreadPool;
 pub use runner::{
-    draw_operator, merge_shards, run_scenario, shard_operators, simulate_operator, ConditionResult, MergeError,
-    MergeProblem, OperatorDraw, PilotFit, RunOptions, ScenarioResult, StudyError,
+    draw_operator, merge_shards, run_scenario, shard_operators, simulate_operator, thread_pool, ConditionResult,
+    MergeError, MergeProblem, OperatorDraw, PilotFit, RunOptions, ScenarioResult, StudyError,
 };
 pub use scenario::{
     label_hash, ChangeSpec, Condition, ControllerSpec, PopulationDraw, Recording, Scenario, StreamKey, StreamLayout,

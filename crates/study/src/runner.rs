@@ -13,7 +13,7 @@ use uee_embodiment::{
 use uee_rng::{Generator, RandomError};
 
 use crate::fit;
-use crate::scenario::{ChangeSpec, ControllerSpec, PopulationDraw, Scenario, StreamKey};
+use crate::scenario::{ChangeSpec, ControllerSpec, PilotSpec, PopulationDraw, Scenario, StreamKey};
 
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
@@ -47,6 +47,23 @@ pub struct RunOptions {
     /// Set to stop the run: operators not yet started are not, and the run returns
     /// [`StudyError::Cancelled`] (Ctrl-C in the Python package).
     pub cancel: Option<Arc<std::sync::atomic::AtomicBool>>,
+}
+
+impl RunOptions {
+    /// [`StudyError::Cancelled`] once the cancel flag is set.
+    fn check_cancel(&self, scenario: &str) -> Result<(), StudyError> {
+        match &self.cancel {
+            Some(flag) if flag.load(std::sync::atomic::Ordering::Relaxed) => {
+                Err(StudyError::Cancelled(scenario.to_string()))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A pool of `threads` workers (None: rayon's default, one per core).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
+    rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()
 }
 
 impl std::fmt::Debug for RunOptions {
@@ -225,42 +242,59 @@ fn fit_pilots(scenario: &Scenario) -> Result<Vec<Option<(UeeConfig, PilotFit)>>,
                 Some((same.0.clone(), PilotFit { condition: scenario.conditions[k].name.clone(), ..same.1.clone() }));
             continue;
         }
-        let sessions =
-            fit::simulate_pilot(&population, &plan, config, scenario.seed).map_err(|e| error(k, e.to_string()))?;
-        let data = fit::PilotData::new(sessions).map_err(|e| error(k, e.to_string()))?;
-        let request = fit::FitRequest {
-            controller: config.clone(),
-            match_family: None,
-            types: None,
-            compare: pilot.compare,
-            per_operator: false,
-            options: fit::FitOptions {
-                free: pilot.free.clone(),
-                starts: pilot.starts,
-                seed: scenario.seed,
-                ..fit::FitOptions::default()
-            },
-        };
-        let fits = request.run(&data).map_err(|e| error(k, e.to_string()))?;
-        let compared: Vec<ComparedModel> = if fits.len() > 1 {
-            fits.iter()
-                .map(|f| ComparedModel {
-                    label: f.label.clone(),
-                    log_likelihood: f.log_likelihood,
-                    parameters: f.parameters,
-                    bic: f.bic,
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        // The lowest BIC, the first on ties.
-        let best = (1..fits.len()).fold(0, |b, j| if fits[j].bic < fits[b].bic { j } else { b });
-        let fit = fits.into_iter().nth(best).ok_or_else(|| error(k, "no fit".into()))?;
-        let fitted = fit.model.clone().into_controller(config.clone());
-        out[k] = Some((fitted, PilotFit { condition: scenario.conditions[k].name.clone(), fit, compared }));
+        out[k] = Some(fit_condition(scenario, pilot, &population, &plan, k, config)?);
     }
     Ok(out)
+}
+
+/// Condition `k`'s pilot sessions simulated under its configuration and fitted (the lowest BIC
+/// of the compared models, the first on ties): the fitted configuration and what the fit found.
+fn fit_condition(
+    scenario: &Scenario,
+    pilot: &PilotSpec,
+    population: &fit::PilotPopulation,
+    plan: &fit::PilotPlan,
+    k: usize,
+    config: &UeeConfig,
+) -> Result<(UeeConfig, PilotFit), StudyError> {
+    let error = |why: String| StudyError::Pilot {
+        scenario: scenario.label.clone(),
+        condition: scenario.conditions[k].name.clone(),
+        why,
+    };
+    let sessions = fit::simulate_pilot(population, plan, config, scenario.seed).map_err(|e| error(e.to_string()))?;
+    let data = fit::PilotData::new(sessions).map_err(|e| error(e.to_string()))?;
+    let request = fit::FitRequest {
+        controller: config.clone(),
+        match_family: None,
+        types: None,
+        compare: pilot.compare,
+        per_operator: false,
+        options: fit::FitOptions {
+            free: pilot.free.clone(),
+            starts: pilot.starts,
+            seed: scenario.seed,
+            ..fit::FitOptions::default()
+        },
+    };
+    let fits = request.run(&data).map_err(|e| error(e.to_string()))?;
+    let compared: Vec<ComparedModel> = if fits.len() > 1 {
+        fits.iter()
+            .map(|f| ComparedModel {
+                label: f.label.clone(),
+                log_likelihood: f.log_likelihood,
+                parameters: f.parameters,
+                bic: f.bic,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // The lowest BIC, the first on ties.
+    let best = (1..fits.len()).fold(0, |b, j| if fits[j].bic < fits[b].bic { j } else { b });
+    let fit = fits.into_iter().nth(best).ok_or_else(|| error("no fit".into()))?;
+    let fitted = fit.model.clone().into_controller(config.clone());
+    Ok((fitted, PilotFit { condition: scenario.conditions[k].name.clone(), fit, compared }))
 }
 
 fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Result<Vec<Prepared>, StudyError> {
@@ -484,26 +518,13 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         SessionOptions { record_beliefs: recording.mean_trajectories || recording.beliefs, record_trace: false };
     let mt = scenario.mechanical_transparency().index();
     let operators = shard_operators(scenario.operators, options.shard);
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = options.threads {
-            b = b.num_threads(n);
-        }
-        b.build().map_err(|e| StudyError::Threads(e.to_string()))?
-    };
+    let pool = thread_pool(options.threads).map_err(|e| StudyError::Threads(e.to_string()))?;
     let fitted = pool.install(|| fit_pilots(scenario))?;
     let runner = Runner::new(scenario, &fitted, session_options)?;
     let is_source: Vec<bool> = (0..runner.prepared.len())
         .map(|j| runner.prepared.iter().any(|p| matches!(p, Prepared::Yoked(s) if *s == j)))
         .collect();
-    let cancelled = || -> Result<(), StudyError> {
-        match &options.cancel {
-            Some(flag) if flag.load(std::sync::atomic::Ordering::Relaxed) => {
-                Err(StudyError::Cancelled(scenario.label.clone()))
-            }
-            _ => Ok(()),
-        }
-    };
+    let cancelled = || options.check_cancel(&scenario.label);
     let keep = |k: usize, rec: SessionRecord| Kept {
         outcome: rec.outcome(),
         schedule: (is_source[k] && !keep_records).then(|| rec.settings.clone()),
@@ -620,27 +641,7 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
         if part.id != *label || part.conditions.len() != scenario.conditions.len() {
             return Err(err(MergeProblem::ForeignShard(part.id.clone())));
         }
-        let cols = scenario
-            .conditions
-            .iter()
-            .map(|c| {
-                part.conditions
-                    .iter()
-                    .position(|pc| pc.name == c.name)
-                    .ok_or_else(|| err(MergeProblem::NoCondition(c.name.clone())))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let n = part.draws.len();
-        for c in &part.conditions {
-            if c.outcomes.len() != n || !(c.records.is_empty() || c.records.len() == n) {
-                return Err(err(MergeProblem::Ragged {
-                    condition: c.name.clone(),
-                    operators: n,
-                    outcomes: c.outcomes.len(),
-                    records: c.records.len(),
-                }));
-            }
-        }
+        let cols = part_columns(scenario, part).map_err(err)?;
         columns.push(cols);
         order.extend(part.draws.iter().enumerate().map(|(pos, d)| (d.index, p, pos)));
     }
@@ -685,4 +686,31 @@ pub fn merge_shards(scenario: &Scenario, parts: &[ScenarioResult]) -> Result<Sce
         conditions,
         pilot_fits: first.pilot_fits.clone(),
     })
+}
+
+/// Where each of the scenario's conditions is in a shard's result; every condition holds one
+/// outcome per operator and a record for all or none.
+fn part_columns(scenario: &Scenario, part: &ScenarioResult) -> Result<Vec<usize>, MergeProblem> {
+    let cols = scenario
+        .conditions
+        .iter()
+        .map(|c| {
+            part.conditions
+                .iter()
+                .position(|pc| pc.name == c.name)
+                .ok_or_else(|| MergeProblem::NoCondition(c.name.clone()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = part.draws.len();
+    for c in &part.conditions {
+        if c.outcomes.len() != n || !(c.records.is_empty() || c.records.len() == n) {
+            return Err(MergeProblem::Ragged {
+                condition: c.name.clone(),
+                operators: n,
+                outcomes: c.outcomes.len(),
+                records: c.records.len(),
+            });
+        }
+    }
+    Ok(cols)
 }

@@ -291,9 +291,7 @@ pub enum ReplayError {
 /// step's acceptance and decision are reproduced, line numbers increase, and the summary's counts
 /// are those of the steps. A log that verifies but has no summary is [`ReplayError::Incomplete`].
 pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
-    let mut controller: Option<(LiveController, String)> = None;
-    let (mut replayed, mut accepted, mut rejected, mut changes, mut last_line) = (0, 0, 0, 0, 0);
-    let mut summary: Option<Summary> = None;
+    let mut replay = Replay::default();
     let mut buf = Vec::new();
     let mut n = 0usize;
     loop {
@@ -305,110 +303,136 @@ pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
         let whole = buf.last() == Some(&b'\n');
         let record: LogRecord = match serde_json::from_slice(&buf) {
             Ok(r) => r,
-            Err(_) if !whole && controller.is_some() => {
+            Err(_) if !whole && replay.controller.is_some() => {
                 return Err(ReplayError::Incomplete {
-                    replayed,
+                    replayed: replay.replayed,
                     why: format!("line {n}, the last, is cut off (a torn record)"),
                 })
             }
             Err(e) => return Err(ReplayError::NotARecord { line: n, why: e.to_string() }),
         };
-        if summary.is_some() {
+        if replay.summary.is_some() {
             return Err(match record {
                 LogRecord::Header(_) => ReplayError::MoreThanOneSession { line: n },
                 _ => ReplayError::Inconsistent { line: n, why: "a record after the closing summary".into() },
             });
         }
         match record {
-            LogRecord::Header(h) => {
-                if controller.is_some() {
-                    return Err(ReplayError::MoreThanOneSession { line: n });
-                }
-                let c = LiveController::new(h.config).map_err(|e| ReplayError::Inconsistent {
-                    line: n,
-                    why: format!("the header's configuration does not build: {e}"),
-                })?;
-                controller = Some((c, h.uee_version));
-            }
-            LogRecord::Step(step) => {
-                let (c, _) = controller
-                    .as_mut()
-                    .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a step before the header".into() })?;
-                if step.line <= last_line {
-                    return Err(ReplayError::Inconsistent {
-                        line: n,
-                        why: format!("input line {} does not follow input line {last_line}", step.line),
-                    });
-                }
-                last_line = step.line;
-                let input = step.input_line().map_err(|why| ReplayError::Inconsistent { line: n, why })?;
-                let got = c.handle(&input);
-                if got.rejected.is_none() != step.accepted {
-                    return Err(ReplayError::NotReproduced {
-                        line: n,
-                        input_line: step.line,
-                        what: "acceptance",
-                        logged: step.accepted.to_string(),
-                        replayed: got.rejected.is_none().to_string(),
-                    });
-                }
-                if got.output != step.output {
-                    let json = |o: &LiveOutput| serde_json::to_string(o).unwrap_or_default();
-                    return Err(ReplayError::NotReproduced {
-                        line: n,
-                        input_line: step.line,
-                        what: "decision",
-                        logged: json(&step.output),
-                        replayed: json(&got.output),
-                    });
-                }
-                replayed += 1;
-                if step.accepted {
-                    accepted += 1;
-                    changes += usize::from(step.output.changed);
-                } else {
-                    rejected += 1;
-                }
-            }
-            LogRecord::Summary(s) => {
-                let (c, _) = controller
-                    .as_ref()
-                    .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a summary before the header".into() })?;
-                let expected = [replayed, accepted, rejected, changes, c.setting()];
-                let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting];
-                let names = ["lines", "accepted", "rejected", "changes", "final_setting"];
-                for k in 0..names.len() {
-                    if expected[k] != got[k] {
-                        return Err(ReplayError::NotReproduced {
-                            line: n,
-                            input_line: last_line,
-                            what: "summary",
-                            logged: format!("{} = {}", names[k], got[k]),
-                            replayed: format!("{} = {}", names[k], expected[k]),
-                        });
-                    }
-                }
-                if s.delivered > s.lines {
-                    return Err(ReplayError::Inconsistent {
-                        line: n,
-                        why: format!("the summary says {} decisions were delivered of {} lines", s.delivered, s.lines),
-                    });
-                }
-                summary = Some(s);
-            }
+            LogRecord::Header(h) => replay.header(n, h)?,
+            LogRecord::Step(step) => replay.step(n, step)?,
+            LogRecord::Summary(s) => replay.summary(n, s)?,
         }
     }
-    let Some((_, uee_version)) = controller else {
+    let Some((_, uee_version)) = replay.controller else {
         return Err(ReplayError::NotARecord {
             line: n.max(1),
             why: "no header record: not a `uee control` log".into(),
         });
     };
-    match summary {
-        Some(summary) => Ok(Verified { uee_version, replayed, summary }),
+    match replay.summary {
+        Some(summary) => Ok(Verified { uee_version, replayed: replay.replayed, summary }),
         None => Err(ReplayError::Incomplete {
-            replayed,
+            replayed: replay.replayed,
             why: "no closing summary (the session was killed, or the log was cut)".into(),
         }),
+    }
+}
+
+/// A log's replay so far: the controller its header built (with the version that wrote it), the
+/// counts of the steps replayed, and the summary once read. `n` in each method is the log line.
+#[derive(Default)]
+struct Replay {
+    controller: Option<(LiveController, String)>,
+    replayed: usize,
+    accepted: usize,
+    rejected: usize,
+    changes: usize,
+    last_line: usize,
+    summary: Option<Summary>,
+}
+
+impl Replay {
+    fn header(&mut self, n: usize, h: Header) -> Result<(), ReplayError> {
+        if self.controller.is_some() {
+            return Err(ReplayError::MoreThanOneSession { line: n });
+        }
+        let c = LiveController::new(h.config).map_err(|e| ReplayError::Inconsistent {
+            line: n,
+            why: format!("the header's configuration does not build: {e}"),
+        })?;
+        self.controller = Some((c, h.uee_version));
+        Ok(())
+    }
+
+    fn step(&mut self, n: usize, step: StepRecord) -> Result<(), ReplayError> {
+        let (c, _) = self
+            .controller
+            .as_mut()
+            .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a step before the header".into() })?;
+        if step.line <= self.last_line {
+            return Err(ReplayError::Inconsistent {
+                line: n,
+                why: format!("input line {} does not follow input line {}", step.line, self.last_line),
+            });
+        }
+        self.last_line = step.line;
+        let input = step.input_line().map_err(|why| ReplayError::Inconsistent { line: n, why })?;
+        let got = c.handle(&input);
+        if got.rejected.is_none() != step.accepted {
+            return Err(ReplayError::NotReproduced {
+                line: n,
+                input_line: step.line,
+                what: "acceptance",
+                logged: step.accepted.to_string(),
+                replayed: got.rejected.is_none().to_string(),
+            });
+        }
+        if got.output != step.output {
+            let json = |o: &LiveOutput| serde_json::to_string(o).unwrap_or_default();
+            return Err(ReplayError::NotReproduced {
+                line: n,
+                input_line: step.line,
+                what: "decision",
+                logged: json(&step.output),
+                replayed: json(&got.output),
+            });
+        }
+        self.replayed += 1;
+        if step.accepted {
+            self.accepted += 1;
+            self.changes += usize::from(step.output.changed);
+        } else {
+            self.rejected += 1;
+        }
+        Ok(())
+    }
+
+    fn summary(&mut self, n: usize, s: Summary) -> Result<(), ReplayError> {
+        let (c, _) = self
+            .controller
+            .as_ref()
+            .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a summary before the header".into() })?;
+        let expected = [self.replayed, self.accepted, self.rejected, self.changes, c.setting()];
+        let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting];
+        let names = ["lines", "accepted", "rejected", "changes", "final_setting"];
+        for k in 0..names.len() {
+            if expected[k] != got[k] {
+                return Err(ReplayError::NotReproduced {
+                    line: n,
+                    input_line: self.last_line,
+                    what: "summary",
+                    logged: format!("{} = {}", names[k], got[k]),
+                    replayed: format!("{} = {}", names[k], expected[k]),
+                });
+            }
+        }
+        if s.delivered > s.lines {
+            return Err(ReplayError::Inconsistent {
+                line: n,
+                why: format!("the summary says {} decisions were delivered of {} lines", s.delivered, s.lines),
+            });
+        }
+        self.summary = Some(s);
+        Ok(())
     }
 }
