@@ -1,6 +1,7 @@
 //! The paper's tables, computed from results.
 
-use uee_study::paper::{Ablation, EpistemicRow, Generalization, GeneralizationEntry, Robustness, METRICS, TABLE1_ROWS};
+use uee_study::condition::PaperCondition;
+use uee_study::paper::{Ablation, EpistemicRow, Generalization, GeneralizationEntry, Robustness, METRICS};
 use uee_study::stats::Summary;
 use uee_study::ScenarioResult;
 
@@ -20,12 +21,12 @@ pub fn table1(result: &ScenarioResult) -> Table {
         ),
         &["Condition", "Embodiment, last 60 s", "Embodiment, session", "Task success", "Setting changes"],
     );
-    for (key, label) in TABLE1_ROWS {
-        let Some(c) = result.condition(key) else { continue };
+    for row in PaperCondition::TABLE1 {
+        let Some(c) = row.find(result) else { continue };
         let s = |i: usize| Summary::of(&c.metric(METRICS[i].1));
         let switches = s(3);
         let changes = if switches.mean == 0.0 && switches.sd == 0.0 { "0".to_string() } else { pm(switches, 1) };
-        t.row(vec![label.to_string(), pm(s(0), 2), pm(s(1), 2), pm(s(2), 2), changes]);
+        t.row(vec![row.table_label().to_string(), pm(s(0), 2), pm(s(1), 2), pm(s(2), 2), changes]);
     }
     t
 }

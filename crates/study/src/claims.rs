@@ -5,6 +5,7 @@
 use serde::Serialize;
 use uee_embodiment::{SessionRecord, TYPE_NAMES, TYPE_POSITIONS};
 
+use crate::condition::PaperCondition::*;
 use crate::paper::{belief_at, final_belief, ids, mean_trajectory};
 use crate::stats::{mean, median, moving_average, Paired};
 use crate::{ConditionResult, ScenarioResult};
@@ -72,10 +73,6 @@ fn ci(p: &Paired, d: usize) -> String {
 
 fn sci(p: &Paired, d: usize) -> String {
     format!("{} [{}, {}]", sf(p.diff, d), sf(p.ci95[0], d), sf(p.ci95[1], d))
-}
-
-fn cond<'a>(r: &'a ScenarioResult, name: &str) -> &'a ConditionResult {
-    r.condition(name).unwrap_or_else(|| panic!("{} has no condition {name}", r.label))
 }
 
 fn scenario<'a>(rs: &'a [ScenarioResult], id: &str) -> &'a ScenarioResult {
@@ -149,12 +146,12 @@ fn all(c: &ConditionResult) -> Vec<f64> {
 
 /// The UEE against Mechanical Transparency in the last 60 s.
 fn diff(res: &ScenarioResult) -> Paired {
-    Paired::of(&e60(cond(res, "UEE")), &e60(cond(res, "MT")))
+    Paired::of(&e60(Uee.of(res)), &e60(Mt.of(res)))
 }
 
 /// UEE minus MT, Oracle minus MT, UEE minus Oracle in the last 60 s.
 fn gen(res: &ScenarioResult) -> (Paired, Paired, Paired) {
-    let (u, t, o) = (e60(cond(res, "UEE")), e60(cond(res, "MT")), e60(cond(res, "Oracle")));
+    let (u, t, o) = (e60(Uee.of(res)), e60(Mt.of(res)), e60(Oracle.of(res)));
     (Paired::of(&u, &t), Paired::of(&o, &t), Paired::of(&u, &o))
 }
 
@@ -162,7 +159,7 @@ fn gen(res: &ScenarioResult) -> (Paired, Paired, Paired) {
 fn finding_the_setting(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: finding the setting";
     let m = r.main;
-    let uee = cond(m, "UEE");
+    let uee = Uee.of(m);
     for (t, b, c) in [(10, "0.44", "54%"), (30, "0.66", "74%"), (60, "0.80", "85%")] {
         let (belief, correct) = belief_at(&uee.records, t);
         claims.claim(s, &format!("belief in the true type after {t} s"), b, f(belief, 2), None);
@@ -215,9 +212,9 @@ fn finding_the_setting(claims: &mut Claims, r: &PaperResults) {
 fn reading_the_operator(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: reading the operator";
     let m = r.main;
-    let uee = cond(m, "UEE");
-    let mt = cond(m, "MT");
-    let yoked = cond(m, "Yoked");
+    let uee = Uee.of(m);
+    let mt = Mt.of(m);
+    let yoked = Yoked.of(m);
     let e_uee = e60(uee);
     let e_mt = e60(mt);
     let e_y = e60(yoked);
@@ -261,8 +258,8 @@ fn reading_the_operator(claims: &mut Claims, r: &PaperResults) {
 fn the_cost_of_not_knowing(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: the cost of not knowing";
     let m = r.main;
-    let uee = cond(m, "UEE");
-    let oracle = cond(m, "Oracle");
+    let uee = Uee.of(m);
+    let oracle = Oracle.of(m);
     let e_uee = e60(uee);
     let e_or = e60(oracle);
     let p = Paired::of(&e_uee, &e_or);
@@ -335,9 +332,9 @@ fn the_cost_of_not_knowing(claims: &mut Claims, r: &PaperResults) {
 fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: model-based inference";
     let m = r.main;
-    let uee = cond(m, "UEE");
+    let uee = Uee.of(m);
     let e_uee = e60(uee);
-    let util = cond(m, "UEE_utility");
+    let util = UeeUtility.of(m);
     let identical = uee
         .outcomes
         .iter()
@@ -351,7 +348,7 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
         format!("{identical} of {}", m.draws.len()),
         None,
     );
-    let (ucb, ts) = (cond(m, "UCB"), cond(m, "TS"));
+    let (ucb, ts) = (Ucb.of(m), Ts.of(m));
     claims.claim(s, "UCB embodiment, last 60 s", "1.30", f(mean(&e60(ucb)), 2), None);
     let p = Paired::of(&e_uee, &e60(ucb));
     claims.claim(
@@ -391,9 +388,9 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
 fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: the naive objective";
     let m = r.main;
-    let uee = cond(m, "UEE");
+    let uee = Uee.of(m);
     let e_uee = e60(uee);
-    let naive = cond(m, "NaivePE");
+    let naive = NaivePe.of(m);
     let low = naive.metric(|o| o.low_gain);
     claims.claim(s, "naive PE: time at the lowest gain", "19%", pct(mean(&low)), None);
     claims.claim(s, "naive PE: task success", "0.74", f(mean(&succ(naive)), 2), None);
@@ -446,8 +443,7 @@ fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
 fn the_ablation(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: the naive objective";
     let a = r.ablation;
-    let row = |label: &str| cond(a, label);
-    let info = row("No preferences (epistemic only), floor");
+    let info = AblationEpistemicFloor.of(a);
     claims.claim(
         s,
         "information only, floor: matched mapping, last 60 s (embodiment)",
@@ -459,10 +455,10 @@ fn the_ablation(claims: &mut Claims, r: &PaperResults) {
         s,
         "information only, no floor: time at the lowest gain",
         "26%",
-        pct(mean(&row("No preferences, no floor").metric(|o| o.low_gain))),
+        pct(mean(&AblationEpistemicNoFloor.of(a).metric(|o| o.low_gain))),
         None,
     );
-    let nf = row("Naive objective + floor");
+    let nf = AblationNaiveFloor.of(a);
     claims.claim(
         s,
         "naive objective + floor: mid gain in the last 60 s",
@@ -470,7 +466,7 @@ fn the_ablation(claims: &mut Claims, r: &PaperResults) {
         pct(mean(&nf.metric(|o| o.mid_gain_last60))),
         None,
     );
-    let full = row("UEE (preferences + floor)");
+    let full = AblationFull.of(a);
     let p = Paired::of(&succ(full), &succ(nf));
     claims.claim(
         s,
@@ -486,9 +482,9 @@ fn the_dwell(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: the dwell";
     let sw = |c: &ConditionResult| mean(&c.metric(|o| o.switches));
     let m = r.main;
-    let uee = cond(m, "UEE");
+    let uee = Uee.of(m);
     let e_uee = e60(uee);
-    let nodwell = cond(m, "UEE_nodwell");
+    let nodwell = UeeNoDwell.of(m);
     claims.claim(
         s,
         "setting changes without and with the dwell",
@@ -535,7 +531,7 @@ fn robustness(claims: &mut Claims, r: &PaperResults) {
         s,
         "noise 0.45: benefit, final belief",
         "+0.85, 0.60",
-        format!("{}, {}", sf(diff(n45).diff, 2), f(final_belief(cond(n45, "UEE")), 2)),
+        format!("{}, {}", sf(diff(n45).diff, 2), f(final_belief(Uee.of(n45)), 2)),
         None,
     );
     let unaware = rob(ids::GHLT_UNAWARE);
@@ -546,19 +542,14 @@ fn robustness(claims: &mut Claims, r: &PaperResults) {
         sci(&diff(unaware), 2),
         None,
     );
-    let mixed: Vec<f64> = cond(unaware, "UEE")
+    let mixed: Vec<f64> = Uee
+        .of(unaware)
         .records
         .iter()
         .map(|rec| mean(&rec.settings[60..].iter().map(|&s| f64::from(u8::from(is_mixed(s)))).collect::<Vec<_>>()))
         .collect();
     claims.claim(s, "GHLT unaware: time at the mixed mapping, last 60 s", "90%", pct(mean(&mixed)), None);
-    claims.claim(
-        s,
-        "GHLT unaware: final belief in the true type",
-        "0.27",
-        f(final_belief(cond(unaware, "UEE")), 2),
-        None,
-    );
+    claims.claim(s, "GHLT unaware: final belief in the true type", "0.27", f(final_belief(Uee.of(unaware)), 2), None);
     let calibrated = rob(ids::GHLT_CALIBRATED);
     claims.claim(
         s,
@@ -576,7 +567,7 @@ fn robustness_information_gain(claims: &mut Claims, r: &PaperResults) {
     let calibrated = rob(ids::GHLT_CALIBRATED);
     let epi = |id: &str| {
         let res = scenario(r.epistemic, id);
-        Paired::of(&e60(cond(res, "UEE")), &e60(cond(res, "utility_only")))
+        Paired::of(&e60(Uee.of(res)), &e60(UtilityOnly.of(res)))
     };
     let p = epi(ids::GHLT_CALIBRATED);
     claims.claim(
@@ -602,7 +593,7 @@ fn robustness_information_gain(claims: &mut Claims, r: &PaperResults) {
         Some("the text says within +-0.01; ours rounded up to the next hundredth"),
     );
     let medians = |res: &ScenarioResult, types: &[usize]| -> Vec<f64> {
-        let t = cond(res, "UEE").metric(|o| o.t_matched);
+        let t = Uee.of(res).metric(|o| o.t_matched);
         types.iter().map(|&w| median(&by_type(&t, res, w))).collect()
     };
     claims.claim(
@@ -619,7 +610,7 @@ fn robustness_information_gain(claims: &mut Claims, r: &PaperResults) {
         format!("{} s", range(&medians(rob(ids::MATCHED), &[0, 1, 2, 3, 4]), |x| f(x, 0), "-")),
         Some("over all five types"),
     );
-    let matched = cond(calibrated, "UEE").metric(|o| o.matched_last60);
+    let matched = Uee.of(calibrated).metric(|o| o.matched_last60);
     let share = |w: usize| mean(&by_type(&matched, calibrated, w));
     claims.claim(
         s,
@@ -643,15 +634,9 @@ fn robustness_when_the_operator_changes(claims: &mut Claims, r: &PaperResults) {
     let s = "Robustness";
     let rob = |id: &str| scenario(r.robustness, id);
     let flip = rob(ids::FLIP_NO_DRIFT);
-    claims.claim(
-        s,
-        "mirrored, no drift: final belief in the new type",
-        "0.15",
-        f(final_belief(cond(flip, "UEE")), 2),
-        None,
-    );
-    let ue = mean_trajectory(cond(flip, "UEE"), |rec, t| f64::from(rec.embodiment[t]));
-    let me = mean_trajectory(cond(flip, "MT"), |rec, t| f64::from(rec.embodiment[t]));
+    claims.claim(s, "mirrored, no drift: final belief in the new type", "0.15", f(final_belief(Uee.of(flip)), 2), None);
+    let ue = mean_trajectory(Uee.of(flip), |rec, t| f64::from(rec.embodiment[t]));
+    let me = mean_trajectory(Mt.of(flip), |rec, t| f64::from(rec.embodiment[t]));
     claims.claim(
         s,
         "mirrored, no drift: UEE embodiment at 76 s",
@@ -681,7 +666,7 @@ fn robustness_when_the_operator_changes(claims: &mut Claims, r: &PaperResults) {
         .iter()
         .map(|d| {
             let res = rob(&ids::flip_with_drift(d));
-            let ma = moving_average(&mean_trajectory(cond(res, "UEE"), |rec, t| f64::from(rec.embodiment[t])), 5);
+            let ma = moving_average(&mean_trajectory(Uee.of(res), |rec, t| f64::from(rec.embodiment[t])), 5);
             let pre = mean(&ma[50..60]);
             let dip = (60..ma.len()).min_by(|&a, &b| ma[a].total_cmp(&ma[b])).unwrap_or(60);
             (dip..ma.len()).find(|&t| ma[t] >= 0.9 * pre).map_or("never".into(), |t| format!("{}", t + 1 - 60))
@@ -690,8 +675,7 @@ fn robustness_when_the_operator_changes(claims: &mut Claims, r: &PaperResults) {
     claims.claim(s, "mirrored with drift: seconds after the change to regain 90% of the pre-change level", "about 35", recovery.join(", "), Some("5-s moving average of the UEE's mean embodiment; pre-change level = its mean over 50-60 s; first time after the dip; drift 0.005, 0.010, 0.020"));
     let costs: Vec<String> = drifts.iter().map(|d| sf(diff(rob(&ids::matched_with_drift(d))).diff, 2)).collect();
     claims.claim(s, "no change, drift in the model: benefit", "+0.90, +0.89, +0.86", costs.join(", "), None);
-    let beliefs: Vec<f64> =
-        drifts.iter().map(|d| final_belief(cond(rob(&ids::matched_with_drift(d)), "UEE"))).collect();
+    let beliefs: Vec<f64> = drifts.iter().map(|d| final_belief(Uee.of(rob(&ids::matched_with_drift(d))))).collect();
     claims.claim(
         s,
         "no change, drift in the model: final belief",

@@ -18,6 +18,7 @@ use uee_embodiment::{OperatorSpec, UeeConfig};
 mod sweep;
 pub use sweep::SweptValue;
 
+use crate::condition::report_needs;
 use crate::scenario::{
     ChangeSpec, Condition, ControllerSpec, PilotSpec, PopulationDraw, Recording, Scenario, StreamLayout,
 };
@@ -51,14 +52,6 @@ pub struct ExperimentError {
 
 /// The reports an experiment may ask for.
 pub const REPORTS: [&str; 6] = ["main", "ablation", "robustness", "generalization", "epistemic", "comparison"];
-
-/// The conditions each of the paper's reports reads (every scenario must have them).
-const REPORT_NEEDS: [(&str, &[&str]); 4] = [
-    ("main", &["MT", "Yoked", "UEE", "Oracle", "NaivePE", "UEE_nodwell", "UEE_utility", "TS", "UCB"]),
-    ("robustness", &["UEE", "MT"]),
-    ("generalization", &["UEE", "MT", "Oracle"]),
-    ("epistemic", &["UEE", "utility_only"]),
-];
 
 pub use crate::scenario::{ScenarioProblem, MAX_OPERATORS, MAX_STEPS, MAX_TYPES};
 /// An experiment file's size and its number of scenarios: beyond them the file alone would take
@@ -600,14 +593,19 @@ fn check_reports(
     header_value: &Spanned<DeValue<'_>>,
     scenarios: &[Scenario],
 ) -> Result<(), ExperimentError> {
-    if let Some((report, needs)) = REPORT_NEEDS.iter().find(|(r, _)| *r == header.report) {
+    if let Some(needs) = report_needs(&header.report) {
+        let report = &header.report;
         for s in scenarios {
-            if let Some(missing) = needs.iter().find(|n| s.condition_index(n).is_none()) {
+            if let Some(missing) = needs.iter().map(|c| c.name()).find(|n| s.condition_index(n).is_none()) {
                 let span = span_at(as_table(ctx, header_value, "experiment")?, &["report"]);
                 return Err(ctx.error(
                     span.as_ref(),
                     "experiment.report",
-                    format!("the {report:?} report needs the conditions {}; scenario {:?} has no {missing:?} (use report = \"comparison\" for other conditions)", needs.join(", "), s.label),
+                    format!(
+                        "the {report:?} report needs the conditions {}; scenario {:?} has no {missing:?} (use report = \"comparison\" for other conditions)",
+                        needs.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "),
+                        s.label
+                    ),
                 ));
             }
         }

@@ -8,6 +8,7 @@
 //! It does not print or draw: tables, figures and reports are `uee-report`.
 
 pub mod claims;
+pub mod condition;
 pub mod experiment;
 pub mod fit;
 pub mod paper;

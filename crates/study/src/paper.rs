@@ -2,6 +2,7 @@
 
 use uee_embodiment::{SessionOutcome, Setting, TYPE_POSITIONS};
 
+use crate::condition::PaperCondition;
 use crate::experiment::Experiment;
 use crate::runner::{ConditionResult, ScenarioResult};
 use crate::scenario::Scenario;
@@ -101,23 +102,6 @@ pub fn epistemic_scenarios() -> Vec<Scenario> {
     experiment("epistemic").scenarios
 }
 
-/// The rows of Table 1, in the paper's order: (condition key, label).
-pub const TABLE1_ROWS: [(&str, &str); 9] = [
-    ("MT", "Mechanical Transparency"),
-    ("Yoked", "Yoked schedule"),
-    ("NaivePE", "Naive PE minimizer"),
-    ("UEE", "UEE"),
-    ("UEE_nodwell", "UEE without dwell"),
-    ("UEE_utility", "Expected-utility controller"),
-    ("TS", "Thompson sampling"),
-    ("UCB", "UCB"),
-    ("Oracle", "Oracle"),
-];
-
-fn condition<'a>(result: &'a ScenarioResult, name: &str) -> &'a ConditionResult {
-    result.condition(name).unwrap_or_else(|| panic!("scenario {:?} has no condition {name:?}", result.label))
-}
-
 /// A list of named values, serialized as a JSON object in its order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Named<T>(pub Vec<(String, T)>);
@@ -160,7 +144,7 @@ pub fn condition_metrics(c: &ConditionResult) -> Named<MetricValues> {
 }
 
 pub fn per_operator(result: &ScenarioResult) -> PerOperator {
-    let uee = condition(result, "UEE");
+    let uee = PaperCondition::Uee.of(result);
     let conditions = result.conditions.iter().map(|c| (c.name.clone(), condition_metrics(c))).collect();
     PerOperator {
         w: result.draws.iter().map(|d| d.initial_type()).collect(),
@@ -189,18 +173,21 @@ fn beliefs_at(records: &[uee_embodiment::SessionRecord], seconds: usize) -> (Vec
 
 /// The paired comparisons of the main experiment's `summary.json`, (x, y) for `x_vs_y`, in the
 /// reference's order.
-pub const MAIN_TESTS: [(&str, &str); 10] = [
-    ("UEE", "MT"),
-    ("UEE", "Yoked"),
-    ("UEE", "NaivePE"),
-    ("UEE", "Oracle"),
-    ("Yoked", "MT"),
-    ("UEE_nodwell", "UEE"),
-    ("Oracle", "UEE"),
-    ("UEE", "UEE_utility"),
-    ("UEE", "TS"),
-    ("UEE", "UCB"),
-];
+pub const MAIN_TESTS: [(PaperCondition, PaperCondition); 10] = {
+    use PaperCondition::*;
+    [
+        (Uee, Mt),
+        (Uee, Yoked),
+        (Uee, NaivePe),
+        (Uee, Oracle),
+        (Yoked, Mt),
+        (UeeNoDwell, Uee),
+        (Oracle, Uee),
+        (Uee, UeeUtility),
+        (Uee, Ts),
+        (Uee, Ucb),
+    ]
+};
 
 /// The metrics of [`MAIN_TESTS`].
 const TESTED_METRICS: [&str; 3] = ["E", "E_all", "succ"];
@@ -303,13 +290,17 @@ pub fn main_summary(scenario: &Scenario, result: &ScenarioResult) -> MainSummary
     for (x, y) in MAIN_TESTS {
         for key in TESTED_METRICS {
             let f = METRICS.iter().find(|(k, _)| *k == key).map(|(_, f)| *f).expect("a metric of METRICS");
-            let (a, b) = (condition(result, x).metric(f), condition(result, y).metric(f));
+            let (a, b) = (x.of(result).metric(f), y.of(result).metric(f));
             let (diff, sd, ci95) = difference(&a, &b);
             let p = numpy::wilcoxon_p(&a, &b);
-            pairs.push((format!("{x}_vs_{y}_{key}"), ReferencePaired { diff, ci95, dz: diff / sd, p }));
+            pairs.push((
+                format!("{}_vs_{}_{key}", x.name(), y.name()),
+                ReferencePaired { diff, ci95, dz: diff / sd, p },
+            ));
         }
     }
-    let (uee, mt) = (condition(result, "UEE").metric(|o| o.e_last60), condition(result, "MT").metric(|o| o.e_last60));
+    let (uee, mt) =
+        (PaperCondition::Uee.of(result).metric(|o| o.e_last60), PaperCondition::Mt.of(result).metric(|o| o.e_last60));
     let by_type = (0..TYPE_POSITIONS.len())
         .map(|w| {
             let (diff, _, ci95) = difference(&of_type(&uee, w), &of_type(&mt, w));
@@ -329,7 +320,7 @@ pub fn main_summary(scenario: &Scenario, result: &ScenarioResult) -> MainSummary
 /// The UEE's mean belief in the true type after 10, 30, 60 and 120 s, then its MAP accuracy
 /// after 10, 30 and 60 s.
 fn uee_beliefs(result: &ScenarioResult) -> Named<f64> {
-    let records = &condition(result, "UEE").records;
+    let records = &PaperCondition::Uee.of(result).records;
     let times = [10, 30, 60, 120];
     let at = |t| beliefs_at(records, t);
     let beliefs = times.iter().map(|&t| (format!("t{t}"), numpy::nanmean(&at(t).0)));
@@ -359,7 +350,7 @@ pub fn main_trajectories(result: &ScenarioResult) -> MainTrajectories {
         .iter()
         .map(|c| (c.name.clone(), mean_trajectory(c, |r, t| f64::from(r.embodiment[t]))))
         .collect();
-    let uee = condition(result, "UEE");
+    let uee = PaperCondition::Uee.of(result);
     MainTrajectories {
         mean_embodiment: Named(mean_embodiment),
         uee_belief_true_w: uee.records.iter().map(|r| r.belief_true.clone()).collect(),
@@ -483,7 +474,7 @@ pub fn robustness(results: &[ScenarioResult]) -> Robustness {
     let scenarios = results
         .iter()
         .map(|r| {
-            let (uee, mt) = (condition(r, "UEE"), condition(r, "MT"));
+            let (uee, mt) = (PaperCondition::Uee.of(r), PaperCondition::Mt.of(r));
             let (e_uee, e_mt) = (uee.metric(|o| o.e_last60), mt.metric(|o| o.e_last60));
             let p = Paired::of(&e_uee, &e_mt);
             RobustnessEntry {
@@ -500,7 +491,7 @@ pub fn robustness(results: &[ScenarioResult]) -> Robustness {
     let trajectories = results
         .iter()
         .map(|r| {
-            let (uee, mt) = (condition(r, "UEE"), condition(r, "MT"));
+            let (uee, mt) = (PaperCondition::Uee.of(r), PaperCondition::Mt.of(r));
             RobustnessTrajectory {
                 label: r.label.clone(),
                 uee_e: mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])),
@@ -562,8 +553,8 @@ pub struct GeneralizationEntry {
 }
 
 fn generalization_entry(r: &ScenarioResult) -> GeneralizationEntry {
-    let e = |name: &str| condition(r, name).metric(|o| o.e_last60);
-    let (uee, mt, oracle) = (e("UEE"), e("MT"), e("Oracle"));
+    let e = |c: PaperCondition| c.of(r).metric(|o| o.e_last60);
+    let (uee, mt, oracle) = (e(PaperCondition::Uee), e(PaperCondition::Mt), e(PaperCondition::Oracle));
     let (u_m, o_m, u_o) = (Paired::of(&uee, &mt), Paired::of(&oracle, &mt), Paired::of(&uee, &oracle));
     // s = 3 g + m (SPEC section 1).
     let mt_setting = Setting::from_index(r.mechanical_transparency).expect("the runner's MT is a setting");
@@ -625,8 +616,8 @@ pub fn epistemic(results: &[ScenarioResult]) -> Vec<EpistemicRow> {
     results
         .iter()
         .map(|r| {
-            let a = condition(r, "UEE").metric(|o| o.e_last60);
-            let b = condition(r, "utility_only").metric(|o| o.e_last60);
+            let a = PaperCondition::Uee.of(r).metric(|o| o.e_last60);
+            let b = PaperCondition::UtilityOnly.of(r).metric(|o| o.e_last60);
             let p = Paired::of(&a, &b);
             EpistemicRow {
                 label: r.label.clone(),

@@ -1,0 +1,372 @@
+//! The plot kinds: each a type holding its prepared data that draws itself on any backend.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use uee_study::condition::PaperCondition;
+
+use super::data::*;
+use super::style::*;
+use super::style::{BLACK_, BLUE, GREY};
+use super::{e, Plot, R};
+
+pub(super) struct Band {
+    pub(super) mean: Vec<f64>,
+    pub(super) lo: Vec<f64>,
+    pub(super) hi: Vec<f64>,
+}
+
+impl Plot for Band {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, "A", "Belief in the operator's true type (UEE, mean and 95% CI)")?;
+        let area = root.margin(40, 10, 10, 20);
+        let n = self.mean.len() as f64;
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..n, 0f64..1f64)
+            .map_err(e)?;
+        house_style(
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .y_desc("posterior probability of the true type"),
+        )
+        .draw()
+        .map_err(e)?;
+        let upper = self.hi.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v));
+        let lower = self.lo.iter().enumerate().rev().map(|(t, &v)| (t as f64 + 1.0, v));
+        chart
+            .draw_series(std::iter::once(Polygon::new(upper.chain(lower).collect::<Vec<_>>(), BLUE.mix(0.25).filled())))
+            .map_err(e)?;
+        let l = look(PaperCondition::Uee);
+        chart
+            .draw_series(LineSeries::new(self.mean.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v)), style(&l, 3)))
+            .map_err(e)?;
+        let chance = Look { color: GREY, dashed: true, marker: Marker::Cross, label: "chance (1/5)".into() };
+        chart.draw_series(DashedLineSeries::new(vec![(0.0, 0.2), (n, 0.2)], 8, 6, style(&chance, 2))).map_err(e)?;
+        let uee = Look { label: "UEE: belief in the true type".into(), ..l };
+        draw_legend(root, (560, 430), &[uee, chance])?;
+        Ok(())
+    }
+}
+
+/// Mean curves of several conditions over time, 5-s moving average.
+pub(super) struct Curves {
+    pub(super) letter: &'static str,
+    pub(super) title: String,
+    pub(super) series: Vec<(Look, Vec<f64>)>,
+    pub(super) shade: Option<(f64, f64)>,
+    pub(super) vline: Option<f64>,
+    pub(super) y_desc: &'static str,
+    pub(super) legend_at: Option<(i32, i32)>,
+}
+
+impl Plot for Curves {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, self.letter, &self.title)?;
+        let area = root.margin(40, 10, 10, 20);
+        let n = self.series.first().map_or(1, |s| s.1.len()) as f64;
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..n, 0f64..2f64)
+            .map_err(e)?;
+        house_style(
+            chart.configure_mesh().x_desc("time (s)").x_label_formatter(&|x| format!("{x:.0}")).y_desc(self.y_desc),
+        )
+        .draw()
+        .map_err(e)?;
+        if let Some((a, b)) = self.shade {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, 0.0), (b, 2.0)],
+                    RGBColor(225, 225, 225).mix(0.6).filled(),
+                )))
+                .map_err(e)?;
+        }
+        if let Some(x) = self.vline {
+            chart
+                .draw_series(DashedLineSeries::new(vec![(x, 0.0), (x, 2.0)], 6, 6, BLACK_.stroke_width(1)))
+                .map_err(e)?;
+        }
+        for (l, ys) in &self.series {
+            let pts: Vec<(f64, f64)> = ys.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v)).collect();
+            let ann = if l.dashed {
+                chart.draw_series(DashedLineSeries::new(pts.clone(), 10, 6, style(l, 3))).map_err(e)?
+            } else {
+                chart.draw_series(LineSeries::new(pts.clone(), style(l, 3))).map_err(e)?
+            };
+            let _ = ann;
+            // Markers every 10 s tell the lines apart in grey print too.
+            for p in pts.iter().skip(9).step_by(10) {
+                root.draw(&mark(l.marker, chart.backend_coord(p), 4, l.color, true)).map_err(e)?;
+            }
+        }
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
+        draw_legend(root, self.legend_at.unwrap_or((600, 540 - 22 * looks.len() as i32 - 80)), &looks)?;
+        Ok(())
+    }
+}
+
+/// Points with 95% CIs in both directions, labelled.
+pub(super) struct Scatter {
+    pub(super) points: Vec<(Look, Ci, Ci)>, // x (success) and y (embodiment): mean, lo, hi
+}
+
+impl Plot for Scatter {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, "C", "Embodiment (last 60 s) against task success (means and 95% CIs)")?;
+        let area = root.margin(40, 10, 10, 20);
+        let (x0, x1) = (0.70, 0.95);
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, 0f64..2f64)
+            .map_err(e)?;
+        house_style(chart.configure_mesh().x_desc("task success rate").y_desc("embodiment, last 60 s"))
+            .draw()
+            .map_err(e)?;
+        for (l, x, y) in &self.points {
+            let s = style(l, 2);
+            chart.draw_series(std::iter::once(PathElement::new(vec![(x.1, y.0), (x.2, y.0)], s))).map_err(e)?;
+            chart.draw_series(std::iter::once(PathElement::new(vec![(x.0, y.1), (x.0, y.2)], s))).map_err(e)?;
+            root.draw(&mark(l.marker, chart.backend_coord(&(x.0, y.0)), 6, l.color, true)).map_err(e)?;
+        }
+        let looks: Vec<Look> = self.points.iter().map(|p| p.0.clone()).collect();
+        draw_legend(root, (640, 300), &looks)?;
+        Ok(())
+    }
+}
+
+/// Categories on the x axis, several conditions side by side with 95% CIs.
+pub(super) struct Grouped {
+    pub(super) letter: &'static str,
+    pub(super) title: String,
+    pub(super) categories: Vec<String>,
+    pub(super) series: Vec<(Look, Vec<Ci>)>,
+    pub(super) y_range: (f64, f64),
+    pub(super) y_desc: &'static str,
+    pub(super) zero_line: bool,
+    pub(super) legend_at: (i32, i32),
+}
+
+impl Plot for Grouped {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, self.letter, &self.title)?;
+        let area = root.margin(40, 10, 10, 20);
+        let n = self.categories.len() as f64;
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(70)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..n, self.y_range.0..self.y_range.1)
+            .map_err(e)?;
+        let cats = self.categories.clone();
+        house_style(
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(self.categories.len() * 2 + 1)
+                .x_label_formatter(&move |x| centre_label(&cats, *x, false))
+                .y_desc(self.y_desc),
+        )
+        .draw()
+        .map_err(e)?;
+        if self.zero_line {
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (n, 0.0)], BLACK_.stroke_width(1))))
+                .map_err(e)?;
+        }
+        let m = self.series.len() as f64;
+        for (j, (l, values)) in self.series.iter().enumerate() {
+            let off = 0.5 + (j as f64 - (m - 1.0) / 2.0) * 0.18;
+            for (k, v) in values.iter().enumerate() {
+                let x = k as f64 + off;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(vec![(x, v.1), (x, v.2)], style(l, 2))))
+                    .map_err(e)?;
+            }
+            for (k, v) in values.iter().enumerate() {
+                root.draw(&mark(l.marker, chart.backend_coord(&(k as f64 + off, v.0)), 6, l.color, true)).map_err(e)?;
+            }
+        }
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
+        draw_legend(root, self.legend_at, &looks)?;
+        Ok(())
+    }
+}
+
+pub(super) struct Forest {
+    pub(super) letter: &'static str,
+    pub(super) title: String,
+    pub(super) rows: Vec<(String, Vec<Interval>)>,
+    pub(super) reference: Option<f64>,
+    pub(super) x_desc: &'static str,
+    pub(super) legend_at: (i32, i32),
+}
+
+impl Plot for Forest {
+    fn height(&self) -> u32 {
+        (90 + 30 * self.rows.len() as u32).max(360)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, self.letter, &self.title)?;
+        let area = root.margin(40, 10, 20, 10);
+        let lo = self.rows.iter().flat_map(|r| r.1.iter().map(|v| v.2)).fold(0.0f64, f64::min) - 0.05;
+        let hi = self.rows.iter().flat_map(|r| r.1.iter().map(|v| v.3)).fold(0.0f64, f64::max) + 0.05;
+        let n = self.rows.len() as f64;
+        let labels: Vec<String> = self.rows.iter().map(|r| r.0.trim().to_string()).collect();
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(420)
+            .build_cartesian_2d(lo..hi, 0f64..n)
+            .map_err(e)?;
+        house_style(
+            chart
+                .configure_mesh()
+                .disable_y_mesh()
+                .y_labels(self.rows.len() * 2 + 1)
+                .y_label_formatter(&move |y| centre_label(&labels, *y, true))
+                .x_desc(self.x_desc),
+        )
+        .draw()
+        .map_err(e)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, n)], BLACK_.stroke_width(1))))
+            .map_err(e)?;
+        if let Some(r) = self.reference {
+            chart.draw_series(DashedLineSeries::new(vec![(r, 0.0), (r, n)], 3, 5, GREY.stroke_width(2))).map_err(e)?;
+        }
+        let mut labelled = std::collections::HashSet::new();
+        let mut legend = Vec::new();
+        for (k, (_, values)) in self.rows.iter().enumerate() {
+            let y0 = n - k as f64 - 0.5;
+            let m = values.len() as f64;
+            for (j, (l, mean, a, b)) in values.iter().enumerate() {
+                let (mean, a, b) = (*mean, *a, *b);
+                let y = y0 + (j as f64 - (m - 1.0) / 2.0) * 0.3;
+                chart.draw_series(std::iter::once(PathElement::new(vec![(a, y), (b, y)], style(l, 2)))).map_err(e)?;
+                // Filled where the CI excludes zero, open where it does not.
+                let excludes = a > 0.0 || b < 0.0;
+                root.draw(&mark(l.marker, chart.backend_coord(&(mean, y)), 6, l.color, excludes)).map_err(e)?;
+                if m > 1.0 && labelled.insert(l.label.clone()) {
+                    legend.push(l.clone());
+                }
+            }
+        }
+        draw_legend(root, self.legend_at, &legend)?;
+        Ok(())
+    }
+}
+
+/// Lines over a numeric x with 95% CIs (the population sweep, any experiment's sweep).
+pub(super) struct Sweep {
+    pub(super) letter: &'static str,
+    pub(super) title: String,
+    pub(super) x_desc: String,
+    pub(super) y_desc: String,
+    pub(super) x: Vec<f64>,
+    pub(super) series: Vec<(Look, Vec<Ci>)>,
+    pub(super) x_range: (f64, f64),
+    pub(super) y_range: (f64, f64),
+    pub(super) legend_at: (i32, i32),
+    /// How far apart on x the series' points are drawn, so that their CIs do not overlap.
+    pub(super) jitter: f64,
+}
+
+impl Sweep {
+    /// The paper's Figure 4A axes: fraction in [0, 1], embodiment in [0, 2].
+    pub(super) fn population(x: Vec<f64>, series: Vec<(Look, Vec<Ci>)>) -> Self {
+        Self {
+            letter: "A",
+            title: "Embodiment (last 60 s) as the fraction of balanced operators varies".into(),
+            x_desc: "fraction of balanced operators".into(),
+            y_desc: "embodiment, last 60 s".into(),
+            x,
+            series,
+            x_range: (-0.05, 1.05),
+            y_range: (0.0, 2.0),
+            legend_at: (100, 420),
+            jitter: 0.008,
+        }
+    }
+}
+
+/// A range around the finite values, padded by a twentieth (and 0.5 when they are all equal).
+pub(super) fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { (hi - lo) / 20.0 } else { 0.5 };
+    (lo - pad, hi + pad)
+}
+
+impl Plot for Sweep {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, self.letter, &self.title)?;
+        let area = root.margin(40, 10, 10, 20);
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(self.x_range.0..self.x_range.1, self.y_range.0..self.y_range.1)
+            .map_err(e)?;
+        house_style(chart.configure_mesh().x_desc(self.x_desc.as_str()).y_desc(self.y_desc.as_str()))
+            .draw()
+            .map_err(e)?;
+        for (j, (l, values)) in self.series.iter().enumerate() {
+            let dx = (j as f64 - (self.series.len() as f64 - 1.0) / 2.0) * self.jitter;
+            let pts: Vec<(f64, f64)> =
+                self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()).map(|(&x, v)| (x + dx, v.0)).collect();
+            for (&x, v) in self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()) {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(vec![(x + dx, v.1), (x + dx, v.2)], style(l, 2))))
+                    .map_err(e)?;
+            }
+            if l.dashed {
+                chart.draw_series(DashedLineSeries::new(pts.clone(), 10, 6, style(l, 2))).map_err(e)?;
+            } else {
+                chart.draw_series(LineSeries::new(pts.clone(), style(l, 2))).map_err(e)?;
+            }
+            for p in &pts {
+                root.draw(&mark(l.marker, chart.backend_coord(p), 6, l.color, true)).map_err(e)?;
+            }
+        }
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
+        draw_legend(root, self.legend_at, &looks)?;
+        Ok(())
+    }
+}
+
+/// Observed against predicted bin frequencies, one point per setting and bin, a look per
+/// modality; on the diagonal where the model predicts what was seen.
+pub(super) struct BinCheckPlot {
+    pub(super) title: String,
+    pub(super) series: Vec<(Look, Vec<(f64, f64)>)>,
+}
+
+impl Plot for BinCheckPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
+        panel_title(root, "", &self.title)?;
+        let area = root.margin(40, 10, 10, 20);
+        let mut chart = ChartBuilder::on(&area)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..1f64, 0f64..1f64)
+            .map_err(e)?;
+        house_style(chart.configure_mesh().x_desc("predicted frequency").y_desc("observed frequency"))
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(DashedLineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], 6, 6, GREY.stroke_width(1)))
+            .map_err(e)?;
+        for (l, points) in &self.series {
+            for p in points {
+                root.draw(&mark(l.marker, chart.backend_coord(p), 4, l.color, true)).map_err(e)?;
+            }
+        }
+        let looks: Vec<Look> = self.series.iter().map(|s| s.0.clone()).collect();
+        draw_legend(root, (110, 60), &looks)
+    }
+}
