@@ -38,7 +38,6 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
             y_range: (0.0, 2.0),
             y_desc: "embodiment, last 60 s",
             zero_line: false,
-            legend_at: (660, 330),
         },
     )?];
     for (i, r) in results.iter().enumerate() {
@@ -62,7 +61,6 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
                 shade: Some((60.0, 120.0)),
                 vline: None,
                 y_desc: "embodiment level (0-2)",
-                legend_at: None,
             },
         )?);
     }
@@ -114,7 +112,6 @@ pub fn draw_sweep(name: &str, rows: &[crate::sweep::SweepRow]) -> Result<Vec<Fig
                         x_range,
                         y_range,
                         // Low on the right, above the axis labels, whatever the number of lines.
-                        legend_at: (520, 470 - 25 * lines.lines.len().min(12) as i32),
                     },
                 )?);
                 Ok(())

@@ -231,7 +231,7 @@ pub(super) fn figure_2b(main: &ScenarioResult) -> Result<Figure, FigureError> {
             "fig2b_embodiment_over_time",
             "Figure 2B. Embodiment over the session",
             "Mean embodiment level across operators, 5-s moving average; the shaded region is the window of the primary outcome (last 60 s).",
-            &Curves { letter: "B", title: "Embodiment over the session (5-s moving average)".into(), series, shade: Some((60.0, 120.0)), vline: None, y_desc: "embodiment level (0-2)", legend_at: None },
+            &Curves { letter: "B", title: "Embodiment over the session (5-s moving average)".into(), series, shade: Some((60.0, 120.0)), vline: None, y_desc: "embodiment level (0-2)" },
         )
 }
 
@@ -264,7 +264,6 @@ pub(super) fn figure_2d(main: &ScenarioResult) -> Result<Figure, FigureError> {
             y_range: (0.0, 2.0),
             y_desc: "embodiment, last 60 s",
             zero_line: false,
-            legend_at: (640, 200),
         },
     )
 }
@@ -286,7 +285,7 @@ pub(super) fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, FigureErr
             "fig3a_robustness_forest",
             "Figure 3A. Where the controller fails",
             "Paired difference in embodiment (last 60 s) between the UEE and Mechanical Transparency, with 95% CI, for every robustness scenario (200 operators each). Filled: the CI excludes zero; open: it does not. Dotted: the reference scenario.",
-            &Forest { letter: "A", title: "UEE minus Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference, x_desc: "difference in embodiment (95% CI)", legend_at: (600, 600) },
+            &Forest { letter: "A", title: "UEE minus Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference, x_desc: "difference in embodiment (95% CI)" },
         )?);
     let flip = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_NO_DRIFT);
     let drift = rob.iter().find(|r| r.id == uee_study::paper::ids::FLIP_DRIFT_010);
@@ -313,7 +312,7 @@ pub(super) fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, FigureErr
                         "fig3b_mirror_at_60s",
                         "Figure 3B. Cue weighting mirrored at 60 s",
                         "Mean embodiment across operators (5-s moving average) when each operator's cue weighting is mirrored at 60 s (dashed line), for Mechanical Transparency and the UEE without and with drift in its model.",
-                        &Curves { letter: "B", title: "Embodiment when cue weighting is mirrored at 60 s".into(), series, shade: None, vline: Some(60.0), y_desc: "embodiment level (0-2)", legend_at: Some((100, 395)) },
+                        &Curves { letter: "B", title: "Embodiment when cue weighting is mirrored at 60 s".into(), series, shade: None, vline: Some(60.0), y_desc: "embodiment level (0-2)" },
                     )?);
             }
         }
@@ -360,7 +359,7 @@ pub(super) fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, FigureErr
                 "fig4b_out_of_family_gains",
                 "Figure 4B. Operators outside the model family",
                 "Gain over Mechanical Transparency (mean and 95% CI, 200 operators each) of the UEE and of the Oracle for operators whose cue weighting is continuous or whose match function differs from the one the controller assumes. The controller is unchanged throughout.",
-                &Forest { letter: "B", title: "Gain over Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference: None, x_desc: "gain in embodiment (95% CI)", legend_at: (440, 50) },
+                &Forest { letter: "B", title: "Gain over Mechanical Transparency, embodiment in the last 60 s".into(), rows, reference: None, x_desc: "gain in embodiment (95% CI)" },
             )?);
     }
     Ok(out)

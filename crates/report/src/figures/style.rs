@@ -5,11 +5,16 @@ use std::borrow::Cow;
 
 use plotters::chart::MeshStyle;
 use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
+use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+use plotters_backend::{BackendCoord, DrawingErrorKind};
 use uee_study::condition::PaperCondition;
 
+use super::data::emptiest_place;
 use super::{e, R};
 
 pub(super) const WIDTH: u32 = 900;
@@ -108,29 +113,110 @@ pub(super) fn mark<'a, DB: DrawingBackend + 'a, C: Clone + 'a>(
     }
 }
 
-/// Draws a legend box in pixel coordinates: one row per look, line sample, marker, label.
-pub(super) fn draw_legend<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, corner: (i32, i32), items: &[Look]) -> R {
-    if items.is_empty() {
+/// Where a chart's legend goes: plotters' series-label positions, inside the plotting area.
+pub(super) use plotters::chart::SeriesLabelPosition as LegendAt;
+
+/// A legend's sample of a look: a 26-px line, dashed where the look is, its marker in the middle.
+pub(super) struct Sample {
+    at: BackendCoord,
+    look: Look,
+}
+
+impl<'a> PointCollection<'a, BackendCoord> for &'a Sample {
+    type Point = &'a BackendCoord;
+    type IntoIter = std::iter::Once<&'a BackendCoord>;
+    fn point_iter(self) -> Self::IntoIter {
+        std::iter::once(&self.at)
+    }
+}
+
+impl<DB: DrawingBackend> Drawable<DB> for Sample {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        mut pos: I,
+        backend: &mut DB,
+        parent_dim: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        let Some((x, y)) = pos.next() else { return Ok(()) };
+        let s = style(&self.look, 2);
+        let segments: &[(i32, i32)] = if self.look.dashed { &[(0, 6), (10, 16), (20, 26)] } else { &[(0, 26)] };
+        for &(a, b) in segments {
+            backend.draw_line((x + a, y), (x + b, y), &s)?;
+        }
+        let centre = (x + 13, y);
+        mark::<DB, BackendCoord>(self.look.marker, centre, 4, self.look.color, true).draw(
+            std::iter::once(centre),
+            backend,
+            parent_dim,
+        )
+    }
+}
+
+/// The legend entry of a look, for a series' `.legend(...)`.
+pub(super) fn legend_sample(look: &Look) -> impl Fn(BackendCoord) -> Sample {
+    let look = look.clone();
+    move |at| Sample { at, look: look.clone() }
+}
+
+/// Every chart of the figures: both axes linear in `f64`.
+pub(super) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws the chart's legend (the series given a `.label(...)`, whose labels are `labels`) in the
+/// house style, at the place its box covers the fewest of `occupied` (data coordinates of what
+/// the chart drew: points, and lines and intervals sampled along their length, see [`along`]).
+pub(super) fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    labels: &[&str],
+    occupied: &[(f64, f64)],
+) -> R {
+    if labels.is_empty() {
         return Ok(());
     }
-    let row = 24;
-    let width = 48 + 10 * items.iter().map(|l| l.label.chars().count()).max().unwrap_or(0) as i32;
-    // Keep the box inside the figure.
-    let (w, _) = root.dim_in_pixel();
-    let (x0, y0) = (corner.0.min(w as i32 - width - 6).max(4), corner.1);
-    let h = row * items.len() as i32 + 10;
-    root.draw(&Rectangle::new([(x0, y0), (x0 + width, y0 + h)], WHITE.mix(0.92).filled())).map_err(e)?;
-    root.draw(&Rectangle::new([(x0, y0), (x0 + width, y0 + h)], BLACK_.stroke_width(1))).map_err(e)?;
-    for (k, l) in items.iter().enumerate() {
-        let y = y0 + 15 + row * k as i32;
-        let s = style(l, 2);
-        let segs: &[(i32, i32)] = if l.dashed { &[(0, 6), (10, 16), (20, 26)] } else { &[(0, 26)] };
-        for &(a, b) in segs {
-            root.draw(&PathElement::new(vec![(x0 + 8 + a, y), (x0 + 8 + b, y)], s)).map_err(e)?;
-        }
-        root.draw(&mark(l.marker, (x0 + 21, y), 4, l.color, true)).map_err(e)?;
-        root.draw(&Text::new(l.label.as_ref(), (x0 + 40, y - 8), caption_font(14))).map_err(e)?;
+    let (margin, sample) = (8, 34);
+    let font = caption_font(14);
+    let area = chart.plotting_area();
+    let mut widest = 0;
+    for l in labels {
+        widest = widest.max(area.estimate_text_size(l, &font).map_err(e)?.0 as i32);
     }
+    // plotters' MultiLineText: lines 1.25 font heights apart.
+    let line = (f64::from(area.estimate_text_size("Ag", &font).map_err(e)?.1) * 1.25).ceil() as i32;
+    let size = (widest + sample + 2 * margin, line * labels.len() as i32 + 2 * margin);
+    let base = area.get_base_pixel();
+    let pixels: Vec<(i32, i32)> = occupied
+        .iter()
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .map(|p| {
+            let (x, y) = chart.backend_coord(p);
+            (x - base.0, y - base.1)
+        })
+        .collect();
+    let at = emptiest_place(&pixels, area.dim_in_pixel(), size);
+    chart
+        .configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.92))
+        .border_style(BLACK_.stroke_width(1))
+        .label_font(font)
+        .legend_area_size(sample)
+        .margin(margin)
+        .draw()
+        .map_err(e)
+}
+
+/// A legend entry with nothing drawn in the chart (for looks drawn as pixel markers).
+pub(super) fn legend_only<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    look: &Look,
+) -> R
+where
+    CT::From: Clone + 'static,
+{
+    chart
+        .draw_series(std::iter::empty::<EmptyElement<CT::From, DB>>())
+        .map_err(e)?
+        .label(look.label.as_ref())
+        .legend(legend_sample(look));
     Ok(())
 }
 
