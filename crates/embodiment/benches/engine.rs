@@ -24,7 +24,7 @@ fn engine(c: &mut Criterion) {
         uee.observe(t, &obs).unwrap();
     }
     let q = uee.beliefs().unwrap().clone();
-    let prior = agent.predict(&q, &[uee.setting(), 0, uee.setting()]).unwrap();
+    let prior = agent.predict(&q, &[uee.setting().index(), 0, uee.setting().index()]).unwrap();
 
     c.bench_function("infer_states (UEE model)", |b| {
         b.iter(|| agent.infer_states(black_box(&obs), black_box(&prior)).unwrap())

@@ -48,7 +48,7 @@ pub enum ControllerError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Decision {
     /// The setting in force for the next step.
-    pub setting: usize,
+    pub setting: Setting,
     /// Whether it differs from the setting of the step just observed.
     pub changed: bool,
     /// Whether this was a choice step.
@@ -60,7 +60,7 @@ pub struct Decision {
 /// A device controller: it names the setting for the next step and learns from each observation.
 pub trait Controller {
     /// The setting in force for the next step.
-    fn setting(&self) -> usize;
+    fn setting(&self) -> Setting;
     /// Takes the bins observed at step `t` (0-based) under [`Controller::setting`].
     fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError>;
     /// The posterior over the cue-weighting types after the last observation, if it has one.
@@ -527,7 +527,7 @@ pub(crate) fn choose(q_pi: &[f64], first_actions: &[usize], current: usize) -> u
 #[derive(Debug, Clone)]
 pub struct UeeController {
     design: UeeDesign,
-    setting: usize,
+    setting: Setting,
     initial: Beliefs,
     posterior: Option<Beliefs>,
     /// With online learning: this session's own agent and its counts.
@@ -553,7 +553,7 @@ impl UeeController {
                 .map(|m| m.likelihood.iter().map(|a| a * l.prior_strength).collect())
                 .collect(),
         });
-        Self { design: design.clone(), setting: design.start_setting.index(), initial, posterior: None, learner }
+        Self { design: design.clone(), setting: design.start_setting, initial, posterior: None, learner }
     }
 
     /// The likelihood counts learned so far (with online learning).
@@ -593,27 +593,27 @@ impl UeeController {
         let agent = self.learner.as_ref().map_or(&*self.design.agent, |l| &l.agent);
         let prior = match &self.posterior {
             None => self.initial.clone(),
-            Some(q) => agent.predict(q, &[self.setting, 0, self.setting])?,
+            Some(q) => agent.predict(q, &[self.setting.index(), 0, self.setting.index()])?,
         };
         let q = agent.infer_states(obs, &prior)?;
         if q.factors.iter().flatten().any(|p| !p.is_finite()) {
             return Err(ControllerError::NonFinite { t, what: "posterior over states" });
         }
         let before = self.setting;
-        let mut next = self.setting;
+        let mut next = self.setting.index();
         let evaluation = if choice_step {
             let eval = agent.infer_policies(&q)?;
             if eval.g.iter().chain(&eval.q_pi).any(|x| !x.is_finite()) {
                 return Err(ControllerError::NonFinite { t, what: "expected free energy or policy posterior" });
             }
-            next = choose(&eval.q_pi, &self.design.first_actions, self.setting);
+            next = choose(&eval.q_pi, &self.design.first_actions, self.setting.index());
             Some(eval)
         } else {
             None
         };
-        if !self.design.admissible.contains(&next) {
-            return Err(ControllerError::Inadmissible { t, setting: next });
-        }
+        let next = Setting::from_index(next)
+            .filter(|_| self.design.admissible.contains(&next))
+            .ok_or(ControllerError::Inadmissible { t, setting: next })?;
         // Learning from this step's bins and posterior, for the steps after it.
         let learned = match (&self.learner, &self.design.learning) {
             (Some(l), Some(how)) => {
@@ -639,7 +639,7 @@ impl UeeController {
 }
 
 impl Controller for UeeController {
-    fn setting(&self) -> usize {
+    fn setting(&self) -> Setting {
         self.setting
     }
 
@@ -663,10 +663,10 @@ impl Controller for UeeController {
 
 /// A fixed setting for the whole session (Mechanical Transparency, Oracle).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FixedSetting(pub usize);
+pub struct FixedSetting(pub Setting);
 
 impl Controller for FixedSetting {
-    fn setting(&self) -> usize {
+    fn setting(&self) -> Setting {
         self.0
     }
 
@@ -678,7 +678,7 @@ impl Controller for FixedSetting {
 /// Replays a recorded schedule of settings (the Yoked control).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Yoked {
-    schedule: Vec<usize>,
+    schedule: Vec<Setting>,
     next: usize,
 }
 
@@ -687,15 +687,19 @@ impl Yoked {
         if schedule.is_empty() {
             return Err(config_error("schedule", "is empty"));
         }
-        if let Some(s) = schedule.iter().find(|&&s| s >= NUM_SETTINGS) {
-            return Err(config_error("schedule", format!("setting {s} is not a setting 0..9")));
-        }
+        let schedule = schedule
+            .iter()
+            .map(|&s| {
+                Setting::from_index(s)
+                    .ok_or_else(|| config_error("schedule", format!("setting {s} is not a setting 0..9")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { schedule, next: 0 })
     }
 }
 
 impl Controller for Yoked {
-    fn setting(&self) -> usize {
+    fn setting(&self) -> Setting {
         self.schedule[self.next.min(self.schedule.len() - 1)]
     }
 
@@ -725,7 +729,7 @@ pub enum BanditRule {
 #[derive(Debug, Clone)]
 pub struct Bandit {
     rule: BanditRule,
-    arms: Vec<usize>,
+    arms: Vec<Setting>,
     current: usize,
     every: usize,
     rng: Generator,
@@ -739,8 +743,8 @@ impl Bandit {
     /// A bandit over `arms` starting at `start`, drawing from `rng`.
     pub fn new(
         rule: BanditRule,
-        arms: Vec<usize>,
-        start: usize,
+        arms: Vec<Setting>,
+        start: Setting,
         every: usize,
         rng: Generator,
     ) -> Result<Self, ControllerError> {
@@ -755,10 +759,10 @@ impl Bandit {
                 return Err(config_error("c", format!("must be a non-negative number, got {c}")));
             }
         }
-        let current = arms
-            .iter()
-            .position(|&s| s == start)
-            .ok_or_else(|| config_error("start", format!("setting {start} is not one of the arms {arms:?}")))?;
+        let current = arms.iter().position(|&s| s == start).ok_or_else(|| {
+            let arms: Vec<usize> = arms.iter().map(|a| a.index()).collect();
+            config_error("start", format!("setting {} is not one of the arms {arms:?}", start.index()))
+        })?;
         let k = arms.len();
         Ok(Self {
             rule,
@@ -776,7 +780,7 @@ impl Bandit {
     /// The paper's bandit of a rule: over the feedback floor, starting at MT, a new arm every 5
     /// steps.
     pub fn paper(rule: BanditRule, rng: Generator) -> Result<Self, ControllerError> {
-        Self::new(rule, Setting::above_floor().map(Setting::index).collect(), MECHANICAL_TRANSPARENCY.index(), 5, rng)
+        Self::new(rule, Setting::above_floor().collect(), MECHANICAL_TRANSPARENCY, 5, rng)
     }
 
     /// Thompson sampling over the feedback floor, starting at MT (the paper's TS).
@@ -822,7 +826,7 @@ impl Bandit {
 }
 
 impl Controller for Bandit {
-    fn setting(&self) -> usize {
+    fn setting(&self) -> Setting {
         self.arms[self.current]
     }
 

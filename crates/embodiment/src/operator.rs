@@ -90,8 +90,6 @@ pub enum OperatorError {
     BadType(usize),
     #[error("position {0} is outside [-1, 1]")]
     BadPosition(f64),
-    #[error("setting {0} is not a setting 0..9")]
-    BadSetting(usize),
     #[error("operator parameter {name} = {value}: {why}")]
     BadParameter { name: &'static str, value: f64, why: &'static str },
 }
@@ -258,8 +256,8 @@ impl SyntheticOperator {
     }
 
     /// One second under setting `s`: apply a scheduled switch, move embodiment, emit the bins.
-    pub fn step(&mut self, s: usize) -> Result<Observation, OperatorError> {
-        let setting = Setting::from_index(s).ok_or(OperatorError::BadSetting(s))?;
+    pub fn step(&mut self, setting: Setting) -> Result<Observation, OperatorError> {
+        let s = setting.index();
         if self.switch_at == Some(self.t) && self.tables.len() > 1 {
             self.current = 1;
         }

@@ -3,7 +3,7 @@
 use crate::controller::{Controller, ControllerError};
 use crate::observation::{Observation, TASK};
 use crate::operator::{OperatorError, SyntheticOperator};
-use crate::setting::{gain_of, mapping_of};
+use crate::setting::{Gain, Setting};
 
 /// The paper's session length, in one-second steps.
 pub const SESSION_STEPS: usize = 120;
@@ -96,10 +96,10 @@ pub fn run_session(
     for t in 0..steps {
         let s = controller.setting();
         let obs = operator.step(s)?;
-        rec.settings.push(s as u8);
+        rec.settings.push(s.index() as u8);
         rec.embodiment.push(operator.embodiment() as u8);
         rec.success.push(obs[TASK] == 0);
-        rec.matched.push(mapping_of(s) == operator.oracle().mapping().index());
+        rec.matched.push(s.mapping() == operator.oracle().mapping());
         let w = operator.true_type();
         rec.true_type.push(w as u8);
         let decision = controller.observe(t, &obs)?;
@@ -143,6 +143,11 @@ fn mean<I: Iterator<Item = f64>>(values: I) -> f64 {
     total / n as f64
 }
 
+/// 1 where a recorded setting has gain `g`, else 0.
+fn at_gain(s: u8, g: Gain) -> f64 {
+    f64::from(u8::from(Setting::from_index(usize::from(s)).is_some_and(|s| s.gain() == g)))
+}
+
 impl SessionRecord {
     /// The outcome metrics (SPEC section 5).
     pub fn outcome(&self) -> SessionOutcome {
@@ -156,10 +161,8 @@ impl SessionRecord {
             e_all: e(0..n),
             success: mean(self.success.iter().map(|&s| f64::from(u8::from(s)))),
             switches: switches as f64,
-            low_gain: mean(self.settings.iter().map(|&s| f64::from(u8::from(gain_of(s as usize) == 0)))),
-            mid_gain_last60: mean(
-                self.settings[window.clone()].iter().map(|&s| f64::from(u8::from(gain_of(s as usize) == 1))),
-            ),
+            low_gain: mean(self.settings.iter().map(|&s| at_gain(s, Gain::Low))),
+            mid_gain_last60: mean(self.settings[window.clone()].iter().map(|&s| at_gain(s, Gain::Mid))),
             matched_last60: mean(self.matched[window].iter().map(|&m| f64::from(u8::from(m)))),
             t_matched: t_matched as f64,
         }

@@ -160,18 +160,6 @@ pub const FEEDBACK_FLOOR: Gain = Gain::Mid;
 /// mapping; `oracle_setting` and `mechanical_transparency` compute it for any population).
 pub const MECHANICAL_TRANSPARENCY: Setting = Setting::new(Gain::High, Mapping::Mixed);
 
-/// The gain level of a setting index (the index must be below [`NUM_SETTINGS`]).
-#[inline]
-pub fn gain_of(s: usize) -> usize {
-    s / 3
-}
-
-/// The mapping of a setting index.
-#[inline]
-pub fn mapping_of(s: usize) -> usize {
-    s % 3
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,7 +169,7 @@ mod tests {
         for (i, s) in Setting::ALL.iter().enumerate() {
             assert_eq!(s.index(), i);
             assert_eq!(Setting::try_from(i), Ok(*s));
-            assert_eq!((s.gain().index(), s.mapping().index()), (gain_of(i), mapping_of(i)));
+            assert_eq!((s.gain().index(), s.mapping().index()), (i / 3, i % 3));
             assert_eq!(serde_json::to_string(s).unwrap(), i.to_string());
             assert_eq!(serde_json::from_str::<Setting>(&i.to_string()).unwrap(), *s);
         }

@@ -82,7 +82,7 @@ proptest! {
         let mut live = LiveController::new(config).unwrap();
         let mut clock = 0.0;
         let mut accepted = 0usize;
-        let mut setting = live.setting();
+        let mut setting = live.setting().index();
         let mut last_t = f64::NEG_INFINITY;
         let mut timed_session: Option<bool> = None;
         let mut last_change_t: Option<f64> = None;

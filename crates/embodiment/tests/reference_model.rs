@@ -128,7 +128,7 @@ fn sessions_reproduce_the_reference_traces() {
         for step in trace["steps"].as_array().unwrap() {
             let t = step["t"].as_u64().unwrap() as usize;
             let s = uee.setting();
-            assert_eq!(s as u64, step["s"].as_u64().unwrap(), "{condition} op {i} t={t} setting");
+            assert_eq!(s.index() as u64, step["s"].as_u64().unwrap(), "{condition} op {i} t={t} setting");
             let obs = op.step(s).unwrap();
             let want_obs: Vec<usize> =
                 step["obs"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect();

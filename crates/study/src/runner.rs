@@ -7,8 +7,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use uee_embodiment::{
     run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError, SessionError,
-    SessionOptions, SessionOutcome, SessionRecord, SyntheticOperator, TypeSwitch, UeeConfig, UeeController, UeeDesign,
-    Yoked,
+    SessionOptions, SessionOutcome, SessionRecord, Setting, SyntheticOperator, TypeSwitch, UeeConfig, UeeController,
+    UeeDesign, Yoked,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -156,7 +156,7 @@ impl ScenarioResult {
 
 /// A condition ready to run: UEE agents built once, Yoked sources resolved.
 enum Prepared {
-    Fixed(usize),
+    Fixed(Setting),
     Oracle,
     Uee(UeeDesign),
     Yoked(usize),
@@ -300,7 +300,7 @@ fn fit_condition(
 fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Result<Vec<Prepared>, StudyError> {
     let config_error = |why: String| StudyError::Config { scenario: scenario.label.clone(), why };
     scenario.check().map_err(|problem| config_error(problem.to_string()))?;
-    let mt = scenario.mechanical_transparency().index();
+    let mt = scenario.mechanical_transparency();
     scenario
         .conditions
         .iter()
@@ -309,7 +309,7 @@ fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Res
             Ok(match &c.controller {
                 ControllerSpec::MechanicalTransparency => Prepared::Fixed(mt),
                 ControllerSpec::Oracle => Prepared::Oracle,
-                ControllerSpec::Fixed { setting } => Prepared::Fixed(setting.index()),
+                ControllerSpec::Fixed { setting } => Prepared::Fixed(*setting),
                 ControllerSpec::Uee(_) | ControllerSpec::FittedUee(_) => {
                     let config = match (&c.controller, fitted.get(k).and_then(Option::as_ref)) {
                         (ControllerSpec::FittedUee(_), Some((config, _))) => config,
@@ -387,9 +387,10 @@ impl<'a> Runner<'a> {
         let i = draw.index;
         let mut controller: Box<dyn Controller> = match &self.prepared[k] {
             Prepared::Fixed(s) => Box::new(FixedSetting(*s)),
-            Prepared::Oracle => Box::new(FixedSetting(
-                uee_embodiment::oracle_setting(&scenario.reference_model(), draw.position.value()).index(),
-            )),
+            Prepared::Oracle => Box::new(FixedSetting(uee_embodiment::oracle_setting(
+                &scenario.reference_model(),
+                draw.position.value(),
+            ))),
             Prepared::Uee(design) => Box::new(UeeController::for_operator(design, draw.initial_type())),
             Prepared::Bandit(rule) => {
                 let rng = Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, self.hash, i));

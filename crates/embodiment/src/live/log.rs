@@ -250,7 +250,7 @@ impl LiveSession {
             accepted: self.accepted,
             rejected: self.rejected,
             changes: self.changes,
-            final_setting: self.controller.setting(),
+            final_setting: self.controller.setting().index(),
             delivered: self.delivered,
         };
         self.summary = Some(summary.clone());
@@ -412,7 +412,7 @@ impl Replay {
             .controller
             .as_ref()
             .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a summary before the header".into() })?;
-        let expected = [self.replayed, self.accepted, self.rejected, self.changes, c.setting()];
+        let expected = [self.replayed, self.accepted, self.rejected, self.changes, c.setting().index()];
         let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting];
         let names = ["lines", "accepted", "rejected", "changes", "final_setting"];
         for k in 0..names.len() {

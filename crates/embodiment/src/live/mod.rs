@@ -202,7 +202,7 @@ impl LiveController {
     }
 
     /// The setting in force now.
-    pub fn setting(&self) -> usize {
+    pub fn setting(&self) -> Setting {
         self.uee.setting()
     }
 
@@ -332,7 +332,7 @@ impl LiveController {
         bins: Option<Observation>,
         error: Option<String>,
     ) -> LiveOutput {
-        let s = Setting::from_index(self.setting()).expect("a valid setting");
+        let s = self.setting();
         LiveOutput {
             t,
             setting: s.index(),
