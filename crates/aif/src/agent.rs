@@ -138,6 +138,39 @@ impl Group {
     }
 }
 
+/// A factor's B laid out for prediction: one `[next, column]` block per action, `columns` the
+/// joint states of the factors B depends on (sizes `dims`).
+#[derive(Debug, Clone)]
+struct TransitionPlan {
+    dims: Vec<usize>,
+    columns: usize,
+    states: usize,
+    by_action: Vec<f64>,
+}
+
+impl TransitionPlan {
+    fn new(model: &Model, f: usize) -> Self {
+        let t = &model.transitions[f];
+        let dims: Vec<usize> = t.factors.iter().map(|&g| model.factors[g].num_states).collect();
+        let columns: usize = dims.iter().product();
+        let (states, controls) = (model.factors[f].num_states, model.factors[f].num_controls);
+        let mut by_action = vec![0.0; controls * states * columns];
+        for a in 0..controls {
+            for i in 0..states {
+                for c in 0..columns {
+                    by_action[(a * states + i) * columns + c] = t.tensor[(i * columns + c) * controls + a];
+                }
+            }
+        }
+        Self { dims, columns, states, by_action }
+    }
+
+    /// `B[:, :, a]` as rows over the next state.
+    fn for_action(&self, a: usize) -> &[f64] {
+        &self.by_action[a * self.states * self.columns..(a + 1) * self.states * self.columns]
+    }
+}
+
 /// Per-modality constants.
 #[derive(Debug, Clone)]
 struct Precomputed {
@@ -186,8 +219,8 @@ pub struct Agent {
     ln_policy_prior: Vec<f64>,
     groups: Vec<Group>,
     modalities: Vec<Precomputed>,
-    /// For each factor's transition: the sizes of the factors it depends on, and their product.
-    transition_dims: Vec<(Vec<usize>, usize)>,
+    /// Each factor's transition laid out for [`Agent::predict`].
+    transition_plans: Vec<TransitionPlan>,
     /// `spm_wnorm(pA) * (pA > 0)` per modality, and the same of pB per factor, when the
     /// parameter information gain is on.
     novelty_a: Option<Vec<Vec<f64>>>,
@@ -326,15 +359,7 @@ impl Agent {
         let ln_policy_prior = prior.iter().map(|&e| ln_plus(e)).collect();
 
         let (groups, modalities) = group_modalities(&model, &options.policies)?;
-        let transition_dims = model
-            .transitions
-            .iter()
-            .map(|t| {
-                let dims: Vec<usize> = t.factors.iter().map(|&g| model.factors[g].num_states).collect();
-                let columns = dims.iter().product();
-                (dims, columns)
-            })
-            .collect();
+        let transition_plans = (0..model.factors.len()).map(|f| TransitionPlan::new(&model, f)).collect();
         let (mut novelty_a, mut novelty_b) = (None, None);
         if options.use_param_info_gain {
             if let Some(pa) = &options.pa {
@@ -355,7 +380,7 @@ impl Agent {
             ln_policy_prior,
             groups,
             modalities,
-            transition_dims,
+            transition_plans,
             novelty_a,
             novelty_b,
             inductive,
@@ -411,6 +436,7 @@ impl Agent {
     /// Replaces factor `f`'s B (already checked) and its counts `pb` for the novelty.
     pub(crate) fn set_transition(&mut self, f: usize, b: Vec<f64>, pb: Option<&[f64]>) {
         self.model.transitions[f].tensor = b;
+        self.transition_plans[f] = TransitionPlan::new(&self.model, f);
         if let (Some(pb), Some(all)) = (pb, self.options.pb.as_mut()) {
             all[f] = pb.to_vec();
             if let Some(novelty_b) = self.novelty_b.as_mut() {
@@ -630,15 +656,35 @@ impl Agent {
 
     /// [`Agent::predict`] into `out`, reusing its buffers.
     pub(crate) fn predict_into(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch, out: &mut Beliefs) {
+        let mut weights = std::mem::take(&mut scratch.per_factor);
+        self.transition_weights(q, scratch, &mut weights);
+        self.predict_from_weights(&weights, actions, out);
+        scratch.per_factor = weights;
+    }
+
+    /// For every factor, the joint weights under `q` of the factors its B depends on.
+    pub(crate) fn transition_weights(&self, q: &Beliefs, scratch: &mut Scratch, out: &mut Vec<Vec<(usize, f64)>>) {
+        out.resize_with(self.model.factors.len(), Vec::new);
+        for ((t, plan), slot) in self.model.transitions.iter().zip(&self.transition_plans).zip(out.iter_mut()) {
+            joint_weights(&plan.dims, &t.factors, &q.factors, scratch);
+            slot.clone_from(&scratch.weights);
+        }
+    }
+
+    /// The beliefs one step ahead under `actions` from each factor's [`Agent::transition_weights`].
+    pub(crate) fn predict_from_weights(&self, weights: &[Vec<(usize, f64)>], actions: &[usize], out: &mut Beliefs) {
         out.factors.resize_with(self.model.factors.len(), Vec::new);
-        let parts = self.model.transitions.iter().zip(&self.transition_dims).zip(&self.model.factors).zip(actions);
-        for ((((t, (dims, columns)), factor), &a), slot) in parts.zip(out.factors.iter_mut()) {
-            let controls = factor.num_controls;
-            joint_weights(dims, &t.factors, &q.factors, scratch);
+        for (((plan, w), &a), slot) in
+            self.transition_plans.iter().zip(weights).zip(actions).zip(out.factors.iter_mut())
+        {
             slot.clear();
-            slot.extend((0..factor.num_states).map(|i| {
-                let base = i * columns;
-                scratch.weights.iter().map(|&(c, w)| t.tensor[(base + c) * controls + a] * w).sum::<f64>()
+            // The same products, summed in the same order, as over B[i, c, a] directly.
+            slot.extend(plan.for_action(a).chunks_exact(plan.columns).map(|row| {
+                let mut x = 0.0;
+                for &(c, wc) in w {
+                    x += row[c] * wc;
+                }
+                x
             }));
         }
     }
@@ -651,11 +697,18 @@ impl Agent {
         let mut work = StepWork::default();
         let terms = self.options_terms();
         let (mut state, mut next) = (Beliefs::new(Vec::new()), Beliefs::new(Vec::new()));
+        // Every policy's first step predicts from q: its transition weights once for all.
+        let mut first = Vec::new();
+        self.transition_weights(q, &mut work.scratch, &mut first);
         for (k, policy) in self.options.policies.iter().enumerate() {
             state.factors.clone_from(&q.factors);
             let mut predicted = Vec::new();
             for (t, actions) in policy.steps.iter().enumerate() {
-                self.predict_into(&state, actions, &mut work.scratch, &mut next);
+                if t == 0 {
+                    self.predict_from_weights(&first, actions, &mut next);
+                } else {
+                    self.predict_into(&state, actions, &mut work.scratch, &mut next);
+                }
                 if let Some(wb) = &self.novelty_b {
                     let ig = self.transition_novelty(wb, &state, &next, actions, &mut work.scratch);
                     eval.param_info_gain[k] += ig;
@@ -815,9 +868,10 @@ impl Agent {
         scratch: &mut Scratch,
     ) -> f64 {
         let mut ig = 0.0;
-        for (f, ((t, (dims, columns)), factor)) in
-            self.model.transitions.iter().zip(&self.transition_dims).zip(&self.model.factors).enumerate()
+        for (f, ((t, plan), factor)) in
+            self.model.transitions.iter().zip(&self.transition_plans).zip(&self.model.factors).enumerate()
         {
+            let (dims, columns) = (&plan.dims, plan.columns);
             joint_weights(dims, &t.factors, &prev.factors, scratch);
             let (controls, a) = (factor.num_controls, actions[f]);
             let mut value = 0.0;
