@@ -165,9 +165,18 @@ impl TransitionPlan {
         Self { dims, columns, states, by_action }
     }
 
-    /// `B[:, :, a]` as rows over the next state.
-    fn for_action(&self, a: usize) -> &[f64] {
-        &self.by_action[a * self.states * self.columns..(a + 1) * self.states * self.columns]
+    /// `out[i] = sum_c B[i, c, a] w_c` over the joint `weights` (the same products, summed in the
+    /// same order, as over B's own layout).
+    fn apply(&self, weights: &[(usize, f64)], a: usize, out: &mut Vec<f64>) {
+        let block = &self.by_action[a * self.states * self.columns..(a + 1) * self.states * self.columns];
+        out.clear();
+        out.extend(block.chunks_exact(self.columns).map(|row| {
+            let mut x = 0.0;
+            for &(c, w) in weights {
+                x += row[c] * w;
+            }
+            x
+        }));
     }
 }
 
@@ -656,10 +665,12 @@ impl Agent {
 
     /// [`Agent::predict`] into `out`, reusing its buffers.
     pub(crate) fn predict_into(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch, out: &mut Beliefs) {
-        let mut weights = std::mem::take(&mut scratch.per_factor);
-        self.transition_weights(q, scratch, &mut weights);
-        self.predict_from_weights(&weights, actions, out);
-        scratch.per_factor = weights;
+        out.factors.resize_with(self.model.factors.len(), Vec::new);
+        let parts = self.model.transitions.iter().zip(&self.transition_plans).zip(actions);
+        for (((t, plan), &a), slot) in parts.zip(out.factors.iter_mut()) {
+            joint_weights(&plan.dims, &t.factors, &q.factors, scratch);
+            plan.apply(&scratch.weights, a, slot);
+        }
     }
 
     /// For every factor, the joint weights under `q` of the factors its B depends on.
@@ -677,15 +688,7 @@ impl Agent {
         for (((plan, w), &a), slot) in
             self.transition_plans.iter().zip(weights).zip(actions).zip(out.factors.iter_mut())
         {
-            slot.clear();
-            // The same products, summed in the same order, as over B[i, c, a] directly.
-            slot.extend(plan.for_action(a).chunks_exact(plan.columns).map(|row| {
-                let mut x = 0.0;
-                for &(c, wc) in w {
-                    x += row[c] * wc;
-                }
-                x
-            }));
+            plan.apply(w, a, slot);
         }
     }
 

@@ -53,8 +53,6 @@ pub enum InputError {
 pub(crate) struct Scratch {
     pub(crate) weights: Vec<(usize, f64)>,
     next: Vec<(usize, f64)>,
-    /// One factor's weights each (the prediction's, see `Agent::transition_weights`).
-    pub(crate) per_factor: Vec<Vec<(usize, f64)>>,
 }
 
 /// Beliefs that fit the model: one distribution per factor, finite and non-negative.
@@ -133,7 +131,7 @@ pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Re
 /// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
 /// leaves every sum unchanged.
 pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
-    let Scratch { weights: out, next, .. } = scratch;
+    let Scratch { weights: out, next } = scratch;
     out.clear();
     out.push((0, 1.0));
     for (&f, &n) in factors.iter().zip(dims) {
