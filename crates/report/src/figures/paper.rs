@@ -120,11 +120,7 @@ impl Plot for LongRunHeatmap {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
         panel_title(root, "b", "Long-run embodiment by setting and type (population model)")?;
         let area = root.margin(40, 60, 20, 20);
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(50)
-            .y_label_area_size(200)
-            .build_cartesian_2d(0f64..5f64, 0f64..9f64)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (50, 200), 0f64..5f64, 0f64..9f64)?;
         chart.configure_mesh().disable_mesh().x_labels(0).y_labels(0).draw().map_err(e)?;
         // Row s is drawn at y = 8 - s: the low-gain settings on top.
         for s in 0..9 {

@@ -25,11 +25,7 @@ impl Plot for Band {
         panel_title(root, "A", "Belief in the operator's true type (UEE, mean and 95% CI)")?;
         let area = root.margin(40, 10, 10, 20);
         let n = self.mean.len() as f64;
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0f64..n, 0f64..1f64)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (45, 60), 0f64..n, 0f64..1f64)?;
         house_style(
             chart
                 .configure_mesh()
@@ -84,11 +80,7 @@ impl Plot for Curves {
         panel_title(root, self.letter, &self.title)?;
         let area = root.margin(40, 10, 10, 20);
         let n = self.series.first().map_or(1, |s| s.1.len()) as f64;
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0f64..n, 0f64..2f64)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (45, 60), 0f64..n, 0f64..2f64)?;
         house_style(
             chart.configure_mesh().x_desc("time (s)").x_label_formatter(&|x| format!("{x:.0}")).y_desc(self.y_desc),
         )
@@ -136,11 +128,7 @@ impl Plot for Scatter {
         panel_title(root, "C", "Embodiment (last 60 s) against task success (means and 95% CIs)")?;
         let area = root.margin(40, 10, 10, 20);
         let (x0, x1) = (0.70, 0.95);
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, 0f64..2f64)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (45, 60), x0..x1, 0f64..2f64)?;
         house_style(chart.configure_mesh().x_desc("task success rate").y_desc("embodiment, last 60 s"))
             .draw()
             .map_err(e)?;
@@ -177,11 +165,7 @@ impl Plot for Grouped {
         panel_title(root, self.letter, &self.title)?;
         let area = root.margin(40, 10, 10, 20);
         let n = self.categories.len() as f64;
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(70)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0f64..n, self.y_range.0..self.y_range.1)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (70, 60), 0f64..n, self.y_range.0..self.y_range.1)?;
         let cats = self.categories.clone();
         house_style(
             chart
@@ -239,11 +223,7 @@ impl Plot for Forest {
         let hi = self.rows.iter().flat_map(|r| r.1.iter().map(|v| v.3)).fold(0.0f64, f64::max) + 0.05;
         let n = self.rows.len() as f64;
         let labels: Vec<String> = self.rows.iter().map(|r| r.0.trim().to_string()).collect();
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(45)
-            .y_label_area_size(420)
-            .build_cartesian_2d(lo..hi, 0f64..n)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (45, 420), lo..hi, 0f64..n)?;
         house_style(
             chart
                 .configure_mesh()
@@ -332,11 +312,7 @@ impl Plot for Sweep {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
         panel_title(root, self.letter, &self.title)?;
         let area = root.margin(40, 10, 10, 20);
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(self.x_range.0..self.x_range.1, self.y_range.0..self.y_range.1)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (45, 60), self.x_range.0..self.x_range.1, self.y_range.0..self.y_range.1)?;
         house_style(chart.configure_mesh().x_desc(self.x_desc.as_str()).y_desc(self.y_desc.as_str()))
             .draw()
             .map_err(e)?;
@@ -377,11 +353,7 @@ impl Plot for BinCheckPlot {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> R {
         panel_title(root, "", &self.title)?;
         let area = root.margin(40, 10, 10, 20);
-        let mut chart = ChartBuilder::on(&area)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0f64..1f64, 0f64..1f64)
-            .map_err(e)?;
+        let mut chart = cartesian(&area, (45, 60), 0f64..1f64, 0f64..1f64)?;
         house_style(chart.configure_mesh().x_desc("predicted frequency").y_desc("observed frequency"))
             .draw()
             .map_err(e)?;

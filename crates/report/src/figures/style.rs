@@ -161,6 +161,16 @@ pub(super) fn legend_sample(look: &Look) -> impl Fn(BackendCoord) -> Sample {
 /// Every chart of the figures: both axes linear in `f64`.
 pub(super) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// A chart on `area` over `x` by `y`, with label areas of `(x_labels, y_labels)` pixels.
+pub(super) fn cartesian<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    (x_labels, y_labels): (u32, u32),
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<Chart<'a, DB>, String> {
+    ChartBuilder::on(area).x_label_area_size(x_labels).y_label_area_size(y_labels).build_cartesian_2d(x, y).map_err(e)
+}
+
 /// Draws the chart's legend (the series given a `.label(...)`, whose labels are `labels`) in the
 /// house style, at the place its box covers the fewest of `occupied` (data coordinates of what
 /// the chart drew: points, and lines and intervals sampled along their length, see [`along`]).
