@@ -25,11 +25,18 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
             )
         })
         .collect();
-    let categories = results.iter().map(|r| r.label.chars().take(28).collect()).collect();
+    let labels: Vec<&str> = results.iter().map(|r| r.label.as_str()).collect();
+    let (categories, key) = category_labels(&labels, GROUPED_AXIS_PX);
+    let caption = match key {
+        Some(key) => {
+            format!("Embodiment in the last 60 s by condition and scenario (means and 95% CIs). Scenarios: {key}.")
+        }
+        None => "Embodiment in the last 60 s by condition and scenario (means and 95% CIs).".to_string(),
+    };
     let mut out = vec![render(
         &format!("{name}_embodiment_by_condition"),
         &format!("{name}: embodiment by condition"),
-        "Embodiment in the last 60 s by condition and scenario (means and 95% CIs).",
+        &caption,
         &Grouped {
             letter: "",
             title: format!("{name}: embodiment in the last 60 s"),
