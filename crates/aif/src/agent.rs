@@ -442,16 +442,66 @@ impl Agent {
         Ok(())
     }
 
-    /// Replaces factor `f`'s B (already checked) and its counts `pb` for the novelty.
-    pub(crate) fn set_transition(&mut self, f: usize, b: Vec<f64>, pb: Option<&[f64]>) {
-        self.model.transitions[f].tensor = b;
-        self.transition_plans[f] = TransitionPlan::new(&self.model, f);
-        if let (Some(pb), Some(all)) = (pb, self.options.pb.as_mut()) {
-            all[f] = pb.to_vec();
-            if let Some(novelty_b) = self.novelty_b.as_mut() {
-                novelty_b[f] = novelty(pb, self.model.factors[f].num_states);
+    /// Makes factor `f`'s B under action `a` the expected value of its counts `pb` (the whole
+    /// factor's, in B's layout), where only those columns' counts changed since B was last the
+    /// expected value of all of them (pymdp's `update_B` adds counts at the action taken only):
+    /// the same divisions as [`crate::learning::expected`] over the whole tensor, and the novelty
+    /// of those columns. Nothing changes if a column has no counts.
+    pub(crate) fn set_transition_action_from_counts(
+        &mut self,
+        f: usize,
+        a: usize,
+        pb: &[f64],
+    ) -> Result<(), ModelError> {
+        let plan = &self.transition_plans[f];
+        let (states, columns) = (plan.states, plan.columns);
+        let controls = self.model.factors[f].num_controls;
+        let at = |s: usize, c: usize| (s * columns + c) * controls + a;
+        let totals: Vec<f64> = (0..columns)
+            .map(|c| {
+                let mut total = 0.0;
+                for s in 0..states {
+                    total += pb[at(s, c)];
+                }
+                total
+            })
+            .collect();
+        if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
+            return Err(ModelError::Invalid {
+                what: "counts".into(),
+                why: format!("column {} has no counts; its distribution is undefined", c * controls + a),
+            });
+        }
+        let plan = &mut self.transition_plans[f];
+        let tensor = &mut self.model.transitions[f].tensor;
+        for (c, &total) in totals.iter().enumerate() {
+            for s in 0..states {
+                let v = pb[at(s, c)] / total;
+                tensor[at(s, c)] = v;
+                plan.by_action[(a * states + s) * columns + c] = v;
             }
         }
+        if let Some(all) = self.options.pb.as_mut() {
+            for c in 0..columns {
+                for s in 0..states {
+                    all[f][at(s, c)] = pb[at(s, c)];
+                }
+            }
+            if let Some(novelty_b) = self.novelty_b.as_mut() {
+                for c in 0..columns {
+                    let mut total = 0.0;
+                    for s in 0..states {
+                        total += pb[at(s, c)] + crate::numeric::SPM_EPS;
+                    }
+                    let norm = 1.0 / total;
+                    for s in 0..states {
+                        let x = pb[at(s, c)];
+                        novelty_b[f][at(s, c)] = if x > 0.0 { norm - 1.0 / (x + crate::numeric::SPM_EPS) } else { 0.0 };
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Inductive inference's reach (pymdp's `I`), when the options ask for it.

@@ -33,7 +33,7 @@
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
 use crate::control::{sample_actions, ActionSelection, Draw};
 use crate::learning::{
-    expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
+    update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
 };
 use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 use crate::model::{Model, ModelError};
@@ -451,9 +451,10 @@ impl StatefulAgent {
         )?;
         let n = pb.len();
         let learned: Vec<usize> = self.learning.factors_to_learn.clone().unwrap_or_else(|| (0..n).collect());
+        // Only the columns under the action taken changed: the agent's B is already the expected
+        // value of the counts elsewhere (it was made so when the agent was built).
         for &f in &learned {
-            let b = expected(&pb[f], self.agent.model().factors[f].num_states)?;
-            self.agent.set_transition(f, b, Some(&pb[f]));
+            self.agent.set_transition_action_from_counts(f, action[f], &pb[f])?;
         }
         self.counts.pb = Some(pb);
         Ok(self.counts.pb.as_deref().unwrap_or_default())

@@ -176,6 +176,13 @@ fn the_stateful_agent_runs_pymdps_loop_with_the_same_numbers() {
             close_all(&format!("{at}: qs"), &q.factors, &lists(&step["qs"]), 1e-9);
             if let Some(prev) = &qs_prev {
                 agent.update_b(prev).unwrap();
+                // update_b renormalizes only the columns under the action taken: B must still be
+                // exactly the expected value of all the counts.
+                let model = agent.agent().model();
+                for (f, pb) in agent.counts().pb.as_ref().unwrap().iter().enumerate() {
+                    let whole = uee_aif::learning::expected(pb, model.factors[f].num_states).unwrap();
+                    assert_eq!(model.transitions[f].tensor, whole, "{at}: B[{f}] is the expected value of pB");
+                }
             }
             close_all(&format!("{at}: pB"), agent.counts().pb.as_ref().unwrap(), &lists(&step["pB"]), 1e-9);
             let (q_pi, g) = agent.infer_policies().unwrap();
