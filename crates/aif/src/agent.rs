@@ -409,30 +409,45 @@ impl Agent {
     }
 
     /// Makes the A of each modality in `which` the expected value of its counts in `pa` (pymdp's
-    /// A after `update_A`), refreshing those modalities' tables only.
+    /// A after `update_A`), refreshing those modalities' tables only, and each group they belong
+    /// to once.
     pub fn set_likelihood_from_counts(&mut self, pa: &[Vec<f64>], which: &[usize]) -> Result<(), ModelError> {
         let sizes: Vec<usize> = self.model.modalities.iter().map(|m| m.likelihood.len()).collect();
         check_counts("pA", pa, &sizes)?;
+        let mut done = Vec::with_capacity(which.len());
+        let mut outcome = Ok(());
         for &m in which {
-            let outcomes = self.model.modalities.get(m).ok_or_else(|| ModelError::Invalid {
-                what: "modalities to learn".into(),
-                why: format!("modality {m} is not one of the model's {}", sizes.len()),
-            })?;
-            let a = crate::learning::expected(&pa[m], outcomes.num_outcomes)?;
-            self.set_likelihood(m, a, Some(&pa[m]))?;
+            let Some(modality) = self.model.modalities.get(m) else {
+                outcome = Err(ModelError::Invalid {
+                    what: "modalities to learn".into(),
+                    why: format!("modality {m} is not one of the model's {}", sizes.len()),
+                });
+                break;
+            };
+            match crate::learning::expected(&pa[m], modality.num_outcomes)
+                .and_then(|a| self.set_likelihood(m, a, Some(&pa[m])))
+            {
+                Ok(()) => done.push(m),
+                Err(e) => {
+                    outcome = Err(e);
+                    break;
+                }
+            }
         }
-        Ok(())
+        // The groups of the modalities replaced, even when a later one failed.
+        for g in self.groups.iter_mut().filter(|g| g.members.iter().any(|m| done.contains(m))) {
+            g.lay_out(&self.model, &self.modalities);
+        }
+        outcome
     }
 
     /// Replaces modality `m`'s A (already checked: the expected value of its counts) and, when
-    /// the parameter information gain is on, its counts `pa`; refreshes that modality's tables only.
-    pub(crate) fn set_likelihood(&mut self, m: usize, a: Vec<f64>, pa: Option<&[f64]>) -> Result<(), ModelError> {
+    /// the parameter information gain is on, its counts `pa`; refreshes that modality's tables
+    /// (its group's layout is the caller's to refresh).
+    fn set_likelihood(&mut self, m: usize, a: Vec<f64>, pa: Option<&[f64]>) -> Result<(), ModelError> {
         self.model.modalities[m].likelihood = a;
         let columns = self.modalities[m].columns;
         self.modalities[m] = Precomputed::new(&self.model.modalities[m], columns, &self.options.policies)?;
-        if let Some(g) = self.groups.iter_mut().find(|g| g.members.contains(&m)) {
-            g.lay_out(&self.model, &self.modalities);
-        }
         if let (Some(pa), Some(all)) = (pa, self.options.pa.as_mut()) {
             all[m] = pa.to_vec();
             if let Some(novelty_a) = self.novelty_a.as_mut() {
