@@ -135,26 +135,53 @@ pub fn update_transitions(
 ) -> Result<Vec<Vec<f64>>, LearningError> {
     let sizes: Vec<usize> = model.transitions.iter().map(|t| t.tensor.len()).collect();
     check_counts("pB", pb, &sizes)?;
+    let mut qb = pb.to_vec();
+    add_transition_counts(model, &mut qb, actions, q, q_prev, lr, factors)?;
+    Ok(qb)
+}
+
+/// [`update_transitions`] in place, for counts that fit the model (checked before, or kept by the
+/// stateful agent): only the entries the move changes are touched, and each is checked to stay
+/// finite and non-negative; on an error nothing is changed.
+pub(crate) fn add_transition_counts(
+    model: &Model,
+    pb: &mut [Vec<f64>],
+    actions: &[usize],
+    q: &Beliefs,
+    q_prev: &Beliefs,
+    lr: f64,
+    factors: Option<&[usize]>,
+) -> Result<(), LearningError> {
     check_beliefs(model, q)?;
     check_beliefs(model, q_prev)?;
     check_actions(model, actions)?;
-    let mut qb = pb.to_vec();
     let mut scratch = Scratch::default();
+    // (factor, index, new count) of every entry the move changes, each once; written only once
+    // every one is checked.
+    let mut changed = Vec::new();
     for f in selected(factors, model.factors.len(), "factors to learn")? {
         let (t, factor) = (&model.transitions[f], &model.factors[f]);
         let a = actions[f];
         let (columns, prev) = joint(model, &t.factors, q_prev, &mut scratch);
         let controls = factor.num_controls;
+        changed.reserve(factor.num_states * prev.len());
         for (s, &qs) in q.factors[f].iter().enumerate() {
             for &(c, w) in prev {
                 let at = (s * columns + c) * controls + a;
                 if t.tensor[at] > 0.0 {
-                    qb[f][at] += lr * (qs * w);
+                    let value = pb[f][at] + lr * (qs * w);
+                    if !(value.is_finite() && value >= 0.0) {
+                        return Err(ModelError::Negative { tensor: format!("pB[{f}]"), index: vec![at], value }.into());
+                    }
+                    changed.push((f, at, value));
                 }
             }
         }
     }
-    Ok(qb)
+    for (f, at, value) in changed {
+        pb[f][at] = value;
+    }
+    Ok(())
 }
 
 /// pymdp's `update_D` (`update_state_prior_dirichlet`): the counts after the posterior `q` at the

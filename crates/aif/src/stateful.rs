@@ -33,7 +33,7 @@
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
 use crate::control::{sample_actions, ActionSelection, Draw};
 use crate::learning::{
-    update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
+    add_transition_counts, update_initial, update_likelihood, update_likelihood_distributional, LearningError,
 };
 use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 use crate::model::{Model, ModelError};
@@ -438,25 +438,16 @@ impl StatefulAgent {
         self.not_under_mmp("update_B")?;
         let q = &self.qs;
         let action = self.action.as_ref().ok_or(AgentError::Order { call: "update_b", what: "an action" })?;
-        let pb = self.counts.pb.as_ref().ok_or(AgentError::NotLearned("pB"))?;
-        let model = self.agent.model();
-        let pb = update_transitions(
-            model,
-            pb,
-            action,
-            q,
-            qs_prev,
-            self.learning.lr_pb,
-            self.learning.factors_to_learn.as_deref(),
-        )?;
-        let n = pb.len();
-        let learned: Vec<usize> = self.learning.factors_to_learn.clone().unwrap_or_else(|| (0..n).collect());
+        let pb = self.counts.pb.as_mut().ok_or(AgentError::NotLearned("pB"))?;
+        let (lr, which) = (self.learning.lr_pb, self.learning.factors_to_learn.as_deref());
+        // The agent's own counts fit its model: only the entries the move changes are updated.
+        add_transition_counts(self.agent.model(), pb, action, q, qs_prev, lr, which)?;
+        let learned: Vec<usize> = which.map_or_else(|| (0..pb.len()).collect(), <[usize]>::to_vec);
         // Only the columns under the action taken changed: the agent's B is already the expected
         // value of the counts elsewhere (it was made so when the agent was built).
         for &f in &learned {
             self.agent.set_transition_action_from_counts(f, action[f], &pb[f])?;
         }
-        self.counts.pb = Some(pb);
         Ok(self.counts.pb.as_deref().unwrap_or_default())
     }
 
