@@ -285,6 +285,33 @@ mod tests {
     }
 
     #[test]
+    fn counts_added_in_place_are_checked_before_any_is_written() {
+        // One factor of two states and two controls.
+        let b = vec![1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0];
+        // [next, prev, control]: control 0 moves to state 0, control 1 to state 1.
+        let model = crate::model::ModelBuilder::new()
+            .factor("x", 2, 2)
+            .likelihood("o", 2, &["x"], vec![1.0, 0.0, 0.0, 1.0])
+            .transition("x", &["x"], b)
+            .build()
+            .unwrap();
+        let (q, q_prev) = (Beliefs::new(vec![vec![0.9, 0.1]]), Beliefs::new(vec![vec![0.5, 0.5]]));
+        let pb = vec![vec![1.0; 8]];
+        let added = update_transitions(&model, &pb, &[1], &q, &q_prev, 1.0, None).unwrap();
+        // Only where B is positive under control 1, [next, prev, control] = (1, 0, 1) and
+        // (1, 1, 1): lr * q[1] * q_prev[prev] = 0.1 * 0.5 each.
+        assert_eq!(added[0], [1.0, 1.0, 1.0, 1.0, 1.0, 1.05, 1.0, 1.05]);
+        let mut in_place = pb.clone();
+        add_transition_counts(&model, &mut in_place, &[1], &q, &q_prev, 1.0, None).unwrap();
+        assert_eq!(in_place, added);
+        // A rate that would make a count negative is refused and changes nothing.
+        let mut kept = pb.clone();
+        let err = add_transition_counts(&model, &mut kept, &[1], &q, &q_prev, -30.0, None).unwrap_err();
+        assert!(err.to_string().contains("pB[0]"), "{err}");
+        assert_eq!(kept, pb);
+    }
+
+    #[test]
     fn expected_values_divide_each_column_by_its_sum() {
         assert_eq!(expected(&[1.0, 3.0, 3.0, 1.0], 2).unwrap(), vec![0.25, 0.75, 0.75, 0.25]);
         assert!(expected(&[0.0, 1.0, 0.0, 1.0], 2).is_err());
