@@ -243,19 +243,22 @@ fn novelty(p: &[f64], leading: usize) -> Vec<f64> {
     let columns = p.len() / leading;
     let mut out = vec![0.0; p.len()];
     for c in 0..columns {
-        let mut total = 0.0;
-        for o in 0..leading {
-            total += p[o * columns + c] + crate::numeric::SPM_EPS;
-        }
-        let norm = 1.0 / total;
-        for o in 0..leading {
-            let x = p[o * columns + c];
-            if x > 0.0 {
-                out[o * columns + c] = norm - 1.0 / (x + crate::numeric::SPM_EPS);
-            }
-        }
+        novelty_of_column(p, &mut out, leading, |o| o * columns + c);
     }
     out
+}
+
+/// [`novelty`] of one column, the entries `at(0..leading)` of `p`, into the same entries of `out`.
+fn novelty_of_column(p: &[f64], out: &mut [f64], leading: usize, at: impl Fn(usize) -> usize) {
+    let mut total = 0.0;
+    for o in 0..leading {
+        total += p[at(o)] + crate::numeric::SPM_EPS;
+    }
+    let norm = 1.0 / total;
+    for o in 0..leading {
+        let x = p[at(o)];
+        out[at(o)] = if x > 0.0 { norm - 1.0 / (x + crate::numeric::SPM_EPS) } else { 0.0 };
+    }
 }
 
 /// [`Agent::conditional_expectations`] for a group over three factors: the same products and sums
@@ -504,15 +507,7 @@ impl Agent {
             }
             if let Some(novelty_b) = self.novelty_b.as_mut() {
                 for c in 0..columns {
-                    let mut total = 0.0;
-                    for s in 0..states {
-                        total += pb[at(s, c)] + crate::numeric::SPM_EPS;
-                    }
-                    let norm = 1.0 / total;
-                    for s in 0..states {
-                        let x = pb[at(s, c)];
-                        novelty_b[f][at(s, c)] = if x > 0.0 { norm - 1.0 / (x + crate::numeric::SPM_EPS) } else { 0.0 };
-                    }
+                    novelty_of_column(pb, &mut novelty_b[f], states, |s| at(s, c));
                 }
             }
         }
