@@ -9,11 +9,6 @@ use super::style::*;
 use super::style::{BLACK_, BLUE, GREY};
 use super::{e, Plot, R};
 
-/// The labels of looks, for [`draw_legend`].
-fn labels<'a>(looks: impl Iterator<Item = &'a Look>) -> Vec<&'a str> {
-    looks.map(|l| l.label.as_ref()).collect()
-}
-
 pub(super) struct Band {
     pub(super) mean: Vec<f64>,
     pub(super) lo: Vec<f64>,
@@ -40,28 +35,21 @@ impl Plot for Band {
         chart
             .draw_series(std::iter::once(Polygon::new(upper.chain(lower).collect::<Vec<_>>(), BLUE.mix(0.25).filled())))
             .map_err(e)?;
+        let mut legend = Legend::default();
         let uee = Look { label: "UEE: belief in the true type".into(), ..look(PaperCondition::Uee) };
-        chart
-            .draw_series(LineSeries::new(
-                self.mean.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v)),
-                style(&uee, 3),
-            ))
-            .map_err(e)?
-            .label(uee.label.as_ref())
-            .legend(legend_sample(&uee));
-        let chance = Look { color: GREY, dashed: true, marker: Marker::Cross, label: "chance (1/5)".into() };
-        chart
-            .draw_series(DashedLineSeries::new(vec![(0.0, 0.2), (n, 0.2)], 8, 6, style(&chance, 2)))
-            .map_err(e)?
-            .label(chance.label.as_ref())
-            .legend(legend_sample(&chance));
         let mean: Vec<(f64, f64)> = self.mean.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v)).collect();
-        let mut occupied = along(&mean);
-        occupied.extend(along(&[(0.0, 0.2), (n, 0.2)]));
+        legend.entry(chart.draw_series(LineSeries::new(mean.clone(), style(&uee, 3))).map_err(e)?, &uee);
+        let chance = Look { color: GREY, dashed: true, marker: Marker::Cross, label: "chance (1/5)".into() };
+        let chance_line = [(0.0, 0.2), (n, 0.2)];
+        legend
+            .entry(chart.draw_series(DashedLineSeries::new(chance_line, 8, 6, style(&chance, 2))).map_err(e)?, &chance);
+        legend.covers(&mean);
+        legend.covers(&chance_line);
         for (t, (&lo, &hi)) in self.lo.iter().zip(&self.hi).enumerate() {
-            occupied.extend([(t as f64 + 1.0, lo), (t as f64 + 1.0, hi)]);
+            legend.covers(&[(t as f64 + 1.0, lo)]);
+            legend.covers(&[(t as f64 + 1.0, hi)]);
         }
-        draw_legend(&mut chart, &[uee.label.as_ref(), chance.label.as_ref()], &occupied)
+        legend.draw(&mut chart)
     }
 }
 
@@ -99,22 +87,22 @@ impl Plot for Curves {
                 .draw_series(DashedLineSeries::new(vec![(x, 0.0), (x, 2.0)], 6, 6, BLACK_.stroke_width(1)))
                 .map_err(e)?;
         }
-        let mut occupied = Vec::new();
+        let mut legend = Legend::default();
         for (l, ys) in &self.series {
             let pts: Vec<(f64, f64)> = ys.iter().enumerate().map(|(t, &v)| (t as f64 + 1.0, v)).collect();
-            occupied.extend(along(&pts));
+            legend.covers(&pts);
             let series = if l.dashed {
                 chart.draw_series(DashedLineSeries::new(pts.clone(), 10, 6, style(l, 3))).map_err(e)?
             } else {
                 chart.draw_series(LineSeries::new(pts.clone(), style(l, 3))).map_err(e)?
             };
-            series.label(l.label.as_ref()).legend(legend_sample(l));
+            legend.entry(series, l);
             // Markers every 10 s tell the lines apart in grey print too.
             for p in pts.iter().skip(9).step_by(10) {
                 root.draw(&mark(l.marker, chart.backend_coord(p), 4, l.color, true)).map_err(e)?;
             }
         }
-        draw_legend(&mut chart, &labels(self.series.iter().map(|s| &s.0)), &occupied)
+        legend.draw(&mut chart)
     }
 }
 
@@ -132,20 +120,19 @@ impl Plot for Scatter {
         house_style(chart.configure_mesh().x_desc("task success rate").y_desc("embodiment, last 60 s"))
             .draw()
             .map_err(e)?;
-        let mut occupied = Vec::new();
+        let mut legend = Legend::default();
         for (l, x, y) in &self.points {
-            occupied.extend(along(&[(x.1, y.0), (x.2, y.0)]));
-            occupied.extend(along(&[(x.0, y.1), (x.0, y.2)]));
+            legend.covers(&[(x.1, y.0), (x.2, y.0)]);
+            legend.covers(&[(x.0, y.1), (x.0, y.2)]);
             let s = style(l, 2);
-            chart
-                .draw_series(std::iter::once(PathElement::new(vec![(x.1, y.0), (x.2, y.0)], s)))
-                .map_err(e)?
-                .label(l.label.as_ref())
-                .legend(legend_sample(l));
+            legend.entry(
+                chart.draw_series(std::iter::once(PathElement::new(vec![(x.1, y.0), (x.2, y.0)], s))).map_err(e)?,
+                l,
+            );
             chart.draw_series(std::iter::once(PathElement::new(vec![(x.0, y.1), (x.0, y.2)], s))).map_err(e)?;
             root.draw(&mark(l.marker, chart.backend_coord(&(x.0, y.0)), 6, l.color, true)).map_err(e)?;
         }
-        draw_legend(&mut chart, &labels(self.points.iter().map(|p| &p.0)), &occupied)
+        legend.draw(&mut chart)
     }
 }
 
@@ -183,24 +170,24 @@ impl Plot for Grouped {
                 .map_err(e)?;
         }
         let m = self.series.len() as f64;
-        let mut occupied = Vec::new();
+        let mut legend = Legend::default();
         for (j, (l, values)) in self.series.iter().enumerate() {
             let off = 0.5 + (j as f64 - (m - 1.0) / 2.0) * 0.18;
             for (k, v) in values.iter().enumerate() {
                 let x = k as f64 + off;
-                occupied.extend(along(&[(x, v.1), (x, v.2)]));
+                legend.covers(&[(x, v.1), (x, v.2)]);
                 let bar = chart
                     .draw_series(std::iter::once(PathElement::new(vec![(x, v.1), (x, v.2)], style(l, 2))))
                     .map_err(e)?;
                 if k == 0 {
-                    bar.label(l.label.as_ref()).legend(legend_sample(l));
+                    legend.entry(bar, l);
                 }
             }
             for (k, v) in values.iter().enumerate() {
                 root.draw(&mark(l.marker, chart.backend_coord(&(k as f64 + off, v.0)), 6, l.color, true)).map_err(e)?;
             }
         }
-        draw_legend(&mut chart, &labels(self.series.iter().map(|s| &s.0)), &occupied)
+        legend.draw(&mut chart)
     }
 }
 
@@ -240,29 +227,27 @@ impl Plot for Forest {
         if let Some(r) = self.reference {
             chart.draw_series(DashedLineSeries::new(vec![(r, 0.0), (r, n)], 3, 5, GREY.stroke_width(2))).map_err(e)?;
         }
-        let mut labelled = std::collections::HashSet::new();
-        let (mut occupied, mut legend) = (Vec::new(), Vec::new());
+        let mut legend = Legend::default();
         for (k, (_, values)) in self.rows.iter().enumerate() {
             let y0 = n - k as f64 - 0.5;
             let m = values.len() as f64;
             for (j, (l, mean, a, b)) in values.iter().enumerate() {
                 let (mean, a, b) = (*mean, *a, *b);
                 let y = y0 + (j as f64 - (m - 1.0) / 2.0) * 0.3;
-                occupied.extend(along(&[(a, y), (b, y)]));
+                legend.covers(&[(a, y), (b, y)]);
                 let bar = chart
                     .draw_series(std::iter::once(PathElement::new(vec![(a, y), (b, y)], style(l, 2))))
                     .map_err(e)?;
                 // Rows of a single interval need no legend.
-                if m > 1.0 && labelled.insert(l.label.clone()) {
-                    bar.label(l.label.as_ref()).legend(legend_sample(l));
-                    legend.push(l.label.as_ref());
+                if m > 1.0 && !legend.has(&l.label) {
+                    legend.entry(bar, l);
                 }
                 // Filled where the CI excludes zero, open where it does not.
                 let excludes = a > 0.0 || b < 0.0;
                 root.draw(&mark(l.marker, chart.backend_coord(&(mean, y)), 6, l.color, excludes)).map_err(e)?;
             }
         }
-        draw_legend(&mut chart, &legend, &occupied)
+        legend.draw(&mut chart)
     }
 }
 
@@ -316,14 +301,14 @@ impl Plot for Sweep {
         house_style(chart.configure_mesh().x_desc(self.x_desc.as_str()).y_desc(self.y_desc.as_str()))
             .draw()
             .map_err(e)?;
-        let mut occupied = Vec::new();
+        let mut legend = Legend::default();
         for (j, (l, values)) in self.series.iter().enumerate() {
             let dx = (j as f64 - (self.series.len() as f64 - 1.0) / 2.0) * self.jitter;
             let pts: Vec<(f64, f64)> =
                 self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()).map(|(&x, v)| (x + dx, v.0)).collect();
-            occupied.extend(along(&pts));
+            legend.covers(&pts);
             for (&x, v) in self.x.iter().zip(values).filter(|(_, v)| v.0.is_finite()) {
-                occupied.extend(along(&[(x + dx, v.1), (x + dx, v.2)]));
+                legend.covers(&[(x + dx, v.1), (x + dx, v.2)]);
                 chart
                     .draw_series(std::iter::once(PathElement::new(vec![(x + dx, v.1), (x + dx, v.2)], style(l, 2))))
                     .map_err(e)?;
@@ -333,12 +318,12 @@ impl Plot for Sweep {
             } else {
                 chart.draw_series(LineSeries::new(pts.clone(), style(l, 2))).map_err(e)?
             };
-            line.label(l.label.as_ref()).legend(legend_sample(l));
+            legend.entry(line, l);
             for p in &pts {
                 root.draw(&mark(l.marker, chart.backend_coord(p), 6, l.color, true)).map_err(e)?;
             }
         }
-        draw_legend(&mut chart, &labels(self.series.iter().map(|s| &s.0)), &occupied)
+        legend.draw(&mut chart)
     }
 }
 
@@ -360,13 +345,15 @@ impl Plot for BinCheckPlot {
         chart
             .draw_series(DashedLineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], 6, 6, GREY.stroke_width(1)))
             .map_err(e)?;
+        let mut legend = Legend::default();
         for (l, points) in &self.series {
-            legend_only(&mut chart, l)?;
+            // The points are pixel markers: the entry goes on an empty series.
+            legend.entry(chart.draw_series(std::iter::empty::<EmptyElement<(f64, f64), DB>>()).map_err(e)?, l);
             for p in points {
+                legend.covers(&[*p]);
                 root.draw(&mark(l.marker, chart.backend_coord(p), 4, l.color, true)).map_err(e)?;
             }
         }
-        let occupied: Vec<(f64, f64)> = self.series.iter().flat_map(|s| s.1.iter().copied()).collect();
-        draw_legend(&mut chart, &labels(self.series.iter().map(|s| &s.0)), &occupied)
+        legend.draw(&mut chart)
     }
 }

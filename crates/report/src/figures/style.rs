@@ -3,10 +3,9 @@
 
 use std::borrow::Cow;
 
-use plotters::chart::MeshStyle;
+use plotters::chart::{MeshStyle, SeriesAnno};
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
-use plotters::coord::CoordTranslate;
 use plotters::coord::Shift;
 use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
@@ -14,7 +13,7 @@ use plotters::style::FontStyle;
 use plotters_backend::{BackendCoord, DrawingErrorKind};
 use uee_study::condition::PaperCondition;
 
-use super::data::emptiest_place;
+use super::data::{along, emptiest_place};
 use super::{e, R};
 
 pub(super) const WIDTH: u32 = 900;
@@ -171,63 +170,70 @@ pub(super) fn cartesian<'a, DB: DrawingBackend>(
     ChartBuilder::on(area).x_label_area_size(x_labels).y_label_area_size(y_labels).build_cartesian_2d(x, y).map_err(e)
 }
 
-/// Draws the chart's legend (the series given a `.label(...)`, whose labels are `labels`) in the
-/// house style, at the place its box covers the fewest of `occupied` (data coordinates of what
-/// the chart drew: points, and lines and intervals sampled along their length, see [`along`]).
-pub(super) fn draw_legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    labels: &[&str],
-    occupied: &[(f64, f64)],
-) -> R {
-    if labels.is_empty() {
-        return Ok(());
-    }
-    let (margin, sample) = (8, 34);
-    let font = caption_font(14);
-    let area = chart.plotting_area();
-    let mut widest = 0;
-    for l in labels {
-        widest = widest.max(area.estimate_text_size(l, &font).map_err(e)?.0 as i32);
-    }
-    // plotters' MultiLineText: lines 1.25 font heights apart.
-    let line = (f64::from(area.estimate_text_size("Ag", &font).map_err(e)?.1) * 1.25).ceil() as i32;
-    let size = (widest + sample + 2 * margin, line * labels.len() as i32 + 2 * margin);
-    let base = area.get_base_pixel();
-    let pixels: Vec<(i32, i32)> = occupied
-        .iter()
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .map(|p| {
-            let (x, y) = chart.backend_coord(p);
-            (x - base.0, y - base.1)
-        })
-        .collect();
-    let at = emptiest_place(&pixels, area.dim_in_pixel(), size);
-    chart
-        .configure_series_labels()
-        .position(at)
-        .background_style(WHITE.mix(0.92))
-        .border_style(BLACK_.stroke_width(1))
-        .label_font(font)
-        .legend_area_size(sample)
-        .margin(margin)
-        .draw()
-        .map_err(e)
+/// A chart's legend as the chart is drawn: the entry of each series given one, and what the chart
+/// covers (points, and lines and intervals sampled along their length, see [`along`]), so that
+/// the legend goes where it covers the fewest of them.
+#[derive(Default)]
+pub(super) struct Legend {
+    labels: Vec<String>,
+    occupied: Vec<(f64, f64)>,
 }
 
-/// A legend entry with nothing drawn in the chart (for looks drawn as pixel markers).
-pub(super) fn legend_only<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    look: &Look,
-) -> R
-where
-    CT::From: Clone + 'static,
-{
-    chart
-        .draw_series(std::iter::empty::<EmptyElement<CT::From, DB>>())
-        .map_err(e)?
-        .label(look.label.as_ref())
-        .legend(legend_sample(look));
-    Ok(())
+impl Legend {
+    /// Gives a drawn series the entry of `look`.
+    pub(super) fn entry<'a, DB: DrawingBackend + 'a>(&mut self, series: &mut SeriesAnno<'a, DB>, look: &Look) {
+        series.label(look.label.as_ref()).legend(legend_sample(look));
+        self.labels.push(look.label.to_string());
+    }
+
+    /// Whether a series already has the entry labelled `label`.
+    pub(super) fn has(&self, label: &str) -> bool {
+        self.labels.iter().any(|l| l == label)
+    }
+
+    /// Marks a point, a line or an interval (data coordinates) as drawn.
+    pub(super) fn covers(&mut self, polyline: &[(f64, f64)]) {
+        self.occupied.extend(along(polyline));
+    }
+
+    /// Draws the legend in the house style, at the place its box covers the fewest of what was
+    /// drawn; nothing without entries.
+    pub(super) fn draw<'a, DB: DrawingBackend + 'a>(&self, chart: &mut Chart<'a, DB>) -> R {
+        if self.labels.is_empty() {
+            return Ok(());
+        }
+        let (margin, sample) = (8, 34);
+        let font = caption_font(14);
+        let area = chart.plotting_area();
+        let mut widest = 0;
+        for l in &self.labels {
+            widest = widest.max(area.estimate_text_size(l, &font).map_err(e)?.0 as i32);
+        }
+        // plotters' MultiLineText: lines 1.25 font heights apart.
+        let line = (f64::from(area.estimate_text_size("Ag", &font).map_err(e)?.1) * 1.25).ceil() as i32;
+        let size = (widest + sample + 2 * margin, line * self.labels.len() as i32 + 2 * margin);
+        let base = area.get_base_pixel();
+        let pixels: Vec<(i32, i32)> = self
+            .occupied
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(|p| {
+                let (x, y) = chart.backend_coord(p);
+                (x - base.0, y - base.1)
+            })
+            .collect();
+        let at = emptiest_place(&pixels, area.dim_in_pixel(), size);
+        chart
+            .configure_series_labels()
+            .position(at)
+            .background_style(WHITE.mix(0.92))
+            .border_style(BLACK_.stroke_width(1))
+            .label_font(font)
+            .legend_area_size(sample)
+            .margin(margin)
+            .draw()
+            .map_err(e)
+    }
 }
 
 /// Text at a nominal size, scaled so that at the 15.5 cm print width a nominal 14 is about 8 pt.
