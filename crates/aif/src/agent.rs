@@ -475,21 +475,9 @@ impl Agent {
         let (states, columns) = (plan.states, plan.columns);
         let controls = self.model.factors[f].num_controls;
         let at = |s: usize, c: usize| (s * columns + c) * controls + a;
-        let totals: Vec<f64> = (0..columns)
-            .map(|c| {
-                let mut total = 0.0;
-                for s in 0..states {
-                    total += pb[at(s, c)];
-                }
-                total
-            })
-            .collect();
-        if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
-            return Err(ModelError::Invalid {
-                what: "counts".into(),
-                why: format!("column {} has no counts; its distribution is undefined", c * controls + a),
-            });
-        }
+        let totals = (0..columns)
+            .map(|c| crate::learning::column_total(pb, states, c * controls + a, |s| at(s, c)))
+            .collect::<Result<Vec<f64>, _>>()?;
         let plan = &mut self.transition_plans[f];
         let tensor = &mut self.model.transitions[f].tensor;
         for (c, &total) in totals.iter().enumerate() {

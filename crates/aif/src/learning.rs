@@ -217,21 +217,33 @@ pub fn expected(counts: &[f64], leading: usize) -> Result<Vec<f64>, ModelError> 
     let columns = counts.len() / leading;
     let mut out = counts.to_vec();
     for c in 0..columns {
-        let mut total = 0.0;
-        for o in 0..leading {
-            total += counts[o * columns + c];
-        }
-        if total.is_nan() || total <= 0.0 {
-            return Err(ModelError::Invalid {
-                what: "counts".into(),
-                why: format!("column {c} has no counts; its distribution is undefined"),
-            });
-        }
+        let total = column_total(counts, leading, c, |o| o * columns + c)?;
         for o in 0..leading {
             out[o * columns + c] = counts[o * columns + c] / total;
         }
     }
     Ok(out)
+}
+
+/// The sum of column `column` of counts (its entries `at(0..leading)`, added in that order), the
+/// divisor of its expected value: an error where it is not positive.
+pub(crate) fn column_total(
+    counts: &[f64],
+    leading: usize,
+    column: usize,
+    at: impl Fn(usize) -> usize,
+) -> Result<f64, ModelError> {
+    let mut total = 0.0;
+    for o in 0..leading {
+        total += counts[at(o)];
+    }
+    if total.is_nan() || total <= 0.0 {
+        return Err(ModelError::Invalid {
+            what: "counts".into(),
+            why: format!("column {column} has no counts; its distribution is undefined"),
+        });
+    }
+    Ok(total)
 }
 
 impl Model {
