@@ -116,28 +116,24 @@ pub fn slurm(args: SlurmArgs) -> Result<()> {
     if args.tasks == 0 {
         return Err(usage("--tasks must be at least 1"));
     }
-    let (tasks, mem) = task_count_and_memory(&args, &exp)?;
+    let (tasks, mem, task) = task_count_and_memory(&args, &exp)?;
     let common = sbatch_common(&args, mem)?;
     std::fs::create_dir_all(&args.out).map_err(|e| usage(format!("--out {}: {e}", args.out.display())))?;
     let out = args.out.canonicalize().with_context(|| format!("--out {}", args.out.display()))?;
-    let job = Job {
-        dir: out.join("slurm"),
-        shards: out.join("shards"),
-        results: out.join("results"),
-        experiment: out.join("slurm").join("experiment.toml"),
-    };
-    for d in [&job.dir, &job.dir.join("logs"), &job.shards] {
+    let job = Job { dir: out.join("slurm"), shards: out.join("shards"), results: out.join("results") };
+    for d in [&job.dir, &job.logs(), &job.shards] {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
     // The tasks run a copy, so that editing the file later cannot mix two experiments.
-    std::fs::write(&job.experiment, &source).with_context(|| format!("writing {}", job.experiment.display()))?;
+    let experiment = job.experiment();
+    std::fs::write(&experiment, &source).with_context(|| format!("writing {}", experiment.display()))?;
     let (array_path, merge_path) = job.write_scripts(&common, args.cpus, &exp.name, tasks)?;
     println!(
         "[{}] {} scenarios, {} operator-steps in {tasks} tasks of about {} MiB (given {mem} MiB each); wrote {} and {}",
         exp.name,
         exp.scenarios.len(),
         Work::of(&exp, None).operator_steps,
-        (Work::of(&exp, Some((0, tasks))).memory_bytes >> 20).max(1),
+        (task.memory_bytes >> 20).max(1),
         array_path.display(),
         merge_path.display()
     );
@@ -174,9 +170,9 @@ pub fn slurm(args: SlurmArgs) -> Result<()> {
     Ok(())
 }
 
-/// As many tasks as asked, or more where one task's results would not fit its memory; and the
-/// memory each is given (MiB).
-fn task_count_and_memory(args: &SlurmArgs, exp: &Experiment) -> Result<(usize, u64)> {
+/// As many tasks as asked, or more where one task's results would not fit its memory; the memory
+/// each is given (MiB); and one task's work.
+fn task_count_and_memory(args: &SlurmArgs, exp: &Experiment) -> Result<(usize, u64, Work)> {
     let mut tasks = args.tasks;
     let per_task = |n: usize| Work::of(exp, Some((0, n))).memory_bytes;
     if let Some(mem) = args.mem_mib {
@@ -188,11 +184,12 @@ fn task_count_and_memory(args: &SlurmArgs, exp: &Experiment) -> Result<(usize, u
             eprintln!("uee slurm: {} tasks would need more than --mem {mem}M each; using {tasks} tasks", args.tasks);
         }
     }
-    let mem = args.mem_mib.unwrap_or_else(|| default_mem_mib(per_task(tasks)));
-    if let Some(why) = Work::of(exp, Some((0, tasks))).over_bounds() {
+    let task = Work::of(exp, Some((0, tasks)));
+    let mem = args.mem_mib.unwrap_or_else(|| default_mem_mib(task.memory_bytes));
+    if let Some(why) = task.over_bounds() {
         return Err(usage(format!("{}: one of {tasks} tasks: {why}; use more --tasks", args.file.display())));
     }
-    Ok((tasks, mem))
+    Ok((tasks, mem, task))
 }
 
 /// The `#SBATCH` lines of both scripts: memory, and the partition and time limit if given.
@@ -207,16 +204,23 @@ fn sbatch_common(args: &SlurmArgs, mem: u64) -> Result<String> {
     Ok(common)
 }
 
-/// Where a job's files go: the scripts and logs, the shards, the merged results, and the copy of
-/// the experiment file the tasks run.
+/// Where a job's files go: the scripts (with the logs and the copy of the experiment file the
+/// tasks run), the shards, the merged results.
 struct Job {
     dir: PathBuf,
     shards: PathBuf,
     results: PathBuf,
-    experiment: PathBuf,
 }
 
 impl Job {
+    fn logs(&self) -> PathBuf {
+        self.dir.join("logs")
+    }
+
+    fn experiment(&self) -> PathBuf {
+        self.dir.join("experiment.toml")
+    }
+
     /// Writes `array.sh` (one shard per array task) and `merge.sh`; returns their paths.
     /// `common`: the `#SBATCH` lines both scripts share.
     fn write_scripts(&self, common: &str, cpus: u16, name: &str, tasks: usize) -> Result<(PathBuf, PathBuf)> {
@@ -226,7 +230,7 @@ impl Job {
             &name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect::<String>(),
         )
         .unwrap_or_else(|_| "experiment".into());
-        let logs = self.dir.join("logs");
+        let logs = self.logs();
         let array = format!(
             "#!/bin/bash\n#SBATCH --job-name=uee-{name}\n#SBATCH --cpus-per-task={cpus}\n{common}#SBATCH --output={logs}/shard-%a-of-{tasks}.out\n\
              # One shard per array task: operators K, K+{tasks}, K+2*{tasks}, ... of every scenario.\n\
@@ -234,7 +238,7 @@ impl Job {
              exec {uee} run {experiment} --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\" --out {shards}\n",
             logs = logs.display(),
             uee = quoted(&uee),
-            experiment = quoted(&self.experiment),
+            experiment = quoted(&self.experiment()),
             shards = quoted(&self.shards),
         );
         let merge = format!(
