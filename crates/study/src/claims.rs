@@ -6,7 +6,7 @@ use serde::Serialize;
 use uee_embodiment::{SessionRecord, TYPE_NAMES, TYPE_POSITIONS};
 
 use crate::condition::PaperCondition::*;
-use crate::paper::{belief_at, final_belief, ids, mean_trajectory};
+use crate::paper::{belief_at, embodiment_trajectory, final_belief, ids};
 use crate::stats::{mean, median, moving_average, Paired};
 use crate::{ConditionResult, ScenarioResult};
 
@@ -79,10 +79,6 @@ fn scenario<'a>(rs: &'a [ScenarioResult], id: &str) -> &'a ScenarioResult {
     rs.iter().find(|r| r.id == id).unwrap_or_else(|| panic!("no scenario {id:?}"))
 }
 
-fn e60(c: &ConditionResult) -> Vec<f64> {
-    c.metric(|o| o.e_last60)
-}
-
 fn by_type(values: &[f64], r: &ScenarioResult, w: usize) -> Vec<f64> {
     values.iter().zip(&r.draws).filter(|(_, d)| d.initial_type() == w).map(|(&v, _)| v).collect()
 }
@@ -146,12 +142,12 @@ fn all(c: &ConditionResult) -> Vec<f64> {
 
 /// The UEE against Mechanical Transparency in the last 60 s.
 fn diff(res: &ScenarioResult) -> Paired {
-    Paired::of(&e60(Uee.of(res)), &e60(Mt.of(res)))
+    Paired::of(&Uee.of(res).e_last60(), &Mt.of(res).e_last60())
 }
 
 /// UEE minus MT, Oracle minus MT, UEE minus Oracle in the last 60 s.
 fn gen(res: &ScenarioResult) -> (Paired, Paired, Paired) {
-    let (u, t, o) = (e60(Uee.of(res)), e60(Mt.of(res)), e60(Oracle.of(res)));
+    let (u, t, o) = (Uee.of(res).e_last60(), Mt.of(res).e_last60(), Oracle.of(res).e_last60());
     (Paired::of(&u, &t), Paired::of(&o, &t), Paired::of(&u, &o))
 }
 
@@ -215,9 +211,9 @@ fn reading_the_operator(claims: &mut Claims, r: &PaperResults) {
     let uee = Uee.of(m);
     let mt = Mt.of(m);
     let yoked = Yoked.of(m);
-    let e_uee = e60(uee);
-    let e_mt = e60(mt);
-    let e_y = e60(yoked);
+    let e_uee = uee.e_last60();
+    let e_mt = mt.e_last60();
+    let e_y = yoked.e_last60();
     claims.claim(s, "UEE embodiment, last 60 s", "1.68", f(mean(&e_uee), 2), None);
     claims.claim(s, "MT embodiment, last 60 s", "0.73", f(mean(&e_mt), 2), None);
     let p = Paired::of(&e_uee, &e_mt);
@@ -260,8 +256,8 @@ fn the_cost_of_not_knowing(claims: &mut Claims, r: &PaperResults) {
     let m = r.main;
     let uee = Uee.of(m);
     let oracle = Oracle.of(m);
-    let e_uee = e60(uee);
-    let e_or = e60(oracle);
+    let e_uee = uee.e_last60();
+    let e_or = oracle.e_last60();
     let p = Paired::of(&e_uee, &e_or);
     claims.claim(s, "UEE minus Oracle, last 60 s [95% CI]", "-0.009 [-0.016, -0.002]", ci(&p, 3), None);
     claims.claim(s, "UEE minus Oracle, last 60 s, dz", "-0.14", f(p.dz.unwrap_or(f64::NAN), 2), None);
@@ -296,11 +292,8 @@ fn the_cost_of_not_knowing(claims: &mut Claims, r: &PaperResults) {
     let p = Paired::of(&succ(uee), &succ(oracle));
     claims.claim(s, "UEE minus Oracle, task success", "-0.009", f(p.diff, 3), None);
     claims.claim(s, "UEE minus Oracle, task success, dz", "-0.66", f(p.dz.unwrap_or(f64::NAN), 2), None);
-    let cost: Vec<f64> = mean_trajectory(oracle, |rec, t| f64::from(rec.embodiment[t]))
-        .iter()
-        .zip(mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])))
-        .map(|(o, u)| o - u)
-        .collect();
+    let cost: Vec<f64> =
+        embodiment_trajectory(oracle).iter().zip(embodiment_trajectory(uee)).map(|(o, u)| o - u).collect();
     let total: f64 = cost.iter().sum();
     let note = "cost per step = Oracle mean embodiment minus UEE mean embodiment; share = sum over the first steps / sum over the session";
     claims.claim(
@@ -333,7 +326,7 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: model-based inference";
     let m = r.main;
     let uee = Uee.of(m);
-    let e_uee = e60(uee);
+    let e_uee = uee.e_last60();
     let util = UeeUtility.of(m);
     let identical = uee
         .outcomes
@@ -349,8 +342,8 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
         None,
     );
     let (ucb, ts) = (Ucb.of(m), Ts.of(m));
-    claims.claim(s, "UCB embodiment, last 60 s", "1.30", f(mean(&e60(ucb)), 2), None);
-    let p = Paired::of(&e_uee, &e60(ucb));
+    claims.claim(s, "UCB embodiment, last 60 s", "1.30", f(mean(&ucb.e_last60()), 2), None);
+    let p = Paired::of(&e_uee, &ucb.e_last60());
     claims.claim(
         s,
         "UEE minus UCB [95% CI], dz",
@@ -358,8 +351,8 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
         format!("{}, {}", ci(&p, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
         None,
     );
-    claims.claim(s, "Thompson sampling embodiment, last 60 s", "0.85", f(mean(&e60(ts)), 2), None);
-    let p = Paired::of(&e_uee, &e60(ts));
+    claims.claim(s, "Thompson sampling embodiment, last 60 s", "0.85", f(mean(&ts.e_last60()), 2), None);
+    let p = Paired::of(&e_uee, &ts.e_last60());
     claims.claim(
         s,
         "UEE minus Thompson [95% CI], dz",
@@ -389,7 +382,7 @@ fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
     let s = "Results: the naive objective";
     let m = r.main;
     let uee = Uee.of(m);
-    let e_uee = e60(uee);
+    let e_uee = uee.e_last60();
     let naive = NaivePe.of(m);
     let low = naive.metric(|o| o.low_gain);
     claims.claim(s, "naive PE: time at the lowest gain", "19%", pct(mean(&low)), None);
@@ -402,12 +395,12 @@ fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
         format!("{}, {}", f(p.diff, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
         None,
     );
-    let p = Paired::of(&e_uee, &e60(naive));
+    let p = Paired::of(&e_uee, &naive.e_last60());
     claims.claim(
         s,
         "naive PE embodiment, last 60 s, and dz of the UEE's advantage",
         "1.35, 0.77",
-        format!("{}, {}", f(mean(&e60(naive)), 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        format!("{}, {}", f(mean(&naive.e_last60()), 2), f(p.dz.unwrap_or(f64::NAN), 2)),
         None,
     );
     let mild = |v: &[f64]| [mean(&by_type(v, m, 1)), mean(&by_type(v, m, 3))];
@@ -416,7 +409,7 @@ fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
         s,
         "naive PE, mild types: embodiment, last 60 s",
         "0.63-0.67",
-        range(&mild(&e60(naive)), |x| f(x, 2), "-"),
+        range(&mild(&naive.e_last60()), |x| f(x, 2), "-"),
         None,
     );
     let mild_success: Vec<f64> =
@@ -448,7 +441,7 @@ fn the_ablation(claims: &mut Claims, r: &PaperResults) {
         s,
         "information only, floor: matched mapping, last 60 s (embodiment)",
         "55% (0.93)",
-        format!("{} ({})", pct(mean(&info.metric(|o| o.matched_last60))), f(mean(&e60(info)), 2)),
+        format!("{} ({})", pct(mean(&info.metric(|o| o.matched_last60))), f(mean(&info.e_last60()), 2)),
         None,
     );
     claims.claim(
@@ -483,7 +476,7 @@ fn the_dwell(claims: &mut Claims, r: &PaperResults) {
     let sw = |c: &ConditionResult| mean(&c.metric(|o| o.switches));
     let m = r.main;
     let uee = Uee.of(m);
-    let e_uee = e60(uee);
+    let e_uee = uee.e_last60();
     let nodwell = UeeNoDwell.of(m);
     claims.claim(
         s,
@@ -510,7 +503,7 @@ fn the_dwell(claims: &mut Claims, r: &PaperResults) {
         s,
         "last-60-s difference [95% CI]",
         "0.00 [-0.00, 0.00]",
-        ci(&Paired::of(&e60(nodwell), &e_uee), 2),
+        ci(&Paired::of(&nodwell.e_last60(), &e_uee), 2),
         None,
     );
 }
@@ -567,7 +560,7 @@ fn robustness_information_gain(claims: &mut Claims, r: &PaperResults) {
     let calibrated = rob(ids::GHLT_CALIBRATED);
     let epi = |id: &str| {
         let res = scenario(r.epistemic, id);
-        Paired::of(&e60(Uee.of(res)), &e60(UtilityOnly.of(res)))
+        Paired::of(&Uee.of(res).e_last60(), &UtilityOnly.of(res).e_last60())
     };
     let p = epi(ids::GHLT_CALIBRATED);
     claims.claim(
@@ -635,8 +628,8 @@ fn robustness_when_the_operator_changes(claims: &mut Claims, r: &PaperResults) {
     let rob = |id: &str| scenario(r.robustness, id);
     let flip = rob(ids::FLIP_NO_DRIFT);
     claims.claim(s, "mirrored, no drift: final belief in the new type", "0.15", f(final_belief(Uee.of(flip)), 2), None);
-    let ue = mean_trajectory(Uee.of(flip), |rec, t| f64::from(rec.embodiment[t]));
-    let me = mean_trajectory(Mt.of(flip), |rec, t| f64::from(rec.embodiment[t]));
+    let ue = embodiment_trajectory(Uee.of(flip));
+    let me = embodiment_trajectory(Mt.of(flip));
     claims.claim(
         s,
         "mirrored, no drift: UEE embodiment at 76 s",
@@ -666,7 +659,7 @@ fn robustness_when_the_operator_changes(claims: &mut Claims, r: &PaperResults) {
         .iter()
         .map(|d| {
             let res = rob(&ids::flip_with_drift(d));
-            let ma = moving_average(&mean_trajectory(Uee.of(res), |rec, t| f64::from(rec.embodiment[t])), 5);
+            let ma = moving_average(&embodiment_trajectory(Uee.of(res)), 5);
             let pre = mean(&ma[50..60]);
             let dip = (60..ma.len()).min_by(|&a, &b| ma[a].total_cmp(&ma[b])).unwrap_or(60);
             (dip..ma.len()).find(|&t| ma[t] >= 0.9 * pre).map_or("never".into(), |t| format!("{}", t + 1 - 60))

@@ -281,7 +281,7 @@ pub fn main_summary(scenario: &Scenario, result: &ScenarioResult) -> MainSummary
                     (k.to_string(), Summary { mean: numpy::nanmean(&v), sd: numpy::nanstd(&v) })
                 })
                 .collect();
-            let e = c.metric(|o| o.e_last60);
+            let e = c.e_last60();
             let e_by_w = (0..TYPE_POSITIONS.len()).map(|w| numpy::nanmean(&of_type(&e, w))).collect();
             (c.name.clone(), ConditionStats { metrics: Named(metrics), e_by_w })
         })
@@ -299,8 +299,7 @@ pub fn main_summary(scenario: &Scenario, result: &ScenarioResult) -> MainSummary
             ));
         }
     }
-    let (uee, mt) =
-        (PaperCondition::Uee.of(result).metric(|o| o.e_last60), PaperCondition::Mt.of(result).metric(|o| o.e_last60));
+    let (uee, mt) = (PaperCondition::Uee.of(result).e_last60(), PaperCondition::Mt.of(result).e_last60());
     let by_type = (0..TYPE_POSITIONS.len())
         .map(|w| {
             let (diff, _, ci95) = difference(&of_type(&uee, w), &of_type(&mt, w));
@@ -332,6 +331,11 @@ fn uee_beliefs(result: &ScenarioResult) -> Named<f64> {
 pub fn mean_trajectory(c: &ConditionResult, f: impl Fn(&uee_embodiment::SessionRecord, usize) -> f64) -> Vec<f64> {
     let steps = c.records.first().map_or(0, |r| r.settings.len());
     (0..steps).map(|t| mean(&c.records.iter().map(|r| f(r, t)).collect::<Vec<_>>())).collect()
+}
+
+/// Per-step mean embodiment over operators of one condition.
+pub fn embodiment_trajectory(c: &ConditionResult) -> Vec<f64> {
+    mean_trajectory(c, |r, t| f64::from(r.embodiment[t]))
 }
 
 /// `trajectories.json` of the main experiment: per-step mean embodiment per condition, and the
@@ -403,13 +407,13 @@ impl serde::Serialize for Ablation {
 /// The ablation of a scenario whose first condition is the full UEE.
 pub fn ablation(result: &ScenarioResult) -> Ablation {
     let Some(full) = result.conditions.first() else { return Ablation { rows: Vec::new() } };
-    let (full_e, full_succ) = (full.metric(|o| o.e_last60), full.metric(|o| o.success));
+    let (full_e, full_succ) = (full.e_last60(), full.metric(|o| o.success));
     let rows = result
         .conditions
         .iter()
         .enumerate()
         .map(|(k, c)| {
-            let e = c.metric(|o| o.e_last60);
+            let e = c.e_last60();
             let succ = c.metric(|o| o.success);
             AblationRow {
                 label: c.name.clone(),
@@ -475,7 +479,7 @@ pub fn robustness(results: &[ScenarioResult]) -> Robustness {
         .iter()
         .map(|r| {
             let (uee, mt) = (PaperCondition::Uee.of(r), PaperCondition::Mt.of(r));
-            let (e_uee, e_mt) = (uee.metric(|o| o.e_last60), mt.metric(|o| o.e_last60));
+            let (e_uee, e_mt) = (uee.e_last60(), mt.e_last60());
             let p = Paired::of(&e_uee, &e_mt);
             RobustnessEntry {
                 label: r.label.clone(),
@@ -494,8 +498,8 @@ pub fn robustness(results: &[ScenarioResult]) -> Robustness {
             let (uee, mt) = (PaperCondition::Uee.of(r), PaperCondition::Mt.of(r));
             RobustnessTrajectory {
                 label: r.label.clone(),
-                uee_e: mean_trajectory(uee, |rec, t| f64::from(rec.embodiment[t])),
-                mt_e: mean_trajectory(mt, |rec, t| f64::from(rec.embodiment[t])),
+                uee_e: embodiment_trajectory(uee),
+                mt_e: embodiment_trajectory(mt),
                 uee_belief_true_w: mean_trajectory(uee, |rec, t| rec.belief_true[t]),
             }
         })
@@ -553,7 +557,7 @@ pub struct GeneralizationEntry {
 }
 
 fn generalization_entry(r: &ScenarioResult) -> GeneralizationEntry {
-    let e = |c: PaperCondition| c.of(r).metric(|o| o.e_last60);
+    let e = |c: PaperCondition| c.of(r).e_last60();
     let (uee, mt, oracle) = (e(PaperCondition::Uee), e(PaperCondition::Mt), e(PaperCondition::Oracle));
     let (u_m, o_m, u_o) = (Paired::of(&uee, &mt), Paired::of(&oracle, &mt), Paired::of(&uee, &oracle));
     // s = 3 g + m (SPEC section 1).
@@ -616,8 +620,8 @@ pub fn epistemic(results: &[ScenarioResult]) -> Vec<EpistemicRow> {
     results
         .iter()
         .map(|r| {
-            let a = PaperCondition::Uee.of(r).metric(|o| o.e_last60);
-            let b = PaperCondition::UtilityOnly.of(r).metric(|o| o.e_last60);
+            let a = PaperCondition::Uee.of(r).e_last60();
+            let b = PaperCondition::UtilityOnly.of(r).e_last60();
             let p = Paired::of(&a, &b);
             EpistemicRow {
                 label: r.label.clone(),

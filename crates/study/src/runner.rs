@@ -106,6 +106,11 @@ impl ConditionResult {
     pub fn metric(&self, f: impl Fn(&SessionOutcome) -> f64) -> Vec<f64> {
         self.outcomes.iter().map(f).collect()
     }
+
+    /// Embodiment in the last 60 s over operators (the primary outcome).
+    pub fn e_last60(&self) -> Vec<f64> {
+        self.metric(|o| o.e_last60)
+    }
 }
 
 /// Everything a scenario produced.

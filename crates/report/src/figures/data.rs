@@ -1,8 +1,6 @@
 //! Pure data preparation for the figures (means and intervals, trajectories, by-type splits),
 //! unit-tested here.
 
-use uee_embodiment::SessionRecord;
-use uee_study::paper::mean_trajectory;
 use uee_study::stats::mean_ci95;
 use uee_study::ConditionResult;
 
@@ -25,15 +23,7 @@ pub(super) fn moving_average(x: &[f64]) -> Vec<f64> {
     uee_study::stats::moving_average(x, 5)
 }
 
-pub(super) fn embodiment_trajectory(c: &ConditionResult) -> Vec<f64> {
-    mean_trajectory(c, |r: &SessionRecord, t| f64::from(r.embodiment[t]))
-}
-
 pub(super) const TYPE_SHORT: [&str; 5] = ["vision-dom.", "mild vision", "balanced", "mild propr.", "propr.-dom."];
-
-pub(super) fn e60(c: &ConditionResult) -> Vec<f64> {
-    c.metric(|o| o.e_last60)
-}
 
 /// The mean belief in the true type over operators at each step, with its 95% interval.
 pub(super) fn belief_band(uee: &ConditionResult) -> Band {

@@ -1,5 +1,6 @@
 //! Figures for any experiment: the comparison report, sweeps and a fit's observed-vs-predicted check.
 
+use uee_study::paper::embodiment_trajectory;
 use uee_study::ScenarioResult;
 
 use super::data::*;
@@ -20,7 +21,7 @@ pub fn draw_comparison(name: &str, results: &[ScenarioResult]) -> Result<Vec<Fig
                 l.clone(),
                 results
                     .iter()
-                    .map(|r| r.conditions.get(k).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&e60(c))))
+                    .map(|r| r.conditions.get(k).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&c.e_last60())))
                     .collect(),
             )
         })

@@ -4,6 +4,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use uee_embodiment::{long_run_embodiment, oracle_setting, PopulationModel, Setting, TYPE_POSITIONS};
 use uee_study::condition::PaperCondition::*;
+use uee_study::paper::embodiment_trajectory;
 use uee_study::stats::Paired;
 use uee_study::{ConditionResult, ScenarioResult};
 
@@ -236,7 +237,7 @@ pub(super) fn figure_2c(main: &ScenarioResult) -> Result<Figure, FigureError> {
     let names = [Mt, Yoked, NaivePe, Uee, UeeNoDwell, Ts, Ucb, Oracle];
     let points = names
         .iter()
-        .filter_map(|n| n.find(main).map(|c| (look(*n), ci(&c.metric(|o| o.success)), ci(&e60(c)))))
+        .filter_map(|n| n.find(main).map(|c| (look(*n), ci(&c.metric(|o| o.success)), ci(&c.e_last60()))))
         .collect();
     render("fig2c_embodiment_vs_success", "Figure 2C. Embodiment against task success", "Embodiment in the last 60 s and task-success rate (means and 95% CIs), bandits included; the expected-utility controller coincides with the UEE and is not shown.", &Scatter { points })
 }
@@ -247,7 +248,8 @@ pub(super) fn figure_2d(main: &ScenarioResult) -> Result<Figure, FigureError> {
     let names = [Mt, NaivePe, Uee, Oracle];
     let categories =
         (0..5).map(|w| format!("{} ({})", TYPE_SHORT[w], types.iter().filter(|&&t| t == w).count())).collect();
-    let series = names.iter().filter_map(|n| n.find(main).map(|c| (look(*n), cis_by_type(&e60(c), &types)))).collect();
+    let series =
+        names.iter().filter_map(|n| n.find(main).map(|c| (look(*n), cis_by_type(&c.e_last60(), &types)))).collect();
     render(
         "fig2d_embodiment_by_type",
         "Figure 2D. Embodiment by type",
@@ -272,7 +274,7 @@ pub(super) fn figures_3(rob: &[ScenarioResult]) -> Result<Vec<Figure>, FigureErr
         .iter()
         .filter_map(|r| {
             let (u, m) = (Uee.find(r)?, Mt.find(r)?);
-            let p = Paired::of(&e60(u), &e60(m));
+            let p = Paired::of(&u.e_last60(), &m.e_last60());
             Some((r.label.clone(), vec![(uee.clone(), p.diff, p.ci95[0], p.ci95[1])]))
         })
         .collect();
@@ -327,7 +329,10 @@ pub(super) fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, FigureErr
             .map(|n| {
                 (
                     look(*n),
-                    sweep.iter().map(|r| n.find(r).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&e60(c)))).collect(),
+                    sweep
+                        .iter()
+                        .map(|r| n.find(r).map_or((f64::NAN, f64::NAN, f64::NAN), |c| ci(&c.e_last60())))
+                        .collect(),
                 )
             })
             .collect();
@@ -344,7 +349,7 @@ pub(super) fn figures_4(gen: &[ScenarioResult]) -> Result<Vec<Figure>, FigureErr
             .iter()
             .filter_map(|r| {
                 let (u, m, o) = (Uee.find(r)?, Mt.find(r)?, Oracle.find(r)?);
-                let (pu, po) = (Paired::of(&e60(u), &e60(m)), Paired::of(&e60(o), &e60(m)));
+                let (pu, po) = (Paired::of(&u.e_last60(), &m.e_last60()), Paired::of(&o.e_last60(), &m.e_last60()));
                 Some((
                     r.label.clone(),
                     vec![(look(Uee), pu.diff, pu.ci95[0], pu.ci95[1]), (look(Oracle), po.diff, po.ci95[0], po.ci95[1])],
