@@ -12,6 +12,7 @@ use crate::inductive::{Inductive, InductiveOptions};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
 use crate::numeric::{ln_plus, softmax, LOG_EPS};
+use std::sync::OnceLock;
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,37 +105,61 @@ struct Group {
     dims: Vec<usize>,
     columns: usize,
     members: Vec<usize>,
-    /// Every member's A laid out column-major for G's inner loop: `table[c * outcomes + offsets[j]
-    /// + o] = A_{members[j]}[o, c]`, `outcomes` the members' outcomes together.
-    table: Vec<f64>,
     offsets: Vec<usize>,
+    /// The members' outcomes together.
     outcomes: usize,
-    /// `entropy[c * members + j]`: member j's outcome entropy term of column c.
+    /// The members' A laid out for [`Agent::outcome_terms`], made when first needed after A
+    /// changed (built with the agent; learning A clears it).
+    layout: OnceLock<Layout>,
+}
+
+/// A group's tables for G's inner loop.
+#[derive(Debug, Clone)]
+struct Layout {
+    /// Every member's A column-major: `table[c * outcomes + offsets[j] + o] = A_{members[j]}[o, c]`.
+    table: Vec<f64>,
+    /// `entropy[c * members + j]`: member j's `sum_o A[o, c] ln(A[o, c] + exp(-16))`.
     entropy: Vec<f64>,
 }
 
 impl Group {
-    /// Lays out the members' A and entropy terms for [`Agent::outcome_terms`].
-    fn lay_out(&mut self, model: &Model, pre: &[Precomputed]) {
-        self.offsets.clear();
-        let mut total = 0;
-        for &m in &self.members {
-            self.offsets.push(total);
-            total += model.modalities[m].num_outcomes;
+    fn new(model: &Model, factors: &[usize]) -> Self {
+        let dims: Vec<usize> = factors.iter().map(|&f| model.factors[f].num_states).collect();
+        Self {
+            factors: factors.to_vec(),
+            columns: dims.iter().product(),
+            dims,
+            members: Vec::new(),
+            offsets: Vec::new(),
+            outcomes: 0,
+            layout: OnceLock::new(),
         }
-        self.outcomes = total;
-        let (columns, members) = (self.columns, self.members.len());
-        self.table = vec![0.0; columns * total];
-        self.entropy = vec![0.0; columns * members];
-        for (j, &m) in self.members.iter().enumerate() {
-            let (a, n) = (&model.modalities[m].likelihood, model.modalities[m].num_outcomes);
-            for c in 0..columns {
-                for o in 0..n {
-                    self.table[c * total + self.offsets[j] + o] = a[o * columns + c];
+    }
+
+    fn add(&mut self, model: &Model, m: usize) {
+        self.members.push(m);
+        self.offsets.push(self.outcomes);
+        self.outcomes += model.modalities[m].num_outcomes;
+    }
+
+    /// The members' tables, laid out from their A in `model` if A changed since they were.
+    fn layout(&self, model: &Model) -> &Layout {
+        self.layout.get_or_init(|| {
+            let (columns, members, total) = (self.columns, self.members.len(), self.outcomes);
+            let mut table = vec![0.0; columns * total];
+            let mut entropy = vec![0.0; columns * members];
+            for (j, &m) in self.members.iter().enumerate() {
+                let (a, n) = (&model.modalities[m].likelihood, model.modalities[m].num_outcomes);
+                for c in 0..columns {
+                    for o in 0..n {
+                        table[c * total + self.offsets[j] + o] = a[o * columns + c];
+                    }
+                    entropy[c * members + j] =
+                        (0..n).map(|o| a[o * columns + c] * (a[o * columns + c] + LOG_EPS).ln()).sum();
                 }
-                self.entropy[c * members + j] = pre[m].entropy_term[c];
             }
-        }
+            Layout { table, entropy }
+        })
     }
 }
 
@@ -183,10 +208,9 @@ impl TransitionPlan {
 /// Per-modality constants.
 #[derive(Debug, Clone)]
 struct Precomputed {
-    /// ln(A + 1e-16), axes `[outcome, column]`.
-    log_a: Vec<f64>,
-    /// sum_o A[o, x] ln(A[o, x] + exp(-16)) for every column x.
-    entropy_term: Vec<f64>,
+    /// ln(A + 1e-16) of each outcome's row (over the columns), made when first needed after A
+    /// changed (built with the agent; learning A clears them).
+    log_rows: Vec<OnceLock<Vec<f64>>>,
     /// ln+(softmax(C)).
     /// One vector per step C covers (one when C has no time axis).
     ln_c: Vec<Vec<f64>>,
@@ -196,11 +220,6 @@ struct Precomputed {
 impl Precomputed {
     /// The tables of one modality whose A has `columns` columns.
     fn new(modality: &crate::model::Modality, columns: usize, policies: &[Policy]) -> Result<Self, ModelError> {
-        let a = &modality.likelihood;
-        let log_a = a.iter().map(|&x| ln_plus(x)).collect();
-        let entropy_term = (0..columns)
-            .map(|x| (0..modality.num_outcomes).map(|o| a[o * columns + x] * (a[o * columns + x] + LOG_EPS).ln()).sum())
-            .collect();
         let steps = modality.preference_steps;
         let longest = policies.iter().map(|p| p.steps.len()).max().unwrap_or(1);
         if steps > 1 && steps < longest {
@@ -216,7 +235,21 @@ impl Precomputed {
                 c.into_iter().map(ln_plus).collect()
             })
             .collect();
-        Ok(Self { log_a, entropy_term, ln_c, columns })
+        let log_rows = (0..modality.num_outcomes).map(|_| OnceLock::new()).collect();
+        Ok(Self { log_rows, ln_c, columns })
+    }
+
+    /// ln(A + 1e-16) of outcome `o`'s row of `a` (this modality's A).
+    fn log_row(&self, a: &[f64], o: usize) -> &[f64] {
+        self.log_rows[o]
+            .get_or_init(|| a[o * self.columns..(o + 1) * self.columns].iter().map(|&x| ln_plus(x)).collect())
+    }
+
+    /// Forgets the rows made from an A that changed.
+    fn likelihood_changed(&mut self) {
+        for row in &mut self.log_rows {
+            row.take();
+        }
     }
 }
 
@@ -328,25 +361,20 @@ fn group_modalities(model: &Model, policies: &[Policy]) -> Result<(Vec<Group>, V
         let g = match groups.iter().position(|g| g.factors == modality.factors) {
             Some(g) => g,
             None => {
-                let dims: Vec<usize> = modality.factors.iter().map(|&f| model.factors[f].num_states).collect();
-                groups.push(Group {
-                    factors: modality.factors.clone(),
-                    columns: dims.iter().product(),
-                    dims,
-                    members: Vec::new(),
-                    table: Vec::new(),
-                    offsets: Vec::new(),
-                    outcomes: 0,
-                    entropy: Vec::new(),
-                });
+                groups.push(Group::new(model, &modality.factors));
                 groups.len() - 1
             }
         };
-        groups[g].members.push(m);
-        modalities.push(Precomputed::new(modality, groups[g].columns, policies)?);
+        groups[g].add(model, m);
+        let pre = Precomputed::new(modality, groups[g].columns, policies)?;
+        // Made now, so that no inference pays for them.
+        for o in 0..modality.num_outcomes {
+            pre.log_row(&modality.likelihood, o);
+        }
+        modalities.push(pre);
     }
-    for g in &mut groups {
-        g.lay_out(model, &modalities);
+    for g in &groups {
+        g.layout(model);
     }
     Ok((groups, modalities))
 }
@@ -412,49 +440,35 @@ impl Agent {
     }
 
     /// Makes the A of each modality in `which` the expected value of its counts in `pa` (pymdp's
-    /// A after `update_A`), refreshing those modalities' tables only, and each group they belong
-    /// to once.
+    /// A after `update_A`). The tables made from those modalities' A are made again when an
+    /// inference first needs them.
     pub fn set_likelihood_from_counts(&mut self, pa: &[Vec<f64>], which: &[usize]) -> Result<(), ModelError> {
         let sizes: Vec<usize> = self.model.modalities.iter().map(|m| m.likelihood.len()).collect();
         check_counts("pA", pa, &sizes)?;
-        let mut done = Vec::with_capacity(which.len());
-        let mut outcome = Ok(());
-        for &m in which {
-            let Some(modality) = self.model.modalities.get(m) else {
-                outcome = Err(ModelError::Invalid {
-                    what: "modalities to learn".into(),
-                    why: format!("modality {m} is not one of the model's {}", sizes.len()),
-                });
-                break;
-            };
-            match crate::learning::expected(&pa[m], modality.num_outcomes)
-                .and_then(|a| self.set_likelihood(m, a, Some(&pa[m])))
-            {
-                Ok(()) => done.push(m),
-                Err(e) => {
-                    outcome = Err(e);
-                    break;
-                }
-            }
-        }
-        // The groups of the modalities replaced, even when a later one failed.
-        for g in self.groups.iter_mut().filter(|g| g.members.iter().any(|m| done.contains(m))) {
-            g.lay_out(&self.model, &self.modalities);
-        }
-        outcome
+        self.likelihood_from_counts(pa, which)
     }
 
-    /// Replaces modality `m`'s A (already checked: the expected value of its counts) and, when
-    /// the parameter information gain is on, its counts `pa`; refreshes that modality's tables
-    /// (its group's layout is the caller's to refresh).
-    fn set_likelihood(&mut self, m: usize, a: Vec<f64>, pa: Option<&[f64]>) -> Result<(), ModelError> {
-        self.model.modalities[m].likelihood = a;
-        let columns = self.modalities[m].columns;
-        self.modalities[m] = Precomputed::new(&self.model.modalities[m], columns, &self.options.policies)?;
-        if let (Some(pa), Some(all)) = (pa, self.options.pa.as_mut()) {
-            all[m] = pa.to_vec();
-            if let Some(novelty_a) = self.novelty_a.as_mut() {
-                novelty_a[m] = novelty(pa, self.model.modalities[m].num_outcomes);
+    /// [`Agent::set_likelihood_from_counts`] for counts known to fit the model (one finite,
+    /// non-negative array of each A's size): each modality is replaced whole or, if one of its
+    /// columns has no counts, not at all (those before it stay replaced).
+    pub(crate) fn likelihood_from_counts(&mut self, pa: &[Vec<f64>], which: &[usize]) -> Result<(), ModelError> {
+        for &m in which {
+            let Some(modality) = self.model.modalities.get_mut(m) else {
+                return Err(ModelError::Invalid {
+                    what: "modalities to learn".into(),
+                    why: format!("modality {m} is not one of the model's {}", pa.len()),
+                });
+            };
+            crate::learning::expected_into(&pa[m], modality.num_outcomes, &mut modality.likelihood)?;
+            self.modalities[m].likelihood_changed();
+            for g in self.groups.iter_mut().filter(|g| g.members.contains(&m)) {
+                g.layout.take();
+            }
+            if let Some(all) = self.options.pa.as_mut() {
+                all[m].copy_from_slice(&pa[m]);
+                if let Some(novelty_a) = self.novelty_a.as_mut() {
+                    novelty_a[m] = novelty(&pa[m], self.model.modalities[m].num_outcomes);
+                }
             }
         }
         Ok(())
@@ -530,8 +544,7 @@ impl Agent {
 
         // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]).
         let log_likelihood = self.group_log_likelihoods(|m, l| {
-            let pre = &self.modalities[m];
-            let slice = &pre.log_a[observation[m] * pre.columns..(observation[m] + 1) * pre.columns];
+            let slice = self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
             for (acc, &v) in l.iter_mut().zip(slice) {
                 *acc += v;
             }
@@ -815,6 +828,7 @@ impl Agent {
             joint_weights(&g.dims, &g.factors, &state.factors, scratch);
             let weights = &scratch.weights;
             let (total, members) = (g.outcomes, g.members.len());
+            let layout = g.layout(&self.model);
             qo_all.clear();
             qo_all.resize(total, 0.0);
             masked_all.clear();
@@ -823,9 +837,9 @@ impl Agent {
             entropy.resize(members, 0.0);
             // Every member's expected outcomes at once; each sum runs over the columns in order.
             for &(c, w) in weights {
-                let column = &g.table[c * total..(c + 1) * total];
+                let column = &layout.table[c * total..(c + 1) * total];
                 if w > LOG_EPS {
-                    for (e, &h) in entropy.iter_mut().zip(&g.entropy[c * members..(c + 1) * members]) {
+                    for (e, &h) in entropy.iter_mut().zip(&layout.entropy[c * members..(c + 1) * members]) {
                         *e += w * h;
                     }
                     for ((q, qm), &p) in qo_all.iter_mut().zip(masked_all.iter_mut()).zip(column) {

@@ -82,13 +82,17 @@ pub fn update_likelihood(
     modalities: Option<&[usize]>,
 ) -> Result<Vec<Vec<f64>>, LearningError> {
     check_outcomes(model, observation)?;
-    // A one-hot distribution: pymdp adds lr * (1 * w) at the outcome and lr * 0 elsewhere.
-    let onehot: Vec<Vec<f64>> = observation
+    update_likelihood_distributional(model, pa, &onehot(model, observation), q, lr, modalities)
+}
+
+/// Each observed outcome as a one-hot distribution: pymdp adds `lr * (1 * w)` at the outcome and
+/// `lr * 0` elsewhere.
+pub(crate) fn onehot(model: &Model, observation: &[usize]) -> Vec<Vec<f64>> {
+    observation
         .iter()
         .zip(&model.modalities)
         .map(|(&o, m)| (0..m.num_outcomes).map(|k| if k == o { 1.0 } else { 0.0 }).collect())
-        .collect();
-    update_likelihood_distributional(model, pa, &onehot, q, lr, modalities)
+        .collect()
 }
 
 /// [`update_likelihood`] for a distribution over each modality's outcomes (pymdp's `update_A`
@@ -103,23 +107,114 @@ pub fn update_likelihood_distributional(
 ) -> Result<Vec<Vec<f64>>, LearningError> {
     let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
     check_counts("pA", pa, &sizes)?;
+    let mut qa = pa.to_vec();
+    add_likelihood_counts(model, &mut qa, observation, q, lr, modalities)?;
+    Ok(qa)
+}
+
+/// [`update_likelihood_distributional`] in place, for counts that fit the model (checked before,
+/// or kept by the stateful agent): only the entries the observation changes are touched, and
+/// each is checked to stay finite and non-negative; on an error nothing is changed.
+pub(crate) fn add_likelihood_counts(
+    model: &Model,
+    pa: &mut [Vec<f64>],
+    observation: &[Vec<f64>],
+    q: &Beliefs,
+    lr: f64,
+    modalities: Option<&[usize]>,
+) -> Result<(), LearningError> {
     check_beliefs(model, q)?;
     check_distributions(model, observation)?;
-    let mut qa = pa.to_vec();
-    let mut scratch = Scratch::default();
-    for m in selected(modalities, model.modalities.len(), "modalities to learn")? {
-        let modality = &model.modalities[m];
-        let (columns, w) = joint(model, &modality.factors, q, &mut scratch);
-        for (o, &p) in observation[m].iter().enumerate() {
-            let base = o * columns;
-            for &(c, wc) in w {
-                if modality.likelihood[base + c] > 0.0 {
-                    qa[m][base + c] += lr * (p * wc);
-                }
+    let which = selected(modalities, model.modalities.len(), "modalities to learn")?;
+    let mut increments = LikelihoodIncrements { model, observation, q, lr, which: &which };
+    Ok(add_checked("pA", pa, &mut increments)?)
+}
+
+/// The counts a learning step changes, row by row, each entry once, in the order pymdp adds them.
+trait Increments {
+    /// Calls `each(tensor, row)` for every row of counts the step changes.
+    fn rows(&mut self, each: impl FnMut(usize, Row<'_>));
+}
+
+/// One row of a learning step: `lr * (scale * w)` added to the count at `base + c * stride` for
+/// each joint weight `(c, w)`, where the model's tensor `mask` is positive there.
+struct Row<'a> {
+    base: usize,
+    stride: usize,
+    scale: f64,
+    lr: f64,
+    weights: &'a [(usize, f64)],
+    mask: &'a [f64],
+}
+
+impl Row<'_> {
+    /// The row's entries with their increments.
+    fn entries(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.weights
+            .iter()
+            .map(|&(c, w)| (self.base + c * self.stride, self.lr * (self.scale * w)))
+            .filter(|&(at, _)| self.mask[at] > 0.0)
+    }
+}
+
+/// Adds `increments` to `counts` in place: if one leaves a count that is not finite and
+/// non-negative, every count changed gets its old value back and the first such one is reported.
+fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increments) -> Result<(), ModelError> {
+    let (mut old, mut fine) = (Vec::new(), true);
+    increments.rows(|k, row| {
+        let counts = &mut counts[k];
+        for (at, increment) in row.entries() {
+            let value = counts[at] + increment;
+            fine &= value >= 0.0 && value <= f64::MAX;
+            old.push(counts[at]);
+            counts[at] = value;
+        }
+    });
+    if fine {
+        return Ok(());
+    }
+    let (mut restore, mut first) = (old.iter(), None);
+    increments.rows(|k, row| {
+        for ((at, increment), &x) in row.entries().zip(restore.by_ref()) {
+            counts[k][at] = x;
+            let value = x + increment;
+            if first.is_none() && !(value >= 0.0 && value <= f64::MAX) {
+                first = Some(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![at], value });
+            }
+        }
+    });
+    Err(first.unwrap_or_else(|| ModelError::Invalid { what: what.into(), why: "a count is not finite".into() }))
+}
+
+/// `update_A`'s increments: `lr * p(o) * w(column)` where A is positive.
+struct LikelihoodIncrements<'a> {
+    model: &'a Model,
+    observation: &'a [Vec<f64>],
+    q: &'a Beliefs,
+    lr: f64,
+    which: &'a [usize],
+}
+
+impl Increments for LikelihoodIncrements<'_> {
+    fn rows(&mut self, mut each: impl FnMut(usize, Row<'_>)) {
+        let (model, lr) = (self.model, self.lr);
+        let mut scratch = Scratch::default();
+        let mut weighed: Option<&[usize]> = None;
+        for &m in self.which {
+            let modality = &model.modalities[m];
+            // Modalities over the same factors share their joint weights.
+            if weighed != Some(&modality.factors) {
+                joint(model, &modality.factors, self.q, &mut scratch);
+                weighed = Some(&modality.factors);
+            }
+            let columns = modality.likelihood.len() / modality.num_outcomes;
+            // An outcome of probability 0 adds lr * 0 to its counts, which changes none.
+            for (o, &p) in self.observation[m].iter().enumerate().filter(|(_, &p)| p != 0.0) {
+                let (weights, mask) = (&scratch.weights[..], &modality.likelihood[..]);
+                each(m, Row { base: o * columns, stride: 1, scale: p, lr, weights, mask });
             }
         }
     }
-    Ok(qa)
 }
 
 /// pymdp's `update_B` (`update_state_likelihood_dirichlet_interactions`): the counts after the
@@ -155,33 +250,35 @@ pub(crate) fn add_transition_counts(
     check_beliefs(model, q)?;
     check_beliefs(model, q_prev)?;
     check_actions(model, actions)?;
-    let mut scratch = Scratch::default();
-    // (factor, index, new count) of every entry the move changes, each once; written only once
-    // every one is checked.
-    let mut changed = Vec::new();
-    for f in selected(factors, model.factors.len(), "factors to learn")? {
-        let (t, factor) = (&model.transitions[f], &model.factors[f]);
-        let a = actions[f];
-        let (columns, prev) = joint(model, &t.factors, q_prev, &mut scratch);
-        let controls = factor.num_controls;
-        changed.reserve(factor.num_states * prev.len());
-        for (s, &qs) in q.factors[f].iter().enumerate() {
-            for &(c, w) in prev {
-                let at = (s * columns + c) * controls + a;
-                if t.tensor[at] > 0.0 {
-                    let value = pb[f][at] + lr * (qs * w);
-                    if !(value.is_finite() && value >= 0.0) {
-                        return Err(ModelError::Negative { tensor: format!("pB[{f}]"), index: vec![at], value }.into());
-                    }
-                    changed.push((f, at, value));
-                }
+    let which = selected(factors, model.factors.len(), "factors to learn")?;
+    let mut increments = TransitionIncrements { model, actions, q, q_prev, lr, which: &which };
+    Ok(add_checked("pB", pb, &mut increments)?)
+}
+
+/// `update_B`'s increments for the move from `q_prev` to `q`: `lr * q(next) * w(column)` under
+/// the action taken, where B is positive.
+struct TransitionIncrements<'a> {
+    model: &'a Model,
+    actions: &'a [usize],
+    q: &'a Beliefs,
+    q_prev: &'a Beliefs,
+    lr: f64,
+    which: &'a [usize],
+}
+
+impl Increments for TransitionIncrements<'_> {
+    fn rows(&mut self, mut each: impl FnMut(usize, Row<'_>)) {
+        let (model, lr) = (self.model, self.lr);
+        let mut scratch = Scratch::default();
+        for &f in self.which {
+            let (t, controls, a) = (&model.transitions[f], model.factors[f].num_controls, self.actions[f]);
+            let (columns, weights) = joint(model, &t.factors, self.q_prev, &mut scratch);
+            for (s, &qs) in self.q.factors[f].iter().enumerate() {
+                let base = s * columns * controls + a;
+                each(f, Row { base, stride: controls, scale: qs, lr, weights, mask: &t.tensor });
             }
         }
     }
-    for (f, at, value) in changed {
-        pb[f][at] = value;
-    }
-    Ok(())
 }
 
 /// pymdp's `update_D` (`update_state_prior_dirichlet`): the counts after the posterior `q` at the
@@ -208,21 +305,46 @@ pub fn update_initial(
 /// The expected value of Dirichlet counts whose first axis has `leading` entries: every column
 /// divided by its sum (summed in order, as numpy does along the first axis).
 pub fn expected(counts: &[f64], leading: usize) -> Result<Vec<f64>, ModelError> {
-    if leading == 0 || !counts.len().is_multiple_of(leading) {
+    let mut out = vec![0.0; counts.len()];
+    expected_into(counts, leading, &mut out)?;
+    Ok(out)
+}
+
+/// [`expected`] written into `out` (of the counts' size), which is left as it was on an error.
+pub(crate) fn expected_into(counts: &[f64], leading: usize, out: &mut [f64]) -> Result<(), ModelError> {
+    if leading == 0 || !counts.len().is_multiple_of(leading) || out.len() != counts.len() {
         return Err(ModelError::Invalid {
             what: "counts".into(),
             why: format!("{} entries do not make columns of {leading}", counts.len()),
         });
     }
     let columns = counts.len() / leading;
-    let mut out = counts.to_vec();
-    for c in 0..columns {
-        let total = column_total(counts, leading, c, |o| o * columns + c)?;
-        for o in 0..leading {
-            out[o * columns + c] = counts[o * columns + c] / total;
+    if columns == 0 {
+        return Ok(());
+    }
+    // Row by row, so that each column's sum runs over its entries in order.
+    let mut totals = vec![0.0; columns];
+    for row in counts.chunks_exact(columns) {
+        for (t, &x) in totals.iter_mut().zip(row) {
+            *t += x;
         }
     }
-    Ok(out)
+    if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
+        return Err(no_counts(c));
+    }
+    for (row, out) in counts.chunks_exact(columns).zip(out.chunks_exact_mut(columns)) {
+        for ((o, &x), &t) in out.iter_mut().zip(row).zip(&totals) {
+            *o = x / t;
+        }
+    }
+    Ok(())
+}
+
+fn no_counts(column: usize) -> ModelError {
+    ModelError::Invalid {
+        what: "counts".into(),
+        why: format!("column {column} has no counts; its distribution is undefined"),
+    }
 }
 
 /// The sum of column `column` of counts (its entries `at(0..leading)`, added in that order), the
@@ -238,10 +360,7 @@ pub(crate) fn column_total(
         total += counts[at(o)];
     }
     if total.is_nan() || total <= 0.0 {
-        return Err(ModelError::Invalid {
-            what: "counts".into(),
-            why: format!("column {column} has no counts; its distribution is undefined"),
-        });
+        return Err(no_counts(column));
     }
     Ok(total)
 }
@@ -321,6 +440,28 @@ mod tests {
         let err = add_transition_counts(&model, &mut kept, &[1], &q, &q_prev, -30.0, None).unwrap_err();
         assert!(err.to_string().contains("pB[0]"), "{err}");
         assert_eq!(kept, pb);
+    }
+
+    #[test]
+    fn a_count_that_would_turn_negative_restores_those_added_before_it() {
+        let model = crate::model::ModelBuilder::new()
+            .factor("x", 2, 1)
+            .likelihood("o", 2, &["x"], vec![0.5, 0.5, 0.5, 0.5])
+            .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
+            .build()
+            .unwrap();
+        let q = Beliefs::new(vec![vec![0.5, 0.5]]);
+        // Outcome 1 observed: its row [at 2, at 3] gains lr * q = -0.5 each; 10 stays positive, 0.1 not.
+        let pa = vec![vec![1.0, 1.0, 10.0, 0.1]];
+        let mut kept = pa.clone();
+        let err = add_likelihood_counts(&model, &mut kept, &[vec![0.0, 1.0]], &q, -1.0, None).unwrap_err();
+        assert_eq!(
+            err,
+            LearningError::Model(ModelError::Negative { tensor: "pA[0]".into(), index: vec![3], value: 0.1 - 0.5 })
+        );
+        assert_eq!(kept, pa);
+        add_likelihood_counts(&model, &mut kept, &[vec![0.0, 1.0]], &q, 0.5, None).unwrap();
+        assert_eq!(kept, [[1.0, 1.0, 10.25, 0.35]]);
     }
 
     #[test]

@@ -31,10 +31,9 @@
 //! here).
 
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
+use crate::beliefs::check_outcomes;
 use crate::control::{sample_actions, ActionSelection, Draw};
-use crate::learning::{
-    add_transition_counts, update_initial, update_likelihood, update_likelihood_distributional, LearningError,
-};
+use crate::learning::{add_likelihood_counts, add_transition_counts, onehot, update_initial, LearningError};
 use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 use crate::model::{Model, ModelError};
 use crate::sophisticated::SophisticatedOptions;
@@ -120,6 +119,15 @@ pub struct StatefulAgent {
     sophisticated: Option<SophisticatedOptions>,
 }
 
+/// The agent's options with the counts its parameter information gain needs (when it is on:
+/// the agent has no other use for them, and the stateful agent keeps its own).
+fn with_counts(options: AgentOptions, counts: &Counts) -> AgentOptions {
+    match options.use_param_info_gain {
+        true => AgentOptions { pa: counts.pa.clone(), pb: counts.pb.clone(), ..options },
+        false => AgentOptions { pa: None, pb: None, ..options },
+    }
+}
+
 impl StatefulAgent {
     /// An agent over `model`, learning from `counts`. As pymdp, given pA or pB the agent's A or B
     /// are their expected values from the start; D stays the model's until `update_d`.
@@ -129,7 +137,7 @@ impl StatefulAgent {
         counts: Counts,
         learning: LearningOptions,
     ) -> Result<Self, AgentError> {
-        let options = AgentOptions { pa: counts.pa.clone(), pb: counts.pb.clone(), ..options };
+        let options = with_counts(options, &counts);
         let model = model.with_parameters(counts.pa.as_deref(), counts.pb.as_deref(), None)?;
         let agent = Agent::new(model, options)?;
         Ok(Self {
@@ -396,8 +404,7 @@ impl StatefulAgent {
     }
 
     fn rebuild(&mut self, model: Model) -> Result<(), AgentError> {
-        let options =
-            AgentOptions { pa: self.counts.pa.clone(), pb: self.counts.pb.clone(), ..self.agent.options().clone() };
+        let options = with_counts(self.agent.options().clone(), &self.counts);
         self.agent = Agent::new(model, options)?;
         Ok(())
     }
@@ -405,30 +412,21 @@ impl StatefulAgent {
     /// pymdp's `update_A`: learns from `observation` and the current beliefs.
     pub fn update_a(&mut self, observation: &[usize]) -> Result<&[Vec<f64>], AgentError> {
         self.not_under_mmp("update_A")?;
-        let q = &self.qs;
-        let pa = self.counts.pa.as_ref().ok_or(AgentError::NotLearned("pA"))?;
-        let (lr, which) = (self.learning.lr_pa, self.learning.modalities_to_learn.as_deref());
-        let pa = update_likelihood(self.agent.model(), pa, observation, q, lr, which)?;
-        self.learned_a(pa)
+        check_outcomes(self.agent.model(), observation).map_err(LearningError::from)?;
+        self.update_a_distributional(&onehot(self.agent.model(), observation))
     }
 
     /// pymdp's `update_A` with a distributional observation.
     pub fn update_a_distributional(&mut self, observation: &[Vec<f64>]) -> Result<&[Vec<f64>], AgentError> {
         self.not_under_mmp("update_A")?;
-        let q = &self.qs;
-        let pa = self.counts.pa.as_ref().ok_or(AgentError::NotLearned("pA"))?;
+        let pa = self.counts.pa.as_mut().ok_or(AgentError::NotLearned("pA"))?;
         let (lr, which) = (self.learning.lr_pa, self.learning.modalities_to_learn.as_deref());
-        let pa = update_likelihood_distributional(self.agent.model(), pa, observation, q, lr, which)?;
-        self.learned_a(pa)
-    }
-
-    /// Keeps the new pA and makes its expected value the agent's A (the learned modalities only:
-    /// the others' counts did not change, and their A is already their expected value).
-    fn learned_a(&mut self, pa: Vec<Vec<f64>>) -> Result<&[Vec<f64>], AgentError> {
-        let n = pa.len();
-        let learned: Vec<usize> = self.learning.modalities_to_learn.clone().unwrap_or_else(|| (0..n).collect());
-        self.agent.set_likelihood_from_counts(&pa, &learned)?;
-        self.counts.pa = Some(pa);
+        // The agent's own counts fit its model: only the entries the observation changes are updated.
+        add_likelihood_counts(self.agent.model(), pa, observation, &self.qs, lr, which)?;
+        // The learned modalities only: the others' counts did not change, and their A is already
+        // their expected value.
+        let learned: Vec<usize> = which.map_or_else(|| (0..pa.len()).collect(), <[usize]>::to_vec);
+        self.agent.likelihood_from_counts(pa, &learned)?;
         Ok(self.counts.pa.as_deref().unwrap_or_default())
     }
 
