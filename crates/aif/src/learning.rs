@@ -165,7 +165,7 @@ fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increm
         let counts = &mut counts[k];
         for (at, increment) in row.entries() {
             let value = counts[at] + increment;
-            fine &= value >= 0.0 && value <= f64::MAX;
+            fine &= is_a_count(value);
             old.push(counts[at]);
             counts[at] = value;
         }
@@ -178,12 +178,17 @@ fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increm
         for ((at, increment), &x) in row.entries().zip(restore.by_ref()) {
             counts[k][at] = x;
             let value = x + increment;
-            if first.is_none() && !(value >= 0.0 && value <= f64::MAX) {
+            if first.is_none() && !is_a_count(value) {
                 first = Some(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![at], value });
             }
         }
     });
     Err(first.unwrap_or_else(|| ModelError::Invalid { what: what.into(), why: "a count is not finite".into() }))
+}
+
+/// Finite and non-negative (NaN is neither).
+fn is_a_count(value: f64) -> bool {
+    (0.0..=f64::MAX).contains(&value)
 }
 
 /// `update_A`'s increments: `lr * p(o) * w(column)` where A is positive.
