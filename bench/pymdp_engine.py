@@ -111,6 +111,15 @@ def ops(label, M):
     learner.infer_states(obs)
     times["update_A"] = per_call(lambda: learner.update_A(obs))
     times["update_B"] = per_call(lambda: learner.update_B(qs_prev))
+
+    def learning_step():
+        before = learner.qs
+        learner.infer_states(obs)
+        learner.infer_policies()
+        learner.sample_action()
+        learner.update_A(obs)
+        learner.update_B(before)
+    times["learning step"] = per_call(learning_step)
     si = agent(M, sophisticated=True, si_horizon=M["si_horizon"])
     si.infer_states(obs)
     times["sophisticated decision"] = per_call(si.infer_policies)

@@ -1,7 +1,8 @@
 //! Every operation of pymdp's legacy `Agent` that uee-aif implements, on the UEE model and on a
 //! larger random model, for the side-by-side table in BENCHMARKS.md (pymdp's own times come from
 //! `bench/pymdp_engine.py`, which builds the same two models and times the same calls).
-//! Run: `cargo bench -p uee-embodiment --bench pymdp_ops`.
+//! Run: `cargo bench -p uee-embodiment --bench pymdp_ops`. `learning step` is one step of a
+//! learning agent: `infer_states`, `infer_policies`, `sample_action`, `update_A`, `update_B`.
 //!
 //! The random model: 3 factors of 10 states with 4 controls each (64 one-step policies), factor
 //! 1's transition also depending on factor 0; 4 modalities of 6 outcomes over `[0]`, `[1]`, `[2]`
@@ -9,7 +10,7 @@
 //! C-order index `k` offset by `1000003 * tensor`, columns normalized (the script computes the
 //! same numbers).
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
 use uee_aif::{
     construct_policies, Agent, AgentOptions, Beliefs, Counts, EdgePrior, LearningOptions, MmpOptions, Model,
     ModelBuilder, Observation, SophisticatedOptions, StatefulAgent,
@@ -91,6 +92,22 @@ fn ops(c: &mut Criterion, label: &str, model: Model, options: AgentOptions, si: 
     });
     group.bench_function("update_A", |b| b.iter(|| stateful.update_a(black_box(&obs)).unwrap().len()));
     group.bench_function("update_B", |b| b.iter(|| stateful.update_b(black_box(&qs_prev)).unwrap().len()));
+    // A whole step of a learning agent, each from the same state: the tables update_A leaves to
+    // be remade are paid for here, by the inferences after it.
+    group.bench_function("learning step", |b| {
+        b.iter_batched_ref(
+            || stateful.clone(),
+            |s| {
+                let prev = s.qs().unwrap().clone();
+                s.infer_states(black_box(&obs)).unwrap();
+                s.infer_policies().unwrap();
+                s.sample_action(None).unwrap();
+                s.update_a(&obs).unwrap();
+                s.update_b(&prev).unwrap().len()
+            },
+            BatchSize::SmallInput,
+        )
+    });
     group.sample_size(10);
     group.bench_function("sophisticated decision", |b| {
         b.iter(|| agent.infer_policies_sophisticated(black_box(&q), &si).unwrap())
