@@ -329,8 +329,19 @@ struct SolveScratch {
     excl: Vec<f64>,
 }
 
+/// [`Agent::infer_policies`]' buffers, kept per thread as [`SolveScratch`].
+#[derive(Default)]
+struct PolicyWork {
+    step: StepWork,
+    /// Each factor's transition weights from the current beliefs.
+    first: Vec<Vec<(usize, f64)>>,
+    state: Beliefs,
+    next: Beliefs,
+}
+
 thread_local! {
     static SOLVE_SCRATCH: std::cell::RefCell<SolveScratch> = std::cell::RefCell::default();
+    static POLICY_WORK: std::cell::RefCell<PolicyWork> = std::cell::RefCell::default();
 }
 
 /// E as given (checked: `n` finite, non-negative entries), or uniform.
@@ -756,30 +767,32 @@ impl Agent {
     /// The expected free energy of every policy from current beliefs, and `q_pi`.
     pub fn infer_policies(&self, q: &Beliefs) -> Result<PolicyEvaluation, InputError> {
         self.check_beliefs(q)?;
+        Ok(POLICY_WORK.with(|work| self.evaluate_policies(q, &mut work.borrow_mut())))
+    }
+
+    fn evaluate_policies(&self, q: &Beliefs, work: &mut PolicyWork) -> PolicyEvaluation {
         let n = self.options.policies.len();
         let mut eval = PolicyEvaluation::zeros(n);
-        let mut work = StepWork::default();
         let terms = self.options_terms();
-        let (mut state, mut next) = (Beliefs::new(Vec::new()), Beliefs::new(Vec::new()));
+        let PolicyWork { step: work, first, state, next } = work;
         // Every policy's first step predicts from q: its transition weights once for all.
-        let mut first = Vec::new();
-        self.transition_weights(q, &mut work.scratch, &mut first);
+        self.transition_weights(q, &mut work.scratch, first);
         for (k, policy) in self.options.policies.iter().enumerate() {
             state.factors.clone_from(&q.factors);
             let mut predicted = Vec::new();
             for (t, actions) in policy.steps.iter().enumerate() {
                 if t == 0 {
-                    self.predict_from_weights(&first, actions, &mut next);
+                    self.predict_from_weights(first, actions, next);
                 } else {
-                    self.predict_into(&state, actions, &mut work.scratch, &mut next);
+                    self.predict_into(state, actions, &mut work.scratch, next);
                 }
                 if let Some(wb) = &self.novelty_b {
-                    let ig = self.transition_novelty(wb, &state, &next, actions, &mut work.scratch);
+                    let ig = self.transition_novelty(wb, state, next, actions, &mut work.scratch);
                     eval.param_info_gain[k] += ig;
                     eval.g[k] += ig;
                 }
-                std::mem::swap(&mut state, &mut next);
-                self.outcome_terms(&state, t, terms, &mut eval, k, &mut work);
+                std::mem::swap(state, next);
+                self.outcome_terms(state, t, terms, &mut eval, k, work);
                 if self.inductive.is_some() {
                     predicted.push(state.clone());
                 }
@@ -791,7 +804,7 @@ impl Agent {
             }
         }
         self.finish(&mut eval, None);
-        Ok(eval)
+        eval
     }
 
     /// The terms of G this agent's options ask for.
@@ -836,21 +849,29 @@ impl Agent {
             entropy.clear();
             entropy.resize(members, 0.0);
             // Every member's expected outcomes at once; each sum runs over the columns in order.
+            // The masked sums leave out the weights under exp(-16); when there are none, they are
+            // the same sums.
+            let unmasked = weights.iter().all(|&(_, w)| w > LOG_EPS);
             for &(c, w) in weights {
                 let column = &layout.table[c * total..(c + 1) * total];
                 if w > LOG_EPS {
                     for (e, &h) in entropy.iter_mut().zip(&layout.entropy[c * members..(c + 1) * members]) {
                         *e += w * h;
                     }
+                }
+                if unmasked || w <= LOG_EPS {
+                    for (q, &p) in qo_all.iter_mut().zip(column) {
+                        *q += w * p;
+                    }
+                } else {
                     for ((q, qm), &p) in qo_all.iter_mut().zip(masked_all.iter_mut()).zip(column) {
                         *q += w * p;
                         *qm += w * p;
                     }
-                } else {
-                    for (q, &p) in qo_all.iter_mut().zip(column) {
-                        *q += w * p;
-                    }
                 }
+            }
+            if unmasked {
+                masked_all.copy_from_slice(qo_all);
             }
             for (j, &m) in g.members.iter().enumerate() {
                 let pre = &self.modalities[m];

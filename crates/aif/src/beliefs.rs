@@ -5,7 +5,7 @@
 use crate::model::Model;
 
 /// Beliefs over every factor: one distribution per factor (pymdp's `qs`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Beliefs {
     pub factors: Vec<Vec<f64>>,
 }
@@ -53,6 +53,8 @@ pub enum InputError {
 pub(crate) struct Scratch {
     pub(crate) weights: Vec<(usize, f64)>,
     next: Vec<(usize, f64)>,
+    /// One factor's non-zero beliefs.
+    support: Vec<(usize, f64)>,
 }
 
 /// Beliefs that fit the model: one distribution per factor, finite and non-negative.
@@ -131,20 +133,17 @@ pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Re
 /// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
 /// leaves every sum unchanged.
 pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
-    let Scratch { weights: out, next } = scratch;
+    let Scratch { weights: out, next, support } = scratch;
     out.clear();
     out.push((0, 1.0));
     for (&f, &n) in factors.iter().zip(dims) {
+        support.clear();
+        support.extend(q[f].iter().copied().enumerate().filter(|&(_, p)| p != 0.0));
         next.clear();
+        next.reserve(out.len() * support.len());
         for &(c, w) in out.iter() {
-            for (x, &p) in q[f].iter().enumerate() {
-                if p != 0.0 {
-                    let wp = w * p;
-                    if wp != 0.0 {
-                        next.push((c * n + x, wp));
-                    }
-                }
-            }
+            let base = c * n;
+            next.extend(support.iter().map(|&(x, p)| (base + x, w * p)).filter(|&(_, wp)| wp != 0.0));
         }
         std::mem::swap(out, next);
     }
