@@ -298,20 +298,22 @@ fn novelty_of_column(p: &[f64], out: &mut [f64], leading: usize, at: impl Fn(usi
 /// in the same order (added to the running `accuracy`), without the general loop's odometer.
 fn three_factor_expectations(g: &Group, l: &[f64], q: &[Vec<f64>], q_l: &mut [Vec<f64>], accuracy: &mut f64) {
     let (f0, f1, last) = (g.factors[0], g.factors[1], g.factors[2]);
+    // A group's factors are distinct (the model checks its dependency lists).
+    let Ok([ql0, ql1, ql_last]) = q_l.get_disjoint_mut([f0, f1, last]) else {
+        return;
+    };
     let n = g.dims[2];
-    let mut o = 0;
-    for i0 in 0..g.dims[0] {
-        let q0 = q[f0][i0];
-        for i1 in 0..g.dims[1] {
-            let q1 = q[f1][i1];
-            let row = &l[o * n..(o + 1) * n];
-            o += 1;
-            let s: f64 = row.iter().zip(&q[last]).map(|(&a, &b)| a * b).sum();
+    let q_last = &q[last][..n];
+    let ql_last = &mut ql_last[..n];
+    let mut rows = l.chunks_exact(n);
+    for (&q0, ql0) in q[f0].iter().zip(ql0.iter_mut()) {
+        for ((&q1, ql1), row) in q[f1].iter().zip(ql1.iter_mut()).zip(rows.by_ref()) {
+            let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();
             // As the general loop: excl = (1 * q1, 1 * q0), all = (1 * q0) * q1.
             let all = q0 * q1;
-            q_l[f0][i0] += s * q1;
-            q_l[f1][i1] += s * q0;
-            for (acc, &a) in q_l[last].iter_mut().zip(row) {
+            *ql0 += s * q1;
+            *ql1 += s * q0;
+            for (acc, &a) in ql_last.iter_mut().zip(row) {
                 *acc += a * all;
             }
             *accuracy += all * s;
@@ -849,29 +851,21 @@ impl Agent {
             entropy.clear();
             entropy.resize(members, 0.0);
             // Every member's expected outcomes at once; each sum runs over the columns in order.
-            // The masked sums leave out the weights under exp(-16); when there are none, they are
-            // the same sums.
-            let unmasked = weights.iter().all(|&(_, w)| w > LOG_EPS);
             for &(c, w) in weights {
                 let column = &layout.table[c * total..(c + 1) * total];
                 if w > LOG_EPS {
                     for (e, &h) in entropy.iter_mut().zip(&layout.entropy[c * members..(c + 1) * members]) {
                         *e += w * h;
                     }
-                }
-                if unmasked || w <= LOG_EPS {
-                    for (q, &p) in qo_all.iter_mut().zip(column) {
-                        *q += w * p;
-                    }
-                } else {
                     for ((q, qm), &p) in qo_all.iter_mut().zip(masked_all.iter_mut()).zip(column) {
                         *q += w * p;
                         *qm += w * p;
                     }
+                } else {
+                    for (q, &p) in qo_all.iter_mut().zip(column) {
+                        *q += w * p;
+                    }
                 }
-            }
-            if unmasked {
-                masked_all.copy_from_slice(qo_all);
             }
             for (j, &m) in g.members.iter().enumerate() {
                 let pre = &self.modalities[m];

@@ -53,8 +53,8 @@ pub enum InputError {
 pub(crate) struct Scratch {
     pub(crate) weights: Vec<(usize, f64)>,
     next: Vec<(usize, f64)>,
-    /// One factor's non-zero beliefs.
-    support: Vec<(usize, f64)>,
+    /// Each factor's non-zero beliefs.
+    supports: [Vec<(usize, f64)>; 3],
 }
 
 /// Beliefs that fit the model: one distribution per factor, finite and non-negative.
@@ -133,12 +133,15 @@ pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Re
 /// `(column, weight)` with weights multiplied left to right (as `spm_cross`). Skipping exact zeros
 /// leaves every sum unchanged.
 pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
-    let Scratch { weights: out, next, support } = scratch;
+    if factors.len() <= 3 {
+        return joint_weights_of_three(dims, factors, q, scratch);
+    }
+    let Scratch { weights: out, next, supports } = scratch;
+    let support = &mut supports[0];
     out.clear();
     out.push((0, 1.0));
     for (&f, &n) in factors.iter().zip(dims) {
-        support.clear();
-        support.extend(q[f].iter().copied().enumerate().filter(|&(_, p)| p != 0.0));
+        support_of(&q[f], support);
         next.clear();
         next.reserve(out.len() * support.len());
         for &(c, w) in out.iter() {
@@ -146,5 +149,44 @@ pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], s
             next.extend(support.iter().map(|&(x, p)| (base + x, w * p)).filter(|&(_, wp)| wp != 0.0));
         }
         std::mem::swap(out, next);
+    }
+}
+
+/// The non-zero entries of one factor's beliefs.
+fn support_of(q: &[f64], out: &mut Vec<(usize, f64)>) {
+    out.clear();
+    out.extend(q.iter().copied().enumerate().filter(|&(_, p)| p != 0.0));
+}
+
+/// [`joint_weights`] over at most three factors, without the intermediate lists: fewer factors
+/// are led by ones of a single state of belief 1 (`1 * p` is `p`, the same products), and a
+/// partial product that is zero leaves out every column under it, as the general loop does.
+fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
+    let Scratch { weights: out, supports, .. } = scratch;
+    let lead = 3 - factors.len();
+    let mut n = [1usize; 3];
+    for (k, support) in supports.iter_mut().enumerate() {
+        match k.checked_sub(lead) {
+            Some(j) => {
+                n[k] = dims[j];
+                support_of(&q[factors[j]], support);
+            }
+            None => {
+                support.clear();
+                support.push((0, 1.0));
+            }
+        }
+    }
+    let [s0, s1, s2] = &*supports;
+    out.clear();
+    for &(x0, w0) in s0 {
+        for &(x1, p1) in s1 {
+            let w1 = w0 * p1;
+            if w1 == 0.0 {
+                continue;
+            }
+            let base = (x0 * n[1] + x1) * n[2];
+            out.extend(s2.iter().map(|&(x2, p2)| (base + x2, w1 * p2)).filter(|&(_, w)| w != 0.0));
+        }
     }
 }
