@@ -171,6 +171,9 @@ struct TransitionPlan {
     columns: usize,
     states: usize,
     by_action: Vec<f64>,
+    /// `[action * states + next]`: the row is all zeros (a state that action never leads to),
+    /// whose prediction is 0 without its sum (a sum of zero products is +0 too).
+    zero_rows: Vec<bool>,
 }
 
 impl TransitionPlan {
@@ -187,18 +190,33 @@ impl TransitionPlan {
                 }
             }
         }
-        Self { dims, columns, states, by_action }
+        let mut plan = Self { dims, columns, states, by_action, zero_rows: vec![false; controls * states] };
+        for a in 0..controls {
+            plan.mark_zero_rows(a);
+        }
+        plan
+    }
+
+    /// Marks action `a`'s rows of zeros (after its block changed).
+    fn mark_zero_rows(&mut self, a: usize) {
+        for i in 0..self.states {
+            let row = &self.by_action[(a * self.states + i) * self.columns..][..self.columns];
+            self.zero_rows[a * self.states + i] = row.iter().all(|&x| x == 0.0);
+        }
     }
 
     /// `out[i] = sum_c B[i, c, a] w_c` over the joint `weights` (the same products, summed in the
     /// same order, as over B's own layout).
     fn apply(&self, weights: &[(usize, f64)], a: usize, out: &mut Vec<f64>) {
         let block = &self.by_action[a * self.states * self.columns..(a + 1) * self.states * self.columns];
+        let zero_rows = &self.zero_rows[a * self.states..(a + 1) * self.states];
         out.clear();
-        out.extend(block.chunks_exact(self.columns).map(|row| {
+        out.extend(block.chunks_exact(self.columns).zip(zero_rows).map(|(row, &zero)| {
             let mut x = 0.0;
-            for &(c, w) in weights {
-                x += row[c] * w;
+            if !zero {
+                for &(c, w) in weights {
+                    x += row[c] * w;
+                }
             }
             x
         }));
@@ -325,6 +343,8 @@ fn three_factor_expectations(g: &Group, l: &[f64], q: &[Vec<f64>], q_l: &mut [Ve
 /// them at every call.
 #[derive(Default)]
 struct SolveScratch {
+    /// One log-likelihood per group.
+    log_likelihood: Vec<Vec<f64>>,
     log_prior: Vec<Vec<f64>>,
     q_l: Vec<Vec<f64>>,
     index: Vec<usize>,
@@ -341,9 +361,13 @@ struct PolicyWork {
     next: Beliefs,
 }
 
+/// `ln_plus(0)`, the same value as computed in place.
+static LN_PLUS_OF_ZERO: std::sync::LazyLock<f64> = std::sync::LazyLock::new(|| ln_plus(0.0));
+
 thread_local! {
     static SOLVE_SCRATCH: std::cell::RefCell<SolveScratch> = std::cell::RefCell::default();
     static POLICY_WORK: std::cell::RefCell<PolicyWork> = std::cell::RefCell::default();
+    static PREDICT_SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }
 
 /// E as given (checked: `n` finite, non-negative entries), or uniform.
@@ -514,6 +538,7 @@ impl Agent {
                 plan.by_action[(a * states + s) * columns + c] = v;
             }
         }
+        plan.mark_zero_rows(a);
         if let Some(all) = self.options.pb.as_mut() {
             for c in 0..columns {
                 for s in 0..states {
@@ -556,13 +581,13 @@ impl Agent {
         self.check_beliefs(prior)?;
 
         // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]).
-        let log_likelihood = self.group_log_likelihoods(|m, l| {
+        let add = |m: usize, l: &mut [f64]| {
             let slice = self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
             for (acc, &v) in l.iter_mut().zip(slice) {
                 *acc += v;
             }
-        });
-        Ok(self.solve(&log_likelihood, prior))
+        };
+        Ok(self.solve(add, prior))
     }
 
     /// Posterior beliefs given a distribution over each modality's outcomes (pymdp's
@@ -575,7 +600,7 @@ impl Agent {
         check_distributions(&self.model, observation)?;
         self.check_beliefs(prior)?;
         let modalities = &self.model.modalities;
-        let log_likelihood = self.group_log_likelihoods(|m, l| {
+        let add = |m: usize, l: &mut [f64]| {
             let a = &modalities[m].likelihood;
             let columns = l.len();
             for (c, acc) in l.iter_mut().enumerate() {
@@ -585,38 +610,40 @@ impl Agent {
                 }
                 *acc += ln_plus(x);
             }
-        });
-        Ok(self.solve(&log_likelihood, prior))
+        };
+        Ok(self.solve(add, prior))
     }
 
-    /// One log-likelihood per group of modalities: `add(m, l)` adds modality `m`'s to `l`, in
-    /// the group's order.
-    fn group_log_likelihoods(&self, add: impl Fn(usize, &mut [f64])) -> Vec<Vec<f64>> {
-        self.groups
-            .iter()
-            .map(|g| {
-                let mut l = vec![0.0; g.columns];
+    /// The fixed-point iteration (SPEC section 2) from one log-likelihood per group of
+    /// modalities: `add(m, l)` adds modality `m`'s to `l`, in the group's order.
+    fn solve(&self, add: impl Fn(usize, &mut [f64]), prior: &Beliefs) -> Beliefs {
+        SOLVE_SCRATCH.with(|scratch| {
+            let scratch = &mut *scratch.borrow_mut();
+            let mut log_likelihood = std::mem::take(&mut scratch.log_likelihood);
+            log_likelihood.resize_with(self.groups.len(), Vec::new);
+            for (g, l) in self.groups.iter().zip(log_likelihood.iter_mut()) {
+                l.clear();
+                l.resize(g.columns, 0.0);
                 for &m in &g.members {
-                    add(m, &mut l);
+                    add(m, l);
                 }
-                l
-            })
-            .collect()
-    }
-
-    /// The fixed-point iteration from the log-likelihood of each group (SPEC section 2).
-    fn solve(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs) -> Beliefs {
-        SOLVE_SCRATCH.with(|scratch| self.solve_with(log_likelihood, prior, &mut scratch.borrow_mut()))
+            }
+            let q = self.solve_with(&log_likelihood, prior, scratch);
+            scratch.log_likelihood = log_likelihood;
+            q
+        })
     }
 
     fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch) -> Beliefs {
-        let SolveScratch { log_prior, q_l, index, excl } = scratch;
+        let SolveScratch { log_prior, q_l, index, excl, .. } = scratch;
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
         q_l.resize_with(nf, Vec::new);
         for ((lp, ql), p) in log_prior.iter_mut().zip(q_l.iter_mut()).zip(&prior.factors) {
             lp.clear();
-            lp.extend(p.iter().map(|&x| ln_plus(x)));
+            // A prior of exactly 0 (a state ruled out, as every setting but the current one)
+            // has the log of the offset alone, computed once.
+            lp.extend(p.iter().map(|&x| if x == 0.0 { *LN_PLUS_OF_ZERO } else { ln_plus(x) }));
             ql.clear();
             ql.resize(p.len(), 0.0);
         }
@@ -728,7 +755,7 @@ impl Agent {
     pub fn predict(&self, q: &Beliefs, actions: &[usize]) -> Result<Beliefs, InputError> {
         self.check_beliefs(q)?;
         check_actions(&self.model, actions)?;
-        Ok(self.predict_unchecked(q, actions, &mut Scratch::default()))
+        Ok(PREDICT_SCRATCH.with(|scratch| self.predict_unchecked(q, actions, &mut scratch.borrow_mut())))
     }
 
     pub(crate) fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {

@@ -13,7 +13,6 @@ pub fn ln_plus(x: f64) -> f64 {
     (x + SPM_EPS).ln()
 }
 
-/// `exp(x - max x) / sum exp(x - max x)`, in place.
 /// The index of the first largest value (numpy's `argmax`: the lowest index on ties; 0 for an
 /// empty slice).
 pub fn first_max(values: &[f64]) -> usize {
@@ -26,6 +25,7 @@ pub fn first_max(values: &[f64]) -> usize {
     best
 }
 
+/// `exp(x - max x) / sum exp(x - max x)`, in place.
 pub fn softmax(x: &mut [f64]) {
     let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut total = 0.0;
