@@ -277,6 +277,8 @@ pub struct Agent {
     model: Model,
     options: AgentOptions,
     ln_policy_prior: Vec<f64>,
+    /// `sum_x q ln+(q)` of each factor's uniform beliefs, the fixed-point iteration's start.
+    uniform_neg_entropy: Vec<f64>,
     groups: Vec<Group>,
     modalities: Vec<Precomputed>,
     /// Each factor's transition laid out for [`Agent::predict`].
@@ -435,6 +437,11 @@ impl Agent {
         }
         let ln_policy_prior = prior.iter().map(|&e| ln_plus(e)).collect();
 
+        let uniform_neg_entropy = model
+            .factors
+            .iter()
+            .map(|f| vec![1.0 / f.num_states as f64; f.num_states].iter().map(|&x| x * ln_plus(x)).sum())
+            .collect();
         let (groups, modalities) = group_modalities(&model, &options.policies)?;
         let transition_plans = (0..model.factors.len()).map(|f| TransitionPlan::new(&model, f)).collect();
         let (mut novelty_a, mut novelty_b) = (None, None);
@@ -455,6 +462,7 @@ impl Agent {
             model,
             options,
             ln_policy_prior,
+            uniform_neg_entropy,
             groups,
             modalities,
             transition_plans,
@@ -651,19 +659,23 @@ impl Agent {
         let mut q: Vec<Vec<f64>> =
             self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
 
-        let complexity = |q: &[Vec<f64>]| -> f64 {
+        // sum_f (sum q ln+(q) - q . ln+(prior)), the first term given per factor.
+        let complexity = |q: &[Vec<f64>], neg_entropy: &dyn Fn(usize, &[f64]) -> f64| -> f64 {
             q.iter()
                 .zip(log_prior)
-                .map(|(qf, lp)| {
-                    let neg_entropy: f64 = qf.iter().map(|&x| x * ln_plus(x)).sum();
+                .enumerate()
+                .map(|(f, (qf, lp))| {
+                    let neg_entropy = neg_entropy(f, qf);
                     let cross: f64 = qf.iter().zip(lp).map(|(&x, &l)| x * l).sum();
                     neg_entropy - cross
                 })
                 .sum()
         };
+        let neg_entropy = |_: usize, qf: &[f64]| -> f64 { qf.iter().map(|&x| x * ln_plus(x)).sum() };
 
-        // The first free energy has no accuracy term (SPEC section 2, step 2).
-        let mut f_prev = complexity(&q);
+        // The first free energy has no accuracy term (SPEC section 2, step 2); the uniform
+        // start's entropy is the model's.
+        let mut f_prev = complexity(&q, &|f, _| self.uniform_neg_entropy[f]);
         self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
@@ -680,7 +692,7 @@ impl Agent {
                 softmax(qf);
             }
             let accuracy = self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
-            let f_now = complexity(&q) - accuracy;
+            let f_now = complexity(&q, &neg_entropy) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
             k += 1;
