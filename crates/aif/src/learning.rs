@@ -126,7 +126,7 @@ pub(crate) fn add_likelihood_counts(
     check_beliefs(model, q)?;
     check_distributions(model, observation)?;
     let which = selected(modalities, model.modalities.len(), "modalities to learn")?;
-    let mut increments = LikelihoodIncrements { model, observation, q, lr, which: &which };
+    let mut increments = LikelihoodIncrements::new(model, observation, q, lr, &which);
     Ok(add_checked("pA", pa, &mut increments)?)
 }
 
@@ -148,42 +148,45 @@ struct Row<'a> {
 }
 
 impl Row<'_> {
-    /// The row's entries with their increments.
-    fn entries(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.weights
-            .iter()
-            .map(|&(c, w)| (self.base + c * self.stride, self.lr * (self.scale * w)))
-            .filter(|&(at, _)| self.mask[at] > 0.0)
+    /// Calls `f(index, increment)` for each of the row's entries.
+    #[inline]
+    fn each(&self, mut f: impl FnMut(usize, f64)) {
+        for &(c, w) in self.weights {
+            let at = self.base + c * self.stride;
+            if self.mask[at] > 0.0 {
+                f(at, self.lr * (self.scale * w));
+            }
+        }
     }
 }
 
-/// Adds `increments` to `counts` in place: if one leaves a count that is not finite and
-/// non-negative, every count changed gets its old value back and the first such one is reported.
+/// Adds `increments` to `counts` in place, if every count stays finite and non-negative;
+/// otherwise changes none and reports the first that would not.
 fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increments) -> Result<(), ModelError> {
-    let (mut old, mut fine) = (Vec::new(), true);
+    let mut fine = true;
+    increments.rows(|k, row| {
+        let counts = &counts[k];
+        row.each(|at, increment| fine &= is_a_count(counts[at] + increment));
+    });
+    if !fine {
+        let mut first = None;
+        increments.rows(|k, row| {
+            row.each(|at, increment| {
+                let value = counts[k][at] + increment;
+                if first.is_none() && !is_a_count(value) {
+                    first = Some(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![at], value });
+                }
+            })
+        });
+        return Err(
+            first.unwrap_or_else(|| ModelError::Invalid { what: what.into(), why: "a count is not finite".into() })
+        );
+    }
     increments.rows(|k, row| {
         let counts = &mut counts[k];
-        for (at, increment) in row.entries() {
-            let value = counts[at] + increment;
-            fine &= is_a_count(value);
-            old.push(counts[at]);
-            counts[at] = value;
-        }
+        row.each(|at, increment| counts[at] += increment);
     });
-    if fine {
-        return Ok(());
-    }
-    let (mut restore, mut first) = (old.iter(), None);
-    increments.rows(|k, row| {
-        for ((at, increment), &x) in row.entries().zip(restore.by_ref()) {
-            counts[k][at] = x;
-            let value = x + increment;
-            if first.is_none() && !is_a_count(value) {
-                first = Some(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![at], value });
-            }
-        }
-    });
-    Err(first.unwrap_or_else(|| ModelError::Invalid { what: what.into(), why: "a count is not finite".into() }))
+    Ok(())
 }
 
 /// Finite and non-negative (NaN is neither).
@@ -195,27 +198,41 @@ fn is_a_count(value: f64) -> bool {
 struct LikelihoodIncrements<'a> {
     model: &'a Model,
     observation: &'a [Vec<f64>],
-    q: &'a Beliefs,
     lr: f64,
     which: &'a [usize],
+    /// The joint weights of each modality in `which`: an index into `joints`, shared by the
+    /// modalities over the same factors.
+    joint_of: Vec<usize>,
+    joints: Vec<Vec<(usize, f64)>>,
+}
+
+impl<'a> LikelihoodIncrements<'a> {
+    fn new(model: &'a Model, observation: &'a [Vec<f64>], q: &Beliefs, lr: f64, which: &'a [usize]) -> Self {
+        let mut scratch = Scratch::default();
+        let (mut joint_of, mut joints, mut deps): (Vec<usize>, Vec<Vec<(usize, f64)>>, Vec<&[usize]>) =
+            (Vec::new(), Vec::new(), Vec::new());
+        for &m in which {
+            let factors = &model.modalities[m].factors[..];
+            let k = deps.iter().position(|d| *d == factors).unwrap_or_else(|| {
+                joint(model, factors, q, &mut scratch);
+                joints.push(scratch.weights.clone());
+                deps.push(factors);
+                joints.len() - 1
+            });
+            joint_of.push(k);
+        }
+        Self { model, observation, lr, which, joint_of, joints }
+    }
 }
 
 impl Increments for LikelihoodIncrements<'_> {
     fn rows(&mut self, mut each: impl FnMut(usize, Row<'_>)) {
-        let (model, lr) = (self.model, self.lr);
-        let mut scratch = Scratch::default();
-        let mut weighed: Option<&[usize]> = None;
-        for &m in self.which {
-            let modality = &model.modalities[m];
-            // Modalities over the same factors share their joint weights.
-            if weighed != Some(&modality.factors) {
-                joint(model, &modality.factors, self.q, &mut scratch);
-                weighed = Some(&modality.factors);
-            }
+        for (&m, &k) in self.which.iter().zip(&self.joint_of) {
+            let modality = &self.model.modalities[m];
             let columns = modality.likelihood.len() / modality.num_outcomes;
+            let (weights, mask, lr) = (&self.joints[k][..], &modality.likelihood[..], self.lr);
             // An outcome of probability 0 adds lr * 0 to its counts, which changes none.
             for (o, &p) in self.observation[m].iter().enumerate().filter(|(_, &p)| p != 0.0) {
-                let (weights, mask) = (&scratch.weights[..], &modality.likelihood[..]);
                 each(m, Row { base: o * columns, stride: 1, scale: p, lr, weights, mask });
             }
         }
@@ -256,7 +273,15 @@ pub(crate) fn add_transition_counts(
     check_beliefs(model, q_prev)?;
     check_actions(model, actions)?;
     let which = selected(factors, model.factors.len(), "factors to learn")?;
-    let mut increments = TransitionIncrements { model, actions, q, q_prev, lr, which: &which };
+    let mut scratch = Scratch::default();
+    let joints = which
+        .iter()
+        .map(|&f| {
+            joint(model, &model.transitions[f].factors, q_prev, &mut scratch);
+            scratch.weights.clone()
+        })
+        .collect();
+    let mut increments = TransitionIncrements { model, actions, q, lr, which: &which, joints };
     Ok(add_checked("pB", pb, &mut increments)?)
 }
 
@@ -266,18 +291,18 @@ struct TransitionIncrements<'a> {
     model: &'a Model,
     actions: &'a [usize],
     q: &'a Beliefs,
-    q_prev: &'a Beliefs,
     lr: f64,
     which: &'a [usize],
+    /// The joint weights of `q_prev` over the factors each factor in `which` depends on.
+    joints: Vec<Vec<(usize, f64)>>,
 }
 
 impl Increments for TransitionIncrements<'_> {
     fn rows(&mut self, mut each: impl FnMut(usize, Row<'_>)) {
         let (model, lr) = (self.model, self.lr);
-        let mut scratch = Scratch::default();
-        for &f in self.which {
+        for (&f, weights) in self.which.iter().zip(&self.joints) {
             let (t, controls, a) = (&model.transitions[f], model.factors[f].num_controls, self.actions[f]);
-            let (columns, weights) = joint(model, &t.factors, self.q_prev, &mut scratch);
+            let columns = t.tensor.len() / (model.factors[f].num_states * controls);
             for (s, &qs) in self.q.factors[f].iter().enumerate() {
                 let base = s * columns * controls + a;
                 each(f, Row { base, stride: controls, scale: qs, lr, weights, mask: &t.tensor });
