@@ -209,8 +209,9 @@ struct LikelihoodIncrements<'a> {
 impl<'a> LikelihoodIncrements<'a> {
     fn new(model: &'a Model, observation: &'a [Vec<f64>], q: &Beliefs, lr: f64, which: &'a [usize]) -> Self {
         let mut scratch = Scratch::default();
-        let (mut joint_of, mut joints, mut deps): (Vec<usize>, Vec<Vec<(usize, f64)>>, Vec<&[usize]>) =
-            (Vec::new(), Vec::new(), Vec::new());
+        let mut joint_of = Vec::with_capacity(which.len());
+        let mut joints: Vec<Vec<(usize, f64)>> = Vec::new();
+        let mut deps: Vec<&[usize]> = Vec::new();
         for &m in which {
             let factors = &model.modalities[m].factors[..];
             let k = deps.iter().position(|d| *d == factors).unwrap_or_else(|| {
