@@ -1,7 +1,7 @@
 //! Properties any correct mean-field active-inference engine has, on random models.
 
 use proptest::prelude::*;
-use uee_aif::{Agent, AgentOptions, Beliefs, Model, ModelBuilder, Policy};
+use uee_aif::{Agent, AgentOptions, Beliefs, Counts, LearningOptions, Model, ModelBuilder, Policy, StatefulAgent};
 
 /// Normalizes consecutive groups over the first axis: `raw` has `outcomes * columns` entries.
 fn stochastic(raw: &[f64], outcomes: usize) -> Vec<f64> {
@@ -79,6 +79,43 @@ fn one_step_agent(model: Model) -> Agent {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The tables the engine makes from A and B are remade after learning: a learning agent
+    /// infers exactly (bit for bit) as an agent built afresh from its counts.
+    #[test]
+    fn a_learning_agent_infers_as_one_built_from_its_counts(
+        s in spec(),
+        steps in prop::collection::vec((0usize..3, 0usize..3), 1..4),
+        next in (0usize..3, 0usize..3),
+    ) {
+        let model = build(&s);
+        let counts = Counts {
+            pa: Some(model.modalities.iter().map(|m| m.likelihood.iter().map(|x| 3.0 * x).collect()).collect()),
+            pb: Some(model.transitions.iter().map(|t| t.tensor.iter().map(|x| 3.0 * x).collect()).collect()),
+            pd: None,
+        };
+        let options = one_step_agent(model.clone()).options().clone();
+        let mut learner = StatefulAgent::new(model.clone(), options.clone(), counts, LearningOptions::default()).unwrap();
+        let clamp = |(o0, o1): (usize, usize)| vec![o0 % s.outcomes[0], o1 % s.outcomes[1]];
+        for &obs in &steps {
+            let before = learner.qs().cloned().unwrap_or_else(|| learner.agent().initial_beliefs());
+            learner.infer_states(&clamp(obs)).unwrap();
+            learner.infer_policies().unwrap();
+            learner.sample_action(None).unwrap();
+            learner.update_a(&clamp(obs)).unwrap();
+            learner.update_b(&before).unwrap();
+        }
+        let learned = learner.counts();
+        let fresh = Agent::new(model.with_parameters(learned.pa.as_deref(), learned.pb.as_deref(), None).unwrap(), options).unwrap();
+        let learning = learner.agent();
+        prop_assert_eq!(&learning.model().modalities, &fresh.model().modalities);
+        prop_assert_eq!(&learning.model().transitions, &fresh.model().transitions);
+        let prior = learning.predict(learner.qs().unwrap(), &[0, 1]).unwrap();
+        prop_assert_eq!(&prior, &fresh.predict(learner.qs().unwrap(), &[0, 1]).unwrap());
+        let q = learning.infer_states(&clamp(next), &prior).unwrap();
+        prop_assert_eq!(&q, &fresh.infer_states(&clamp(next), &prior).unwrap());
+        prop_assert_eq!(learning.infer_policies(&q).unwrap(), fresh.infer_policies(&q).unwrap());
+    }
 
     #[test]
     fn posteriors_are_distributions(s in spec(), o0 in 0usize..3, o1 in 0usize..3) {
