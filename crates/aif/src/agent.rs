@@ -534,16 +534,24 @@ impl Agent {
         let (states, columns) = (plan.states, plan.columns);
         let controls = self.model.factors[f].num_controls;
         let at = |s: usize, c: usize| (s * columns + c) * controls + a;
-        let totals = (0..columns)
-            .map(|c| crate::learning::column_total(pb, states, c * controls + a, |s| at(s, c)))
-            .collect::<Result<Vec<f64>, _>>()?;
+        // Each column's sum over the next states in order, row by row.
+        let mut totals = vec![0.0; columns];
+        for s in 0..states {
+            for (c, total) in totals.iter_mut().enumerate() {
+                *total += pb[at(s, c)];
+            }
+        }
+        if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
+            return Err(crate::learning::no_counts(c * controls + a));
+        }
         let plan = &mut self.transition_plans[f];
         let tensor = &mut self.model.transitions[f].tensor;
-        for (c, &total) in totals.iter().enumerate() {
-            for s in 0..states {
+        for s in 0..states {
+            let row = &mut plan.by_action[(a * states + s) * columns..][..columns];
+            for ((c, slot), &total) in row.iter_mut().enumerate().zip(&totals) {
                 let v = pb[at(s, c)] / total;
                 tensor[at(s, c)] = v;
-                plan.by_action[(a * states + s) * columns + c] = v;
+                *slot = v;
             }
         }
         plan.mark_zero_rows(a);

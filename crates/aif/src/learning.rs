@@ -371,29 +371,11 @@ pub(crate) fn expected_into(counts: &[f64], leading: usize, out: &mut [f64]) -> 
     Ok(())
 }
 
-fn no_counts(column: usize) -> ModelError {
+pub(crate) fn no_counts(column: usize) -> ModelError {
     ModelError::Invalid {
         what: "counts".into(),
         why: format!("column {column} has no counts; its distribution is undefined"),
     }
-}
-
-/// The sum of column `column` of counts (its entries `at(0..leading)`, added in that order), the
-/// divisor of its expected value: an error where it is not positive.
-pub(crate) fn column_total(
-    counts: &[f64],
-    leading: usize,
-    column: usize,
-    at: impl Fn(usize) -> usize,
-) -> Result<f64, ModelError> {
-    let mut total = 0.0;
-    for o in 0..leading {
-        total += counts[at(o)];
-    }
-    if total.is_nan() || total <= 0.0 {
-        return Err(no_counts(column));
-    }
-    Ok(total)
 }
 
 impl Model {
