@@ -137,10 +137,12 @@ trait Increments {
 }
 
 /// One row of a learning step: `lr * (scale * w)` added to the count at `base + c * stride` for
-/// each joint weight `(c, w)`, where the model's tensor `mask` is positive there.
+/// each joint weight `(c, w)`, where the model's tensor `mask` is positive there. The row spans
+/// `span` columns.
 struct Row<'a> {
     base: usize,
     stride: usize,
+    span: usize,
     scale: f64,
     lr: f64,
     weights: &'a [(usize, f64)],
@@ -158,16 +160,48 @@ impl Row<'_> {
             }
         }
     }
+
+    /// The row's columns, when it is contiguous and has a weight for every column (the
+    /// weights' columns rise, so there are `span` of them exactly then).
+    fn dense(&self) -> Option<std::ops::Range<usize>> {
+        (self.stride == 1 && self.weights.len() == self.span).then(|| self.base..self.base + self.span)
+    }
+
+    /// Whether every count of `counts` the row changes stays finite and non-negative.
+    fn stays_counts(&self, counts: &[f64]) -> bool {
+        let (lr, scale) = (self.lr, self.scale);
+        let mut fine = true;
+        match self.dense() {
+            Some(cols) => {
+                for ((&x, &m), &(_, w)) in counts[cols.clone()].iter().zip(&self.mask[cols]).zip(self.weights) {
+                    // Both sides evaluated (no branch): a masked entry's sum is not added.
+                    fine &= is_a_count(x + lr * (scale * w)) | (m <= 0.0);
+                }
+            }
+            None => self.each(|at, increment| fine &= is_a_count(counts[at] + increment)),
+        }
+        fine
+    }
+
+    /// Adds the row's increments to `counts`.
+    fn add_to(&self, counts: &mut [f64]) {
+        let (lr, scale) = (self.lr, self.scale);
+        match self.dense() {
+            Some(cols) => {
+                for ((x, &m), &(_, w)) in counts[cols.clone()].iter_mut().zip(&self.mask[cols]).zip(self.weights) {
+                    *x = if m > 0.0 { *x + lr * (scale * w) } else { *x };
+                }
+            }
+            None => self.each(|at, increment| counts[at] += increment),
+        }
+    }
 }
 
 /// Adds `increments` to `counts` in place, if every count stays finite and non-negative;
 /// otherwise changes none and reports the first that would not.
 fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increments) -> Result<(), ModelError> {
     let mut fine = true;
-    increments.rows(|k, row| {
-        let counts = &counts[k];
-        row.each(|at, increment| fine &= is_a_count(counts[at] + increment));
-    });
+    increments.rows(|k, row| fine &= row.stays_counts(&counts[k]));
     if !fine {
         let mut first = None;
         increments.rows(|k, row| {
@@ -182,10 +216,7 @@ fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increm
             first.unwrap_or_else(|| ModelError::Invalid { what: what.into(), why: "a count is not finite".into() })
         );
     }
-    increments.rows(|k, row| {
-        let counts = &mut counts[k];
-        row.each(|at, increment| counts[at] += increment);
-    });
+    increments.rows(|k, row| row.add_to(&mut counts[k]));
     Ok(())
 }
 
@@ -234,7 +265,7 @@ impl Increments for LikelihoodIncrements<'_> {
             let (weights, mask, lr) = (&self.joints[k][..], &modality.likelihood[..], self.lr);
             // An outcome of probability 0 adds lr * 0 to its counts, which changes none.
             for (o, &p) in self.observation[m].iter().enumerate().filter(|(_, &p)| p != 0.0) {
-                each(m, Row { base: o * columns, stride: 1, scale: p, lr, weights, mask });
+                each(m, Row { base: o * columns, stride: 1, span: columns, scale: p, lr, weights, mask });
             }
         }
     }
@@ -306,7 +337,7 @@ impl Increments for TransitionIncrements<'_> {
             let columns = t.tensor.len() / (model.factors[f].num_states * controls);
             for (s, &qs) in self.q.factors[f].iter().enumerate() {
                 let base = s * columns * controls + a;
-                each(f, Row { base, stride: controls, scale: qs, lr, weights, mask: &t.tensor });
+                each(f, Row { base, stride: controls, span: columns, scale: qs, lr, weights, mask: &t.tensor });
             }
         }
     }
@@ -475,6 +506,20 @@ mod tests {
         assert_eq!(kept, pa);
         add_likelihood_counts(&model, &mut kept, &[vec![0.0, 1.0]], &q, 0.5, None).unwrap();
         assert_eq!(kept, [[1.0, 1.0, 10.25, 0.35]]);
+        // Where A is 0 nothing is learned (pymdp's `dfda * (A > 0)`), in a row weighing every
+        // column and in one that does not.
+        let masked = crate::model::ModelBuilder::new()
+            .factor("x", 2, 1)
+            .likelihood("o", 2, &["x"], vec![1.0, 0.5, 0.0, 0.5])
+            .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
+            .build()
+            .unwrap();
+        for (q, expected) in [([0.5, 0.5], [1.0, 1.0, 1.0, 1.25]), ([0.0, 1.0], [1.0, 1.0, 1.0, 1.5])] {
+            let mut pa = vec![vec![1.0; 4]];
+            add_likelihood_counts(&masked, &mut pa, &[vec![0.0, 1.0]], &Beliefs::new(vec![q.to_vec()]), 0.5, None)
+                .unwrap();
+            assert_eq!(pa, [expected], "q = {q:?}");
+        }
     }
 
     #[test]
