@@ -486,14 +486,19 @@ mod tests {
         assert_eq!(kept, pb);
     }
 
-    #[test]
-    fn a_count_that_would_turn_negative_restores_those_added_before_it() {
-        let model = crate::model::ModelBuilder::new()
+    /// One factor of two states, one modality of two outcomes with likelihood `a`.
+    fn two_by_two(a: Vec<f64>) -> Model {
+        crate::model::ModelBuilder::new()
             .factor("x", 2, 1)
-            .likelihood("o", 2, &["x"], vec![0.5, 0.5, 0.5, 0.5])
+            .likelihood("o", 2, &["x"], a)
             .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
             .build()
-            .unwrap();
+            .unwrap()
+    }
+
+    #[test]
+    fn a_count_that_would_turn_negative_changes_none() {
+        let model = two_by_two(vec![0.5, 0.5, 0.5, 0.5]);
         let q = Beliefs::new(vec![vec![0.5, 0.5]]);
         // Outcome 1 observed: its row [at 2, at 3] gains lr * q = -0.5 each; 10 stays positive, 0.1 not.
         let pa = vec![vec![1.0, 1.0, 10.0, 0.1]];
@@ -508,12 +513,7 @@ mod tests {
         assert_eq!(kept, [[1.0, 1.0, 10.25, 0.35]]);
         // Where A is 0 nothing is learned (pymdp's `dfda * (A > 0)`), in a row weighing every
         // column and in one that does not.
-        let masked = crate::model::ModelBuilder::new()
-            .factor("x", 2, 1)
-            .likelihood("o", 2, &["x"], vec![1.0, 0.5, 0.0, 0.5])
-            .transition("x", &["x"], vec![1.0, 0.0, 0.0, 1.0])
-            .build()
-            .unwrap();
+        let masked = two_by_two(vec![1.0, 0.5, 0.0, 0.5]);
         for (q, expected) in [([0.5, 0.5], [1.0, 1.0, 1.0, 1.25]), ([0.0, 1.0], [1.0, 1.0, 1.0, 1.5])] {
             let mut pa = vec![vec![1.0; 4]];
             add_likelihood_counts(&masked, &mut pa, &[vec![0.0, 1.0]], &Beliefs::new(vec![q.to_vec()]), 0.5, None)
