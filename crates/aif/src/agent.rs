@@ -497,6 +497,7 @@ impl Agent {
     /// non-negative array of each A's size): each modality is replaced whole or, if one of its
     /// columns has no counts, not at all (those before it stay replaced).
     pub(crate) fn likelihood_from_counts(&mut self, pa: &[Vec<f64>], which: &[usize]) -> Result<(), ModelError> {
+        let mut totals = Vec::new();
         for &m in which {
             let Some(modality) = self.model.modalities.get_mut(m) else {
                 return Err(ModelError::Invalid {
@@ -504,7 +505,7 @@ impl Agent {
                     why: format!("modality {m} is not one of the model's {}", pa.len()),
                 });
             };
-            crate::learning::expected_into(&pa[m], modality.num_outcomes, &mut modality.likelihood)?;
+            crate::learning::expected_into(&pa[m], modality.num_outcomes, &mut modality.likelihood, &mut totals)?;
             self.modalities[m].likelihood_changed();
             for g in self.groups.iter_mut().filter(|g| g.members.contains(&m)) {
                 g.layout.take();

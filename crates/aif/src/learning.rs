@@ -22,8 +22,11 @@ use crate::model::{Model, ModelError};
 /// out would add `lr * 0` to a count, which changes nothing.
 fn joint<'s>(model: &Model, deps: &[usize], q: &Beliefs, scratch: &'s mut Scratch) -> (usize, &'s [(usize, f64)]) {
     let dims: Vec<usize> = deps.iter().map(|&f| model.factors[f].num_states).collect();
+    let columns = dims.iter().product();
+    // Room for every column at once, rather than grown weight by weight.
+    scratch.weights.reserve(columns);
     joint_weights(&dims, deps, &q.factors, scratch);
-    (dims.iter().product(), &scratch.weights)
+    (columns, &scratch.weights)
 }
 
 /// Checks Dirichlet counts: one array per tensor, each of the tensor's size, finite and non-negative.
@@ -368,12 +371,18 @@ pub fn update_initial(
 /// divided by its sum (summed in order, as numpy does along the first axis).
 pub fn expected(counts: &[f64], leading: usize) -> Result<Vec<f64>, ModelError> {
     let mut out = vec![0.0; counts.len()];
-    expected_into(counts, leading, &mut out)?;
+    expected_into(counts, leading, &mut out, &mut Vec::new())?;
     Ok(out)
 }
 
-/// [`expected`] written into `out` (of the counts' size), which is left as it was on an error.
-pub(crate) fn expected_into(counts: &[f64], leading: usize, out: &mut [f64]) -> Result<(), ModelError> {
+/// [`expected`] written into `out` (of the counts' size), which is left as it was on an error;
+/// `totals` is a buffer for the column sums.
+pub(crate) fn expected_into(
+    counts: &[f64],
+    leading: usize,
+    out: &mut [f64],
+    totals: &mut Vec<f64>,
+) -> Result<(), ModelError> {
     if leading == 0 || !counts.len().is_multiple_of(leading) || out.len() != counts.len() {
         return Err(ModelError::Invalid {
             what: "counts".into(),
@@ -385,7 +394,8 @@ pub(crate) fn expected_into(counts: &[f64], leading: usize, out: &mut [f64]) -> 
         return Ok(());
     }
     // Row by row, so that each column's sum runs over its entries in order.
-    let mut totals = vec![0.0; columns];
+    totals.clear();
+    totals.resize(columns, 0.0);
     for row in counts.chunks_exact(columns) {
         for (t, &x) in totals.iter_mut().zip(row) {
             *t += x;
@@ -395,7 +405,7 @@ pub(crate) fn expected_into(counts: &[f64], leading: usize, out: &mut [f64]) -> 
         return Err(no_counts(c));
     }
     for (row, out) in counts.chunks_exact(columns).zip(out.chunks_exact_mut(columns)) {
-        for ((o, &x), &t) in out.iter_mut().zip(row).zip(&totals) {
+        for ((o, &x), &t) in out.iter_mut().zip(row).zip(totals.iter()) {
             *o = x / t;
         }
     }
