@@ -250,7 +250,7 @@ impl<'a> LikelihoodIncrements<'a> {
             let factors = &model.modalities[m].factors[..];
             let k = deps.iter().position(|d| *d == factors).unwrap_or_else(|| {
                 joint(model, factors, q, &mut scratch);
-                joints.push(scratch.weights.clone());
+                joints.push(std::mem::take(&mut scratch.weights));
                 deps.push(factors);
                 joints.len() - 1
             });
@@ -313,7 +313,7 @@ pub(crate) fn add_transition_counts(
         .iter()
         .map(|&f| {
             joint(model, &model.transitions[f].factors, q_prev, &mut scratch);
-            scratch.weights.clone()
+            std::mem::take(&mut scratch.weights)
         })
         .collect();
     let mut increments = TransitionIncrements { model, actions, q, lr, which: &which, joints };
