@@ -128,6 +128,12 @@ fn with_counts(options: AgentOptions, counts: &Counts) -> AgentOptions {
     }
 }
 
+/// The counts as they are, when `lr` is negative: only then can adding to them empty a column,
+/// which their normalization refuses after they changed; the update then puts them back.
+fn kept_for_a_negative_rate(lr: f64, counts: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
+    (lr < 0.0).then(|| counts.to_vec())
+}
+
 impl StatefulAgent {
     /// An agent over `model`, learning from `counts`. As pymdp, given pA or pB the agent's A or B
     /// are their expected values from the start; D stays the model's until `update_d`.
@@ -421,12 +427,19 @@ impl StatefulAgent {
         self.not_under_mmp("update_A")?;
         let pa = self.counts.pa.as_mut().ok_or(AgentError::NotLearned("pA"))?;
         let (lr, which) = (self.learning.lr_pa, self.learning.modalities_to_learn.as_deref());
+        let before = kept_for_a_negative_rate(lr, pa);
         // The agent's own counts fit its model: only the entries the observation changes are updated.
         add_likelihood_counts(self.agent.model(), pa, observation, &self.qs, lr, which)?;
         // The learned modalities only: the others' counts did not change, and their A is already
         // their expected value.
         let learned: Vec<usize> = which.map_or_else(|| (0..pa.len()).collect(), <[usize]>::to_vec);
-        self.agent.likelihood_from_counts(pa, &learned)?;
+        if let Err(e) = self.agent.likelihood_from_counts(pa, &learned) {
+            if let Some(before) = before {
+                *pa = before;
+                self.agent.likelihood_from_counts(pa, &learned)?;
+            }
+            return Err(e.into());
+        }
         Ok(self.counts.pa.as_deref().unwrap_or_default())
     }
 
@@ -438,13 +451,22 @@ impl StatefulAgent {
         let action = self.action.as_ref().ok_or(AgentError::Order { call: "update_b", what: "an action" })?;
         let pb = self.counts.pb.as_mut().ok_or(AgentError::NotLearned("pB"))?;
         let (lr, which) = (self.learning.lr_pb, self.learning.factors_to_learn.as_deref());
+        let before = kept_for_a_negative_rate(lr, pb);
         // The agent's own counts fit its model: only the entries the move changes are updated.
         add_transition_counts(self.agent.model(), pb, action, q, qs_prev, lr, which)?;
         let learned: Vec<usize> = which.map_or_else(|| (0..pb.len()).collect(), <[usize]>::to_vec);
         // Only the columns under the action taken changed: the agent's B is already the expected
         // value of the counts elsewhere (it was made so when the agent was built).
-        for &f in &learned {
-            self.agent.set_transition_action_from_counts(f, action[f], &pb[f])?;
+        let agent = &mut self.agent;
+        let mut renormalize = |pb: &[Vec<f64>]| {
+            learned.iter().try_for_each(|&f| agent.set_transition_action_from_counts(f, action[f], &pb[f]))
+        };
+        if let Err(e) = renormalize(pb) {
+            if let Some(before) = before {
+                *pb = before;
+                renormalize(pb)?;
+            }
+            return Err(e.into());
         }
         Ok(self.counts.pb.as_deref().unwrap_or_default())
     }

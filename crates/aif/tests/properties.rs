@@ -203,6 +203,45 @@ proptest! {
     }
 }
 
+/// A negative rate can empty a column of counts, which only its normalization finds: the update
+/// is refused and changes nothing, neither the counts nor A or B.
+#[test]
+fn a_learning_step_that_empties_a_column_changes_nothing() {
+    let model = ModelBuilder::new()
+        .factor("x", 2, 2)
+        .likelihood("o", 2, &["x"], vec![1.0, 0.0, 0.0, 1.0])
+        // [next, prev, control]: control 0 keeps the state, control 1 moves to state 1.
+        .transition("x", &["x"], vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+        .build()
+        .unwrap();
+    let counts = Counts {
+        pa: Some(vec![vec![1.0, 0.0, 0.0, 1.0]]),
+        pb: Some(vec![vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]]),
+        pd: None,
+    };
+    let policies = vec![Policy::one_step(vec![0]), Policy::one_step(vec![1])];
+    let learning = LearningOptions { lr_pa: -1.0, lr_pb: -1.0, ..LearningOptions::default() };
+    let mut agent = StatefulAgent::new(model, AgentOptions::new(policies), counts.clone(), learning).unwrap();
+    // Outcome 0 makes the belief in state 0 exactly 1: A's column 0 would lose its only count.
+    agent.infer_states(&[0]).unwrap();
+    assert_eq!(agent.qs().unwrap().factors[0][0], 1.0);
+    let (a, b) = (agent.agent().model().modalities.clone(), agent.agent().model().transitions.clone());
+    let err = agent.update_a(&[0]).unwrap_err().to_string();
+    assert!(err.contains("has no counts"), "{err}");
+    assert_eq!(agent.counts(), &counts);
+    assert_eq!(agent.agent().model().modalities, a);
+    // Staying in state 0 under control 0 would empty B's column (prev 0, control 0) the same way.
+    agent.infer_policies().unwrap();
+    agent.sample_action(None).unwrap();
+    assert_eq!(agent.action(), Some(&[0][..]));
+    let before = agent.qs().unwrap().clone();
+    agent.infer_states(&[0]).unwrap();
+    let err = agent.update_b(&before).unwrap_err().to_string();
+    assert!(err.contains("has no counts"), "{err}");
+    assert_eq!(agent.counts(), &counts);
+    assert_eq!(agent.agent().model().transitions, b);
+}
+
 #[test]
 fn malformed_tensors_are_named() {
     let err = ModelBuilder::new()
