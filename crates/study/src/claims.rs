@@ -342,8 +342,9 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
         None,
     );
     let (ucb, ts) = (Ucb.of(m), Ts.of(m));
-    claims.claim(s, "UCB embodiment, last 60 s", "1.30", f(mean(&ucb.e_last60()), 2), None);
-    let p = Paired::of(&e_uee, &ucb.e_last60());
+    let (e_ucb, e_ts) = (ucb.e_last60(), ts.e_last60());
+    claims.claim(s, "UCB embodiment, last 60 s", "1.30", f(mean(&e_ucb), 2), None);
+    let p = Paired::of(&e_uee, &e_ucb);
     claims.claim(
         s,
         "UEE minus UCB [95% CI], dz",
@@ -351,8 +352,8 @@ fn model_based_inference(claims: &mut Claims, r: &PaperResults) {
         format!("{}, {}", ci(&p, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
         None,
     );
-    claims.claim(s, "Thompson sampling embodiment, last 60 s", "0.85", f(mean(&ts.e_last60()), 2), None);
-    let p = Paired::of(&e_uee, &ts.e_last60());
+    claims.claim(s, "Thompson sampling embodiment, last 60 s", "0.85", f(mean(&e_ts), 2), None);
+    let p = Paired::of(&e_uee, &e_ts);
     claims.claim(
         s,
         "UEE minus Thompson [95% CI], dz",
@@ -395,12 +396,13 @@ fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
         format!("{}, {}", f(p.diff, 2), f(p.dz.unwrap_or(f64::NAN), 2)),
         None,
     );
-    let p = Paired::of(&e_uee, &naive.e_last60());
+    let e_naive = naive.e_last60();
+    let p = Paired::of(&e_uee, &e_naive);
     claims.claim(
         s,
         "naive PE embodiment, last 60 s, and dz of the UEE's advantage",
         "1.35, 0.77",
-        format!("{}, {}", f(mean(&naive.e_last60()), 2), f(p.dz.unwrap_or(f64::NAN), 2)),
+        format!("{}, {}", f(mean(&e_naive), 2), f(p.dz.unwrap_or(f64::NAN), 2)),
         None,
     );
     let mild = |v: &[f64]| [mean(&by_type(v, m, 1)), mean(&by_type(v, m, 3))];
@@ -409,7 +411,7 @@ fn the_naive_objective(claims: &mut Claims, r: &PaperResults) {
         s,
         "naive PE, mild types: embodiment, last 60 s",
         "0.63-0.67",
-        range(&mild(&naive.e_last60()), |x| f(x, 2), "-"),
+        range(&mild(&e_naive), |x| f(x, 2), "-"),
         None,
     );
     let mild_success: Vec<f64> =
