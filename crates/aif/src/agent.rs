@@ -124,7 +124,7 @@ struct Layout {
 
 impl Group {
     fn new(model: &Model, factors: &[usize]) -> Self {
-        let dims: Vec<usize> = factors.iter().map(|&f| model.factors[f].num_states).collect();
+        let dims = model.dims_of(factors);
         Self {
             factors: factors.to_vec(),
             columns: dims.iter().product(),
@@ -179,7 +179,7 @@ struct TransitionPlan {
 impl TransitionPlan {
     fn new(model: &Model, f: usize) -> Self {
         let t = &model.transitions[f];
-        let dims: Vec<usize> = t.factors.iter().map(|&g| model.factors[g].num_states).collect();
+        let dims = model.dims_of(&t.factors);
         let columns: usize = dims.iter().product();
         let (states, controls) = (model.factors[f].num_states, model.factors[f].num_controls);
         let mut by_action = vec![0.0; controls * states * columns];

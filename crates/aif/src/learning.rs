@@ -21,7 +21,7 @@ use crate::model::{Model, ModelError};
 /// (the engine's joint weights, multiplied left to right as pymdp's `spm_cross`); the entries left
 /// out would add `lr * 0` to a count, which changes nothing.
 fn joint<'s>(model: &Model, deps: &[usize], q: &Beliefs, scratch: &'s mut Scratch) -> (usize, &'s [(usize, f64)]) {
-    let dims: Vec<usize> = deps.iter().map(|&f| model.factors[f].num_states).collect();
+    let dims = model.dims_of(deps);
     let columns = dims.iter().product();
     // Room for every column at once, rather than grown weight by weight.
     scratch.weights.reserve(columns);

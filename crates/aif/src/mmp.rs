@@ -137,9 +137,7 @@ struct Plan {
 
 impl Plan {
     fn new(model: &Model) -> Self {
-        let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
-        let dims_of = |factors: &[usize]| -> Vec<usize> { factors.iter().map(|&g| sizes[g]).collect() };
-        let nf = sizes.len();
+        let nf = model.factors.len();
         // For every factor f: each tensor (index, contraction) whose dependencies include f.
         let plans = |deps: Vec<&[usize]>| -> Vec<Vec<(usize, Contraction)>> {
             (0..nf)
@@ -148,7 +146,7 @@ impl Plan {
                         .enumerate()
                         .filter_map(|(i, d)| {
                             let keep = d.iter().position(|&g| g == f)?;
-                            Some((i, Contraction::new(&dims_of(d), d, keep)))
+                            Some((i, Contraction::new(&model.dims_of(d), d, keep)))
                         })
                         .collect()
                 })
@@ -156,7 +154,7 @@ impl Plan {
         };
         let likelihood = plans(model.modalities.iter().map(|m| m.factors.as_slice()).collect());
         let children = plans(model.transitions.iter().map(|t| t.factors.as_slice()).collect());
-        let transition_dims = model.transitions.iter().map(|t| dims_of(&t.factors)).collect();
+        let transition_dims = model.transitions.iter().map(|t| model.dims_of(&t.factors)).collect();
         Self { likelihood, children, transition_dims }
     }
 }
@@ -362,7 +360,7 @@ impl Agent {
     ) -> (Vec<Vec<Vec<f64>>>, f64) {
         let model = self.model();
         let nf = model.factors.len();
-        let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
+        let sizes = model.num_states();
         let past_len = lh.len();
         let infer_len = actions.len() + 1;
         let future_cutoff = infer_len - 2;
@@ -422,7 +420,7 @@ impl Agent {
         }
         if let Some(lh) = lh {
             let model = self.model();
-            let sizes: Vec<usize> = model.factors.iter().map(|f| f.num_states).collect();
+            let sizes = model.num_states();
             let all: Vec<usize> = (0..sizes.len()).collect();
             let mut scratch = Scratch::default();
             joint_weights(&sizes, &all, q, &mut scratch);

@@ -391,6 +391,11 @@ impl Model {
         self.factors.iter().map(|f| f.num_states).collect()
     }
 
+    /// The number of states of each of `factors` (a dependency list), in its order.
+    pub fn dims_of(&self, factors: &[usize]) -> Vec<usize> {
+        factors.iter().map(|&f| self.factors[f].num_states).collect()
+    }
+
     /// Checks a policy against the model's factors and controls.
     pub fn check_policy(&self, index: usize, policy: &Policy) -> Result<(), ModelError> {
         if policy.steps.is_empty() {
