@@ -11,7 +11,7 @@ pub use crate::beliefs::{Beliefs, InputError};
 use crate::inductive::{Inductive, InductiveOptions};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
-use crate::numeric::{ln_plus, softmax, LOG_EPS};
+use crate::numeric::{ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
 use std::sync::OnceLock;
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
@@ -351,6 +351,8 @@ struct SolveScratch {
     q_l: Vec<Vec<f64>>,
     index: Vec<usize>,
     excl: Vec<f64>,
+    /// Each factor's `sum q ln q` in the current sweep.
+    neg_entropy: Vec<f64>,
 }
 
 /// [`Agent::infer_policies`]' buffers, kept per thread as [`SolveScratch`].
@@ -652,7 +654,7 @@ impl Agent {
     }
 
     fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch) -> Beliefs {
-        let SolveScratch { log_prior, q_l, index, excl, .. } = scratch;
+        let SolveScratch { log_prior, q_l, index, excl, neg_entropy, .. } = scratch;
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
         q_l.resize_with(nf, Vec::new);
@@ -669,22 +671,20 @@ impl Agent {
             self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
 
         // sum_f (sum q ln+(q) - q . ln+(prior)), the first term given per factor.
-        let complexity = |q: &[Vec<f64>], neg_entropy: &dyn Fn(usize, &[f64]) -> f64| -> f64 {
+        let complexity = |q: &[Vec<f64>], neg_entropy: &[f64]| -> f64 {
             q.iter()
                 .zip(log_prior)
-                .enumerate()
-                .map(|(f, (qf, lp))| {
-                    let neg_entropy = neg_entropy(f, qf);
+                .zip(neg_entropy)
+                .map(|((qf, lp), &neg_entropy)| {
                     let cross: f64 = qf.iter().zip(lp).map(|(&x, &l)| x * l).sum();
                     neg_entropy - cross
                 })
                 .sum()
         };
-        let neg_entropy = |_: usize, qf: &[f64]| -> f64 { qf.iter().map(|&x| x * ln_plus(x)).sum() };
 
         // The first free energy has no accuracy term (SPEC section 2, step 2); the uniform
         // start's entropy is the model's.
-        let mut f_prev = complexity(&q, &|f, _| self.uniform_neg_entropy[f]);
+        let mut f_prev = complexity(&q, &self.uniform_neg_entropy);
         self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
@@ -693,15 +693,18 @@ impl Agent {
             1 => InferenceOptions { num_iter: 1, tolerance: f64::NEG_INFINITY },
             _ => self.options.inference,
         };
+        neg_entropy.resize(nf, 0.0);
         while k < opts.num_iter && delta >= opts.tolerance {
-            for (f, qf) in q.iter_mut().enumerate() {
-                for ((x, &l), &lp) in qf.iter_mut().zip(&q_l[f]).zip(&log_prior[f]) {
+            for ((qf, ne), (ql, lp)) in q.iter_mut().zip(neg_entropy.iter_mut()).zip(q_l.iter().zip(log_prior)) {
+                for ((x, &l), &lp) in qf.iter_mut().zip(ql).zip(lp) {
                     *x = l + lp;
                 }
-                softmax(qf);
+                // The entropy for F from the softmax's terms (within a few 1e-16 of
+                // sum q ln+(q); F only decides when to stop).
+                *ne = softmax_neg_entropy(qf);
             }
             let accuracy = self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
-            let f_now = complexity(&q, &neg_entropy) - accuracy;
+            let f_now = complexity(&q, neg_entropy) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
             k += 1;

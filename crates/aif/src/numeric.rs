@@ -38,8 +38,43 @@ pub fn softmax(x: &mut [f64]) {
     }
 }
 
+/// [`softmax`] in place (the same values), returning the negative entropy of the result from the
+/// softmax's own terms: with `d_i = x_i - max x` and `Z = sum exp(d_i)`, `ln q_i = d_i - ln Z`, so
+/// `sum q_i ln q_i = (sum exp(d_i) d_i) / Z - ln Z`, one logarithm instead of one per entry.
+/// It is within a few `1e-16` of `sum q_i ln(q_i + 1e-16)` (the offset adds at most
+/// `q_i * 1e-16 / q_i = 1e-16` per entry; the rest is rounding).
+pub fn softmax_neg_entropy(x: &mut [f64]) -> f64 {
+    let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (mut total, mut weighted) = (0.0, 0.0);
+    for v in x.iter_mut() {
+        let d = *v - max;
+        *v = d.exp();
+        total += *v;
+        weighted += *v * d;
+    }
+    for v in x.iter_mut() {
+        *v /= total;
+    }
+    weighted / total - total.ln()
+}
+
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    #[test]
+    fn the_softmax_with_its_entropy_is_the_softmax() {
+        let cases: [&[f64]; 4] = [&[0.3, -1.2, 2.5], &[-36.8, 0.0, -36.8, -5.0, -36.8], &[1.0], &[-800.0, 0.0]];
+        for x in cases {
+            let (mut a, mut b) = (x.to_vec(), x.to_vec());
+            softmax(&mut a);
+            let neg_entropy = softmax_neg_entropy(&mut b);
+            assert_eq!(a, b, "{x:?}");
+            let direct: f64 = a.iter().map(|&q| q * ln_plus(q)).sum();
+            assert!((neg_entropy - direct).abs() < 1e-15 * x.len() as f64, "{x:?}: {neg_entropy} against {direct}");
+        }
+    }
+
     #[test]
     fn log_eps_is_exp_minus_16() {
         assert_eq!(super::LOG_EPS, (-16.0f64).exp());
