@@ -81,17 +81,20 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     /// The tables the engine makes from A and B are remade after learning: a learning agent
-    /// infers exactly (bit for bit) as an agent built afresh from its counts.
+    /// infers exactly (bit for bit) as an agent built afresh from its counts. Counts of strength
+    /// 1e16 are so large that many increments leave them as they were (below half a unit in
+    /// their last place): the columns of A that changed and those that did not.
     #[test]
     fn a_learning_agent_infers_as_one_built_from_its_counts(
         s in spec(),
         steps in prop::collection::vec((0usize..3, 0usize..3), 1..4),
         next in (0usize..3, 0usize..3),
+        strength in prop_oneof![Just(3.0), Just(1e16)],
     ) {
         let model = build(&s);
         let counts = Counts {
-            pa: Some(model.modalities.iter().map(|m| m.likelihood.iter().map(|x| 3.0 * x).collect()).collect()),
-            pb: Some(model.transitions.iter().map(|t| t.tensor.iter().map(|x| 3.0 * x).collect()).collect()),
+            pa: Some(model.modalities.iter().map(|m| m.likelihood.iter().map(|x| strength * x).collect()).collect()),
+            pb: Some(model.transitions.iter().map(|t| t.tensor.iter().map(|x| strength * x).collect()).collect()),
             pd: None,
         };
         let options = one_step_agent(model.clone()).options().clone();
