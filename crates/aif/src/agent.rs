@@ -8,10 +8,11 @@
 
 use crate::beliefs::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, Scratch};
 pub use crate::beliefs::{Beliefs, InputError};
+use crate::expectations::{Expectations, GroupTerms};
 use crate::inductive::{Inductive, InductiveOptions};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
-use crate::numeric::{ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
+use crate::numeric::{add_rows, ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
 use std::sync::OnceLock;
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
@@ -314,33 +315,6 @@ fn novelty_of_column(p: &[f64], out: &mut [f64], leading: usize, at: impl Fn(usi
     }
 }
 
-/// [`Agent::conditional_expectations`] for a group over three factors: the same products and sums
-/// in the same order (added to the running `accuracy`), without the general loop's odometer.
-fn three_factor_expectations(g: &Group, l: &[f64], q: &[Vec<f64>], q_l: &mut [Vec<f64>], accuracy: &mut f64) {
-    let (f0, f1, last) = (g.factors[0], g.factors[1], g.factors[2]);
-    // A group's factors are distinct (the model checks its dependency lists).
-    let Ok([ql0, ql1, ql_last]) = q_l.get_disjoint_mut([f0, f1, last]) else {
-        return;
-    };
-    let n = g.dims[2];
-    let q_last = &q[last][..n];
-    let ql_last = &mut ql_last[..n];
-    let mut rows = l.chunks_exact(n);
-    for (&q0, ql0) in q[f0].iter().zip(ql0.iter_mut()) {
-        for ((&q1, ql1), row) in q[f1].iter().zip(ql1.iter_mut()).zip(rows.by_ref()) {
-            let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();
-            // As the general loop: excl = (1 * q1, 1 * q0), all = (1 * q0) * q1.
-            let all = q0 * q1;
-            *ql0 += s * q1;
-            *ql1 += s * q0;
-            for (acc, &a) in ql_last.iter_mut().zip(row) {
-                *acc += a * all;
-            }
-            *accuracy += all * s;
-        }
-    }
-}
-
 /// The fixed-point iteration's buffers, kept per thread so that `infer_states` does not allocate
 /// them at every call.
 #[derive(Default)]
@@ -349,8 +323,7 @@ struct SolveScratch {
     log_likelihood: Vec<Vec<f64>>,
     log_prior: Vec<Vec<f64>>,
     q_l: Vec<Vec<f64>>,
-    index: Vec<usize>,
-    excl: Vec<f64>,
+    expectations: Expectations,
     /// Each factor's `sum q ln q` in the current sweep.
     neg_entropy: Vec<f64>,
 }
@@ -599,14 +572,20 @@ impl Agent {
         check_outcomes(&self.model, observation)?;
         self.check_beliefs(prior)?;
 
-        // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]).
-        let add = |m: usize, l: &mut [f64]| {
-            let slice = self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
-            for (acc, &v) in l.iter_mut().zip(slice) {
-                *acc += v;
+        // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]), in their order.
+        let row = |m: usize| self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
+        let fill = |members: &[usize], l: &mut [f64]| {
+            let mut rows: [&[f64]; 8] = [&[]; 8];
+            if members.len() <= rows.len() {
+                for (slot, &m) in rows.iter_mut().zip(members) {
+                    *slot = row(m);
+                }
+                add_rows(&rows[..members.len()], l);
+            } else {
+                members.iter().for_each(|&m| add_rows(&[row(m)], l));
             }
         };
-        Ok(self.solve(add, prior))
+        Ok(self.solve(fill, prior))
     }
 
     /// Posterior beliefs given a distribution over each modality's outcomes (pymdp's
@@ -619,23 +598,25 @@ impl Agent {
         check_distributions(&self.model, observation)?;
         self.check_beliefs(prior)?;
         let modalities = &self.model.modalities;
-        let add = |m: usize, l: &mut [f64]| {
-            let a = &modalities[m].likelihood;
-            let columns = l.len();
-            for (c, acc) in l.iter_mut().enumerate() {
-                let mut x = 0.0;
-                for (o, &p) in observation[m].iter().enumerate() {
-                    x += a[o * columns + c] * p;
+        let fill = |members: &[usize], l: &mut [f64]| {
+            for &m in members {
+                let a = &modalities[m].likelihood;
+                let columns = l.len();
+                for (c, acc) in l.iter_mut().enumerate() {
+                    let mut x = 0.0;
+                    for (o, &p) in observation[m].iter().enumerate() {
+                        x += a[o * columns + c] * p;
+                    }
+                    *acc += ln_plus(x);
                 }
-                *acc += ln_plus(x);
             }
         };
-        Ok(self.solve(add, prior))
+        Ok(self.solve(fill, prior))
     }
 
     /// The fixed-point iteration (SPEC section 2) from one log-likelihood per group of
-    /// modalities: `add(m, l)` adds modality `m`'s to `l`, in the group's order.
-    fn solve(&self, add: impl Fn(usize, &mut [f64]), prior: &Beliefs) -> Beliefs {
+    /// modalities: `fill(members, l)` adds those modalities' to `l` (zeros), in their order.
+    fn solve(&self, fill: impl Fn(&[usize], &mut [f64]), prior: &Beliefs) -> Beliefs {
         SOLVE_SCRATCH.with(|scratch| {
             let scratch = &mut *scratch.borrow_mut();
             let mut log_likelihood = std::mem::take(&mut scratch.log_likelihood);
@@ -643,9 +624,7 @@ impl Agent {
             for (g, l) in self.groups.iter().zip(log_likelihood.iter_mut()) {
                 l.clear();
                 l.resize(g.columns, 0.0);
-                for &m in &g.members {
-                    add(m, l);
-                }
+                fill(&g.members, l);
             }
             let q = self.solve_with(&log_likelihood, prior, scratch);
             scratch.log_likelihood = log_likelihood;
@@ -654,7 +633,7 @@ impl Agent {
     }
 
     fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch) -> Beliefs {
-        let SolveScratch { log_prior, q_l, index, excl, neg_entropy, .. } = scratch;
+        let SolveScratch { log_prior, q_l, expectations, neg_entropy, .. } = scratch;
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
         q_l.resize_with(nf, Vec::new);
@@ -685,7 +664,11 @@ impl Agent {
         // The first free energy has no accuracy term (SPEC section 2, step 2); the uniform
         // start's entropy is the model's.
         let mut f_prev = complexity(&q, &self.uniform_neg_entropy);
-        self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
+        let terms = || {
+            self.groups.iter().zip(log_likelihood).map(|(g, l)| GroupTerms { factors: &g.factors, dims: &g.dims, l })
+        };
+        expectations.row_sums(terms(), &q);
+        expectations.given_each_factor(terms(), &q, q_l);
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
         // and `dF_tol`: that is exactly one iteration here (a second gives the same).
@@ -695,6 +678,10 @@ impl Agent {
         };
         neg_entropy.resize(nf, 0.0);
         while k < opts.num_iter && delta >= opts.tolerance {
+            if k > 0 {
+                // The expectations under the last sweep's beliefs, now that it goes on from them.
+                expectations.given_each_factor(terms(), &q, q_l);
+            }
             for ((qf, ne), (ql, lp)) in q.iter_mut().zip(neg_entropy.iter_mut()).zip(q_l.iter().zip(log_prior)) {
                 for ((x, &l), &lp) in qf.iter_mut().zip(ql).zip(lp) {
                     *x = l + lp;
@@ -703,75 +690,13 @@ impl Agent {
                 // sum q ln+(q); F only decides when to stop).
                 *ne = softmax_neg_entropy(qf);
             }
-            let accuracy = self.conditional_expectations(log_likelihood, &q, q_l, (index, excl));
+            let accuracy = expectations.row_sums(terms(), &q);
             let f_now = complexity(&q, neg_entropy) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
             k += 1;
         }
         Beliefs::new(q)
-    }
-
-    /// Fills `q_l[f] = sum_g E_q[L_g | f]` and returns the accuracy `sum_g E_q[L_g]`.
-    fn conditional_expectations(
-        &self,
-        log_likelihood: &[Vec<f64>],
-        q: &[Vec<f64>],
-        q_l: &mut [Vec<f64>],
-        (index, excl): (&mut Vec<usize>, &mut Vec<f64>),
-    ) -> f64 {
-        for v in q_l.iter_mut() {
-            v.iter_mut().for_each(|x| *x = 0.0);
-        }
-        let mut accuracy = 0.0;
-        for (g, l) in self.groups.iter().zip(log_likelihood) {
-            let k = g.factors.len();
-            if k == 3 {
-                three_factor_expectations(g, l, q, q_l, &mut accuracy);
-                continue;
-            }
-            let last = g.factors[k - 1];
-            let n_last = g.dims[k - 1];
-            let q_last = &q[last];
-            let outer_count = g.columns / n_last;
-            index.clear();
-            index.resize(k - 1, 0);
-            excl.clear();
-            excl.resize(k - 1, 0.0);
-            for o in 0..outer_count {
-                let row = &l[o * n_last..(o + 1) * n_last];
-                let s: f64 = row.iter().zip(q_last).map(|(&a, &b)| a * b).sum();
-                // Product of the outer factors' beliefs, with and without each one.
-                let mut all = 1.0;
-                for j in 0..k - 1 {
-                    let mut p = 1.0;
-                    for (i, &x) in index.iter().enumerate() {
-                        if i != j {
-                            p *= q[g.factors[i]][x];
-                        }
-                    }
-                    excl[j] = p;
-                    all *= q[g.factors[j]][index[j]];
-                }
-                for j in 0..k - 1 {
-                    q_l[g.factors[j]][index[j]] += s * excl[j];
-                }
-                let out_last = &mut q_l[last];
-                for (acc, &a) in out_last.iter_mut().zip(row) {
-                    *acc += a * all;
-                }
-                accuracy += all * s;
-                // Advance the odometer over the outer factors (C order).
-                for j in (0..k - 1).rev() {
-                    index[j] += 1;
-                    if index[j] < g.dims[j] {
-                        break;
-                    }
-                    index[j] = 0;
-                }
-            }
-        }
-        accuracy
     }
 
     /// Beliefs one step ahead under one action per factor (pymdp's

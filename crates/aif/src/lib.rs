@@ -63,6 +63,7 @@
 mod agent;
 mod beliefs;
 pub mod control;
+mod expectations;
 pub mod inductive;
 pub mod learning;
 pub mod mmp;
