@@ -10,9 +10,10 @@ use crate::beliefs::{check_actions, check_beliefs, check_distributions, check_ou
 pub use crate::beliefs::{Beliefs, InputError};
 use crate::expectations::{Expectations, GroupTerms};
 use crate::inductive::{Inductive, InductiveOptions};
+use crate::kernels::{add_rows, add_weighted_columns, weighted_rows};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
-use crate::numeric::{add_rows, ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
+use crate::numeric::{ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
 use std::sync::OnceLock;
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
@@ -164,8 +165,8 @@ impl Group {
     }
 }
 
-/// A factor's B laid out for prediction: one `[next, column]` block per action, `columns` the
-/// joint states of the factors B depends on (sizes `dims`).
+/// A factor's B laid out for prediction: one `[column, next]` block per action (each column's
+/// next states together), `columns` the joint states of the factors B depends on (sizes `dims`).
 #[derive(Debug, Clone)]
 struct TransitionPlan {
     dims: Vec<usize>,
@@ -187,7 +188,7 @@ impl TransitionPlan {
         for a in 0..controls {
             for i in 0..states {
                 for c in 0..columns {
-                    by_action[(a * states + i) * columns + c] = t.tensor[(i * columns + c) * controls + a];
+                    by_action[(a * columns + c) * states + i] = t.tensor[(i * columns + c) * controls + a];
                 }
             }
         }
@@ -201,8 +202,8 @@ impl TransitionPlan {
     /// Marks action `a`'s rows of zeros (after its block changed).
     fn mark_zero_rows(&mut self, a: usize) {
         for i in 0..self.states {
-            let row = &self.by_action[(a * self.states + i) * self.columns..][..self.columns];
-            self.zero_rows[a * self.states + i] = row.iter().all(|&x| x == 0.0);
+            let block = &self.by_action[a * self.columns * self.states..][..self.columns * self.states];
+            self.zero_rows[a * self.states + i] = block.iter().skip(i).step_by(self.states).all(|&x| x == 0.0);
         }
     }
 
@@ -211,16 +212,7 @@ impl TransitionPlan {
     fn apply(&self, weights: &[(usize, f64)], a: usize, out: &mut Vec<f64>) {
         let block = &self.by_action[a * self.states * self.columns..(a + 1) * self.states * self.columns];
         let zero_rows = &self.zero_rows[a * self.states..(a + 1) * self.states];
-        out.clear();
-        out.extend(block.chunks_exact(self.columns).zip(zero_rows).map(|(row, &zero)| {
-            let mut x = 0.0;
-            if !zero {
-                for &(c, w) in weights {
-                    x += row[c] * w;
-                }
-            }
-            x
-        }));
+        weighted_rows(block, weights, zero_rows, out);
     }
 }
 
@@ -523,11 +515,10 @@ impl Agent {
         let plan = &mut self.transition_plans[f];
         let tensor = &mut self.model.transitions[f].tensor;
         for s in 0..states {
-            let row = &mut plan.by_action[(a * states + s) * columns..][..columns];
-            for ((c, slot), &total) in row.iter_mut().enumerate().zip(&totals) {
+            for (c, &total) in totals.iter().enumerate() {
                 let v = pb[at(s, c)] / total;
                 tensor[at(s, c)] = v;
-                *slot = v;
+                plan.by_action[(a * columns + c) * states + s] = v;
             }
         }
         plan.mark_zero_rows(a);
@@ -826,23 +817,10 @@ impl Agent {
             masked_all.resize(total, 0.0);
             entropy.clear();
             entropy.resize(members, 0.0);
-            // Every member's expected outcomes at once; each sum runs over the columns in order.
-            for &(c, w) in weights {
-                let column = &layout.table[c * total..(c + 1) * total];
-                if w > LOG_EPS {
-                    for (e, &h) in entropy.iter_mut().zip(&layout.entropy[c * members..(c + 1) * members]) {
-                        *e += w * h;
-                    }
-                    for ((q, qm), &p) in qo_all.iter_mut().zip(masked_all.iter_mut()).zip(column) {
-                        *q += w * p;
-                        *qm += w * p;
-                    }
-                } else {
-                    for (q, &p) in qo_all.iter_mut().zip(column) {
-                        *q += w * p;
-                    }
-                }
-            }
+            // Every member's expected outcomes at once; each sum runs over the columns in order,
+            // the masked ones over those of weight above exp(-16).
+            add_weighted_columns(&layout.table, total, weights, LOG_EPS, Some(qo_all), masked_all);
+            add_weighted_columns(&layout.entropy, members, weights, LOG_EPS, None, entropy);
             for (j, &m) in g.members.iter().enumerate() {
                 let pre = &self.modalities[m];
                 let span = g.offsets[j]..g.offsets[j] + self.model.modalities[m].num_outcomes;

@@ -9,6 +9,8 @@
 //! it replaces (each row's sum from -0.0 over the last factor's states, as `Iterator::sum`; each
 //! expectation over the rows in C order): the posteriors are the same to the bit.
 
+use crate::kernels::{add_column_sums, sum_rows};
+
 /// One group of modalities: the factors it depends on, their sizes, and its log-likelihood over
 /// their joint states (C order: the last factor's states are the rows' entries).
 pub(crate) struct GroupTerms<'a> {
@@ -156,115 +158,5 @@ fn advance(index: &mut [usize], dims: &[usize]) {
             break;
         }
         index[j] = 0;
-    }
-}
-
-/// Calls `$kernel::<N>` for sizes 1 to 16 (unrolled, in registers), else `$fallback`.
-macro_rules! by_size {
-    ($n:expr, $kernel:ident, $fallback:expr, ($($arg:expr),*)) => {
-        match $n {
-            1 => $kernel::<1>($($arg),*),
-            2 => $kernel::<2>($($arg),*),
-            3 => $kernel::<3>($($arg),*),
-            4 => $kernel::<4>($($arg),*),
-            5 => $kernel::<5>($($arg),*),
-            6 => $kernel::<6>($($arg),*),
-            7 => $kernel::<7>($($arg),*),
-            8 => $kernel::<8>($($arg),*),
-            9 => $kernel::<9>($($arg),*),
-            10 => $kernel::<10>($($arg),*),
-            11 => $kernel::<11>($($arg),*),
-            12 => $kernel::<12>($($arg),*),
-            13 => $kernel::<13>($($arg),*),
-            14 => $kernel::<14>($($arg),*),
-            15 => $kernel::<15>($($arg),*),
-            16 => $kernel::<16>($($arg),*),
-            _ => $fallback,
-        }
-    };
-}
-
-/// `out[r] = sum_x l[r * n + x] q[x]` (`n = q.len()`), each from -0.0 over x in order.
-fn sum_rows(l: &[f64], q: &[f64], out: &mut Vec<f64>) {
-    out.clear();
-    by_size!(
-        q.len(),
-        sum_rows_of,
-        out.extend(l.chunks_exact(q.len()).map(|row| row.iter().zip(q).map(|(&a, &b)| a * b).sum::<f64>())),
-        (l, q, out)
-    )
-}
-
-fn sum_rows_of<const N: usize>(l: &[f64], q: &[f64], out: &mut Vec<f64>) {
-    let Ok(q) = <&[f64; N]>::try_from(q) else { return };
-    let (rows, _) = l.as_chunks::<N>();
-    out.extend(rows.iter().map(|row| {
-        let mut s = -0.0;
-        for x in 0..N {
-            s += row[x] * q[x];
-        }
-        s
-    }));
-}
-
-/// `out[x] += sum_r l[r * n + x] w[r]` (`n = out.len()`), over r in order after `out[x]`.
-fn add_column_sums(l: &[f64], w: &[f64], out: &mut [f64]) {
-    let n = out.len();
-    by_size!(
-        n,
-        add_column_sums_of,
-        for (row, &wr) in l.chunks_exact(n).zip(w) {
-            for (acc, &a) in out.iter_mut().zip(row) {
-                *acc += a * wr;
-            }
-        },
-        (l, w, out)
-    )
-}
-
-fn add_column_sums_of<const N: usize>(l: &[f64], w: &[f64], out: &mut [f64]) {
-    let Ok(out) = <&mut [f64; N]>::try_from(out) else { return };
-    let mut acc = *out;
-    let (rows, _) = l.as_chunks::<N>();
-    for (row, &wr) in rows.iter().zip(w) {
-        for x in 0..N {
-            acc[x] += row[x] * wr;
-        }
-    }
-    *out = acc;
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Values with every bit pattern of interest for sums in order: mixed signs and magnitudes.
-    fn values(n: usize, seed: u64) -> Vec<f64> {
-        (0..n as u64)
-            .map(|i| {
-                let x = (i + 1).wrapping_mul(6_364_136_223_846_793_005).wrapping_add(seed) >> 11;
-                (x as f64 / (1u64 << 53) as f64 - 0.3) * 10f64.powi((i % 7) as i32 - 3)
-            })
-            .collect()
-    }
-
-    #[test]
-    fn the_sized_kernels_sum_as_the_plain_loops() {
-        for n in 1..=18 {
-            let (l, q, w) = (values(5 * n, 1), values(n, 2), values(5, 3));
-            let mut sums = Vec::new();
-            sum_rows(&l, &q, &mut sums);
-            let plain: Vec<f64> = l.chunks_exact(n).map(|row| row.iter().zip(&q).map(|(&a, &b)| a * b).sum()).collect();
-            assert_eq!(sums, plain, "row sums of {n}");
-            let mut out = values(n, 4);
-            let mut plain = out.clone();
-            add_column_sums(&l, &w, &mut out);
-            for (row, &wr) in l.chunks_exact(n).zip(&w) {
-                for (acc, &a) in plain.iter_mut().zip(row) {
-                    *acc += a * wr;
-                }
-            }
-            assert_eq!(out, plain, "column sums of {n}");
-        }
     }
 }

@@ -65,6 +65,7 @@ mod beliefs;
 pub mod control;
 mod expectations;
 pub mod inductive;
+mod kernels;
 pub mod learning;
 pub mod mmp;
 mod model;

@@ -38,29 +38,6 @@ pub fn softmax(x: &mut [f64]) {
     }
 }
 
-/// `out[c] += rows[0][c] + rows[1][c] + ...`, each entry's sum in the rows' order (as adding
-/// the rows to `out` one after another), eight entries at a time in registers.
-pub fn add_rows(rows: &[&[f64]], out: &mut [f64]) {
-    let mut blocks = out.chunks_exact_mut(8);
-    let mut start = 0;
-    for block in blocks.by_ref() {
-        let mut acc = [0.0; 8];
-        acc.copy_from_slice(block);
-        for row in rows {
-            for (a, &x) in acc.iter_mut().zip(&row[start..start + 8]) {
-                *a += x;
-            }
-        }
-        block.copy_from_slice(&acc);
-        start += 8;
-    }
-    for (c, slot) in blocks.into_remainder().iter_mut().enumerate() {
-        for row in rows {
-            *slot += row[start + c];
-        }
-    }
-}
-
 /// [`softmax`] in place (the same values), returning the negative entropy of the result from the
 /// softmax's own terms: with `d_i = x_i - max x` and `Z = sum exp(d_i)`, `ln q_i = d_i - ln Z`, so
 /// `sum q_i ln q_i = (sum exp(d_i) d_i) / Z - ln Z`, one logarithm instead of one per entry.
@@ -84,25 +61,6 @@ pub fn softmax_neg_entropy(x: &mut [f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn rows_are_added_as_one_after_another() {
-        for n in [1, 7, 8, 9, 17, 135] {
-            let rows: Vec<Vec<f64>> = (0..5)
-                .map(|r| (0..n).map(|c| ((r * 31 + c * 17) % 23) as f64 * 0.1 - 1.7 + 1e-17 * c as f64).collect())
-                .collect();
-            let slices: Vec<&[f64]> = rows.iter().map(|r| &r[..]).collect();
-            let mut out = vec![0.0; n];
-            add_rows(&slices, &mut out);
-            let mut plain = vec![0.0; n];
-            for row in &rows {
-                for (acc, &x) in plain.iter_mut().zip(row) {
-                    *acc += x;
-                }
-            }
-            assert_eq!(out, plain, "{n} entries");
-        }
-    }
 
     #[test]
     fn the_softmax_with_its_entropy_is_the_softmax() {

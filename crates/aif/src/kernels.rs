@@ -1,0 +1,301 @@
+//! Small loops of the engine's inner work, written so that the compiler keeps their running sums
+//! in registers: sizes up to 16 as constants ([`by_size`]), longer rows in blocks of eight. Each
+//! sum adds the same products in the same order as the plain loop it stands for (the tests compare
+//! them to the bit), so that results do not depend on how they are computed.
+
+/// Calls `$kernel::<N>` for sizes 1 to 16 (unrolled, in registers), else `$fallback`.
+macro_rules! by_size {
+    ($n:expr, $kernel:ident, $fallback:expr, ($($arg:expr),*)) => {
+        match $n {
+            1 => $kernel::<1>($($arg),*),
+            2 => $kernel::<2>($($arg),*),
+            3 => $kernel::<3>($($arg),*),
+            4 => $kernel::<4>($($arg),*),
+            5 => $kernel::<5>($($arg),*),
+            6 => $kernel::<6>($($arg),*),
+            7 => $kernel::<7>($($arg),*),
+            8 => $kernel::<8>($($arg),*),
+            9 => $kernel::<9>($($arg),*),
+            10 => $kernel::<10>($($arg),*),
+            11 => $kernel::<11>($($arg),*),
+            12 => $kernel::<12>($($arg),*),
+            13 => $kernel::<13>($($arg),*),
+            14 => $kernel::<14>($($arg),*),
+            15 => $kernel::<15>($($arg),*),
+            16 => $kernel::<16>($($arg),*),
+            _ => $fallback,
+        }
+    };
+}
+
+/// `out[r] = sum_x l[r * n + x] q[x]` (`n = q.len()`), each from -0.0 over x in order.
+pub(crate) fn sum_rows(l: &[f64], q: &[f64], out: &mut Vec<f64>) {
+    out.clear();
+    by_size!(
+        q.len(),
+        sum_rows_of,
+        out.extend(l.chunks_exact(q.len()).map(|row| row.iter().zip(q).map(|(&a, &b)| a * b).sum::<f64>())),
+        (l, q, out)
+    )
+}
+
+fn sum_rows_of<const N: usize>(l: &[f64], q: &[f64], out: &mut Vec<f64>) {
+    let Ok(q) = <&[f64; N]>::try_from(q) else { return };
+    let (rows, _) = l.as_chunks::<N>();
+    out.extend(rows.iter().map(|row| {
+        let mut s = -0.0;
+        for x in 0..N {
+            s += row[x] * q[x];
+        }
+        s
+    }));
+}
+
+/// `out[x] += sum_r l[r * n + x] w[r]` (`n = out.len()`), over r in order after `out[x]`.
+pub(crate) fn add_column_sums(l: &[f64], w: &[f64], out: &mut [f64]) {
+    let n = out.len();
+    by_size!(
+        n,
+        add_column_sums_of,
+        for (row, &wr) in l.chunks_exact(n).zip(w) {
+            for (acc, &a) in out.iter_mut().zip(row) {
+                *acc += a * wr;
+            }
+        },
+        (l, w, out)
+    )
+}
+
+fn add_column_sums_of<const N: usize>(l: &[f64], w: &[f64], out: &mut [f64]) {
+    let Ok(out) = <&mut [f64; N]>::try_from(out) else { return };
+    let mut acc = *out;
+    let (rows, _) = l.as_chunks::<N>();
+    for (row, &wr) in rows.iter().zip(w) {
+        for x in 0..N {
+            acc[x] += row[x] * wr;
+        }
+    }
+    *out = acc;
+}
+
+/// `out[c] += rows[0][c] + rows[1][c] + ...`, each entry's sum in the rows' order (as adding
+/// the rows to `out` one after another), eight entries at a time in registers.
+pub(crate) fn add_rows(rows: &[&[f64]], out: &mut [f64]) {
+    let mut blocks = out.chunks_exact_mut(8);
+    let mut start = 0;
+    for block in blocks.by_ref() {
+        let mut acc = [0.0; 8];
+        acc.copy_from_slice(block);
+        for row in rows {
+            for (a, &x) in acc.iter_mut().zip(&row[start..start + 8]) {
+                *a += x;
+            }
+        }
+        block.copy_from_slice(&acc);
+        start += 8;
+    }
+    for (c, slot) in blocks.into_remainder().iter_mut().enumerate() {
+        for row in rows {
+            *slot += row[start + c];
+        }
+    }
+}
+
+/// `out[i] = sum_k block[c_k * rows + i] w_k` over the `weights` `(c_k, w_k)` in their order,
+/// from 0.0, for each row `i` of the column-major `block` (`rows = zero.len()` entries per
+/// column); a row marked in `zero` (all zeros) is 0 without its sum. Up to 16 rows are summed
+/// together, one weight (one contiguous column) at a time.
+pub(crate) fn weighted_rows(block: &[f64], weights: &[(usize, f64)], zero: &[bool], out: &mut Vec<f64>) {
+    out.clear();
+    let rows = zero.len();
+    by_size!(
+        rows,
+        weighted_rows_of,
+        out.extend(zero.iter().enumerate().map(|(i, &zero)| {
+            let mut x = 0.0;
+            if !zero {
+                for &(c, w) in weights {
+                    x += block[c * rows + i] * w;
+                }
+            }
+            x
+        })),
+        (block, weights, zero, out)
+    )
+}
+
+fn weighted_rows_of<const N: usize>(block: &[f64], weights: &[(usize, f64)], zero: &[bool], out: &mut Vec<f64>) {
+    let (columns, _) = block.as_chunks::<N>();
+    let mut acc = [0.0; N];
+    for &(c, w) in weights {
+        for (x, &b) in acc.iter_mut().zip(&columns[c]) {
+            *x += b * w;
+        }
+    }
+    for (x, &zero) in acc.iter_mut().zip(zero) {
+        if zero {
+            *x = 0.0;
+        }
+    }
+    out.extend_from_slice(&acc);
+}
+
+/// For each weight `(c, w)` in order, adds `w * table[c * stride + o]` to `all[o]` (if given) and,
+/// if `w > threshold`, to `masked[o]`, for every `o < masked.len()`: eight entries at a time in
+/// registers. A weight at or below the threshold adds `+0` to `masked` instead, the same: the
+/// entries and weights are non-negative, so every running sum is `+0` or positive.
+pub(crate) fn add_weighted_columns(
+    table: &[f64],
+    stride: usize,
+    weights: &[(usize, f64)],
+    threshold: f64,
+    mut all: Option<&mut [f64]>,
+    masked: &mut [f64],
+) {
+    let n = masked.len();
+    let mut start = 0;
+    while start < n {
+        let width = (n - start).min(8);
+        let block = Block { table, stride, start, weights, threshold };
+        let all = all.as_deref_mut().map(|a| &mut a[start..start + width]);
+        let masked = &mut masked[start..start + width];
+        by_size!(width, add_block, {}, (&block, all, masked));
+        start += width;
+    }
+}
+
+/// One block of [`add_weighted_columns`]: the entries `start..start + N` of each column.
+struct Block<'a> {
+    table: &'a [f64],
+    stride: usize,
+    start: usize,
+    weights: &'a [(usize, f64)],
+    threshold: f64,
+}
+
+fn add_block<const N: usize>(b: &Block<'_>, all: Option<&mut [f64]>, masked: &mut [f64]) {
+    let Ok(masked) = <&mut [f64; N]>::try_from(masked) else { return };
+    let mut m = *masked;
+    match all.and_then(|a| <&mut [f64; N]>::try_from(a).ok()) {
+        Some(all) => {
+            let mut q = *all;
+            for &(c, w) in b.weights {
+                let Ok(column) = <&[f64; N]>::try_from(&b.table[c * b.stride + b.start..][..N]) else { return };
+                let wm = if w > b.threshold { w } else { 0.0 };
+                for i in 0..N {
+                    q[i] += w * column[i];
+                    m[i] += wm * column[i];
+                }
+            }
+            *all = q;
+        }
+        None => {
+            for &(c, w) in b.weights {
+                let Ok(column) = <&[f64; N]>::try_from(&b.table[c * b.stride + b.start..][..N]) else { return };
+                let wm = if w > b.threshold { w } else { 0.0 };
+                for i in 0..N {
+                    m[i] += wm * column[i];
+                }
+            }
+        }
+    }
+    *masked = m;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values with every bit pattern of interest for sums in order: mixed signs and magnitudes.
+    fn values(n: usize, seed: u64) -> Vec<f64> {
+        (0..n as u64)
+            .map(|i| {
+                let x = (i + 1).wrapping_mul(6_364_136_223_846_793_005).wrapping_add(seed) >> 11;
+                (x as f64 / (1u64 << 53) as f64 - 0.3) * 10f64.powi((i % 7) as i32 - 3)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn rows_are_added_as_one_after_another() {
+        for n in [1, 7, 8, 9, 17, 135] {
+            let rows: Vec<Vec<f64>> = (0..5)
+                .map(|r| (0..n).map(|c| ((r * 31 + c * 17) % 23) as f64 * 0.1 - 1.7 + 1e-17 * c as f64).collect())
+                .collect();
+            let slices: Vec<&[f64]> = rows.iter().map(|r| &r[..]).collect();
+            let mut out = vec![0.0; n];
+            add_rows(&slices, &mut out);
+            let mut plain = vec![0.0; n];
+            for row in &rows {
+                for (acc, &x) in plain.iter_mut().zip(row) {
+                    *acc += x;
+                }
+            }
+            assert_eq!(out, plain, "{n} entries");
+        }
+    }
+
+    #[test]
+    fn weighted_rows_are_summed_as_each_row_alone() {
+        for rows in [1, 3, 9, 16, 17] {
+            let columns = 7;
+            // Column-major: entry (i, c) at c * rows + i; row 0 all zeros.
+            let mut block = values(rows * columns, 5);
+            block.iter_mut().step_by(rows).for_each(|x| *x = 0.0);
+            let zero: Vec<bool> = (0..rows).map(|i| i == 0).collect();
+            let w = values(4, 6);
+            let weights: Vec<(usize, f64)> = [6, 0, 3, 4].into_iter().zip(w.iter().map(|x| x.abs())).collect();
+            let mut out = Vec::new();
+            weighted_rows(&block, &weights, &zero, &mut out);
+            let plain: Vec<f64> =
+                (0..rows).map(|i| weights.iter().fold(0.0, |x, &(c, w)| x + block[c * rows + i] * w)).collect();
+            assert_eq!(out, plain, "{rows} rows");
+        }
+    }
+
+    #[test]
+    fn weighted_columns_are_added_as_one_weight_after_another() {
+        for n in [1, 5, 8, 13, 28] {
+            let (columns, stride) = (6, n + 2);
+            let table: Vec<f64> = values(columns * stride, 7).into_iter().map(f64::abs).collect();
+            // Weights above and below the threshold, some zero.
+            let w = [0.3, 1e-9, 0.0, 0.25, 2e-7, 0.1];
+            let weights: Vec<(usize, f64)> = [5, 0, 2, 3, 1, 4].into_iter().zip(w).collect();
+            let (mut all, mut masked) = (vec![0.0; n], vec![0.0; n]);
+            add_weighted_columns(&table, stride, &weights, 1e-7, Some(&mut all), &mut masked);
+            let (mut plain_all, mut plain_masked) = (vec![0.0; n], vec![0.0; n]);
+            for &(c, w) in &weights {
+                for o in 0..n {
+                    plain_all[o] += w * table[c * stride + o];
+                    if w > 1e-7 {
+                        plain_masked[o] += w * table[c * stride + o];
+                    }
+                }
+            }
+            assert_eq!((&all, &masked), (&plain_all, &plain_masked), "{n} entries");
+            let mut only = vec![0.0; n];
+            add_weighted_columns(&table, stride, &weights, 1e-7, None, &mut only);
+            assert_eq!(only, plain_masked, "{n} entries, masked only");
+        }
+    }
+
+    #[test]
+    fn the_sized_kernels_sum_as_the_plain_loops() {
+        for n in 1..=18 {
+            let (l, q, w) = (values(5 * n, 1), values(n, 2), values(5, 3));
+            let mut sums = Vec::new();
+            sum_rows(&l, &q, &mut sums);
+            let plain: Vec<f64> = l.chunks_exact(n).map(|row| row.iter().zip(&q).map(|(&a, &b)| a * b).sum()).collect();
+            assert_eq!(sums, plain, "row sums of {n}");
+            let mut out = values(n, 4);
+            let mut plain = out.clone();
+            add_column_sums(&l, &w, &mut out);
+            for (row, &wr) in l.chunks_exact(n).zip(&w) {
+                for (acc, &a) in plain.iter_mut().zip(row) {
+                    *acc += a * wr;
+                }
+            }
+            assert_eq!(out, plain, "column sums of {n}");
+        }
+    }
+}
