@@ -108,6 +108,14 @@ pub(crate) fn add_rows(rows: &[&[f64]], out: &mut [f64]) {
 pub(crate) fn weighted_rows(block: &[f64], weights: &[(usize, f64)], zero: &[bool], out: &mut Vec<f64>) {
     out.clear();
     let rows = zero.len();
+    if zero.iter().any(|&z| z) {
+        // Rows of zeros (a state the action never leads to) are left out: the others one by one.
+        out.extend(zero.iter().enumerate().map(|(i, &zero)| match zero {
+            true => 0.0,
+            false => weights.iter().fold(0.0, |x, &(c, w)| x + block[c * rows + i] * w),
+        }));
+        return;
+    }
     by_size!(
         rows,
         weighted_rows_of,
@@ -143,7 +151,8 @@ fn weighted_rows_of<const N: usize>(block: &[f64], weights: &[(usize, f64)], zer
 /// For each weight `(c, w)` in order, adds `w * table[c * stride + o]` to `all[o]` (if given) and,
 /// if `w > threshold`, to `masked[o]`, for every `o < masked.len()`: eight entries at a time in
 /// registers. A weight at or below the threshold adds `+0` to `masked` instead, the same: the
-/// entries and weights are non-negative, so every running sum is `+0` or positive.
+/// entries and weights are non-negative, so every running sum is `+0` or positive. `all` and
+/// `masked` hold the same values on entry.
 pub(crate) fn add_weighted_columns(
     table: &[f64],
     stride: usize,
@@ -153,6 +162,15 @@ pub(crate) fn add_weighted_columns(
     masked: &mut [f64],
 ) {
     let n = masked.len();
+    if let Some(all) = all.as_deref_mut() {
+        debug_assert_eq!(all, &*masked, "all and masked start equal");
+        if weights.iter().all(|&(_, w)| w > threshold) {
+            // No weight is masked: the masked sums are the same sums.
+            add_weighted_columns(table, stride, weights, f64::NEG_INFINITY, None, all);
+            masked.copy_from_slice(all);
+            return;
+        }
+    }
     let mut start = 0;
     while start < n {
         let width = (n - start).min(8);
@@ -255,12 +273,12 @@ mod tests {
 
     #[test]
     fn weighted_columns_are_added_as_one_weight_after_another() {
-        for n in [1, 5, 8, 13, 28] {
+        // Weights above and below the threshold, some zero; then all above it.
+        let sets: [[f64; 6]; 2] = [[0.3, 1e-9, 0.0, 0.25, 2e-7, 0.1], [0.3, 1e-3, 0.5, 0.25, 2e-7, 0.1]];
+        for (n, w) in [1, 5, 8, 13, 28].into_iter().flat_map(|n| sets.iter().map(move |w| (n, w))) {
             let (columns, stride) = (6, n + 2);
             let table: Vec<f64> = values(columns * stride, 7).into_iter().map(f64::abs).collect();
-            // Weights above and below the threshold, some zero.
-            let w = [0.3, 1e-9, 0.0, 0.25, 2e-7, 0.1];
-            let weights: Vec<(usize, f64)> = [5, 0, 2, 3, 1, 4].into_iter().zip(w).collect();
+            let weights: Vec<(usize, f64)> = [5, 0, 2, 3, 1, 4].into_iter().zip(w.iter().copied()).collect();
             let (mut all, mut masked) = (vec![0.0; n], vec![0.0; n]);
             add_weighted_columns(&table, stride, &weights, 1e-7, Some(&mut all), &mut masked);
             let (mut plain_all, mut plain_masked) = (vec![0.0; n], vec![0.0; n]);
@@ -272,7 +290,7 @@ mod tests {
                     }
                 }
             }
-            assert_eq!((&all, &masked), (&plain_all, &plain_masked), "{n} entries");
+            assert_eq!((&all, &masked), (&plain_all, &plain_masked), "{n} entries, weights {w:?}");
             let mut only = vec![0.0; n];
             add_weighted_columns(&table, stride, &weights, 1e-7, None, &mut only);
             assert_eq!(only, plain_masked, "{n} entries, masked only");
