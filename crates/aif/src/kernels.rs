@@ -108,14 +108,6 @@ pub(crate) fn add_rows(rows: &[&[f64]], out: &mut [f64]) {
 pub(crate) fn weighted_rows(block: &[f64], weights: &[(usize, f64)], zero: &[bool], out: &mut Vec<f64>) {
     out.clear();
     let rows = zero.len();
-    if zero.iter().any(|&z| z) {
-        // Rows of zeros (a state the action never leads to) are left out: the others one by one.
-        out.extend(zero.iter().enumerate().map(|(i, &zero)| match zero {
-            true => 0.0,
-            false => weights.iter().fold(0.0, |x, &(c, w)| x + block[c * rows + i] * w),
-        }));
-        return;
-    }
     by_size!(
         rows,
         weighted_rows_of,
