@@ -176,6 +176,8 @@ struct TransitionPlan {
     /// `[action * states + next]`: the row is all zeros (a state that action never leads to),
     /// whose prediction is 0 without its sum (a sum of zero products is +0 too).
     zero_rows: Vec<bool>,
+    /// Room for the column sums of learning.
+    totals: Vec<f64>,
 }
 
 impl TransitionPlan {
@@ -192,7 +194,8 @@ impl TransitionPlan {
                 }
             }
         }
-        let mut plan = Self { dims, columns, states, by_action, zero_rows: vec![false; controls * states] };
+        let mut plan =
+            Self { dims, columns, states, by_action, zero_rows: vec![false; controls * states], totals: Vec::new() };
         for a in 0..controls {
             plan.mark_zero_rows(a);
         }
@@ -201,9 +204,11 @@ impl TransitionPlan {
 
     /// Marks action `a`'s rows of zeros (after its block changed).
     fn mark_zero_rows(&mut self, a: usize) {
-        for i in 0..self.states {
-            let block = &self.by_action[a * self.columns * self.states..][..self.columns * self.states];
-            self.zero_rows[a * self.states + i] = block.iter().skip(i).step_by(self.states).all(|&x| x == 0.0);
+        let (states, columns) = (self.states, self.columns);
+        let block = &self.by_action[a * columns * states..][..columns * states];
+        for (i, zero) in self.zero_rows[a * states..][..states].iter_mut().enumerate() {
+            // Stops at the row's first non-zero entry.
+            *zero = (0..columns).all(|c| block[c * states + i] == 0.0);
         }
     }
 
@@ -498,12 +503,14 @@ impl Agent {
         a: usize,
         pb: &[f64],
     ) -> Result<(), ModelError> {
-        let plan = &self.transition_plans[f];
+        let plan = &mut self.transition_plans[f];
         let (states, columns) = (plan.states, plan.columns);
         let controls = self.model.factors[f].num_controls;
         let at = |s: usize, c: usize| (s * columns + c) * controls + a;
-        // Each column's sum over the next states in order, row by row.
-        let mut totals = vec![0.0; columns];
+        // Each column's sum over the next states in order, row by row (into the plan's buffer).
+        let totals = &mut plan.totals;
+        totals.clear();
+        totals.resize(columns, 0.0);
         for s in 0..states {
             for (c, total) in totals.iter_mut().enumerate() {
                 *total += pb[at(s, c)];
@@ -512,13 +519,13 @@ impl Agent {
         if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
             return Err(crate::learning::no_counts(c * controls + a));
         }
-        let plan = &mut self.transition_plans[f];
         let tensor = &mut self.model.transitions[f].tensor;
+        let block = &mut plan.by_action[a * columns * states..][..columns * states];
         for s in 0..states {
             for (c, &total) in totals.iter().enumerate() {
                 let v = pb[at(s, c)] / total;
                 tensor[at(s, c)] = v;
-                plan.by_action[(a * columns + c) * states + s] = v;
+                block[c * states + s] = v;
             }
         }
         plan.mark_zero_rows(a);
