@@ -70,7 +70,8 @@ pub(crate) fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError
                 got: qf.len(),
             });
         }
-        if qf.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+        // Every entry looked at, without a branch per entry: in [0, f64::MAX] (NaN is not).
+        if !qf.iter().fold(true, |fine, &v| fine & (0.0..=f64::MAX).contains(&v)) {
             return Err(InputError::NotADistribution { factor: factor.name.clone() });
         }
     }

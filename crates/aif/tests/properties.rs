@@ -298,7 +298,12 @@ fn bad_observations_are_errors() {
     let d = agent.initial_beliefs();
     assert!(agent.infer_states(&[2], &d).unwrap_err().to_string().contains("\"m\""));
     assert!(agent.infer_states(&[0, 1], &d).is_err());
-    assert!(agent.infer_states(&[0], &Beliefs::new(vec![vec![f64::NAN, 1.0]])).is_err());
+    for bad in [f64::NAN, -0.1, f64::INFINITY, f64::NEG_INFINITY] {
+        assert!(agent.infer_states(&[0], &Beliefs::new(vec![vec![1.0, bad]])).is_err(), "{bad}");
+        assert!(agent.predict(&Beliefs::new(vec![vec![bad, 1.0]]), &[0]).is_err(), "{bad}");
+    }
+    // -0.0 is a belief of 0.
+    assert!(agent.infer_states(&[0], &Beliefs::new(vec![vec![-0.0, 1.0]])).is_ok());
     assert!(Agent::new(agent.model().clone(), AgentOptions::new(vec![Policy::one_step(vec![1])])).is_err());
 }
 
