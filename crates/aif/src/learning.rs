@@ -84,18 +84,51 @@ pub fn update_likelihood(
     lr: f64,
     modalities: Option<&[usize]>,
 ) -> Result<Vec<Vec<f64>>, LearningError> {
-    check_outcomes(model, observation)?;
-    update_likelihood_distributional(model, pa, &onehot(model, observation), q, lr, modalities)
+    updated_likelihood(model, pa, Observed::Outcomes(observation), q, lr, modalities)
 }
 
-/// Each observed outcome as a one-hot distribution: pymdp adds `lr * (1 * w)` at the outcome and
-/// `lr * 0` elsewhere.
-pub(crate) fn onehot(model: &Model, observation: &[usize]) -> Vec<Vec<f64>> {
-    observation
-        .iter()
-        .zip(&model.modalities)
-        .map(|(&o, m)| (0..m.num_outcomes).map(|k| if k == o { 1.0 } else { 0.0 }).collect())
-        .collect()
+/// What a likelihood update learns from: one outcome per modality, or a distribution over each
+/// modality's outcomes. An outcome is its one-hot distribution: pymdp adds `lr * (1 * w)` at the
+/// outcome and `lr * 0` elsewhere, which changes nothing.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Observed<'a> {
+    Outcomes(&'a [usize]),
+    Distributions(&'a [Vec<f64>]),
+}
+
+impl Observed<'_> {
+    fn check(self, model: &Model) -> Result<(), InputError> {
+        match self {
+            Observed::Outcomes(o) => check_outcomes(model, o),
+            Observed::Distributions(d) => check_distributions(model, d),
+        }
+    }
+
+    /// Calls `each(outcome, probability)` for modality `m`'s outcomes of non-zero probability.
+    fn each_outcome(self, m: usize, mut each: impl FnMut(usize, f64)) {
+        match self {
+            Observed::Outcomes(o) => each(o[m], 1.0),
+            Observed::Distributions(d) => {
+                d[m].iter().enumerate().filter(|(_, &p)| p != 0.0).for_each(|(o, &p)| each(o, p))
+            }
+        }
+    }
+}
+
+/// The counts after an update of `pa` (checked against the model) by `observation`.
+fn updated_likelihood(
+    model: &Model,
+    pa: &[Vec<f64>],
+    observation: Observed<'_>,
+    q: &Beliefs,
+    lr: f64,
+    modalities: Option<&[usize]>,
+) -> Result<Vec<Vec<f64>>, LearningError> {
+    let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
+    check_counts("pA", pa, &sizes)?;
+    let mut qa = pa.to_vec();
+    add_likelihood_counts(model, &mut qa, observation, q, lr, modalities)?;
+    Ok(qa)
 }
 
 /// [`update_likelihood`] for a distribution over each modality's outcomes (pymdp's `update_A`
@@ -108,11 +141,7 @@ pub fn update_likelihood_distributional(
     lr: f64,
     modalities: Option<&[usize]>,
 ) -> Result<Vec<Vec<f64>>, LearningError> {
-    let sizes: Vec<usize> = model.modalities.iter().map(|m| m.likelihood.len()).collect();
-    check_counts("pA", pa, &sizes)?;
-    let mut qa = pa.to_vec();
-    add_likelihood_counts(model, &mut qa, observation, q, lr, modalities)?;
-    Ok(qa)
+    updated_likelihood(model, pa, Observed::Distributions(observation), q, lr, modalities)
 }
 
 /// [`update_likelihood_distributional`] in place, for counts that fit the model (checked before,
@@ -121,13 +150,13 @@ pub fn update_likelihood_distributional(
 pub(crate) fn add_likelihood_counts(
     model: &Model,
     pa: &mut [Vec<f64>],
-    observation: &[Vec<f64>],
+    observation: Observed<'_>,
     q: &Beliefs,
     lr: f64,
     modalities: Option<&[usize]>,
 ) -> Result<(), LearningError> {
     check_beliefs(model, q)?;
-    check_distributions(model, observation)?;
+    observation.check(model)?;
     let which = selected(modalities, model.modalities.len(), "modalities to learn")?;
     let mut increments = LikelihoodIncrements::new(model, observation, q, lr, &which);
     Ok(add_checked("pA", pa, &mut increments)?)
@@ -231,7 +260,7 @@ fn is_a_count(value: f64) -> bool {
 /// `update_A`'s increments: `lr * p(o) * w(column)` where A is positive.
 struct LikelihoodIncrements<'a> {
     model: &'a Model,
-    observation: &'a [Vec<f64>],
+    observation: Observed<'a>,
     lr: f64,
     which: &'a [usize],
     /// The joint weights of each modality in `which`: an index into `joints`, shared by the
@@ -241,7 +270,7 @@ struct LikelihoodIncrements<'a> {
 }
 
 impl<'a> LikelihoodIncrements<'a> {
-    fn new(model: &'a Model, observation: &'a [Vec<f64>], q: &Beliefs, lr: f64, which: &'a [usize]) -> Self {
+    fn new(model: &'a Model, observation: Observed<'a>, q: &Beliefs, lr: f64, which: &'a [usize]) -> Self {
         let mut scratch = Scratch::default();
         let mut joint_of = Vec::with_capacity(which.len());
         let mut joints: Vec<Vec<(usize, f64)>> = Vec::new();
@@ -267,9 +296,9 @@ impl Increments for LikelihoodIncrements<'_> {
             let columns = modality.likelihood.len() / modality.num_outcomes;
             let (weights, mask, lr) = (&self.joints[k][..], &modality.likelihood[..], self.lr);
             // An outcome of probability 0 adds lr * 0 to its counts, which changes none.
-            for (o, &p) in self.observation[m].iter().enumerate().filter(|(_, &p)| p != 0.0) {
-                each(m, Row { base: o * columns, stride: 1, span: columns, scale: p, lr, weights, mask });
-            }
+            self.observation.each_outcome(m, |o, p| {
+                each(m, Row { base: o * columns, stride: 1, span: columns, scale: p, lr, weights, mask })
+            });
         }
     }
 }
@@ -513,21 +542,28 @@ mod tests {
         // Outcome 1 observed: its row [at 2, at 3] gains lr * q = -0.5 each; 10 stays positive, 0.1 not.
         let pa = vec![vec![1.0, 1.0, 10.0, 0.1]];
         let mut kept = pa.clone();
-        let err = add_likelihood_counts(&model, &mut kept, &[vec![0.0, 1.0]], &q, -1.0, None).unwrap_err();
+        let err = add_likelihood_counts(&model, &mut kept, Observed::Outcomes(&[1]), &q, -1.0, None).unwrap_err();
         assert_eq!(
             err,
             LearningError::Model(ModelError::Negative { tensor: "pA[0]".into(), index: vec![3], value: 0.1 - 0.5 })
         );
         assert_eq!(kept, pa);
-        add_likelihood_counts(&model, &mut kept, &[vec![0.0, 1.0]], &q, 0.5, None).unwrap();
+        add_likelihood_counts(&model, &mut kept, Observed::Outcomes(&[1]), &q, 0.5, None).unwrap();
         assert_eq!(kept, [[1.0, 1.0, 10.25, 0.35]]);
         // Where A is 0 nothing is learned (pymdp's `dfda * (A > 0)`), in a row weighing every
         // column and in one that does not.
         let masked = two_by_two(vec![1.0, 0.5, 0.0, 0.5]);
         for (q, expected) in [([0.5, 0.5], [1.0, 1.0, 1.0, 1.25]), ([0.0, 1.0], [1.0, 1.0, 1.0, 1.5])] {
             let mut pa = vec![vec![1.0; 4]];
-            add_likelihood_counts(&masked, &mut pa, &[vec![0.0, 1.0]], &Beliefs::new(vec![q.to_vec()]), 0.5, None)
-                .unwrap();
+            add_likelihood_counts(
+                &masked,
+                &mut pa,
+                Observed::Distributions(&[vec![0.0, 1.0]]),
+                &Beliefs::new(vec![q.to_vec()]),
+                0.5,
+                None,
+            )
+            .unwrap();
             assert_eq!(pa, [expected], "q = {q:?}");
         }
     }

@@ -31,9 +31,8 @@
 //! here).
 
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
-use crate::beliefs::check_outcomes;
 use crate::control::{sample_actions, ActionSelection, Draw};
-use crate::learning::{add_likelihood_counts, add_transition_counts, onehot, update_initial, LearningError};
+use crate::learning::{add_likelihood_counts, add_transition_counts, update_initial, LearningError, Observed};
 use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 use crate::model::{Model, ModelError};
 use crate::sophisticated::SophisticatedOptions;
@@ -417,13 +416,15 @@ impl StatefulAgent {
 
     /// pymdp's `update_A`: learns from `observation` and the current beliefs.
     pub fn update_a(&mut self, observation: &[usize]) -> Result<&[Vec<f64>], AgentError> {
-        self.not_under_mmp("update_A")?;
-        check_outcomes(self.agent.model(), observation).map_err(LearningError::from)?;
-        self.update_a_distributional(&onehot(self.agent.model(), observation))
+        self.update_a_with(Observed::Outcomes(observation))
     }
 
     /// pymdp's `update_A` with a distributional observation.
     pub fn update_a_distributional(&mut self, observation: &[Vec<f64>]) -> Result<&[Vec<f64>], AgentError> {
+        self.update_a_with(Observed::Distributions(observation))
+    }
+
+    fn update_a_with(&mut self, observation: Observed<'_>) -> Result<&[Vec<f64>], AgentError> {
         self.not_under_mmp("update_A")?;
         let pa = self.counts.pa.as_mut().ok_or(AgentError::NotLearned("pA"))?;
         let (lr, which) = (self.learning.lr_pa, self.learning.modalities_to_learn.as_deref());
