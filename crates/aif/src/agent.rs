@@ -13,7 +13,7 @@ use crate::inductive::{Inductive, InductiveOptions};
 use crate::kernels::{add_rows, add_weighted_columns, weighted_rows};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
-use crate::numeric::{ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
+use crate::numeric::{is_finite_non_negative, ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
 use std::sync::OnceLock;
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
@@ -352,7 +352,7 @@ fn checked_policy_prior(e: Option<&[f64]>, n: usize) -> Result<Vec<f64>, ModelEr
             if e.len() != n {
                 return Err(ModelError::Shape { tensor: "E".into(), shape: vec![n], expected: n, got: e.len() });
             }
-            if e.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            if e.iter().any(|&v| !is_finite_non_negative(v)) {
                 return Err(ModelError::Invalid {
                     what: "E".into(),
                     why: "entries must be finite and non-negative".into(),

@@ -3,6 +3,7 @@
 //! inductive inference, so that none of them imports another in a circle).
 
 use crate::model::Model;
+use crate::numeric::is_finite_non_negative;
 
 /// Beliefs over every factor: one distribution per factor (pymdp's `qs`).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -70,8 +71,8 @@ pub(crate) fn check_beliefs(model: &Model, q: &Beliefs) -> Result<(), InputError
                 got: qf.len(),
             });
         }
-        // Every entry looked at, without a branch per entry: in [0, f64::MAX] (NaN is not).
-        if !qf.iter().fold(true, |fine, &v| fine & (0.0..=f64::MAX).contains(&v)) {
+        // Every entry looked at, without a branch per entry.
+        if !qf.iter().fold(true, |fine, &v| fine & is_finite_non_negative(v)) {
             return Err(InputError::NotADistribution { factor: factor.name.clone() });
         }
     }
@@ -120,7 +121,7 @@ pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Re
         return Err(InputError::ObservationCount { expected: modalities.len(), got: observation.len() });
     }
     for (p, modality) in observation.iter().zip(modalities) {
-        if p.len() != modality.num_outcomes || p.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+        if p.len() != modality.num_outcomes || p.iter().any(|&x| !is_finite_non_negative(x)) {
             return Err(InputError::NotAnOutcomeDistribution {
                 modality: modality.name.clone(),
                 num_outcomes: modality.num_outcomes,

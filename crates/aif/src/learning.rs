@@ -16,6 +16,7 @@ use crate::beliefs::{
     check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, Beliefs, InputError, Scratch,
 };
 use crate::model::{Model, ModelError};
+use crate::numeric::is_finite_non_negative;
 
 /// The non-zero entries of `prod_k q[deps[k]][index_k]` over the columns of the dependencies
 /// (the engine's joint weights, multiplied left to right as pymdp's `spm_cross`); the entries left
@@ -46,14 +47,15 @@ pub(crate) fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> 
                 got: c.len(),
             });
         }
-        if let Some(i) = c.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+        if let Some(i) = c.iter().position(|&x| !is_finite_non_negative(x)) {
             return Err(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![i], value: c[i] });
         }
     }
     Ok(())
 }
 
-fn selected(which: Option<&[usize]>, n: usize, what: &str) -> Result<Vec<usize>, ModelError> {
+/// The indices `which` names (all `n` when `None`), each checked to be one of the `n`.
+pub(crate) fn selected(which: Option<&[usize]>, n: usize, what: &str) -> Result<Vec<usize>, ModelError> {
     match which {
         None => Ok((0..n).collect()),
         Some(list) => {
@@ -207,10 +209,10 @@ impl Row<'_> {
             Some(cols) => {
                 for ((&x, &m), &(_, w)) in counts[cols.clone()].iter().zip(&self.mask[cols]).zip(self.weights) {
                     // Both sides evaluated (no branch): a masked entry's sum is not added.
-                    fine &= is_a_count(x + lr * (scale * w)) | (m <= 0.0);
+                    fine &= is_finite_non_negative(x + lr * (scale * w)) | (m <= 0.0);
                 }
             }
-            None => self.each(|at, increment| fine &= is_a_count(counts[at] + increment)),
+            None => self.each(|at, increment| fine &= is_finite_non_negative(counts[at] + increment)),
         }
         fine
     }
@@ -239,7 +241,7 @@ fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increm
         increments.rows(|k, row| {
             row.each(|at, increment| {
                 let value = counts[k][at] + increment;
-                if first.is_none() && !is_a_count(value) {
+                if first.is_none() && !is_finite_non_negative(value) {
                     first = Some(ModelError::Negative { tensor: format!("{what}[{k}]"), index: vec![at], value });
                 }
             })
@@ -250,11 +252,6 @@ fn add_checked(what: &str, counts: &mut [Vec<f64>], increments: &mut impl Increm
     }
     increments.rows(|k, row| row.add_to(&mut counts[k]));
     Ok(())
-}
-
-/// Finite and non-negative (NaN is neither).
-fn is_a_count(value: f64) -> bool {
-    (0.0..=f64::MAX).contains(&value)
 }
 
 /// `update_A`'s increments: `lr * p(o) * w(column)` where A is positive.

@@ -5,6 +5,8 @@
 //! a factor's **B** has axes `[next state, dependency_1, ..., dependency_k, control]`.
 //! A *column* is one setting of every axis but the first; each column is a distribution.
 
+use crate::numeric::is_finite_non_negative;
+
 /// Columns must sum to one within what pymdp's `np.allclose(sums, 1)` accepts: `atol + rtol * 1`
 /// with numpy's defaults (1e-8 and 1e-5). Tensors are used as given, not renormalized, as in pymdp.
 const NORMALIZATION_TOLERANCE: f64 = 1e-8 + 1e-5;
@@ -347,7 +349,7 @@ fn check_len(tensor: &str, shape: &[usize], got: usize) -> Result<(), ModelError
 /// Checks shape, non-negativity and that every column over the first axis sums to one.
 fn check_stochastic(tensor: &str, shape: &[usize], values: &[f64], first_axis: &'static str) -> Result<(), ModelError> {
     check_len(tensor, shape, values.len())?;
-    if let Some(i) = values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+    if let Some(i) = values.iter().position(|&v| !is_finite_non_negative(v)) {
         return Err(ModelError::Negative { tensor: tensor.to_string(), index: unravel(i, shape), value: values[i] });
     }
     let columns = values.len() / shape[0];

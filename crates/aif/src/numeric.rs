@@ -27,15 +27,7 @@ pub fn first_max(values: &[f64]) -> usize {
 
 /// `exp(x - max x) / sum exp(x - max x)`, in place.
 pub fn softmax(x: &mut [f64]) {
-    let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let mut total = 0.0;
-    for v in x.iter_mut() {
-        *v = (*v - max).exp();
-        total += *v;
-    }
-    for v in x.iter_mut() {
-        *v /= total;
-    }
+    softmax_with(x, |_, _| {});
 }
 
 /// [`softmax`] in place (the same values), returning the negative entropy of the result from the
@@ -44,18 +36,33 @@ pub fn softmax(x: &mut [f64]) {
 /// It is within a few `1e-16` of `sum q_i ln(q_i + 1e-16)` (the offset adds at most
 /// `q_i * 1e-16 / q_i = 1e-16` per entry; the rest is rounding).
 pub fn softmax_neg_entropy(x: &mut [f64]) -> f64 {
+    let mut weighted = 0.0;
+    let total = softmax_with(x, |e, d| weighted += e * d);
+    weighted / total - total.ln()
+}
+
+/// The softmax in place, calling `term(exp(d_i), d_i)` for each entry in order (`d_i = x_i -
+/// max x`); returns `sum exp(d_i)`.
+#[inline]
+fn softmax_with(x: &mut [f64], mut term: impl FnMut(f64, f64)) -> f64 {
     let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let (mut total, mut weighted) = (0.0, 0.0);
+    let mut total = 0.0;
     for v in x.iter_mut() {
         let d = *v - max;
         *v = d.exp();
         total += *v;
-        weighted += *v * d;
+        term(*v, d);
     }
     for v in x.iter_mut() {
         *v /= total;
     }
-    weighted / total - total.ln()
+    total
+}
+
+/// Finite and non-negative (NaN is neither; -0.0 is non-negative): a probability, a belief or
+/// a count.
+pub(crate) fn is_finite_non_negative(x: f64) -> bool {
+    (0.0..=f64::MAX).contains(&x)
 }
 
 #[cfg(test)]

@@ -32,7 +32,9 @@
 
 use crate::agent::{Agent, AgentOptions, Beliefs, InputError};
 use crate::control::{sample_actions, ActionSelection, Draw};
-use crate::learning::{add_likelihood_counts, add_transition_counts, update_initial, LearningError, Observed};
+use crate::learning::{
+    add_likelihood_counts, add_transition_counts, selected, update_initial, LearningError, Observed,
+};
 use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Observation};
 use crate::model::{Model, ModelError};
 use crate::sophisticated::SophisticatedOptions;
@@ -433,7 +435,7 @@ impl StatefulAgent {
         add_likelihood_counts(self.agent.model(), pa, observation, &self.qs, lr, which)?;
         // The learned modalities only: the others' counts did not change, and their A is already
         // their expected value.
-        let learned: Vec<usize> = which.map_or_else(|| (0..pa.len()).collect(), <[usize]>::to_vec);
+        let learned = selected(which, pa.len(), "modalities to learn")?;
         if let Err(e) = self.agent.likelihood_from_counts(pa, &learned) {
             if let Some(before) = before {
                 *pa = before;
@@ -455,7 +457,7 @@ impl StatefulAgent {
         let before = kept_for_a_negative_rate(lr, pb);
         // The agent's own counts fit its model: only the entries the move changes are updated.
         add_transition_counts(self.agent.model(), pb, action, q, qs_prev, lr, which)?;
-        let learned: Vec<usize> = which.map_or_else(|| (0..pb.len()).collect(), <[usize]>::to_vec);
+        let learned = selected(which, pb.len(), "factors to learn")?;
         // Only the columns under the action taken changed: the agent's B is already the expected
         // value of the counts elsewhere (it was made so when the agent was built).
         let agent = &mut self.agent;
