@@ -427,8 +427,9 @@ pub(crate) fn expected_into(
             *t += x;
         }
     }
-    if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
-        return Err(no_counts(c));
+    // Without a branch per column (a NaN is not above 0 either); the column only on an error.
+    if !totals.iter().fold(true, |fine, &t| fine & (t > 0.0)) {
+        return Err(no_counts(totals.iter().position(|t| t.is_nan() || *t <= 0.0).unwrap_or(0)));
     }
     for (row, out) in counts.chunks_exact(columns).zip(out.chunks_exact_mut(columns)) {
         for ((o, &x), &t) in out.iter_mut().zip(row).zip(totals.iter()) {
