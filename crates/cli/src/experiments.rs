@@ -13,7 +13,7 @@ use uee_report::OutputDir;
 use uee_study::experiment::{self, Experiment};
 use uee_study::shards::{self, ShardHeader};
 use uee_study::work::Work;
-use uee_study::{RunOptions, ScenarioResult};
+use uee_study::{RunOptions, ScenarioResult, SessionMemo};
 
 use crate::{read_text, usage};
 
@@ -46,7 +46,12 @@ fn progress_bar(name: &str, total: usize) -> ProgressBar {
 }
 
 /// Runs every scenario of an experiment (or one shard of each).
-fn run_experiment(exp: &Experiment, threads: Option<u16>, shard: Option<Shard>) -> Result<Vec<ScenarioResult>> {
+fn run_experiment(
+    exp: &Experiment,
+    threads: Option<u16>,
+    shard: Option<Shard>,
+    memo: Option<Arc<SessionMemo>>,
+) -> Result<Vec<ScenarioResult>> {
     let total: usize =
         exp.scenarios.iter().map(|s| uee_study::shard_operators(s.operators, shard.map(|sh| (sh.k, sh.n))).len()).sum();
     let bar = progress_bar(&exp.name, total);
@@ -56,6 +61,7 @@ fn run_experiment(exp: &Experiment, threads: Option<u16>, shard: Option<Shard>) 
         shard: shard.map(|s| (s.k, s.n)),
         progress: Some(Arc::new(move || tick.inc(1))),
         cancel: None,
+        memo,
     };
     let results = exp
         .scenarios
@@ -80,9 +86,12 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     };
     let mut dir = output_dir(&out)?;
     let started = Instant::now();
+    // The analyses share the sessions they repeat: the ablation three of the main experiment's
+    // conditions, the epistemic analysis the robustness and generalization scenarios' UEE.
+    let memo = Arc::new(SessionMemo::new());
     let (done, results) = files::reproduce(
         &selected,
-        |exp| run_experiment(exp, threads, None),
+        |exp| run_experiment(exp, threads, None, Some(memo.clone())),
         |a| {
             let mut stdout = std::io::stdout().lock();
             files::emit(&mut dir, &a.name, &a.output, a.seconds, a.operators, &mut stdout)?;
@@ -92,7 +101,7 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     let seconds = started.elapsed().as_secs_f64();
     files::write_reproduction_report(&mut dir, &done, &results, threads, seconds, &mut std::io::stdout().lock())?;
     dir.commit()?;
-    eprintln!("done in {:.2} s", started.elapsed().as_secs_f64());
+    eprintln!("done in {:.2} s ({} sessions shared between analyses)", started.elapsed().as_secs_f64(), memo.reused());
     Ok(())
 }
 
@@ -163,7 +172,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         exp.name, work.scenarios, work.sessions, work.operator_steps
     );
     let t0 = Instant::now();
-    let results = run_experiment(&exp, threads, shard)?;
+    let results = run_experiment(&exp, threads, shard, None)?;
     match shard {
         Some(s) => {
             let name = format!("shard-{}-of-{}.json", s.k, s.n);

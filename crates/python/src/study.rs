@@ -91,7 +91,13 @@ pub fn run(
     }
     let t0 = std::time::Instant::now();
     let cancel = Arc::new(AtomicBool::new(false));
-    let options = RunOptions { threads: threads.map(usize::from), shard, progress: None, cancel: Some(cancel.clone()) };
+    let options = RunOptions {
+        threads: threads.map(usize::from),
+        shard,
+        progress: None,
+        cancel: Some(cancel.clone()),
+        memo: None,
+    };
     let results = interruptible(py, &cancel, || {
         exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>()
     })?
@@ -223,8 +229,15 @@ pub fn reproduce(py: Python<'_>, only: Option<Vec<String>>, threads: Option<u16>
     };
     let t0 = std::time::Instant::now();
     let cancel = Arc::new(AtomicBool::new(false));
-    let options =
-        RunOptions { threads: threads.map(usize::from), shard: None, progress: None, cancel: Some(cancel.clone()) };
+    // The analyses share the sessions they repeat (uee_study::SessionMemo).
+    let memo = Some(Arc::new(uee_study::SessionMemo::new()));
+    let options = RunOptions {
+        threads: threads.map(usize::from),
+        shard: None,
+        progress: None,
+        cancel: Some(cancel.clone()),
+        memo,
+    };
     let (analyses, results) = interruptible(py, &cancel, || {
         files::reproduce(
             &selected,

@@ -11,6 +11,7 @@ pub mod claims;
 pub mod condition;
 pub mod experiment;
 pub mod fit;
+mod memo;
 pub mod paper;
 mod runner;
 mod scenario;
@@ -18,6 +19,7 @@ pub mod shards;
 pub mod stats;
 pub mod work;
 
+pub use memo::SessionMemo;
 pub use rayon::ThreadPool;
 pub use runner::{
     draw_operator, merge_shards, run_scenario, shard_operators, simulate_operator, thread_pool, ConditionResult,

@@ -13,6 +13,7 @@ use uee_embodiment::{
 use uee_rng::{Generator, RandomError};
 
 use crate::fit;
+use crate::memo::{ControllerKey, SessionKey, SessionMemo};
 use crate::scenario::{ChangeSpec, ControllerSpec, PilotSpec, PopulationDraw, Scenario, StreamKey};
 
 #[derive(Debug, thiserror::Error)]
@@ -47,6 +48,10 @@ pub struct RunOptions {
     /// Set to stop the run: operators not yet started are not, and the run returns
     /// [`StudyError::Cancelled`] (Ctrl-C in the Python package).
     pub cancel: Option<Arc<std::sync::atomic::AtomicBool>>,
+    /// Outcomes of sessions run before (by this run's other scenarios, or the runs before it that
+    /// shared the memo): a session whose every input equals one of theirs, and of which only the
+    /// outcome is kept, takes that outcome instead of running again. Every session run is added.
+    pub memo: Option<Arc<SessionMemo>>,
 }
 
 impl RunOptions {
@@ -163,7 +168,7 @@ impl ScenarioResult {
 enum Prepared {
     Fixed(Setting),
     Oracle,
-    Uee(UeeDesign),
+    Uee { design: UeeDesign, config: Arc<UeeConfig> },
     Yoked(usize),
     Bandit(BanditRule),
 }
@@ -323,11 +328,12 @@ fn prepare(scenario: &Scenario, fitted: &[Option<(UeeConfig, PilotFit)>]) -> Res
                         }
                         (spec, _) => spec.uee_config().expect("a UEE condition"),
                     };
-                    Prepared::Uee(config.build().map_err(|source| StudyError::Controller {
+                    let design = config.build().map_err(|source| StudyError::Controller {
                         scenario: scenario.label.clone(),
                         condition: c.name.clone(),
                         source: Box::new(source),
-                    })?)
+                    })?;
+                    Prepared::Uee { design, config: Arc::new(config.clone()) }
                 }
                 ControllerSpec::Yoked { source } => {
                     let j = scenario.condition_index(source).ok_or_else(|| {
@@ -386,19 +392,41 @@ impl<'a> Runner<'a> {
         }
     }
 
+    /// The oracle's setting for an operator.
+    fn oracle(&self, draw: &OperatorDraw) -> Setting {
+        uee_embodiment::oracle_setting(&self.scenario.reference_model(), draw.position.value())
+    }
+
+    fn stream(&self, keys: &[StreamKey], i: usize) -> Vec<u64> {
+        entropy(keys, self.scenario.seed, self.hash, i)
+    }
+
+    /// Every input of condition `k`'s session for an operator but its stream (None for a yoked
+    /// condition, whose schedule is another session's).
+    fn key(&self, k: usize, draw: &OperatorDraw) -> Option<SessionKey> {
+        let controller = match &self.prepared[k] {
+            Prepared::Fixed(s) => ControllerKey::Fixed(*s),
+            Prepared::Oracle => ControllerKey::Fixed(self.oracle(draw)),
+            Prepared::Uee { config, .. } => ControllerKey::Uee(config.clone()),
+            Prepared::Bandit(rule) => {
+                ControllerKey::Bandit(*rule, self.stream(&self.scenario.streams.bandit, draw.index))
+            }
+            Prepared::Yoked(_) => return None,
+        };
+        let (operator, steps) = (self.scenario.operator, self.scenario.steps);
+        Some(SessionKey { controller, operator, position: draw.position, switch: draw.switch, steps })
+    }
+
     /// Condition `k` for one operator; a yoked condition replays `schedule`.
     fn run(&self, k: usize, draw: &OperatorDraw, schedule: Option<&[u8]>) -> Result<SessionRecord, StudyError> {
         let scenario = self.scenario;
         let i = draw.index;
         let mut controller: Box<dyn Controller> = match &self.prepared[k] {
             Prepared::Fixed(s) => Box::new(FixedSetting(*s)),
-            Prepared::Oracle => Box::new(FixedSetting(uee_embodiment::oracle_setting(
-                &scenario.reference_model(),
-                draw.position.value(),
-            ))),
-            Prepared::Uee(design) => Box::new(UeeController::for_operator(design, draw.initial_type())),
+            Prepared::Oracle => Box::new(FixedSetting(self.oracle(draw))),
+            Prepared::Uee { design, .. } => Box::new(UeeController::for_operator(design, draw.initial_type())),
             Prepared::Bandit(rule) => {
-                let rng = Generator::from_entropy(&entropy(&scenario.streams.bandit, scenario.seed, self.hash, i));
+                let rng = Generator::from_entropy(&self.stream(&scenario.streams.bandit, i));
                 Box::new(Bandit::paper(*rule, rng).map_err(|e| self.controller_error(k, e))?)
             }
             Prepared::Yoked(_) => {
@@ -406,7 +434,7 @@ impl<'a> Runner<'a> {
                 Box::new(Yoked::new(schedule).map_err(|e| self.controller_error(k, e))?)
             }
         };
-        let stream = Generator::from_entropy(&entropy(&scenario.streams.operator, scenario.seed, self.hash, i));
+        let stream = Generator::from_entropy(&self.stream(&scenario.streams.operator, i));
         let op_error =
             |source| StudyError::Operator { scenario: scenario.label.clone(), operator: i, source: Box::new(source) };
         let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream).map_err(op_error)?;
@@ -421,6 +449,31 @@ impl<'a> Runner<'a> {
                 source: Box::new(source),
             }
         })
+    }
+
+    /// Condition `k` (not yoked) for one operator, reduced by `keep`; when only its outcome is
+    /// kept (`outcome_only`), taken from `memo` if the session ran before. Every session run is
+    /// added to `memo`.
+    fn run_kept(
+        &self,
+        k: usize,
+        draw: &OperatorDraw,
+        memo: Option<&SessionMemo>,
+        outcome_only: bool,
+        keep: impl Fn(usize, SessionRecord) -> Kept,
+    ) -> Result<Kept, StudyError> {
+        let Some((memo, key)) = memo.and_then(|memo| Some((memo, self.key(k, draw)?))) else {
+            return self.run(k, draw, None).map(|rec| keep(k, rec));
+        };
+        let stream = self.stream(&self.scenario.streams.operator, draw.index);
+        if outcome_only {
+            if let Some(outcome) = memo.get(&stream, &key) {
+                return Ok(Kept { outcome, record: None, schedule: None });
+            }
+        }
+        let rec = self.run(k, draw, None)?;
+        memo.insert(stream, key, rec.outcome());
+        Ok(keep(k, rec))
     }
 }
 
@@ -547,7 +600,10 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
                 let runs = (0..runner.prepared.len())
                     .map(|k| match runner.prepared[k] {
                         Prepared::Yoked(_) => Ok(None),
-                        _ => runner.run(k, &draw, None).map(|rec| Some(keep(k, rec))),
+                        _ => {
+                            let outcome_only = !keep_records && !is_source[k];
+                            runner.run_kept(k, &draw, options.memo.as_deref(), outcome_only, keep).map(Some)
+                        }
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 Ok((draw, runs))
