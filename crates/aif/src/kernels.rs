@@ -95,9 +95,12 @@ pub(crate) fn add_rows(rows: &[&[f64]], out: &mut [f64]) {
         start += 8;
     }
     for (c, slot) in blocks.into_remainder().iter_mut().enumerate() {
+        // In a register, not through memory after each row.
+        let mut acc = *slot;
         for row in rows {
-            *slot += row[start + c];
+            acc += row[start + c];
         }
+        *slot = acc;
     }
 }
 
