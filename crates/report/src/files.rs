@@ -20,6 +20,8 @@ pub enum FilesError {
     Print(#[from] std::io::Error),
     #[error("drawing the figures: {0}")]
     Figures(#[from] crate::figures::FigureError),
+    #[error("thread pool for the figures: {0}")]
+    Threads(String),
 }
 
 /// The date and time now, UTC, as `YYYY-MM-DD HH:MM:SS UTC`.
@@ -203,7 +205,9 @@ pub fn write_reproduction_report(
 ) -> Result<(), FilesError> {
     let names: Vec<&str> = analyses.iter().map(|a| a.name.as_str()).collect();
     let tables: Vec<Table> = analyses.iter().flat_map(|a| a.output.tables.iter().cloned()).collect();
-    let figures = crate::figures::draw_all(results).map_err(FilesError::Figures)?;
+    // The figures side by side on the run's threads.
+    let pool = uee_study::thread_pool(threads.map(usize::from)).map_err(|e| FilesError::Threads(e.to_string()))?;
+    let figures = pool.install(|| crate::figures::draw_all(results)).map_err(FilesError::Figures)?;
     let params = run_params(format!("uee reproduce --only {}", names.join(",")), threads, seconds);
     write_report(dir, "UEE: reproduction of the paper's analyses", params, &tables, &figures, log)
 }

@@ -184,26 +184,29 @@ impl Plot for LongRunHeatmap {
     }
 }
 
-/// Every figure the available results allow, in the paper's order.
+/// Every figure the available results allow, in the paper's order: the model's, the main
+/// experiment's, the robustness and the generalization figures drawn side by side (in the
+/// current rayon pool), each group in its order.
 pub fn draw_all(results: &Results) -> Result<Vec<Figure>, FigureError> {
-    let mut out = vec![
-        render("fig1a_generative_model", "Figure 1a. The controller's generative model", "One step: embodiment E and cue weighting W are hidden; the five observation modalities o are observed; the action u sets the device, S(t+1) = u(t), and changes the embodiment dynamics.", &ModelDiagram)?,
-        render("fig1b_long_run_embodiment", "Figure 1b. Long-run embodiment by setting and type", "Mean stationary embodiment level of an operator held at each setting (rows) for each cue-weighting type (columns), under the population model. Dashed: the Oracle setting for each type; outlined: Mechanical Transparency; below the thick line: the low-gain settings the feedback floor excludes.", &LongRunHeatmap::new())?,
-    ];
-    if let Some(main) = results.get("main").and_then(|r| r.first()) {
-        if let Some(uee) = Uee.find(main).filter(|c| !c.records.is_empty()) {
-            out.push(figure_2a(uee)?);
-            out.push(figure_2b(main)?);
-            out.push(figure_2c(main)?);
-            out.push(figure_2d(main)?);
-        }
-    }
-    if let Some(rob) = results.get("robustness") {
-        out.extend(figures_3(rob)?);
-    }
-    if let Some(gen) = results.get("generalization") {
-        out.extend(figures_4(gen)?);
-    }
+    let model = || -> Result<Vec<Figure>, FigureError> {
+        Ok(vec![
+            render("fig1a_generative_model", "Figure 1a. The controller's generative model", "One step: embodiment E and cue weighting W are hidden; the five observation modalities o are observed; the action u sets the device, S(t+1) = u(t), and changes the embodiment dynamics.", &ModelDiagram)?,
+            render("fig1b_long_run_embodiment", "Figure 1b. Long-run embodiment by setting and type", "Mean stationary embodiment level of an operator held at each setting (rows) for each cue-weighting type (columns), under the population model. Dashed: the Oracle setting for each type; outlined: Mechanical Transparency; below the thick line: the low-gain settings the feedback floor excludes.", &LongRunHeatmap::new())?,
+        ])
+    };
+    let main = || -> Result<Vec<Figure>, FigureError> {
+        let Some(main) = results.get("main").and_then(|r| r.first()) else { return Ok(Vec::new()) };
+        let Some(uee) = Uee.find(main).filter(|c| !c.records.is_empty()) else { return Ok(Vec::new()) };
+        Ok(vec![figure_2a(uee)?, figure_2b(main)?, figure_2c(main)?, figure_2d(main)?])
+    };
+    let robustness = || results.get("robustness").map_or(Ok(Vec::new()), |rob| figures_3(rob));
+    let generalization = || results.get("generalization").map_or(Ok(Vec::new()), |gen| figures_4(gen));
+    let ((model, main), (robustness, generalization)) =
+        rayon::join(|| rayon::join(model, main), || rayon::join(robustness, generalization));
+    let mut out = model?;
+    out.extend(main?);
+    out.extend(robustness?);
+    out.extend(generalization?);
     Ok(out)
 }
 
