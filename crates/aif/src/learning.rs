@@ -482,6 +482,31 @@ impl Model {
 mod tests {
     use super::*;
 
+    /// A row's entries one by one (`each`), the plain loop its fast paths stand for.
+    fn one_by_one(row: &Row<'_>, counts: &[f64]) -> (bool, Vec<f64>) {
+        let mut fine = true;
+        row.each(|at, increment| fine &= is_finite_non_negative(counts[at] + increment));
+        let mut added = counts.to_vec();
+        row.each(|at, increment| added[at] += increment);
+        (fine, added)
+    }
+
+    #[test]
+    fn rows_add_as_entry_by_entry_contiguous_or_strided() {
+        let mask: Vec<f64> = (0..24).map(|k| if k % 5 == 2 { 0.0 } else { 0.1 + k as f64 / 7.0 }).collect();
+        let counts: Vec<f64> = (0..24).map(|k| 0.3 + (k * 7 % 11) as f64 / 3.0).collect();
+        let weights: Vec<(usize, f64)> = (0..6).map(|c| (c, 0.05 + c as f64 / 9.0)).collect();
+        for (base, stride, lr) in [(0, 1, 1.0), (7, 1, 0.5), (1, 4, 1.0), (3, 3, 2.0), (2, 4, -0.9), (0, 4, -40.0)] {
+            let row = Row { base, stride, span: 6, scale: 0.7, lr, weights: &weights, mask: &mask };
+            let (fine, added) = one_by_one(&row, &counts);
+            assert_eq!(row.stays_counts(&counts), fine, "base {base}, stride {stride}, lr {lr}");
+            let mut fast = counts.clone();
+            row.add_to(&mut fast);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fast), bits(&added), "base {base}, stride {stride}, lr {lr}");
+        }
+    }
+
     #[test]
     fn outer_products_are_in_c_order() {
         let q = vec![vec![0.25, 0.75], vec![0.5, 0.3, 0.2]];

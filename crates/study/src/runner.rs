@@ -451,6 +451,25 @@ impl<'a> Runner<'a> {
         })
     }
 
+    /// Pass 1 for operator `i`: its draw and every condition but the yoked ones (None), each
+    /// through [`Runner::run_kept`].
+    fn run_unyoked(
+        &self,
+        i: usize,
+        memo: Option<&SessionMemo>,
+        outcome_only: impl Fn(usize) -> bool,
+        keep: impl Fn(usize, SessionRecord) -> Kept + Copy,
+    ) -> Result<OperatorRuns, StudyError> {
+        let draw = self.draw(i)?;
+        let runs = (0..self.prepared.len())
+            .map(|k| match self.prepared[k] {
+                Prepared::Yoked(_) => Ok(None),
+                _ => self.run_kept(k, &draw, memo, outcome_only(k), keep).map(Some),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok((draw, runs))
+    }
+
     /// Condition `k` (not yoked) for one operator, reduced by `keep`; when only its outcome is
     /// kept (`outcome_only`), taken from `memo` if the session ran before. Every session run is
     /// added to `memo`.
@@ -596,17 +615,8 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
             .par_iter()
             .map(|&i| -> Result<OperatorRuns, StudyError> {
                 cancelled()?;
-                let draw = runner.draw(i)?;
-                let runs = (0..runner.prepared.len())
-                    .map(|k| match runner.prepared[k] {
-                        Prepared::Yoked(_) => Ok(None),
-                        _ => {
-                            let outcome_only = !keep_records && !is_source[k];
-                            runner.run_kept(k, &draw, options.memo.as_deref(), outcome_only, keep).map(Some)
-                        }
-                    })
-                    .collect::<Result<Vec<_>, _>>()?;
-                Ok((draw, runs))
+                let outcome_only = |k: usize| !keep_records && !is_source[k];
+                runner.run_unyoked(i, options.memo.as_deref(), outcome_only, keep)
             })
             .collect::<Result<Vec<_>, _>>()
     })?;
