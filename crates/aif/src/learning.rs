@@ -30,6 +30,46 @@ fn joint<'s>(model: &Model, deps: &[usize], q: &Beliefs, scratch: &'s mut Scratc
     (columns, &scratch.weights)
 }
 
+/// The joint weights' lists of a learning step, kept per thread so that each keeps its room
+/// from one step to the next.
+#[derive(Default)]
+struct JointLists {
+    scratch: Scratch,
+    lists: Vec<Vec<(usize, f64)>>,
+    used: usize,
+}
+
+impl JointLists {
+    /// Adds the joint weights of `deps` under `q` as the next list; returns its index.
+    fn push(&mut self, model: &Model, deps: &[usize], q: &Beliefs) -> usize {
+        joint(model, deps, q, &mut self.scratch);
+        if self.used == self.lists.len() {
+            self.lists.push(Vec::new());
+        }
+        // The list takes the weights; the scratch takes the list's old room for the next ones.
+        std::mem::swap(&mut self.scratch.weights, &mut self.lists[self.used]);
+        self.used += 1;
+        self.used - 1
+    }
+
+    fn lists(&self) -> &[Vec<(usize, f64)>] {
+        &self.lists[..self.used]
+    }
+}
+
+thread_local! {
+    static JOINT_LISTS: std::cell::RefCell<JointLists> = std::cell::RefCell::default();
+}
+
+/// Calls `f` with this thread's joint lists, emptied.
+fn with_joint_lists<T>(f: impl FnOnce(&mut JointLists) -> T) -> T {
+    JOINT_LISTS.with(|lists| {
+        let lists = &mut *lists.borrow_mut();
+        lists.used = 0;
+        f(lists)
+    })
+}
+
 /// Checks Dirichlet counts: one array per tensor, each of the tensor's size, finite and non-negative.
 pub(crate) fn check_counts(what: &str, counts: &[Vec<f64>], sizes: &[usize]) -> Result<(), ModelError> {
     if counts.len() != sizes.len() {
@@ -160,8 +200,12 @@ pub(crate) fn add_likelihood_counts(
     check_beliefs(model, q)?;
     observation.check(model)?;
     let which = selected(modalities, model.modalities.len(), "modalities to learn")?;
-    let mut increments = LikelihoodIncrements::new(model, observation, q, lr, &which);
-    Ok(add_checked("pA", pa, &mut increments)?)
+    with_joint_lists(|lists| {
+        let joint_of = LikelihoodIncrements::joints(model, q, &which, lists);
+        let mut increments =
+            LikelihoodIncrements { model, observation, lr, which: &which, joint_of, joints: lists.lists() };
+        Ok(add_checked("pA", pa, &mut increments)?)
+    })
 }
 
 /// The counts a learning step changes, row by row, each entry once, in the order pymdp adds them.
@@ -263,26 +307,24 @@ struct LikelihoodIncrements<'a> {
     /// The joint weights of each modality in `which`: an index into `joints`, shared by the
     /// modalities over the same factors.
     joint_of: Vec<usize>,
-    joints: Vec<Vec<(usize, f64)>>,
+    joints: &'a [Vec<(usize, f64)>],
 }
 
-impl<'a> LikelihoodIncrements<'a> {
-    fn new(model: &'a Model, observation: Observed<'a>, q: &Beliefs, lr: f64, which: &'a [usize]) -> Self {
-        let mut scratch = Scratch::default();
-        let mut joint_of = Vec::with_capacity(which.len());
-        let mut joints: Vec<Vec<(usize, f64)>> = Vec::new();
+impl LikelihoodIncrements<'_> {
+    /// Each modality's index into the joint weights `lists` are given, one list per set of
+    /// factors the modalities in `which` depend on.
+    fn joints(model: &Model, q: &Beliefs, which: &[usize], lists: &mut JointLists) -> Vec<usize> {
         let mut deps: Vec<&[usize]> = Vec::new();
-        for &m in which {
-            let factors = &model.modalities[m].factors[..];
-            let k = deps.iter().position(|d| *d == factors).unwrap_or_else(|| {
-                joint(model, factors, q, &mut scratch);
-                joints.push(std::mem::take(&mut scratch.weights));
-                deps.push(factors);
-                joints.len() - 1
-            });
-            joint_of.push(k);
-        }
-        Self { model, observation, lr, which, joint_of, joints }
+        which
+            .iter()
+            .map(|&m| {
+                let factors = &model.modalities[m].factors[..];
+                deps.iter().position(|d| *d == factors).unwrap_or_else(|| {
+                    deps.push(factors);
+                    lists.push(model, factors, q)
+                })
+            })
+            .collect()
     }
 }
 
@@ -334,16 +376,13 @@ pub(crate) fn add_transition_counts(
     check_beliefs(model, q_prev)?;
     check_actions(model, actions)?;
     let which = selected(factors, model.factors.len(), "factors to learn")?;
-    let mut scratch = Scratch::default();
-    let joints = which
-        .iter()
-        .map(|&f| {
-            joint(model, &model.transitions[f].factors, q_prev, &mut scratch);
-            std::mem::take(&mut scratch.weights)
-        })
-        .collect();
-    let mut increments = TransitionIncrements { model, actions, q, lr, which: &which, joints };
-    Ok(add_checked("pB", pb, &mut increments)?)
+    with_joint_lists(|lists| {
+        for &f in &which {
+            lists.push(model, &model.transitions[f].factors, q_prev);
+        }
+        let mut increments = TransitionIncrements { model, actions, q, lr, which: &which, joints: lists.lists() };
+        Ok(add_checked("pB", pb, &mut increments)?)
+    })
 }
 
 /// `update_B`'s increments for the move from `q_prev` to `q`: `lr * q(next) * w(column)` under
@@ -355,13 +394,13 @@ struct TransitionIncrements<'a> {
     lr: f64,
     which: &'a [usize],
     /// The joint weights of `q_prev` over the factors each factor in `which` depends on.
-    joints: Vec<Vec<(usize, f64)>>,
+    joints: &'a [Vec<(usize, f64)>],
 }
 
 impl Increments for TransitionIncrements<'_> {
     fn rows(&mut self, mut each: impl FnMut(usize, Row<'_>)) {
         let (model, lr) = (self.model, self.lr);
-        for (&f, weights) in self.which.iter().zip(&self.joints) {
+        for (&f, weights) in self.which.iter().zip(self.joints) {
             let (t, controls, a) = (&model.transitions[f], model.factors[f].num_controls, self.actions[f]);
             let columns = t.tensor.len() / (model.factors[f].num_states * controls);
             for (s, &qs) in self.q.factors[f].iter().enumerate() {
