@@ -417,8 +417,33 @@ impl<'a> Runner<'a> {
         Some(SessionKey { controller, operator, position: draw.position, switch: draw.switch, steps })
     }
 
+    /// The synthetic operator of `draw`, on a fresh copy of its stream: the same for every
+    /// condition (the paired design), so drawn once per operator and cloned for each.
+    fn operator(&self, draw: &OperatorDraw) -> Result<SyntheticOperator, StudyError> {
+        let (scenario, i) = (self.scenario, draw.index);
+        let stream = Generator::from_entropy(&self.stream(&scenario.streams.operator, i));
+        let op_error =
+            |source| StudyError::Operator { scenario: scenario.label.clone(), operator: i, source: Box::new(source) };
+        let op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream).map_err(op_error)?;
+        match draw.switch {
+            Some(switch) => op.with_switch(switch).map_err(op_error),
+            None => Ok(op),
+        }
+    }
+
     /// Condition `k` for one operator; a yoked condition replays `schedule`.
     fn run(&self, k: usize, draw: &OperatorDraw, schedule: Option<&[u8]>) -> Result<SessionRecord, StudyError> {
+        self.run_with(k, draw, self.operator(draw)?, schedule)
+    }
+
+    /// [`Runner::run`] with the operator `op` (drawn by [`Runner::operator`]).
+    fn run_with(
+        &self,
+        k: usize,
+        draw: &OperatorDraw,
+        mut op: SyntheticOperator,
+        schedule: Option<&[u8]>,
+    ) -> Result<SessionRecord, StudyError> {
         let scenario = self.scenario;
         let i = draw.index;
         let mut controller: Box<dyn Controller> = match &self.prepared[k] {
@@ -434,13 +459,6 @@ impl<'a> Runner<'a> {
                 Box::new(Yoked::new(schedule).map_err(|e| self.controller_error(k, e))?)
             }
         };
-        let stream = Generator::from_entropy(&self.stream(&scenario.streams.operator, i));
-        let op_error =
-            |source| StudyError::Operator { scenario: scenario.label.clone(), operator: i, source: Box::new(source) };
-        let mut op = SyntheticOperator::draw(&scenario.operator, Some(draw.position), stream).map_err(op_error)?;
-        if let Some(switch) = draw.switch {
-            op = op.with_switch(switch).map_err(op_error)?;
-        }
         run_session(&mut op, controller.as_mut(), scenario.steps, &self.session_options).map_err(|source| {
             StudyError::Session {
                 scenario: scenario.label.clone(),
@@ -461,10 +479,11 @@ impl<'a> Runner<'a> {
         keep: impl Fn(usize, SessionRecord) -> Kept + Copy,
     ) -> Result<OperatorRuns, StudyError> {
         let draw = self.draw(i)?;
+        let mut operator = None;
         let runs = (0..self.prepared.len())
             .map(|k| match self.prepared[k] {
                 Prepared::Yoked(_) => Ok(None),
-                _ => self.run_kept(k, &draw, memo, outcome_only(k), keep).map(Some),
+                _ => self.run_kept(k, &draw, &mut operator, memo, outcome_only(k), keep).map(Some),
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok((draw, runs))
@@ -472,17 +491,26 @@ impl<'a> Runner<'a> {
 
     /// Condition `k` (not yoked) for one operator, reduced by `keep`; when only its outcome is
     /// kept (`outcome_only`), taken from `memo` if the session ran before. Every session run is
-    /// added to `memo`.
+    /// added to `memo`. `operator` keeps the operator's first draw for the other conditions.
     fn run_kept(
         &self,
         k: usize,
         draw: &OperatorDraw,
+        operator: &mut Option<SyntheticOperator>,
         memo: Option<&SessionMemo>,
         outcome_only: bool,
         keep: impl Fn(usize, SessionRecord) -> Kept,
     ) -> Result<Kept, StudyError> {
+        // The operator drawn by the first condition that runs, a copy for each.
+        let mut run = || -> Result<SessionRecord, StudyError> {
+            let op = match operator {
+                Some(op) => op.clone(),
+                None => operator.insert(self.operator(draw)?).clone(),
+            };
+            self.run_with(k, draw, op, None)
+        };
         let Some((memo, key)) = memo.and_then(|memo| Some((memo, self.key(k, draw)?))) else {
-            return self.run(k, draw, None).map(|rec| keep(k, rec));
+            return run().map(|rec| keep(k, rec));
         };
         let stream = self.stream(&self.scenario.streams.operator, draw.index);
         if outcome_only {
@@ -490,7 +518,7 @@ impl<'a> Runner<'a> {
                 return Ok(Kept { outcome, record: None, schedule: None });
             }
         }
-        let rec = self.run(k, draw, None)?;
+        let rec = run()?;
         memo.insert(stream, key, rec.outcome());
         Ok(keep(k, rec))
     }
