@@ -567,6 +567,19 @@ impl Agent {
     /// Posterior beliefs given one observation per modality and a prior (pymdp's vanilla
     /// fixed-point iteration, SPEC section 2).
     pub fn infer_states(&self, observation: &[usize], prior: &Beliefs) -> Result<Beliefs, InputError> {
+        let mut out = Beliefs::default();
+        self.infer_states_into(observation, prior, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Agent::infer_states`] into `out`, reusing its buffers (a loop that keeps two beliefs
+    /// allocates nothing per step); `out` is unchanged on an error.
+    pub fn infer_states_into(
+        &self,
+        observation: &[usize],
+        prior: &Beliefs,
+        out: &mut Beliefs,
+    ) -> Result<(), InputError> {
         check_outcomes(&self.model, observation)?;
         self.check_beliefs(prior)?;
 
@@ -583,7 +596,8 @@ impl Agent {
                 members.iter().for_each(|&m| add_rows(&[row(m)], l));
             }
         };
-        Ok(self.solve(fill, prior))
+        self.solve(fill, prior, out);
+        Ok(())
     }
 
     /// Posterior beliefs given a distribution over each modality's outcomes (pymdp's
@@ -609,12 +623,14 @@ impl Agent {
                 }
             }
         };
-        Ok(self.solve(fill, prior))
+        let mut out = Beliefs::default();
+        self.solve(fill, prior, &mut out);
+        Ok(out)
     }
 
     /// The fixed-point iteration (SPEC section 2) from one log-likelihood per group of
     /// modalities: `fill(members, l)` adds those modalities' to `l` (zeros), in their order.
-    fn solve(&self, fill: impl Fn(&[usize], &mut [f64]), prior: &Beliefs) -> Beliefs {
+    fn solve(&self, fill: impl Fn(&[usize], &mut [f64]), prior: &Beliefs, out: &mut Beliefs) {
         SOLVE_SCRATCH.with(|scratch| {
             let scratch = &mut *scratch.borrow_mut();
             let mut log_likelihood = std::mem::take(&mut scratch.log_likelihood);
@@ -624,13 +640,12 @@ impl Agent {
                 l.resize(g.columns, 0.0);
                 fill(&g.members, l);
             }
-            let q = self.solve_with(&log_likelihood, prior, scratch);
+            self.solve_with(&log_likelihood, prior, scratch, out);
             scratch.log_likelihood = log_likelihood;
-            q
         })
     }
 
-    fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch) -> Beliefs {
+    fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch, out: &mut Beliefs) {
         let SolveScratch { log_prior, q_l, expectations, neg_entropy, .. } = scratch;
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
@@ -644,8 +659,13 @@ impl Agent {
             ql.resize(p.len(), 0.0);
         }
         let (log_prior, q_l) = (&log_prior[..nf], &mut q_l[..nf]);
-        let mut q: Vec<Vec<f64>> =
-            self.model.factors.iter().map(|f| vec![1.0 / f.num_states as f64; f.num_states]).collect();
+        // The uniform start, in `out`'s buffers.
+        let q = &mut out.factors;
+        q.resize_with(nf, Vec::new);
+        for (qf, f) in q.iter_mut().zip(&self.model.factors) {
+            qf.clear();
+            qf.resize(f.num_states, 1.0 / f.num_states as f64);
+        }
 
         // sum_f (sum q ln+(q) - q . ln+(prior)), the first term given per factor.
         let complexity = |q: &[Vec<f64>], neg_entropy: &[f64]| -> f64 {
@@ -661,12 +681,12 @@ impl Agent {
 
         // The first free energy has no accuracy term (SPEC section 2, step 2); the uniform
         // start's entropy is the model's.
-        let mut f_prev = complexity(&q, &self.uniform_neg_entropy);
+        let mut f_prev = complexity(q, &self.uniform_neg_entropy);
         let terms = || {
             self.groups.iter().zip(log_likelihood).map(|(g, l)| GroupTerms { factors: &g.factors, dims: &g.dims, l })
         };
-        expectations.row_sums(terms(), &q);
-        expectations.given_each_factor(terms(), &q, q_l);
+        expectations.row_sums(terms(), q);
+        expectations.given_each_factor(terms(), q, q_l);
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
         // and `dF_tol`: that is exactly one iteration here (a second gives the same).
@@ -678,7 +698,7 @@ impl Agent {
         while k < opts.num_iter && delta >= opts.tolerance {
             if k > 0 {
                 // The expectations under the last sweep's beliefs, now that it goes on from them.
-                expectations.given_each_factor(terms(), &q, q_l);
+                expectations.given_each_factor(terms(), q, q_l);
             }
             for ((qf, ne), (ql, lp)) in q.iter_mut().zip(neg_entropy.iter_mut()).zip(q_l.iter().zip(log_prior)) {
                 for ((x, &l), &lp) in qf.iter_mut().zip(ql).zip(lp) {
@@ -688,13 +708,12 @@ impl Agent {
                 // sum q ln+(q); F only decides when to stop).
                 *ne = softmax_neg_entropy(qf);
             }
-            let accuracy = expectations.row_sums(terms(), &q);
-            let f_now = complexity(&q, neg_entropy) - accuracy;
+            let accuracy = expectations.row_sums(terms(), q);
+            let f_now = complexity(q, neg_entropy) - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
             k += 1;
         }
-        Beliefs::new(q)
     }
 
     /// Beliefs one step ahead under one action per factor (pymdp's
@@ -707,12 +726,20 @@ impl Agent {
 
     pub(crate) fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {
         let mut out = Beliefs::new(Vec::new());
-        self.predict_into(q, actions, scratch, &mut out);
+        self.predict_with(q, actions, scratch, &mut out);
         out
     }
 
-    /// [`Agent::predict`] into `out`, reusing its buffers.
-    pub(crate) fn predict_into(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch, out: &mut Beliefs) {
+    /// [`Agent::predict`] into `out`, reusing its buffers; `out` is unchanged on an error.
+    pub fn predict_into(&self, q: &Beliefs, actions: &[usize], out: &mut Beliefs) -> Result<(), InputError> {
+        self.check_beliefs(q)?;
+        check_actions(&self.model, actions)?;
+        PREDICT_SCRATCH.with(|scratch| self.predict_with(q, actions, &mut scratch.borrow_mut(), out));
+        Ok(())
+    }
+
+    /// [`Agent::predict`] with `scratch`, into `out`.
+    pub(crate) fn predict_with(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch, out: &mut Beliefs) {
         out.factors.resize_with(self.model.factors.len(), Vec::new);
         let parts = self.model.transitions.iter().zip(&self.transition_plans).zip(actions);
         for (((t, plan), &a), slot) in parts.zip(out.factors.iter_mut()) {
@@ -760,7 +787,7 @@ impl Agent {
                 if t == 0 {
                     self.predict_from_weights(first, actions, next);
                 } else {
-                    self.predict_into(state, actions, &mut work.scratch, next);
+                    self.predict_with(state, actions, &mut work.scratch, next);
                 }
                 if let Some(wb) = &self.novelty_b {
                     let ig = self.transition_novelty(wb, state, next, actions, &mut work.scratch);

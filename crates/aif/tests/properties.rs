@@ -80,6 +80,32 @@ fn one_step_agent(model: Model) -> Agent {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
+    /// Inference and prediction into buffers give the same beliefs, bit for bit, as the calls
+    /// that return new ones, whatever the buffers held (another model's sizes, stale values);
+    /// on an error the buffer is left as it was.
+    #[test]
+    fn beliefs_into_buffers_equal_new_beliefs(s in spec(), o0 in 0usize..3, o1 in 0usize..3, a in 0usize..2) {
+        let agent = one_step_agent(build(&s));
+        let obs = [o0 % s.outcomes[0], o1 % s.outcomes[1]];
+        let prior = agent.initial_beliefs();
+        let q = agent.infer_states(&obs, &prior).unwrap();
+        let stale = Beliefs::new(vec![vec![0.5; 7], vec![f64::NAN; 1], vec![1.0]]);
+        let mut buffer = stale.clone();
+        agent.infer_states_into(&obs, &prior, &mut buffer).unwrap();
+        prop_assert_eq!(&buffer, &q);
+        // Again into the same buffer (its own sizes now).
+        agent.infer_states_into(&obs, &prior, &mut buffer).unwrap();
+        prop_assert_eq!(&buffer, &q);
+        let next = agent.predict(&q, &[a, 1 - a]).unwrap();
+        let mut predicted = stale.clone();
+        agent.predict_into(&q, &[a, 1 - a], &mut predicted).unwrap();
+        prop_assert_eq!(&predicted, &next);
+        let mut untouched = stale.clone();
+        prop_assert!(agent.infer_states_into(&[obs[0], 9], &prior, &mut untouched).is_err());
+        prop_assert!(agent.predict_into(&q, &[a, 5], &mut untouched).is_err());
+        prop_assert_eq!(format!("{untouched:?}"), format!("{stale:?}"));
+    }
+
     /// The tables the engine makes from A and B are remade after learning: a learning agent
     /// infers exactly (bit for bit) as an agent built afresh from its counts. Counts of strength
     /// 1e16 are so large that many increments leave them as they were (below half a unit in

@@ -530,6 +530,10 @@ pub struct UeeController {
     setting: Setting,
     initial: Beliefs,
     posterior: Option<Beliefs>,
+    /// Buffers for the next prior and posterior (the last posterior's, once replaced), so that
+    /// a step allocates no beliefs.
+    spare_prior: Beliefs,
+    spare_posterior: Beliefs,
     /// With online learning: this session's own agent and its counts.
     learner: Option<Learner>,
 }
@@ -553,7 +557,15 @@ impl UeeController {
                 .map(|m| m.likelihood.iter().map(|a| a * l.prior_strength).collect())
                 .collect(),
         });
-        Self { design: design.clone(), setting: design.start_setting, initial, posterior: None, learner }
+        Self {
+            design: design.clone(),
+            setting: design.start_setting,
+            initial,
+            posterior: None,
+            spare_prior: Beliefs::default(),
+            spare_posterior: Beliefs::default(),
+            learner,
+        }
     }
 
     /// The likelihood counts learned so far (with online learning).
@@ -591,11 +603,14 @@ impl UeeController {
         choice_step: bool,
     ) -> Result<Decision, ControllerError> {
         let agent = self.learner.as_ref().map_or(&*self.design.agent, |l| &l.agent);
-        let prior = match &self.posterior {
-            None => self.initial.clone(),
-            Some(q) => agent.predict(q, &[self.setting.index(), 0, self.setting.index()])?,
-        };
-        let q = agent.infer_states(obs, &prior)?;
+        let mut prior = std::mem::take(&mut self.spare_prior);
+        match &self.posterior {
+            None => prior.clone_from(&self.initial),
+            Some(q) => agent.predict_into(q, &[self.setting.index(), 0, self.setting.index()], &mut prior)?,
+        }
+        let mut q = std::mem::take(&mut self.spare_posterior);
+        agent.infer_states_into(obs, &prior, &mut q)?;
+        self.spare_prior = prior;
         if q.factors.iter().flatten().any(|p| !p.is_finite()) {
             return Err(ControllerError::NonFinite { t, what: "posterior over states" });
         }
@@ -633,7 +648,9 @@ impl UeeController {
             l.pa = pa;
         }
         self.setting = next;
-        self.posterior = Some(q);
+        if let Some(last) = self.posterior.replace(q) {
+            self.spare_posterior = last;
+        }
         Ok(Decision { setting: self.setting, changed: self.setting != before, choice_step, evaluation })
     }
 }
