@@ -71,7 +71,7 @@ impl AgentOptions {
 }
 
 /// The result of evaluating every policy.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PolicyEvaluation {
     /// The negative expected free energy of each policy (utility plus information gain).
     pub g: Vec<f64>,
@@ -89,13 +89,17 @@ pub struct PolicyEvaluation {
 
 impl PolicyEvaluation {
     pub(crate) fn zeros(n: usize) -> Self {
-        Self {
-            g: vec![0.0; n],
-            utility: vec![0.0; n],
-            info_gain: vec![0.0; n],
-            param_info_gain: vec![0.0; n],
-            inductive: vec![0.0; n],
-            q_pi: vec![0.0; n],
+        let mut eval = Self::default();
+        eval.reset(n);
+        eval
+    }
+
+    /// Zeros for `n` policies, in the buffers this evaluation has.
+    fn reset(&mut self, n: usize) {
+        let Self { g, utility, info_gain, param_info_gain, inductive, q_pi } = self;
+        for v in [g, utility, info_gain, param_info_gain, inductive, q_pi] {
+            v.clear();
+            v.resize(n, 0.0);
         }
     }
 }
@@ -769,13 +773,21 @@ impl Agent {
 
     /// The expected free energy of every policy from current beliefs, and `q_pi`.
     pub fn infer_policies(&self, q: &Beliefs) -> Result<PolicyEvaluation, InputError> {
-        self.check_beliefs(q)?;
-        Ok(POLICY_WORK.with(|work| self.evaluate_policies(q, &mut work.borrow_mut())))
+        let mut eval = PolicyEvaluation::default();
+        self.infer_policies_into(q, &mut eval)?;
+        Ok(eval)
     }
 
-    fn evaluate_policies(&self, q: &Beliefs, work: &mut PolicyWork) -> PolicyEvaluation {
+    /// [`Agent::infer_policies`] into `out`, reusing its buffers; `out` is unchanged on an error.
+    pub fn infer_policies_into(&self, q: &Beliefs, out: &mut PolicyEvaluation) -> Result<(), InputError> {
+        self.check_beliefs(q)?;
+        POLICY_WORK.with(|work| self.evaluate_policies(q, &mut work.borrow_mut(), out));
+        Ok(())
+    }
+
+    fn evaluate_policies(&self, q: &Beliefs, work: &mut PolicyWork, eval: &mut PolicyEvaluation) {
         let n = self.options.policies.len();
-        let mut eval = PolicyEvaluation::zeros(n);
+        eval.reset(n);
         let terms = self.options_terms();
         let PolicyWork { step: work, first, state, next } = work;
         // Every policy's first step predicts from q: its transition weights once for all.
@@ -795,7 +807,7 @@ impl Agent {
                     eval.g[k] += ig;
                 }
                 std::mem::swap(state, next);
-                self.outcome_terms(state, t, terms, &mut eval, k, work);
+                self.outcome_terms(state, t, terms, eval, k, work);
                 if self.inductive.is_some() {
                     predicted.push(state.clone());
                 }
@@ -806,8 +818,7 @@ impl Agent {
                 eval.g[k] += cost;
             }
         }
-        self.finish(&mut eval, None);
-        eval
+        self.finish(eval, None);
     }
 
     /// The terms of G this agent's options ask for.

@@ -80,9 +80,9 @@ fn one_step_agent(model: Model) -> Agent {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
-    /// Inference and prediction into buffers give the same beliefs, bit for bit, as the calls
-    /// that return new ones, whatever the buffers held (another model's sizes, stale values);
-    /// on an error the buffer is left as it was.
+    /// Inference, prediction and policy evaluation into buffers give the same values, bit for
+    /// bit, as the calls that return new ones, whatever the buffers held (another model's sizes,
+    /// stale values); on an error the buffer is left as it was.
     #[test]
     fn beliefs_into_buffers_equal_new_beliefs(s in spec(), o0 in 0usize..3, o1 in 0usize..3, a in 0usize..2) {
         let agent = one_step_agent(build(&s));
@@ -100,6 +100,12 @@ proptest! {
         let mut predicted = stale.clone();
         agent.predict_into(&q, &[a, 1 - a], &mut predicted).unwrap();
         prop_assert_eq!(&predicted, &next);
+        let eval = agent.infer_policies(&q).unwrap();
+        let mut evaluated = uee_aif::PolicyEvaluation { g: vec![f64::NAN; 9], ..Default::default() };
+        agent.infer_policies_into(&q, &mut evaluated).unwrap();
+        prop_assert_eq!(&evaluated, &eval);
+        agent.infer_policies_into(&next, &mut evaluated).unwrap();
+        prop_assert_eq!(&evaluated, &agent.infer_policies(&next).unwrap());
         let mut untouched = stale.clone();
         prop_assert!(agent.infer_states_into(&[obs[0], 9], &prior, &mut untouched).is_err());
         prop_assert!(agent.predict_into(&q, &[a, 5], &mut untouched).is_err());

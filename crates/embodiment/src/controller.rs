@@ -51,10 +51,8 @@ pub struct Decision {
     pub setting: Setting,
     /// Whether it differs from the setting of the step just observed.
     pub changed: bool,
-    /// Whether this was a choice step.
+    /// Whether this was a choice step (the UEE's evaluation of it: [`UeeController::evaluation`]).
     pub choice_step: bool,
-    /// The policy evaluation of an active-inference controller at a choice step.
-    pub evaluation: Option<PolicyEvaluation>,
 }
 
 /// A device controller: it names the setting for the next step and learns from each observation.
@@ -534,6 +532,9 @@ pub struct UeeController {
     /// a step allocates no beliefs.
     spare_prior: Beliefs,
     spare_posterior: Beliefs,
+    /// The last choice step's policy evaluation, and a buffer for the next.
+    evaluation: Option<PolicyEvaluation>,
+    spare_evaluation: PolicyEvaluation,
     /// With online learning: this session's own agent and its counts.
     learner: Option<Learner>,
 }
@@ -564,8 +565,15 @@ impl UeeController {
             posterior: None,
             spare_prior: Beliefs::default(),
             spare_posterior: Beliefs::default(),
+            evaluation: None,
+            spare_evaluation: PolicyEvaluation::default(),
             learner,
         }
+    }
+
+    /// The policy evaluation of the last choice step (None before the first).
+    pub fn evaluation(&self) -> Option<&PolicyEvaluation> {
+        self.evaluation.as_ref()
     }
 
     /// The likelihood counts learned so far (with online learning).
@@ -617,7 +625,8 @@ impl UeeController {
         let before = self.setting;
         let mut next = self.setting.index();
         let evaluation = if choice_step {
-            let eval = agent.infer_policies(&q)?;
+            let mut eval = std::mem::take(&mut self.spare_evaluation);
+            agent.infer_policies_into(&q, &mut eval)?;
             if eval.g.iter().chain(&eval.q_pi).any(|x| !x.is_finite()) {
                 return Err(ControllerError::NonFinite { t, what: "expected free energy or policy posterior" });
             }
@@ -651,7 +660,10 @@ impl UeeController {
         if let Some(last) = self.posterior.replace(q) {
             self.spare_posterior = last;
         }
-        Ok(Decision { setting: self.setting, changed: self.setting != before, choice_step, evaluation })
+        if let Some(last) = evaluation.and_then(|eval| self.evaluation.replace(eval)) {
+            self.spare_evaluation = last;
+        }
+        Ok(Decision { setting: self.setting, changed: self.setting != before, choice_step })
     }
 }
 
@@ -688,7 +700,7 @@ impl Controller for FixedSetting {
     }
 
     fn observe(&mut self, _t: usize, _obs: &Observation) -> Result<Decision, ControllerError> {
-        Ok(Decision { setting: self.0, changed: false, choice_step: false, evaluation: None })
+        Ok(Decision { setting: self.0, changed: false, choice_step: false })
     }
 }
 
@@ -727,7 +739,7 @@ impl Controller for Yoked {
             return Err(ControllerError::ScheduleTooShort { len: self.schedule.len(), t: self.next });
         }
         let setting = self.setting();
-        Ok(Decision { setting, changed: setting != before, choice_step: false, evaluation: None })
+        Ok(Decision { setting, changed: setting != before, choice_step: false })
     }
 }
 
@@ -861,6 +873,6 @@ impl Controller for Bandit {
             self.current = self.pick()?;
         }
         let setting = self.setting();
-        Ok(Decision { setting, changed: setting != before, choice_step, evaluation: None })
+        Ok(Decision { setting, changed: setting != before, choice_step })
     }
 }

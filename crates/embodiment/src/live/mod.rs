@@ -405,7 +405,8 @@ impl LiveController {
         };
         self.accepted += 1;
         self.clock = clock;
-        let g = decision.evaluation.as_ref().map(|eval| {
+        let evaluation = if decision.choice_step { self.uee.evaluation() } else { None };
+        let g = evaluation.map(|eval| {
             let mut best: BTreeMap<String, f64> = BTreeMap::new();
             for (&u, &g) in self.design.first_actions().iter().zip(&eval.g) {
                 let slot = best.entry(u.to_string()).or_insert(f64::NEG_INFINITY);
