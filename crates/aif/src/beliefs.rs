@@ -181,6 +181,15 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
     }
     let [s0, s1, s2] = &*supports;
     out.clear();
+    if let [(x2, p2)] = s2[..] {
+        // One state of the last factor (a one-hot belief, as a setting after a move): each
+        // first state's weights in one run over the second factor, the same products in order.
+        for &(x0, w0) in s0 {
+            let base = x0 * n[1];
+            out.extend(s1.iter().map(|&(x1, p1)| ((base + x1) * n[2] + x2, w0 * p1 * p2)).filter(|&(_, w)| w != 0.0));
+        }
+        return;
+    }
     for &(x0, w0) in s0 {
         for &(x1, p1) in s1 {
             let w1 = w0 * p1;
