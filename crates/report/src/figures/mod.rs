@@ -83,6 +83,9 @@ fn draw_figure<P: Plot>(name: &str, title: &str, caption: &str, plot: &P) -> Res
         let mut enc = png::Encoder::new(&mut png, WIDTH, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // DEFLATE level 2 (png's default is 6): the ten figures of a reproduction in 55 ms
+        // instead of 83 on one core, in 495 KB instead of 450; the same pixels.
+        enc.set_deflate_compression(png::DeflateCompression::Level(2));
         let mut w = enc.write_header().map_err(e)?;
         w.write_image_data(&buf).map_err(e)?;
     }
