@@ -201,3 +201,57 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The joint weights as the plain loop over every joint state in C order: the product left
+    /// to right from 1, the zeros left out.
+    fn plain(dims: &[usize], factors: &[usize], q: &[Vec<f64>]) -> Vec<(usize, f64)> {
+        let total: usize = dims.iter().product();
+        (0..total)
+            .filter_map(|c| {
+                let (mut rest, mut w) = (c, 1.0);
+                let mut index = vec![0; dims.len()];
+                for (j, &n) in dims.iter().enumerate().rev() {
+                    index[j] = rest % n;
+                    rest /= n;
+                }
+                for (j, &f) in factors.iter().enumerate() {
+                    w *= q[f][index[j]];
+                }
+                (w != 0.0).then_some((c, w))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn joint_weights_equal_the_plain_loop_one_hot_and_zero_beliefs_included() {
+        let q = vec![
+            vec![0.2, 0.0, 0.8],
+            vec![0.1, 0.3, 0.0, 0.6, 1e-300],
+            vec![0.0, 0.0, 1.0, 0.0],
+            vec![0.25, 0.75],
+            vec![1e-200, 1.0 - 1e-200],
+        ];
+        let dims: Vec<usize> = q.iter().map(Vec::len).collect();
+        let mut scratch = Scratch::default();
+        for factors in [
+            vec![0, 1, 2],
+            vec![1, 0, 2],
+            vec![0, 1, 4],
+            vec![1, 4, 4],
+            vec![2],
+            vec![3, 2],
+            vec![0, 1, 3],
+            vec![0, 1, 2, 3],
+            vec![4, 1, 2, 0],
+        ] {
+            let d: Vec<usize> = factors.iter().map(|&f| dims[f]).collect();
+            joint_weights(&d, &factors, &q, &mut scratch);
+            let bits = |v: &[(usize, f64)]| v.iter().map(|&(c, w)| (c, w.to_bits())).collect::<Vec<_>>();
+            assert_eq!(bits(&scratch.weights), bits(&plain(&d, &factors, &q)), "factors {factors:?}");
+        }
+    }
+}
