@@ -83,6 +83,21 @@ mod tests {
     }
 
     #[test]
+    fn the_softmax_is_every_exponential_over_their_sum_to_the_bit() {
+        let cases: [&[f64]; 5] =
+            [&[0.3, -1.2, 2.5, 2.5], &[-36.8, 0.0, -36.8, -5.0], &[7.0], &[-800.0, 0.0, -0.0], &[1e300, -1e300, 3.0]];
+        for x in cases {
+            let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let e: Vec<f64> = x.iter().map(|&v| (v - max).exp()).collect();
+            let total: f64 = e.iter().fold(0.0, |t, &v| t + v);
+            let plain: Vec<u64> = e.iter().map(|&v| (v / total).to_bits()).collect();
+            let mut q = x.to_vec();
+            softmax(&mut q);
+            assert_eq!(q.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), plain, "{x:?}");
+        }
+    }
+
+    #[test]
     fn log_eps_is_exp_minus_16() {
         assert_eq!(super::LOG_EPS, (-16.0f64).exp());
     }
