@@ -793,7 +793,11 @@ impl Agent {
         // Every policy's first step predicts from q: its transition weights once for all.
         self.transition_weights(q, &mut work.scratch, first);
         for (k, policy) in self.options.policies.iter().enumerate() {
-            state.factors.clone_from(&q.factors);
+            // The first step predicts from `first` (made from q); q itself is read again only by
+            // B's novelty of the first step (later steps go on from the step before).
+            if self.novelty_b.is_some() {
+                state.factors.clone_from(&q.factors);
+            }
             let mut predicted = Vec::new();
             for (t, actions) in policy.steps.iter().enumerate() {
                 if t == 0 {
