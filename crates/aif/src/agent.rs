@@ -781,13 +781,36 @@ impl Agent {
     /// [`Agent::infer_policies`] into `out`, reusing its buffers; `out` is unchanged on an error.
     pub fn infer_policies_into(&self, q: &Beliefs, out: &mut PolicyEvaluation) -> Result<(), InputError> {
         self.check_beliefs(q)?;
-        POLICY_WORK.with(|work| self.evaluate_policies(q, &mut work.borrow_mut(), out));
+        POLICY_WORK.with(|work| self.evaluate_policies(q, &mut work.borrow_mut(), out, None));
         Ok(())
     }
 
-    fn evaluate_policies(&self, q: &Beliefs, work: &mut PolicyWork, eval: &mut PolicyEvaluation) {
+    /// [`Agent::infer_policies_into`], also giving each policy's beliefs after its first step in
+    /// `first_steps` (one per policy: `predict(q, &policy.steps[0])`, the same values), so that
+    /// a caller who takes a policy's first action has its next prior without predicting again.
+    pub fn infer_policies_with_first_steps(
+        &self,
+        q: &Beliefs,
+        out: &mut PolicyEvaluation,
+        first_steps: &mut Vec<Beliefs>,
+    ) -> Result<(), InputError> {
+        self.check_beliefs(q)?;
+        POLICY_WORK.with(|work| self.evaluate_policies(q, &mut work.borrow_mut(), out, Some(first_steps)));
+        Ok(())
+    }
+
+    fn evaluate_policies(
+        &self,
+        q: &Beliefs,
+        work: &mut PolicyWork,
+        eval: &mut PolicyEvaluation,
+        mut first_steps: Option<&mut Vec<Beliefs>>,
+    ) {
         let n = self.options.policies.len();
         eval.reset(n);
+        if let Some(steps) = first_steps.as_deref_mut() {
+            steps.resize_with(n, Beliefs::default);
+        }
         let terms = self.options_terms();
         let PolicyWork { step: work, first, state, next } = work;
         // Every policy's first step predicts from q: its transition weights once for all.
@@ -802,6 +825,9 @@ impl Agent {
             for (t, actions) in policy.steps.iter().enumerate() {
                 if t == 0 {
                     self.predict_from_weights(first, actions, next);
+                    if let Some(steps) = first_steps.as_deref_mut() {
+                        steps[k].factors.clone_from(&next.factors);
+                    }
                 } else {
                     self.predict_with(state, actions, &mut work.scratch, next);
                 }

@@ -106,6 +106,14 @@ proptest! {
         prop_assert_eq!(&evaluated, &eval);
         agent.infer_policies_into(&next, &mut evaluated).unwrap();
         prop_assert_eq!(&evaluated, &agent.infer_policies(&next).unwrap());
+        // Each policy's first step, as predict gives it.
+        let mut first_steps = vec![stale.clone(); 7];
+        agent.infer_policies_with_first_steps(&q, &mut evaluated, &mut first_steps).unwrap();
+        prop_assert_eq!(&evaluated, &eval);
+        prop_assert_eq!(first_steps.len(), agent.policies().len());
+        for (policy, step) in agent.policies().iter().zip(&first_steps) {
+            prop_assert_eq!(step, &agent.predict(&q, &policy.steps[0]).unwrap());
+        }
         let mut untouched = stale.clone();
         prop_assert!(agent.infer_states_into(&[obs[0], 9], &prior, &mut untouched).is_err());
         prop_assert!(agent.predict_into(&q, &[a, 5], &mut untouched).is_err());

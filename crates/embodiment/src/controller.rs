@@ -535,6 +535,10 @@ pub struct UeeController {
     /// The last choice step's policy evaluation, and a buffer for the next.
     evaluation: Option<PolicyEvaluation>,
     spare_evaluation: PolicyEvaluation,
+    /// Each policy's beliefs after its first step, from the last evaluation; `next_prior` is the
+    /// one the setting chosen then leads to (the next step's prior, already predicted).
+    first_steps: Vec<Beliefs>,
+    next_prior: Option<usize>,
     /// With online learning: this session's own agent and its counts.
     learner: Option<Learner>,
 }
@@ -567,6 +571,8 @@ impl UeeController {
             spare_posterior: Beliefs::default(),
             evaluation: None,
             spare_evaluation: PolicyEvaluation::default(),
+            first_steps: Vec::new(),
+            next_prior: None,
             learner,
         }
     }
@@ -612,9 +618,12 @@ impl UeeController {
     ) -> Result<Decision, ControllerError> {
         let agent = self.learner.as_ref().map_or(&*self.design.agent, |l| &l.agent);
         let mut prior = std::mem::take(&mut self.spare_prior);
-        match &self.posterior {
-            None => prior.clone_from(&self.initial),
-            Some(q) => agent.predict_into(q, &[self.setting.index(), 0, self.setting.index()], &mut prior)?,
+        match (&self.posterior, self.next_prior.take()) {
+            (None, _) => prior.clone_from(&self.initial),
+            // The policy evaluation of the last step predicted this prior already (the same
+            // prediction from the same posterior and setting).
+            (Some(_), Some(k)) => std::mem::swap(&mut prior, &mut self.first_steps[k]),
+            (Some(q), None) => agent.predict_into(q, &[self.setting.index(), 0, self.setting.index()], &mut prior)?,
         }
         let mut q = std::mem::take(&mut self.spare_posterior);
         agent.infer_states_into(obs, &prior, &mut q)?;
@@ -626,7 +635,7 @@ impl UeeController {
         let mut next = self.setting.index();
         let evaluation = if choice_step {
             let mut eval = std::mem::take(&mut self.spare_evaluation);
-            agent.infer_policies_into(&q, &mut eval)?;
+            agent.infer_policies_with_first_steps(&q, &mut eval, &mut self.first_steps)?;
             if eval.g.iter().chain(&eval.q_pi).any(|x| !x.is_finite()) {
                 return Err(ControllerError::NonFinite { t, what: "expected free energy or policy posterior" });
             }
@@ -656,6 +665,12 @@ impl UeeController {
             l.agent.set_likelihood_from_counts(&pa, &how.modalities)?;
             l.pa = pa;
         }
+        // After a choice, the next prior is the first step of a policy that starts with it
+        // (each policy's first step is `[u, 0, u]`, as the prediction of the next step).
+        self.next_prior = match evaluation {
+            Some(_) => self.design.first_actions.iter().position(|&u| u == next.index()),
+            None => None,
+        };
         self.setting = next;
         if let Some(last) = self.posterior.replace(q) {
             self.spare_posterior = last;
