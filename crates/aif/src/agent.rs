@@ -520,7 +520,7 @@ impl Agent {
                 *total += pb[at(s, c)];
             }
         }
-        if let Some(c) = totals.iter().position(|t| t.is_nan() || *t <= 0.0) {
+        if let Some(c) = crate::learning::first_empty_column(totals) {
             return Err(crate::learning::no_counts(c * controls + a));
         }
         let tensor = &mut self.model.transitions[f].tensor;
@@ -723,9 +723,9 @@ impl Agent {
     /// Beliefs one step ahead under one action per factor (pymdp's
     /// `get_expected_states_interactions`): `q_f' = sum B_f[:, deps, a_f] prod q_deps`.
     pub fn predict(&self, q: &Beliefs, actions: &[usize]) -> Result<Beliefs, InputError> {
-        self.check_beliefs(q)?;
-        check_actions(&self.model, actions)?;
-        Ok(PREDICT_SCRATCH.with(|scratch| self.predict_unchecked(q, actions, &mut scratch.borrow_mut())))
+        let mut out = Beliefs::default();
+        self.predict_into(q, actions, &mut out)?;
+        Ok(out)
     }
 
     pub(crate) fn predict_unchecked(&self, q: &Beliefs, actions: &[usize], scratch: &mut Scratch) -> Beliefs {

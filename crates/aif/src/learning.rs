@@ -466,9 +466,8 @@ pub(crate) fn expected_into(
             *t += x;
         }
     }
-    // Without a branch per column (a NaN is not above 0 either); the column only on an error.
-    if !totals.iter().fold(true, |fine, &t| fine & (t > 0.0)) {
-        return Err(no_counts(totals.iter().position(|t| t.is_nan() || *t <= 0.0).unwrap_or(0)));
+    if let Some(c) = first_empty_column(totals) {
+        return Err(no_counts(c));
     }
     for (row, out) in counts.chunks_exact(columns).zip(out.chunks_exact_mut(columns)) {
         for ((o, &x), &t) in out.iter_mut().zip(row).zip(totals.iter()) {
@@ -476,6 +475,15 @@ pub(crate) fn expected_into(
         }
     }
     Ok(())
+}
+
+/// The first column whose total is not positive (or NaN), checked without a branch per column
+/// (a NaN is not above 0 either); the column is looked for only when there is one.
+pub(crate) fn first_empty_column(totals: &[f64]) -> Option<usize> {
+    if totals.iter().fold(true, |fine, &t| fine & (t > 0.0)) {
+        return None;
+    }
+    totals.iter().position(|t| t.is_nan() || *t <= 0.0)
 }
 
 pub(crate) fn no_counts(column: usize) -> ModelError {

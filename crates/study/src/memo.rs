@@ -42,7 +42,6 @@ type Bucket = Vec<(SessionKey, SessionOutcome)>;
 pub struct SessionMemo {
     outcomes: Mutex<HashMap<Vec<u64>, Bucket>>,
     reused: AtomicUsize,
-    run: AtomicUsize,
 }
 
 impl SessionMemo {
@@ -62,7 +61,6 @@ impl SessionMemo {
 
     /// Records a session's outcome (once per key).
     pub(crate) fn insert(&self, stream: Vec<u64>, key: SessionKey, outcome: SessionOutcome) {
-        self.run.fetch_add(1, Ordering::Relaxed);
         let mut outcomes = self.outcomes.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         let bucket = outcomes.entry(stream).or_default();
         if !bucket.iter().any(|(k, _)| *k == key) {
@@ -73,10 +71,5 @@ impl SessionMemo {
     /// Sessions whose outcome was taken from the memo.
     pub fn reused(&self) -> usize {
         self.reused.load(Ordering::Relaxed)
-    }
-
-    /// Sessions run and recorded.
-    pub fn run(&self) -> usize {
-        self.run.load(Ordering::Relaxed)
     }
 }
