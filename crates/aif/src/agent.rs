@@ -117,7 +117,15 @@ struct Group {
     /// The members' A laid out for [`Agent::outcome_terms`], made when first needed after A
     /// changed (built with the agent; learning A clears it).
     layout: OnceLock<Layout>,
+    /// The log-likelihood of each joint observation of the members (mixed radix, the first
+    /// member's outcome most significant), made when first observed after A changed (learning A
+    /// clears them); empty where the members have more than [`CACHED_LIKELIHOODS`] floats of them.
+    log_likelihoods: Vec<OnceLock<Vec<f64>>>,
 }
+
+/// The most floats of log-likelihoods a group keeps, one per column and joint observation of its
+/// modalities (512 KB; the UEE model's five modalities need 162 x 135).
+const CACHED_LIKELIHOODS: usize = 1 << 16;
 
 /// A group's tables for G's inner loop.
 #[derive(Debug, Clone)]
@@ -139,6 +147,7 @@ impl Group {
             offsets: Vec::new(),
             outcomes: 0,
             layout: OnceLock::new(),
+            log_likelihoods: Vec::new(),
         }
     }
 
@@ -146,6 +155,23 @@ impl Group {
         self.members.push(m);
         self.offsets.push(self.outcomes);
         self.outcomes += model.modalities[m].num_outcomes;
+    }
+
+    /// Room for the log-likelihoods of every joint observation, if they fit.
+    fn make_room_for_likelihoods(&mut self, model: &Model) {
+        let joint = self.members.iter().try_fold(1usize, |n, &m| n.checked_mul(model.modalities[m].num_outcomes));
+        self.log_likelihoods = match joint.and_then(|n| n.checked_mul(self.columns)) {
+            Some(floats) if floats <= CACHED_LIKELIHOODS => {
+                (0..floats / self.columns).map(|_| OnceLock::new()).collect()
+            }
+            _ => Vec::new(),
+        };
+    }
+
+    /// The kept log-likelihood of `observation` (checked), if the group keeps them.
+    fn kept_likelihood(&self, model: &Model, observation: &[usize]) -> Option<&OnceLock<Vec<f64>>> {
+        let index = self.members.iter().fold(0, |i, &m| i * model.modalities[m].num_outcomes + observation[m]);
+        self.log_likelihoods.get(index)
     }
 
     /// The members' tables, laid out from their A in `model` if A changed since they were.
@@ -388,8 +414,9 @@ fn group_modalities(model: &Model, policies: &[Policy]) -> Result<(Vec<Group>, V
         }
         modalities.push(pre);
     }
-    for g in &groups {
+    for g in &mut groups {
         g.layout(model);
+        g.make_room_for_likelihoods(model);
     }
     Ok((groups, modalities))
 }
@@ -485,6 +512,7 @@ impl Agent {
             self.modalities[m].likelihood_changed();
             for g in self.groups.iter_mut().filter(|g| g.members.contains(&m)) {
                 g.layout.take();
+                g.log_likelihoods.iter_mut().for_each(|l| drop(l.take()));
             }
             if let Some(all) = self.options.pa.as_mut() {
                 all[m].copy_from_slice(&pa[m]);
@@ -587,9 +615,10 @@ impl Agent {
         check_outcomes(&self.model, observation)?;
         self.check_beliefs(prior)?;
 
-        // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]), in their order.
+        // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]), in their order; kept
+        // per joint observation where the group keeps them.
         let row = |m: usize| self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
-        let fill = |members: &[usize], l: &mut [f64]| {
+        let add = |members: &[usize], l: &mut [f64]| {
             let mut rows: [&[f64]; 8] = [&[]; 8];
             if members.len() <= rows.len() {
                 for (slot, &m) in rows.iter_mut().zip(members) {
@@ -599,6 +628,14 @@ impl Agent {
             } else {
                 members.iter().for_each(|&m| add_rows(&[row(m)], l));
             }
+        };
+        let fill = |g: &Group, l: &mut [f64]| match g.kept_likelihood(&self.model, observation) {
+            Some(kept) => l.copy_from_slice(kept.get_or_init(|| {
+                let mut l = vec![0.0; g.columns];
+                add(&g.members, &mut l);
+                l
+            })),
+            None => add(&g.members, l),
         };
         self.solve(fill, prior, out);
         Ok(())
@@ -614,8 +651,8 @@ impl Agent {
         check_distributions(&self.model, observation)?;
         self.check_beliefs(prior)?;
         let modalities = &self.model.modalities;
-        let fill = |members: &[usize], l: &mut [f64]| {
-            for &m in members {
+        let fill = |g: &Group, l: &mut [f64]| {
+            for &m in &g.members {
                 let a = &modalities[m].likelihood;
                 let columns = l.len();
                 for (c, acc) in l.iter_mut().enumerate() {
@@ -633,8 +670,8 @@ impl Agent {
     }
 
     /// The fixed-point iteration (SPEC section 2) from one log-likelihood per group of
-    /// modalities: `fill(members, l)` adds those modalities' to `l` (zeros), in their order.
-    fn solve(&self, fill: impl Fn(&[usize], &mut [f64]), prior: &Beliefs, out: &mut Beliefs) {
+    /// modalities: `fill(group, l)` adds its modalities' to `l` (zeros), in their order.
+    fn solve(&self, fill: impl Fn(&Group, &mut [f64]), prior: &Beliefs, out: &mut Beliefs) {
         SOLVE_SCRATCH.with(|scratch| {
             let scratch = &mut *scratch.borrow_mut();
             let mut log_likelihood = std::mem::take(&mut scratch.log_likelihood);
@@ -642,7 +679,7 @@ impl Agent {
             for (g, l) in self.groups.iter().zip(log_likelihood.iter_mut()) {
                 l.clear();
                 l.resize(g.columns, 0.0);
-                fill(&g.members, l);
+                fill(g, l);
             }
             self.solve_with(&log_likelihood, prior, scratch, out);
             scratch.log_likelihood = log_likelihood;

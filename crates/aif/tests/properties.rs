@@ -157,7 +157,51 @@ proptest! {
         prop_assert_eq!(&prior, &fresh.predict(learner.qs().unwrap(), &[0, 1]).unwrap());
         let q = learning.infer_states(&clamp(next), &prior).unwrap();
         prop_assert_eq!(&q, &fresh.infer_states(&clamp(next), &prior).unwrap());
+        // An observation seen while learning (its log-likelihood was kept under the old A).
+        prop_assert_eq!(learning.infer_states(&clamp(steps[0]), &prior).unwrap(), fresh.infer_states(&clamp(steps[0]), &prior).unwrap());
         prop_assert_eq!(learning.infer_policies(&q).unwrap(), fresh.infer_policies(&q).unwrap());
+    }
+
+    /// The log-likelihoods kept per joint observation (here of two modalities on the same
+    /// factors, and one on one factor) are those of the observation: every joint observation,
+    /// inferred twice in a shuffled order (the second from what was kept), gives the posterior
+    /// of the same observation as one-hot distributions (computed afresh, the same sums).
+    #[test]
+    fn kept_log_likelihoods_belong_to_their_observation(s in spec(), seed in 0u64..1000) {
+        let reversed: Vec<f64> = s.a0.iter().rev().copied().collect();
+        let model = ModelBuilder::new()
+            .factor("x", s.n[0], 2)
+            .factor("y", s.n[1], 2)
+            .likelihood("m0", s.outcomes[0], &["x", "y"], s.a0.clone())
+            .likelihood("m1", s.outcomes[1], &["y"], s.a1.clone())
+            .likelihood("m2", s.outcomes[0], &["x", "y"], stochastic(&reversed, s.outcomes[0]))
+            .transition("x", &["x"], s.b0.clone())
+            .transition("y", &["y"], s.b1.clone())
+            .initial("x", s.d0.clone())
+            .initial("y", s.d1.clone())
+            .build()
+            .unwrap();
+        let agent = one_step_agent(model);
+        let (n0, n1) = (s.outcomes[0], s.outcomes[1]);
+        let mut all: Vec<[usize; 3]> =
+            (0..n0).flat_map(|a| (0..n1).flat_map(move |b| (0..n0).map(move |c| [a, b, c]))).collect();
+        let mut state = seed;
+        for i in (1..all.len()).rev() {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            all.swap(i, (state >> 33) as usize % (i + 1));
+        }
+        let prior = agent.initial_beliefs();
+        let one_hot = |o: usize, n: usize| (0..n).map(|i| f64::from(u8::from(i == o))).collect::<Vec<_>>();
+        for _ in 0..2 {
+            for obs in &all {
+                let distributions = vec![one_hot(obs[0], n0), one_hot(obs[1], n1), one_hot(obs[2], n0)];
+                prop_assert_eq!(
+                    agent.infer_states(obs, &prior).unwrap(),
+                    agent.infer_states_distributional(&distributions, &prior).unwrap(),
+                    "observation {:?}", obs
+                );
+            }
+        }
     }
 
     #[test]
