@@ -120,7 +120,18 @@ struct Group {
     /// The log-likelihood of each joint observation of the members (mixed radix, the first
     /// member's outcome most significant), made when first observed after A changed (learning A
     /// clears them); empty where the members have more than [`CACHED_LIKELIHOODS`] floats of them.
-    log_likelihoods: Vec<OnceLock<Vec<f64>>>,
+    log_likelihoods: Vec<OnceLock<Kept>>,
+}
+
+/// What a group keeps of one joint observation of its modalities.
+#[derive(Debug, Clone)]
+struct Kept {
+    /// Its log-likelihood.
+    log_likelihood: Vec<f64>,
+    /// The conditional expectations of the first sweep, under the uniform start (the same for
+    /// every prior), made by the first inference of this observation; kept only by an agent of
+    /// one group, whose expectations are that group's alone.
+    start: OnceLock<Vec<Vec<f64>>>,
 }
 
 /// The most floats of log-likelihoods a group keeps, one per column and joint observation of its
@@ -169,7 +180,7 @@ impl Group {
     }
 
     /// The kept log-likelihood of `observation` (checked), if the group keeps them.
-    fn kept_likelihood(&self, model: &Model, observation: &[usize]) -> Option<&OnceLock<Vec<f64>>> {
+    fn kept_likelihood(&self, model: &Model, observation: &[usize]) -> Option<&OnceLock<Kept>> {
         let index = self.members.iter().fold(0, |i, &m| i * model.modalities[m].num_outcomes + observation[m]);
         self.log_likelihoods.get(index)
     }
@@ -615,30 +626,41 @@ impl Agent {
         check_outcomes(&self.model, observation)?;
         self.check_beliefs(prior)?;
 
-        // L_g = sum over the group's modalities of ln+(A_m[o_m, ...]), in their order; kept
-        // per joint observation where the group keeps them.
-        let row = |m: usize| self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
-        let add = |members: &[usize], l: &mut [f64]| {
-            let mut rows: [&[f64]; 8] = [&[]; 8];
-            if members.len() <= rows.len() {
-                for (slot, &m) in rows.iter_mut().zip(members) {
-                    *slot = row(m);
-                }
-                add_rows(&rows[..members.len()], l);
-            } else {
-                members.iter().for_each(|&m| add_rows(&[row(m)], l));
-            }
+        let fill = |g: &Group, l: &mut [f64]| match self.kept(g, observation) {
+            Some(kept) => l.copy_from_slice(&kept.log_likelihood),
+            None => self.add_log_rows(&g.members, observation, l),
         };
-        let fill = |g: &Group, l: &mut [f64]| match g.kept_likelihood(&self.model, observation) {
-            Some(kept) => l.copy_from_slice(kept.get_or_init(|| {
-                let mut l = vec![0.0; g.columns];
-                add(&g.members, &mut l);
-                l
-            })),
-            None => add(&g.members, l),
+        let start = match &self.groups[..] {
+            [g] => self.kept(g, observation).map(|kept| &kept.start),
+            _ => None,
         };
-        self.solve(fill, prior, out);
+        self.solve(fill, start, prior, out);
         Ok(())
+    }
+
+    /// Adds `L_g = sum over the group's modalities of ln+(A_m[o_m, ...])`, in their order, to `l`.
+    fn add_log_rows(&self, members: &[usize], observation: &[usize], l: &mut [f64]) {
+        let row = |m: usize| self.modalities[m].log_row(&self.model.modalities[m].likelihood, observation[m]);
+        let mut rows: [&[f64]; 8] = [&[]; 8];
+        if members.len() <= rows.len() {
+            for (slot, &m) in rows.iter_mut().zip(members) {
+                *slot = row(m);
+            }
+            add_rows(&rows[..members.len()], l);
+        } else {
+            members.iter().for_each(|&m| add_rows(&[row(m)], l));
+        }
+    }
+
+    /// What group `g` (one of this agent's) keeps of `observation` (checked), made now if this is
+    /// its first, if the group keeps its observations.
+    fn kept<'a>(&'a self, g: &'a Group, observation: &[usize]) -> Option<&'a Kept> {
+        let kept = g.kept_likelihood(&self.model, observation)?;
+        Some(kept.get_or_init(|| {
+            let mut log_likelihood = vec![0.0; g.columns];
+            self.add_log_rows(&g.members, observation, &mut log_likelihood);
+            Kept { log_likelihood, start: OnceLock::new() }
+        }))
     }
 
     /// Posterior beliefs given a distribution over each modality's outcomes (pymdp's
@@ -665,13 +687,20 @@ impl Agent {
             }
         };
         let mut out = Beliefs::default();
-        self.solve(fill, prior, &mut out);
+        self.solve(fill, None, prior, &mut out);
         Ok(out)
     }
 
     /// The fixed-point iteration (SPEC section 2) from one log-likelihood per group of
-    /// modalities: `fill(group, l)` adds its modalities' to `l` (zeros), in their order.
-    fn solve(&self, fill: impl Fn(&Group, &mut [f64]), prior: &Beliefs, out: &mut Beliefs) {
+    /// modalities: `fill(group, l)` adds its modalities' to `l` (zeros), in their order. `start`
+    /// keeps the first sweep's expectations of these log-likelihoods (see [`Kept`]).
+    fn solve(
+        &self,
+        fill: impl Fn(&Group, &mut [f64]),
+        start: Option<&OnceLock<Vec<Vec<f64>>>>,
+        prior: &Beliefs,
+        out: &mut Beliefs,
+    ) {
         SOLVE_SCRATCH.with(|scratch| {
             let scratch = &mut *scratch.borrow_mut();
             let mut log_likelihood = std::mem::take(&mut scratch.log_likelihood);
@@ -681,12 +710,19 @@ impl Agent {
                 l.resize(g.columns, 0.0);
                 fill(g, l);
             }
-            self.solve_with(&log_likelihood, prior, scratch, out);
+            self.solve_with(&log_likelihood, start, prior, scratch, out);
             scratch.log_likelihood = log_likelihood;
         })
     }
 
-    fn solve_with(&self, log_likelihood: &[Vec<f64>], prior: &Beliefs, scratch: &mut SolveScratch, out: &mut Beliefs) {
+    fn solve_with(
+        &self,
+        log_likelihood: &[Vec<f64>],
+        start: Option<&OnceLock<Vec<Vec<f64>>>>,
+        prior: &Beliefs,
+        scratch: &mut SolveScratch,
+        out: &mut Beliefs,
+    ) {
         let SolveScratch { log_prior, q_l, expectations, neg_entropy, .. } = scratch;
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
@@ -726,8 +762,18 @@ impl Agent {
         let terms = || {
             self.groups.iter().zip(log_likelihood).map(|(g, l)| GroupTerms { factors: &g.factors, dims: &g.dims, l })
         };
-        expectations.row_sums(terms(), q);
-        expectations.given_each_factor(terms(), q, q_l);
+        // The first sweep's expectations, under the uniform start; the sweeps after it take
+        // their row sums from the accuracy of the sweep before.
+        match start.and_then(OnceLock::get) {
+            Some(kept) => q_l.iter_mut().zip(kept).for_each(|(ql, kept)| ql.copy_from_slice(kept)),
+            None => {
+                expectations.row_sums(terms(), q);
+                expectations.given_each_factor(terms(), q, q_l);
+                if let Some(start) = start {
+                    start.get_or_init(|| q_l.to_vec());
+                }
+            }
+        }
         let (mut delta, mut k) = (1.0f64, 0usize);
         // With one factor pymdp solves in closed form, softmax(L + ln prior), whatever `num_iter`
         // and `dF_tol`: that is exactly one iteration here (a second gives the same).

@@ -163,43 +163,49 @@ proptest! {
     }
 
     /// The log-likelihoods kept per joint observation (here of two modalities on the same
-    /// factors, and one on one factor) are those of the observation: every joint observation,
-    /// inferred twice in a shuffled order (the second from what was kept), gives the posterior
-    /// of the same observation as one-hot distributions (computed afresh, the same sums).
+    /// factors, and one on one factor) and, in a model of one group, the first sweep's
+    /// expectations are those of the observation: every joint observation, inferred in a
+    /// shuffled order under one prior and then under another (the second from what was kept),
+    /// gives the posterior of the same observation as one-hot distributions (computed afresh).
     #[test]
     fn kept_log_likelihoods_belong_to_their_observation(s in spec(), seed in 0u64..1000) {
-        let reversed: Vec<f64> = s.a0.iter().rev().copied().collect();
-        let model = ModelBuilder::new()
-            .factor("x", s.n[0], 2)
-            .factor("y", s.n[1], 2)
-            .likelihood("m0", s.outcomes[0], &["x", "y"], s.a0.clone())
-            .likelihood("m1", s.outcomes[1], &["y"], s.a1.clone())
-            .likelihood("m2", s.outcomes[0], &["x", "y"], stochastic(&reversed, s.outcomes[0]))
-            .transition("x", &["x"], s.b0.clone())
-            .transition("y", &["y"], s.b1.clone())
-            .initial("x", s.d0.clone())
-            .initial("y", s.d1.clone())
-            .build()
-            .unwrap();
-        let agent = one_step_agent(model);
+        let reversed = stochastic(&s.a0.iter().rev().copied().collect::<Vec<_>>(), s.outcomes[0]);
         let (n0, n1) = (s.outcomes[0], s.outcomes[1]);
+        let base = || {
+            ModelBuilder::new()
+                .factor("x", s.n[0], 2)
+                .factor("y", s.n[1], 2)
+                .likelihood("m0", n0, &["x", "y"], s.a0.clone())
+                .likelihood("m2", n0, &["x", "y"], reversed.clone())
+                .transition("x", &["x"], s.b0.clone())
+                .transition("y", &["y"], s.b1.clone())
+                .initial("x", s.d0.clone())
+                .initial("y", s.d1.clone())
+        };
+        let two_groups = one_step_agent(base().likelihood("m1", n1, &["y"], s.a1.clone()).build().unwrap());
+        let one_group = one_step_agent(base().build().unwrap());
         let mut all: Vec<[usize; 3]> =
-            (0..n0).flat_map(|a| (0..n1).flat_map(move |b| (0..n0).map(move |c| [a, b, c]))).collect();
+            (0..n0).flat_map(|a| (0..n0).flat_map(move |b| (0..n1).map(move |c| [a, b, c]))).collect();
         let mut state = seed;
         for i in (1..all.len()).rev() {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             all.swap(i, (state >> 33) as usize % (i + 1));
         }
-        let prior = agent.initial_beliefs();
         let one_hot = |o: usize, n: usize| (0..n).map(|i| f64::from(u8::from(i == o))).collect::<Vec<_>>();
-        for _ in 0..2 {
-            for obs in &all {
-                let distributions = vec![one_hot(obs[0], n0), one_hot(obs[1], n1), one_hot(obs[2], n0)];
-                prop_assert_eq!(
-                    agent.infer_states(obs, &prior).unwrap(),
-                    agent.infer_states_distributional(&distributions, &prior).unwrap(),
-                    "observation {:?}", obs
-                );
+        for (agent, modalities) in [(&two_groups, 3), (&one_group, 2)] {
+            let first = agent.initial_beliefs();
+            let second = agent.predict(&first, &[1, 0]).unwrap();
+            for prior in [&first, &second] {
+                for obs in &all {
+                    let obs = &obs[..modalities];
+                    let sizes = [n0, n0, n1];
+                    let distributions: Vec<Vec<f64>> = obs.iter().zip(sizes).map(|(&o, n)| one_hot(o, n)).collect();
+                    prop_assert_eq!(
+                        agent.infer_states(obs, prior).unwrap(),
+                        agent.infer_states_distributional(&distributions, prior).unwrap(),
+                        "observation {:?}", obs
+                    );
+                }
             }
         }
     }
