@@ -136,7 +136,7 @@ pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Re
 /// leaves every sum unchanged.
 pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
     if factors.len() <= 3 {
-        return joint_weights_of_three(dims, factors, q, scratch);
+        return joint_weights_of_three(factors, q, scratch);
     }
     let Scratch { weights: out, next, supports } = scratch;
     let support = &mut supports[0];
@@ -163,41 +163,42 @@ fn support_of(q: &[f64], out: &mut Vec<(usize, f64)>) {
 /// [`joint_weights`] over at most three factors, without the intermediate lists: fewer factors
 /// are led by ones of a single state of belief 1 (`1 * p` is `p`, the same products), and a
 /// partial product that is zero leaves out every column under it, as the general loop does.
-fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
-    let Scratch { weights: out, supports, .. } = scratch;
+fn joint_weights_of_three(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
+    const ONE: &[f64] = &[1.0];
     let lead = 3 - factors.len();
-    let mut n = [1usize; 3];
-    for (k, support) in supports.iter_mut().enumerate() {
-        match k.checked_sub(lead) {
-            Some(j) => {
-                n[k] = dims[j];
-                support_of(&q[factors[j]], support);
-            }
-            None => {
-                support.clear();
-                support.push((0, 1.0));
-            }
-        }
-    }
-    let [s0, s1, s2] = &*supports;
+    let belief = |k: usize| k.checked_sub(lead).map_or(ONE, |j| &q[factors[j]][..]);
+    let (q0, q1, q2) = (belief(0), belief(1), belief(2));
+    let (n1, n2) = (q1.len(), q2.len());
+    let out = &mut scratch.weights;
     out.clear();
-    if let [(x2, p2)] = s2[..] {
-        // One state of the last factor (a one-hot belief, as a setting after a move): each
-        // first state's weights in one run over the second factor, the same products in order.
-        for &(x0, w0) in s0 {
-            let base = x0 * n[1];
-            out.extend(s1.iter().map(|&(x1, p1)| ((base + x1) * n[2] + x2, w0 * p1 * p2)).filter(|&(_, w)| w != 0.0));
+    out.reserve(q0.len() * n1 * n2);
+    // One state of the last factor (a one-hot belief, as a setting after a move): each first
+    // state's weights in one run over the second factor, the same products in order.
+    let mut nonzero = q2.iter().enumerate().filter(|&(_, &p)| p != 0.0);
+    if let (Some((x2, &p2)), None) = (nonzero.next(), nonzero.next()) {
+        for (x0, &w0) in q0.iter().enumerate().filter(|&(_, &w)| w != 0.0) {
+            for (x1, &p1) in q1.iter().enumerate().filter(|&(_, &p)| p != 0.0) {
+                let w = w0 * p1 * p2;
+                if w != 0.0 {
+                    out.push(((x0 * n1 + x1) * n2 + x2, w));
+                }
+            }
         }
         return;
     }
-    for &(x0, w0) in s0 {
-        for &(x1, p1) in s1 {
+    for (x0, &w0) in q0.iter().enumerate().filter(|&(_, &w)| w != 0.0) {
+        for (x1, &p1) in q1.iter().enumerate().filter(|&(_, &p)| p != 0.0) {
             let w1 = w0 * p1;
             if w1 == 0.0 {
                 continue;
             }
-            let base = (x0 * n[1] + x1) * n[2];
-            out.extend(s2.iter().map(|&(x2, p2)| (base + x2, w1 * p2)).filter(|&(_, w)| w != 0.0));
+            let base = (x0 * n1 + x1) * n2;
+            for (x2, &p2) in q2.iter().enumerate() {
+                let w = w1 * p2;
+                if p2 != 0.0 && w != 0.0 {
+                    out.push((base + x2, w));
+                }
+            }
         }
     }
 }
