@@ -90,7 +90,7 @@ pub fn fit(
     Ok(FitRun { fits, options: request.options, config, inputs: origins, threads, seconds: t0.elapsed().as_secs_f64() })
 }
 
-fn pool(threads: Option<u16>) -> Result<uee_study::ThreadPool, String> {
+fn pool(threads: Option<u16>) -> Result<std::sync::Arc<uee_study::ThreadPool>, String> {
     uee_study::thread_pool(threads.map(usize::from)).map_err(|e| e.to_string())
 }
 

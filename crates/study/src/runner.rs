@@ -66,9 +66,26 @@ impl RunOptions {
     }
 }
 
-/// A pool of `threads` workers (None: rayon's default, one per core).
-pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
-    rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()
+/// The pool of `threads` workers (None: rayon's default, one per core), made on first use and
+/// shared by every later call with the same count in this process (a child forked from it makes
+/// its own: the parent's workers do not exist there).
+///
+/// One pool for a whole run, not one per scenario: pools dropped while their workers still exit
+/// leave the allocator too few arenas for the next pool's workers, which then share one and wait
+/// on its lock (a fifth of `uee reproduce`'s robustness analysis on two threads).
+pub fn thread_pool(threads: Option<usize>) -> Result<Arc<rayon::ThreadPool>, rayon::ThreadPoolBuildError> {
+    type Pools = std::collections::HashMap<(u32, usize), Arc<rayon::ThreadPool>>;
+    static POOLS: std::sync::Mutex<Option<Pools>> = std::sync::Mutex::new(None);
+    let key = (std::process::id(), threads.unwrap_or(0));
+    let mut pools = POOLS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let pools = pools.get_or_insert_with(Default::default);
+    pools.retain(|&(process, _), _| process == key.0);
+    if let Some(pool) = pools.get(&key) {
+        return Ok(pool.clone());
+    }
+    let pool = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(key.1).build()?);
+    pools.insert(key, pool.clone());
+    Ok(pool)
 }
 
 impl std::fmt::Debug for RunOptions {
