@@ -964,6 +964,9 @@ impl Agent {
         work: &mut StepWork,
     ) {
         let StepWork { scratch, qo: qo_all, qo_masked: masked_all, entropy } = work;
+        // The running sums of policy k, in locals: the same additions in the same order.
+        let (mut g_k, mut utility, mut info_gain, mut novelty) =
+            (eval.g[k], eval.utility[k], eval.info_gain[k], eval.param_info_gain[k]);
         for g in &self.groups {
             joint_weights(&g.dims, &g.factors, &state.factors, scratch);
             let weights = &scratch.weights;
@@ -979,21 +982,22 @@ impl Agent {
             // the masked ones over those of weight above exp(-16).
             add_weighted_columns(&layout.table, total, weights, LOG_EPS, Some(qo_all), masked_all);
             add_weighted_columns(&layout.entropy, members, weights, LOG_EPS, None, entropy);
-            for (j, &m) in g.members.iter().enumerate() {
+            let spans = g.members.iter().zip(&g.offsets).zip(entropy.iter());
+            for ((&m, &offset), &expected_entropy) in spans {
                 let pre = &self.modalities[m];
-                let span = g.offsets[j]..g.offsets[j] + self.model.modalities[m].num_outcomes;
-                let (qo, qo_masked, expected_entropy) = (&qo_all[span.clone()], &masked_all[span], entropy[j]);
+                let span = offset..offset + self.model.modalities[m].num_outcomes;
+                let (qo, qo_masked) = (&qo_all[span.clone()], &masked_all[span]);
                 if terms.utility {
                     let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
                     let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
-                    eval.utility[k] += u;
-                    eval.g[k] += u;
+                    utility += u;
+                    g_k += u;
                 }
                 if terms.info_gain {
                     let h: f64 = qo_masked.iter().map(|&x| x * ln_plus(x)).sum();
                     let ig = expected_entropy - h;
-                    eval.info_gain[k] += ig;
-                    eval.g[k] += ig;
+                    info_gain += ig;
+                    g_k += ig;
                 }
                 if let (true, Some(wa)) = (terms.novelty, &self.novelty_a) {
                     // -sum_o qo[o] sum_x wA[o, x] q(x) (pymdp's calc_pA_info_gain_factorized).
@@ -1003,11 +1007,12 @@ impl Agent {
                         let v: f64 = weights.iter().map(|&(c, wc)| w[o * pre.columns + c] * wc).sum();
                         ig -= qo_o * v;
                     }
-                    eval.param_info_gain[k] += ig;
-                    eval.g[k] += ig;
+                    novelty += ig;
+                    g_k += ig;
                 }
             }
         }
+        (eval.g[k], eval.utility[k], eval.info_gain[k], eval.param_info_gain[k]) = (g_k, utility, info_gain, novelty);
     }
 
     /// The expected outcome distribution of every modality under beliefs `state` (pymdp's

@@ -145,8 +145,9 @@ fn weighted_rows_of<const N: usize>(block: &[f64], weights: &[(usize, f64)], zer
 
 /// For each weight `(c, w)` in order, adds `w * table[c * stride + o]` to `all[o]` (if given) and,
 /// if `w > threshold`, to `masked[o]`, for every `o < masked.len()`: eight entries at a time in
-/// registers. A weight at or below the threshold adds `+0` to `masked` instead, the same: the
-/// entries and weights are non-negative, so every running sum is `+0` or positive. `all` and
+/// registers. A weight at or below the threshold is left out of `masked`, as adding its zero
+/// product would leave it: a running sum that starts at `+0` is never `-0` (a rounded sum is
+/// `-0` only of two `-0`), and adding `+0` or `-0` to anything else returns it. `all` and
 /// `masked` hold the same values on entry.
 pub(crate) fn add_weighted_columns(
     table: &[f64],
@@ -189,25 +190,32 @@ struct Block<'a> {
 fn add_block<const N: usize>(b: &Block<'_>, all: Option<&mut [f64]>, masked: &mut [f64]) {
     let Ok(masked) = <&mut [f64; N]>::try_from(masked) else { return };
     let mut m = *masked;
+    // A masked weight adds `0 * column[i]` (a zero) to `m` in the plain loop, which leaves it as
+    // it is: it is left out; an unmasked one adds to `m` the same product as to `all`.
     match all.and_then(|a| <&mut [f64; N]>::try_from(a).ok()) {
         Some(all) => {
             let mut q = *all;
             for &(c, w) in b.weights {
                 let Ok(column) = <&[f64; N]>::try_from(&b.table[c * b.stride + b.start..][..N]) else { return };
-                let wm = if w > b.threshold { w } else { 0.0 };
-                for i in 0..N {
-                    q[i] += w * column[i];
-                    m[i] += wm * column[i];
+                if w > b.threshold {
+                    for i in 0..N {
+                        let p = w * column[i];
+                        q[i] += p;
+                        m[i] += p;
+                    }
+                } else {
+                    for i in 0..N {
+                        q[i] += w * column[i];
+                    }
                 }
             }
             *all = q;
         }
         None => {
-            for &(c, w) in b.weights {
+            for &(c, w) in b.weights.iter().filter(|&&(_, w)| w > b.threshold) {
                 let Ok(column) = <&[f64; N]>::try_from(&b.table[c * b.stride + b.start..][..N]) else { return };
-                let wm = if w > b.threshold { w } else { 0.0 };
                 for i in 0..N {
-                    m[i] += wm * column[i];
+                    m[i] += w * column[i];
                 }
             }
         }
@@ -268,27 +276,33 @@ mod tests {
 
     #[test]
     fn weighted_columns_are_added_as_one_weight_after_another() {
-        // Weights above and below the threshold, some zero; then all above it.
+        // Weights above and below the threshold, some zero; then all above it. The plain loop
+        // adds a masked weight's zero products (of either sign: the entries have both signs, as
+        // the entropy table's are negative); the kernel leaves them out: the same bits.
         let sets: [[f64; 6]; 2] = [[0.3, 1e-9, 0.0, 0.25, 2e-7, 0.1], [0.3, 1e-3, 0.5, 0.25, 2e-7, 0.1]];
         for (n, w) in [1, 5, 8, 13, 28].into_iter().flat_map(|n| sets.iter().map(move |w| (n, w))) {
-            let (columns, stride) = (6, n + 2);
-            let table: Vec<f64> = values(columns * stride, 7).into_iter().map(f64::abs).collect();
-            let weights: Vec<(usize, f64)> = [5, 0, 2, 3, 1, 4].into_iter().zip(w.iter().copied()).collect();
-            let (mut all, mut masked) = (vec![0.0; n], vec![0.0; n]);
-            add_weighted_columns(&table, stride, &weights, 1e-7, Some(&mut all), &mut masked);
-            let (mut plain_all, mut plain_masked) = (vec![0.0; n], vec![0.0; n]);
-            for &(c, w) in &weights {
-                for o in 0..n {
-                    plain_all[o] += w * table[c * stride + o];
-                    if w > 1e-7 {
-                        plain_masked[o] += w * table[c * stride + o];
+            for signed in [false, true] {
+                let (columns, stride) = (6, n + 2);
+                let table: Vec<f64> =
+                    values(columns * stride, 7).into_iter().map(|x| if signed { x } else { x.abs() }).collect();
+                let weights: Vec<(usize, f64)> = [5, 0, 2, 3, 1, 4].into_iter().zip(w.iter().copied()).collect();
+                let (mut all, mut masked) = (vec![0.0; n], vec![0.0; n]);
+                add_weighted_columns(&table, stride, &weights, 1e-7, Some(&mut all), &mut masked);
+                let (mut plain_all, mut plain_masked) = (vec![0.0; n], vec![0.0; n]);
+                for &(c, w) in &weights {
+                    let wm = if w > 1e-7 { w } else { 0.0 };
+                    for o in 0..n {
+                        plain_all[o] += w * table[c * stride + o];
+                        plain_masked[o] += wm * table[c * stride + o];
                     }
                 }
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&all), bits(&plain_all), "{n} entries, weights {w:?}");
+                assert_eq!(bits(&masked), bits(&plain_masked), "{n} entries, weights {w:?}, masked");
+                let mut only = vec![0.0; n];
+                add_weighted_columns(&table, stride, &weights, 1e-7, None, &mut only);
+                assert_eq!(bits(&only), bits(&plain_masked), "{n} entries, masked only");
             }
-            assert_eq!((&all, &masked), (&plain_all, &plain_masked), "{n} entries, weights {w:?}");
-            let mut only = vec![0.0; n];
-            add_weighted_columns(&table, stride, &weights, 1e-7, None, &mut only);
-            assert_eq!(only, plain_masked, "{n} entries, masked only");
         }
     }
 
