@@ -174,20 +174,22 @@ fn joint_weights_of_three(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scrat
     out.reserve(q0.len() * n1 * n2);
     // One state of the last factor (a one-hot belief, as a setting after a move): each first
     // state's weights in one run over the second factor, the same products in order.
+    // (The beliefs are finite: a zero factor makes a zero product, left out with it.)
     let mut nonzero = q2.iter().enumerate().filter(|&(_, &p)| p != 0.0);
     if let (Some((x2, &p2)), None) = (nonzero.next(), nonzero.next()) {
-        for (x0, &w0) in q0.iter().enumerate().filter(|&(_, &w)| w != 0.0) {
-            for (x1, &p1) in q1.iter().enumerate().filter(|&(_, &p)| p != 0.0) {
+        for (x0, &w0) in q0.iter().enumerate() {
+            let base = x0 * n1;
+            for (x1, &p1) in q1.iter().enumerate() {
                 let w = w0 * p1 * p2;
                 if w != 0.0 {
-                    out.push(((x0 * n1 + x1) * n2 + x2, w));
+                    out.push(((base + x1) * n2 + x2, w));
                 }
             }
         }
         return;
     }
-    for (x0, &w0) in q0.iter().enumerate().filter(|&(_, &w)| w != 0.0) {
-        for (x1, &p1) in q1.iter().enumerate().filter(|&(_, &p)| p != 0.0) {
+    for (x0, &w0) in q0.iter().enumerate() {
+        for (x1, &p1) in q1.iter().enumerate() {
             let w1 = w0 * p1;
             if w1 == 0.0 {
                 continue;
@@ -195,7 +197,7 @@ fn joint_weights_of_three(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scrat
             let base = (x0 * n1 + x1) * n2;
             for (x2, &p2) in q2.iter().enumerate() {
                 let w = w1 * p2;
-                if p2 != 0.0 && w != 0.0 {
+                if w != 0.0 {
                     out.push((base + x2, w));
                 }
             }
