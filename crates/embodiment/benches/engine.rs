@@ -30,6 +30,15 @@ fn engine(c: &mut Criterion) {
         b.iter(|| agent.infer_states(black_box(&obs), black_box(&prior)).unwrap())
     });
     c.bench_function("infer_policies (6 policies)", |b| b.iter(|| agent.infer_policies(black_box(&q)).unwrap()));
+    // The forms a session calls: into the controller's buffers, nothing allocated.
+    let mut posterior = uee_aif::Beliefs::default();
+    c.bench_function("infer_states_into (UEE model)", |b| {
+        b.iter(|| agent.infer_states_into(black_box(&obs), black_box(&prior), &mut posterior).unwrap())
+    });
+    let mut evaluation = uee_aif::PolicyEvaluation::default();
+    c.bench_function("infer_policies_into (6 policies)", |b| {
+        b.iter(|| agent.infer_policies_into(black_box(&q), &mut evaluation).unwrap())
+    });
     c.bench_function("predict (prior for the next step)", |b| {
         b.iter(|| agent.predict(black_box(&q), &[8, 0, 8]).unwrap())
     });
