@@ -13,7 +13,7 @@ use crate::inductive::{Inductive, InductiveOptions};
 use crate::kernels::{add_rows, add_weighted_columns, weighted_rows};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
-use crate::numeric::{is_finite_non_negative, ln_plus, softmax, softmax_neg_entropy, LOG_EPS};
+use crate::numeric::{is_finite_non_negative, ln_plus, softmax, softmax_update, LOG_EPS};
 use std::sync::OnceLock;
 
 /// The fixed-point iteration's limits (pymdp: `num_iter = 10`, `dF_tol = 0.001`).
@@ -362,8 +362,6 @@ struct SolveScratch {
     log_prior: Vec<Vec<f64>>,
     q_l: Vec<Vec<f64>>,
     expectations: Expectations,
-    /// Each factor's `sum q ln q` in the current sweep.
-    neg_entropy: Vec<f64>,
 }
 
 /// [`Agent::infer_policies`]' buffers, kept per thread as [`SolveScratch`].
@@ -723,7 +721,7 @@ impl Agent {
         scratch: &mut SolveScratch,
         out: &mut Beliefs,
     ) {
-        let SolveScratch { log_prior, q_l, expectations, neg_entropy, .. } = scratch;
+        let SolveScratch { log_prior, q_l, expectations, .. } = scratch;
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
         q_l.resize_with(nf, Vec::new);
@@ -781,22 +779,20 @@ impl Agent {
             1 => InferenceOptions { num_iter: 1, tolerance: f64::NEG_INFINITY },
             _ => self.options.inference,
         };
-        neg_entropy.resize(nf, 0.0);
         while k < opts.num_iter && delta >= opts.tolerance {
             if k > 0 {
                 // The expectations under the last sweep's beliefs, now that it goes on from them.
                 expectations.given_each_factor(terms(), q, q_l);
             }
-            for ((qf, ne), (ql, lp)) in q.iter_mut().zip(neg_entropy.iter_mut()).zip(q_l.iter().zip(log_prior)) {
-                for ((x, &l), &lp) in qf.iter_mut().zip(ql).zip(lp) {
-                    *x = l + lp;
-                }
-                // The entropy for F from the softmax's terms (within a few 1e-16 of
-                // sum q ln+(q); F only decides when to stop).
-                *ne = softmax_neg_entropy(qf);
+            // sum_f (sum q ln+(q) - q . ln+(prior)) as `complexity` sums it, the entropy from the
+            // softmax's terms (within a few 1e-16 of sum q ln+(q); F only decides when to stop).
+            let mut complexity_now = -0.0;
+            for ((qf, ql), lp) in q.iter_mut().zip(q_l.iter()).zip(log_prior) {
+                let (neg_entropy, cross) = softmax_update(qf, ql, lp);
+                complexity_now += neg_entropy - cross;
             }
             let accuracy = expectations.row_sums(terms(), q);
-            let f_now = complexity(q, neg_entropy) - accuracy;
+            let f_now = complexity_now - accuracy;
             delta = (f_prev - f_now).abs();
             f_prev = f_now;
             k += 1;

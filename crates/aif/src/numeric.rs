@@ -31,14 +31,40 @@ pub fn softmax(x: &mut [f64]) {
 }
 
 /// [`softmax`] in place (the same values), returning the negative entropy of the result from the
-/// softmax's own terms: with `d_i = x_i - max x` and `Z = sum exp(d_i)`, `ln q_i = d_i - ln Z`, so
-/// `sum q_i ln q_i = (sum exp(d_i) d_i) / Z - ln Z`, one logarithm instead of one per entry.
-/// It is within a few `1e-16` of `sum q_i ln(q_i + 1e-16)` (the offset adds at most
-/// `q_i * 1e-16 / q_i = 1e-16` per entry; the rest is rounding).
+/// softmax's own terms (see [`softmax_update`]): the reference its tests compare with.
+#[cfg(test)]
 pub fn softmax_neg_entropy(x: &mut [f64]) -> f64 {
     let mut weighted = 0.0;
     let total = softmax_with(x, |e, d| weighted += e * d);
     weighted / total - total.ln()
+}
+
+/// One factor's update of the fixed-point iteration, in three passes: `q = softmax(ql + lp)`,
+/// returning `(sum q ln q, sum q lp)`, the second summed from -0.0 in order (as
+/// `Iterator::sum`). The negative entropy comes from the softmax's own terms: with `d_i = x_i -
+/// max x` and `Z = sum exp(d_i)`, `ln q_i = d_i - ln Z`, so `sum q_i ln q_i = (sum exp(d_i)
+/// d_i) / Z - ln Z`, one logarithm instead of one per entry, within a few `1e-16` of
+/// `sum q_i ln(q_i + 1e-16)` (the offset adds at most `q_i * 1e-16 / q_i = 1e-16` per entry; the
+/// rest is rounding).
+pub fn softmax_update(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
+    let mut max = f64::NEG_INFINITY;
+    for ((x, &l), &p) in q.iter_mut().zip(ql).zip(lp) {
+        *x = l + p;
+        max = max.max(*x);
+    }
+    let (mut total, mut weighted) = (0.0, 0.0);
+    for x in q.iter_mut() {
+        let d = *x - max;
+        *x = d.exp();
+        total += *x;
+        weighted += *x * d;
+    }
+    let mut cross = -0.0;
+    for (x, &p) in q.iter_mut().zip(lp) {
+        *x /= total;
+        cross += *x * p;
+    }
+    (weighted / total - total.ln(), cross)
 }
 
 /// The softmax in place, calling `term(exp(d_i), d_i)` for each entry in order (`d_i = x_i -
@@ -94,6 +120,26 @@ mod tests {
             let mut q = x.to_vec();
             softmax(&mut q);
             assert_eq!(q.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), plain, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn the_fused_update_is_the_softmax_of_the_sum_and_its_two_sums_to_the_bit() {
+        let cases: [(&[f64], &[f64]); 4] = [
+            (&[0.3, -1.2, 2.5], &[-0.7, -36.84, 0.0]),
+            (&[-3.0, -2.0, -1.0, -4.0, -5.5], &[-1.6, -1.6, -1.6, -1.6, -1.6]),
+            (&[2.0], &[-0.1]),
+            (&[-800.0, 0.0], &[0.0, -36.84]),
+        ];
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (ql, lp) in cases {
+            let mut plain: Vec<f64> = ql.iter().zip(lp).map(|(&l, &p)| l + p).collect();
+            let neg_entropy = softmax_neg_entropy(&mut plain);
+            let cross: f64 = plain.iter().zip(lp).map(|(&x, &p)| x * p).sum();
+            let mut fused = vec![f64::NAN; ql.len()];
+            let (ne, cr) = softmax_update(&mut fused, ql, lp);
+            assert_eq!(bits(&fused), bits(&plain), "{ql:?} + {lp:?}");
+            assert_eq!((ne.to_bits(), cr.to_bits()), (neg_entropy.to_bits(), cross.to_bits()), "{ql:?} + {lp:?}");
         }
     }
 
