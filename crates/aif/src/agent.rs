@@ -123,6 +123,23 @@ struct Group {
     log_likelihoods: Vec<OnceLock<Kept>>,
 }
 
+/// The most groups whose kept log-likelihoods an inference reads in place (those after them are
+/// made afresh for each inference).
+const KEPT_GROUPS: usize = 8;
+
+/// The log-likelihood of each group for one inference: the one its group keeps, read in place,
+/// or one made for this inference.
+struct LogLikelihoods<'a> {
+    kept: [Option<&'a [f64]>; KEPT_GROUPS],
+    owned: &'a [Vec<f64>],
+}
+
+impl LogLikelihoods<'_> {
+    fn get(&self, group: usize) -> &[f64] {
+        self.kept.get(group).copied().flatten().unwrap_or(&self.owned[group])
+    }
+}
+
 /// What a group keeps of one joint observation of its modalities.
 #[derive(Debug, Clone)]
 struct Kept {
@@ -624,15 +641,13 @@ impl Agent {
         check_outcomes(&self.model, observation)?;
         self.check_beliefs(prior)?;
 
-        let fill = |g: &Group, l: &mut [f64]| match self.kept(g, observation) {
-            Some(kept) => l.copy_from_slice(&kept.log_likelihood),
-            None => self.add_log_rows(&g.members, observation, l),
-        };
+        let kept = |i: usize| self.kept(&self.groups[i], observation).map(|kept| &kept.log_likelihood[..]);
+        let fill = |g: &Group, l: &mut [f64]| self.add_log_rows(&g.members, observation, l);
         let start = match &self.groups[..] {
             [g] => self.kept(g, observation).map(|kept| &kept.start),
             _ => None,
         };
-        self.solve(fill, start, prior, out);
+        self.solve(kept, fill, start, prior, out);
         Ok(())
     }
 
@@ -685,15 +700,16 @@ impl Agent {
             }
         };
         let mut out = Beliefs::default();
-        self.solve(fill, None, prior, &mut out);
+        self.solve(|_| None, fill, None, prior, &mut out);
         Ok(out)
     }
 
     /// The fixed-point iteration (SPEC section 2) from one log-likelihood per group of
     /// modalities: `fill(group, l)` adds its modalities' to `l` (zeros), in their order. `start`
     /// keeps the first sweep's expectations of these log-likelihoods (see [`Kept`]).
-    fn solve(
-        &self,
+    fn solve<'a>(
+        &'a self,
+        kept: impl Fn(usize) -> Option<&'a [f64]>,
         fill: impl Fn(&Group, &mut [f64]),
         start: Option<&OnceLock<Vec<Vec<f64>>>>,
         prior: &Beliefs,
@@ -701,21 +717,28 @@ impl Agent {
     ) {
         SOLVE_SCRATCH.with(|scratch| {
             let scratch = &mut *scratch.borrow_mut();
-            let mut log_likelihood = std::mem::take(&mut scratch.log_likelihood);
-            log_likelihood.resize_with(self.groups.len(), Vec::new);
-            for (g, l) in self.groups.iter().zip(log_likelihood.iter_mut()) {
-                l.clear();
-                l.resize(g.columns, 0.0);
-                fill(g, l);
+            let mut owned = std::mem::take(&mut scratch.log_likelihood);
+            owned.resize_with(self.groups.len(), Vec::new);
+            let mut kept_ones = [None; KEPT_GROUPS];
+            for (i, (g, l)) in self.groups.iter().zip(owned.iter_mut()).enumerate() {
+                match kept_ones.get_mut(i).and_then(|slot| Some((slot, kept(i)?))) {
+                    Some((slot, kept)) => *slot = Some(kept),
+                    None => {
+                        l.clear();
+                        l.resize(g.columns, 0.0);
+                        fill(g, l);
+                    }
+                }
             }
-            self.solve_with(&log_likelihood, start, prior, scratch, out);
-            scratch.log_likelihood = log_likelihood;
+            let log_likelihoods = LogLikelihoods { kept: kept_ones, owned: &owned };
+            self.solve_with(&log_likelihoods, start, prior, scratch, out);
+            scratch.log_likelihood = owned;
         })
     }
 
     fn solve_with(
         &self,
-        log_likelihood: &[Vec<f64>],
+        log_likelihood: &LogLikelihoods<'_>,
         start: Option<&OnceLock<Vec<Vec<f64>>>>,
         prior: &Beliefs,
         scratch: &mut SolveScratch,
@@ -758,7 +781,11 @@ impl Agent {
         // start's entropy is the model's.
         let mut f_prev = complexity(q, &self.uniform_neg_entropy);
         let terms = || {
-            self.groups.iter().zip(log_likelihood).map(|(g, l)| GroupTerms { factors: &g.factors, dims: &g.dims, l })
+            self.groups.iter().enumerate().map(|(i, g)| GroupTerms {
+                factors: &g.factors,
+                dims: &g.dims,
+                l: log_likelihood.get(i),
+            })
         };
         // The first sweep's expectations, under the uniform start; the sweeps after it take
         // their row sums from the accuracy of the sweep before.
