@@ -1,7 +1,7 @@
 //! Synthetic operators (SPEC section 3): heterogeneous people drawn from their own random stream,
 //! whose embodiment moves with the setting and who emit the five binned signals.
 
-use uee_rng::{validate_probabilities, Generator, RandomError};
+use uee_rng::{validate_probabilities, Cdf, Generator, RandomError};
 
 use crate::observation::Observation;
 use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS};
@@ -98,10 +98,12 @@ pub enum OperatorError {
 #[derive(Debug, Clone)]
 struct PositionTables {
     position: CueWeighting,
-    /// `[s][e]` -> next-level distribution.
-    transition: [[[f64; 3]; 3]; NUM_SETTINGS],
+    /// `[s][e]` -> next-level distribution (as the cumulative distribution its draws search).
+    transition: [[Cdf<3>; 3]; NUM_SETTINGS],
     /// `[s][e][modality]` -> bin distribution, for pupil, GTE, GHLT, LAT.
-    signals: [[[[f64; 3]; 4]; 3]; NUM_SETTINGS],
+    signals: [[[Cdf<3>; 4]; 3]; NUM_SETTINGS],
+    /// `[s][e]` -> task outcome distribution.
+    task: [[Cdf<2>; 3]; NUM_SETTINGS],
     oracle: Setting,
 }
 
@@ -117,20 +119,29 @@ impl PositionTables {
                 signals[s][e] = own.signal_likelihoods(pos, setting, e);
             }
         }
-        // Every distribution is checked once here, so that steps can draw without checking.
+        // Every distribution is checked once here, so that steps can draw without checking, from
+        // cumulative distributions made once.
+        let empty = Cdf::of(&[1.0; 3]);
+        let (mut transition_cdf, mut signals_cdf) = ([[empty; 3]; NUM_SETTINGS], [[[empty; 4]; 3]; NUM_SETTINGS]);
+        let mut task = [[Cdf::of(&[1.0; 2]); 3]; NUM_SETTINGS];
         for setting in Setting::ALL {
             let s = setting.index();
             for e in 0..3 {
                 validate_probabilities(&transition[s][e])?;
+                transition_cdf[s][e] = Cdf::of(&transition[s][e]);
                 for m in 0..4 {
                     validate_probabilities(&signals[s][e][m])?;
+                    signals_cdf[s][e][m] = Cdf::of(&signals[s][e][m]);
                 }
-                validate_probabilities(&PopulationModel::task_likelihood(setting, e))?;
+                let p = PopulationModel::task_likelihood(setting, e);
+                validate_probabilities(&p)?;
+                task[s][e] = Cdf::of(&p);
             }
         }
         // The Oracle knows the operator's match, with the population's rates.
         let population = PopulationModel { rates: Rates::default(), ..*own };
-        Ok(Self { position, transition, signals, oracle: oracle_setting(&population, pos) })
+        let oracle = oracle_setting(&population, pos);
+        Ok(Self { position, transition: transition_cdf, signals: signals_cdf, task, oracle })
     }
 }
 
@@ -263,13 +274,13 @@ impl SyntheticOperator {
         }
         self.t += 1;
         let tables = &self.tables[self.current];
-        self.embodiment = self.rng.choice_p_prevalidated(&tables.transition[s][self.embodiment]);
+        self.embodiment = self.rng.choice_cdf(&tables.transition[s][self.embodiment]);
         let e = self.embodiment;
         let mut bins = [0usize; 5];
         for (m, slot) in bins.iter_mut().take(4).enumerate() {
-            *slot = self.rng.choice_p_prevalidated(&tables.signals[s][e][m]);
+            *slot = self.rng.choice_cdf(&tables.signals[s][e][m]);
         }
-        bins[4] = self.rng.choice_p_prevalidated(&PopulationModel::task_likelihood(setting, e));
+        bins[4] = self.rng.choice_cdf(&tables.task[s][e]);
         Ok(bins)
     }
 }

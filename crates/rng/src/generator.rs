@@ -138,29 +138,32 @@ impl Generator {
         Ok(self.choice_p_prevalidated(p))
     }
 
-    /// `choice` with `p` already checked by [`validate_probabilities`]: the hot path of a simulated
-    /// operator, whose distributions are validated once when the operator is built.
-    #[inline]
+    /// `choice` with `p` already checked by [`validate_probabilities`]: numpy's cumulative sum of
+    /// `p` over its last entry, then a search of one draw.
     pub fn choice_p_prevalidated(&mut self, p: &[f64]) -> usize {
-        let mut total = 0.0;
-        let mut cdf = [0.0f64; 16];
+        let mut on_stack = [0.0f64; 16];
         let mut heap;
-        let cdf: &mut [f64] = if p.len() <= cdf.len() {
-            &mut cdf[..p.len()]
+        let cdf: &mut [f64] = if p.len() <= on_stack.len() {
+            &mut on_stack[..p.len()]
         } else {
             heap = vec![0.0; p.len()];
             &mut heap
         };
-        for (c, &pk) in cdf.iter_mut().zip(p) {
-            total += pk;
-            *c = total;
-        }
-        let last = total;
-        for c in cdf.iter_mut() {
-            *c /= last;
-        }
+        cumulative_over_last(p, cdf);
+        self.search(cdf)
+    }
+
+    /// `choice(N, p=p)` from `p`'s [`Cdf`] (made once for a distribution drawn from many times:
+    /// the draws of [`Generator::choice_p_prevalidated`] on `p`).
+    #[inline]
+    pub fn choice_cdf<const N: usize>(&mut self, cdf: &Cdf<N>) -> usize {
+        self.search(&cdf.0)
+    }
+
+    /// searchsorted(cdf, random(), side='right'): the number of entries <= the draw.
+    #[inline]
+    fn search(&mut self, cdf: &[f64]) -> usize {
         let u = self.random();
-        // searchsorted(side='right'): the number of entries <= u.
         cdf.iter().take_while(|&&c| c <= u).count()
     }
 
@@ -171,6 +174,32 @@ impl Generator {
         }
         let k = self.integers(items.len() as i64)?;
         Ok(&items[k as usize])
+    }
+}
+
+/// numpy's `cdf = p.cumsum(); cdf /= cdf[-1]` into `cdf` (as long as `p`).
+fn cumulative_over_last(p: &[f64], cdf: &mut [f64]) {
+    let mut total = 0.0;
+    for (c, &pk) in cdf.iter_mut().zip(p) {
+        total += pk;
+        *c = total;
+    }
+    let last = total;
+    for c in cdf.iter_mut() {
+        *c /= last;
+    }
+}
+
+/// The cumulative distribution `choice(N, p=p)` searches, made once for a `p` (checked by
+/// [`validate_probabilities`]) that is drawn from many times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cdf<const N: usize>([f64; N]);
+
+impl<const N: usize> Cdf<N> {
+    pub fn of(p: &[f64; N]) -> Self {
+        let mut cdf = [0.0; N];
+        cumulative_over_last(p, &mut cdf);
+        Self(cdf)
     }
 }
 

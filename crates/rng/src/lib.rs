@@ -30,7 +30,7 @@ mod generator;
 mod seed_sequence;
 mod ziggurat_tables;
 
-pub use generator::{validate_probabilities, Generator};
+pub use generator::{validate_probabilities, Cdf, Generator};
 pub use seed_sequence::{EntropyInt, SeedSequence};
 
 /// The ways a draw can be asked for wrongly; the messages follow NumPy's `ValueError`s.

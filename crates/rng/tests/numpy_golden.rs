@@ -1,7 +1,7 @@
 //! Every case of NumPy's own output (`tests/golden/numpy_rng.json`) reproduced exactly.
 
 use serde_json::Value;
-use uee_rng::{EntropyInt, Generator, SeedSequence};
+use uee_rng::{Cdf, EntropyInt, Generator, SeedSequence};
 
 fn golden() -> Value {
     serde_json::from_str(include_str!("../../../tests/golden/numpy_rng.json")).expect("golden json parses")
@@ -102,6 +102,28 @@ fn choice_with_probabilities() {
             assert_eq!(rng.choice_p(&p).unwrap() as u64, want.as_u64().unwrap(), "p = {p:?}");
         }
     }
+}
+
+/// The same numpy draws from a cumulative distribution made once ([`Cdf`]) as from `p`.
+#[test]
+fn choice_from_a_kept_cdf_draws_as_numpy() {
+    let mut compared = 0;
+    for case in cases("choice_p") {
+        let p = floats(&case["p"]);
+        let want = case["values"].as_array().unwrap();
+        let mut rng = Generator::from_entropy(&entropy_u64(&case));
+        let draws: Vec<u64> = match p.len() {
+            2 => (0..want.len()).map(|_| rng.choice_cdf(&Cdf::of(&[p[0], p[1]])) as u64).collect(),
+            3 => {
+                let cdf = Cdf::of(&[p[0], p[1], p[2]]);
+                (0..want.len()).map(|_| rng.choice_cdf(&cdf) as u64).collect()
+            }
+            _ => continue,
+        };
+        assert_eq!(draws, want.iter().map(|v| v.as_u64().unwrap()).collect::<Vec<_>>(), "p = {p:?}");
+        compared += 1;
+    }
+    assert!(compared > 0, "no golden case of 2 or 3 outcomes");
 }
 
 #[test]
