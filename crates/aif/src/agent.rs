@@ -234,6 +234,8 @@ struct TransitionPlan {
     /// `[action * states + next]`: the row is all zeros (a state that action never leads to),
     /// whose prediction is 0 without its sum (a sum of zero products is +0 too).
     zero_rows: Vec<bool>,
+    /// `[action]`: the one row that is not all zeros, if only one is (a move to one state).
+    single_row: Vec<Option<usize>>,
     /// Room for the column sums of learning.
     totals: Vec<f64>,
 }
@@ -252,8 +254,15 @@ impl TransitionPlan {
                 }
             }
         }
-        let mut plan =
-            Self { dims, columns, states, by_action, zero_rows: vec![false; controls * states], totals: Vec::new() };
+        let mut plan = Self {
+            dims,
+            columns,
+            states,
+            by_action,
+            zero_rows: vec![false; controls * states],
+            single_row: vec![None; controls],
+            totals: Vec::new(),
+        };
         for a in 0..controls {
             plan.mark_zero_rows(a);
         }
@@ -268,12 +277,25 @@ impl TransitionPlan {
             // Stops at the row's first non-zero entry.
             *zero = (0..columns).all(|c| block[c * states + i] == 0.0);
         }
+        let zero_rows = &self.zero_rows[a * states..][..states];
+        let mut live = (0..states).filter(|&i| !zero_rows[i]);
+        self.single_row[a] = match (live.next(), live.next()) {
+            (Some(i), None) => Some(i),
+            _ => None,
+        };
     }
 
     /// `out[i] = sum_c B[i, c, a] w_c` over the joint `weights` (the same products, summed in the
     /// same order, as over B's own layout).
     fn apply(&self, weights: &[(usize, f64)], a: usize, out: &mut Vec<f64>) {
         let block = &self.by_action[a * self.states * self.columns..(a + 1) * self.states * self.columns];
+        if let Some(i) = self.single_row[a] {
+            // The other rows' sums are 0; this one's alone, the same sum as among them.
+            out.clear();
+            out.resize(self.states, 0.0);
+            out[i] = weights.iter().fold(0.0, |x, &(c, w)| x + block[c * self.states + i] * w);
+            return;
+        }
         let zero_rows = &self.zero_rows[a * self.states..(a + 1) * self.states];
         weighted_rows(block, weights, zero_rows, out);
     }
