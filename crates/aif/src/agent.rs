@@ -361,6 +361,9 @@ pub struct Agent {
     modalities: Vec<Precomputed>,
     /// Each factor's transition laid out for [`Agent::predict`].
     transition_plans: Vec<TransitionPlan>,
+    /// Per factor: the action of every policy's first step, if they all take the same one (a
+    /// factor of one control, as the operator's type).
+    shared_first_actions: Vec<Option<usize>>,
     /// `spm_wnorm(pA) * (pA > 0)` per modality, and the same of pB per factor, when the
     /// parameter information gain is on.
     novelty_a: Option<Vec<Vec<f64>>>,
@@ -409,6 +412,8 @@ struct PolicyWork {
     step: StepWork,
     /// Each factor's transition weights from the current beliefs.
     first: Vec<Vec<(usize, f64)>>,
+    /// The first-step predictions of the factors whose action the policies share.
+    shared: Vec<Vec<f64>>,
     state: Beliefs,
     next: Beliefs,
 }
@@ -495,6 +500,13 @@ impl Agent {
             .collect();
         let (groups, modalities) = group_modalities(&model, &options.policies)?;
         let transition_plans = (0..model.factors.len()).map(|f| TransitionPlan::new(&model, f)).collect();
+        let shared_first_actions = (0..model.factors.len())
+            .map(|f| {
+                let mut firsts = options.policies.iter().filter_map(|p| p.steps.first().map(|actions| actions[f]));
+                let a = firsts.next()?;
+                firsts.all(|b| b == a).then_some(a)
+            })
+            .collect();
         let (mut novelty_a, mut novelty_b) = (None, None);
         if options.use_param_info_gain {
             if let Some(pa) = &options.pa {
@@ -517,6 +529,7 @@ impl Agent {
             groups,
             modalities,
             transition_plans,
+            shared_first_actions,
             novelty_a,
             novelty_b,
             inductive,
@@ -890,12 +903,33 @@ impl Agent {
     }
 
     /// The beliefs one step ahead under `actions` from each factor's [`Agent::transition_weights`].
-    pub(crate) fn predict_from_weights(&self, weights: &[Vec<(usize, f64)>], actions: &[usize], out: &mut Beliefs) {
+    /// A factor whose action every policy's first step shares is copied from `shared`, its
+    /// prediction made once for all of them ([`Agent::predict_shared_first_actions`]).
+    fn predict_from_weights(
+        &self,
+        weights: &[Vec<(usize, f64)>],
+        actions: &[usize],
+        shared: &[Vec<f64>],
+        out: &mut Beliefs,
+    ) {
         out.factors.resize_with(self.model.factors.len(), Vec::new);
-        for (((plan, w), &a), slot) in
-            self.transition_plans.iter().zip(weights).zip(actions).zip(out.factors.iter_mut())
-        {
-            plan.apply(w, a, slot);
+        let parts = self.transition_plans.iter().zip(weights).zip(actions).zip(&self.shared_first_actions);
+        for ((((plan, w), &a), same), (slot, shared)) in parts.zip(out.factors.iter_mut().zip(shared)) {
+            match same {
+                Some(_) => slot.clone_from(shared),
+                None => plan.apply(w, a, slot),
+            }
+        }
+    }
+
+    /// The first-step prediction of each factor whose action every policy's first step shares.
+    fn predict_shared_first_actions(&self, weights: &[Vec<(usize, f64)>], shared: &mut Vec<Vec<f64>>) {
+        shared.resize_with(self.model.factors.len(), Vec::new);
+        let parts = self.transition_plans.iter().zip(weights).zip(&self.shared_first_actions);
+        for (((plan, w), same), slot) in parts.zip(shared.iter_mut()) {
+            if let Some(a) = *same {
+                plan.apply(w, a, slot);
+            }
         }
     }
 
@@ -940,9 +974,10 @@ impl Agent {
             steps.resize_with(n, Beliefs::default);
         }
         let terms = self.options_terms();
-        let PolicyWork { step: work, first, state, next } = work;
+        let PolicyWork { step: work, first, shared, state, next } = work;
         // Every policy's first step predicts from q: its transition weights once for all.
         self.transition_weights(q, &mut work.scratch, first);
+        self.predict_shared_first_actions(first, shared);
         for (k, policy) in self.options.policies.iter().enumerate() {
             // The first step predicts from `first` (made from q); q itself is read again only by
             // B's novelty of the first step (later steps go on from the step before).
@@ -952,7 +987,7 @@ impl Agent {
             let mut predicted = Vec::new();
             for (t, actions) in policy.steps.iter().enumerate() {
                 if t == 0 {
-                    self.predict_from_weights(first, actions, next);
+                    self.predict_from_weights(first, actions, shared, next);
                     if let Some(steps) = first_steps.as_deref_mut() {
                         steps[k].factors.clone_from(&next.factors);
                     }

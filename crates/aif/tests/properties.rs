@@ -210,6 +210,31 @@ proptest! {
         }
     }
 
+    /// A factor whose action every policy's first step shares is predicted once for all of them:
+    /// each policy's G and first step are those of an agent whose policies do not share it.
+    #[test]
+    fn policies_sharing_a_first_action_are_evaluated_as_alone(s in spec(), o0 in 0usize..3, o1 in 0usize..3, b in 0usize..2) {
+        let model = build(&s);
+        let sharing = vec![Policy::one_step(vec![0, b]), Policy::one_step(vec![1, b])];
+        let mut apart = sharing.clone();
+        apart.push(Policy::one_step(vec![0, 1 - b]));
+        let shared = Agent::new(model.clone(), AgentOptions::new(sharing)).unwrap();
+        let alone = Agent::new(model, AgentOptions::new(apart)).unwrap();
+        let q = shared.infer_states(&[o0 % s.outcomes[0], o1 % s.outcomes[1]], &shared.initial_beliefs()).unwrap();
+        let (mut e1, mut e2) = (uee_aif::PolicyEvaluation::default(), uee_aif::PolicyEvaluation::default());
+        let (mut f1, mut f2) = (Vec::new(), Vec::new());
+        shared.infer_policies_with_first_steps(&q, &mut e1, &mut f1).unwrap();
+        alone.infer_policies_with_first_steps(&q, &mut e2, &mut f2).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&e1.g), bits(&e2.g[..2]));
+        prop_assert_eq!(bits(&e1.utility), bits(&e2.utility[..2]));
+        prop_assert_eq!(bits(&e1.info_gain), bits(&e2.info_gain[..2]));
+        prop_assert_eq!(&f1[..], &f2[..2]);
+        for (policy, step) in shared.policies().iter().zip(&f1) {
+            prop_assert_eq!(step, &shared.predict(&q, &policy.steps[0]).unwrap());
+        }
+    }
+
     #[test]
     fn posteriors_are_distributions(s in spec(), o0 in 0usize..3, o1 in 0usize..3) {
         let (o0, o1) = (o0 % s.outcomes[0], o1 % s.outcomes[1]);
