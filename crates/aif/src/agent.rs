@@ -783,11 +783,12 @@ impl Agent {
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
         q_l.resize_with(nf, Vec::new);
+        // A prior of exactly 0 (a state ruled out, as every setting but the current one) has
+        // the log of the offset alone, computed once.
+        let ln_zero = *LN_PLUS_OF_ZERO;
         for ((lp, ql), p) in log_prior.iter_mut().zip(q_l.iter_mut()).zip(&prior.factors) {
             lp.clear();
-            // A prior of exactly 0 (a state ruled out, as every setting but the current one)
-            // has the log of the offset alone, computed once.
-            lp.extend(p.iter().map(|&x| if x == 0.0 { *LN_PLUS_OF_ZERO } else { ln_plus(x) }));
+            lp.extend(p.iter().map(|&x| if x == 0.0 { ln_zero } else { ln_plus(x) }));
             ql.clear();
             ql.resize(p.len(), 0.0);
         }
