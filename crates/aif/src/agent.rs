@@ -118,8 +118,9 @@ struct Group {
     /// changed (built with the agent; learning A clears it).
     layout: OnceLock<Layout>,
     /// The log-likelihood of each joint observation of the members (mixed radix, the first
-    /// member's outcome most significant), made when first observed after A changed (learning A
-    /// clears them); empty where the members have more than [`CACHED_LIKELIHOODS`] floats of them.
+    /// member's outcome most significant), made when first observed; empty where the members
+    /// have more than [`CACHED_LIKELIHOODS`] floats of them, and from the first time a member's A
+    /// is learned (it would change at every step).
     log_likelihoods: Vec<OnceLock<Kept>>,
 }
 
@@ -573,7 +574,8 @@ impl Agent {
             self.modalities[m].likelihood_changed();
             for g in self.groups.iter_mut().filter(|g| g.members.contains(&m)) {
                 g.layout.take();
-                g.log_likelihoods.iter_mut().for_each(|l| drop(l.take()));
+                // A learning agent keeps no log-likelihoods: they would be stale at every step.
+                g.log_likelihoods = Vec::new();
             }
             if let Some(all) = self.options.pa.as_mut() {
                 all[m].copy_from_slice(&pa[m]);

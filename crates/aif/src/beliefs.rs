@@ -136,7 +136,7 @@ pub(crate) fn check_distributions(model: &Model, observation: &[Vec<f64>]) -> Re
 /// leaves every sum unchanged.
 pub(crate) fn joint_weights(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
     if factors.len() <= 3 {
-        return joint_weights_of_three(factors, q, scratch);
+        return joint_weights_of_three(dims, factors, q, scratch);
     }
     let Scratch { weights: out, next, supports } = scratch;
     let support = &mut supports[0];
@@ -163,7 +163,54 @@ fn support_of(q: &[f64], out: &mut Vec<(usize, f64)>) {
 /// [`joint_weights`] over at most three factors, without the intermediate lists: fewer factors
 /// are led by ones of a single state of belief 1 (`1 * p` is `p`, the same products), and a
 /// partial product that is zero leaves out every column under it, as the general loop does.
-fn joint_weights_of_three(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
+/// Up to [`DIRECT_JOINT_STATES`] joint states the beliefs are read directly; above, from lists
+/// of their non-zero entries (faster there, measured on the random model of BENCHMARKS.md).
+fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
+    if dims.iter().product::<usize>() <= DIRECT_JOINT_STATES {
+        return joint_weights_direct(factors, q, scratch);
+    }
+    let Scratch { weights: out, supports, .. } = scratch;
+    let lead = 3 - factors.len();
+    let mut n = [1usize; 3];
+    for (k, support) in supports.iter_mut().enumerate() {
+        match k.checked_sub(lead) {
+            Some(j) => {
+                n[k] = dims[j];
+                support_of(&q[factors[j]], support);
+            }
+            None => {
+                support.clear();
+                support.push((0, 1.0));
+            }
+        }
+    }
+    let [s0, s1, s2] = &*supports;
+    out.clear();
+    if let [(x2, p2)] = s2[..] {
+        for &(x0, w0) in s0 {
+            let base = x0 * n[1];
+            out.extend(s1.iter().map(|&(x1, p1)| ((base + x1) * n[2] + x2, w0 * p1 * p2)).filter(|&(_, w)| w != 0.0));
+        }
+        return;
+    }
+    for &(x0, w0) in s0 {
+        for &(x1, p1) in s1 {
+            let w1 = w0 * p1;
+            if w1 == 0.0 {
+                continue;
+            }
+            let base = (x0 * n[1] + x1) * n[2];
+            out.extend(s2.iter().map(|&(x2, p2)| (base + x2, w1 * p2)).filter(|&(_, w)| w != 0.0));
+        }
+    }
+}
+
+/// The most joint states whose weights [`joint_weights_direct`] makes.
+const DIRECT_JOINT_STATES: usize = 256;
+
+/// [`joint_weights_of_three`] from the beliefs themselves (the beliefs are finite: a zero factor
+/// makes a zero product, left out with it).
+fn joint_weights_direct(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
     const ONE: &[f64] = &[1.0];
     let lead = 3 - factors.len();
     let belief = |k: usize| k.checked_sub(lead).map_or(ONE, |j| &q[factors[j]][..]);
@@ -174,7 +221,6 @@ fn joint_weights_of_three(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scrat
     out.reserve(q0.len() * n1 * n2);
     // One state of the last factor (a one-hot belief, as a setting after a move): each first
     // state's weights in one run over the second factor, the same products in order.
-    // (The beliefs are finite: a zero factor makes a zero product, left out with it.)
     let mut nonzero = q2.iter().enumerate().filter(|&(_, &p)| p != 0.0);
     if let (Some((x2, &p2)), None) = (nonzero.next(), nonzero.next()) {
         for (x0, &w0) in q0.iter().enumerate() {
@@ -237,6 +283,9 @@ mod tests {
             vec![0.0, 0.0, 1.0, 0.0],
             vec![0.25, 0.75],
             vec![1e-200, 1.0 - 1e-200],
+            // Larger (products of more than DIRECT_JOINT_STATES joint states take the lists).
+            vec![0.05, 0.0, 0.1, 0.15, 1e-250, 0.2, 0.1, 0.1, 0.2, 0.1],
+            vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
         ];
         let dims: Vec<usize> = q.iter().map(Vec::len).collect();
         let mut scratch = Scratch::default();
@@ -250,6 +299,10 @@ mod tests {
             vec![0, 1, 3],
             vec![0, 1, 2, 3],
             vec![4, 1, 2, 0],
+            vec![5, 1, 5],
+            vec![5, 5, 6],
+            vec![5, 6, 5],
+            vec![1, 5, 5],
         ] {
             let d: Vec<usize> = factors.iter().map(|&f| dims[f]).collect();
             joint_weights(&d, &factors, &q, &mut scratch);

@@ -145,9 +145,9 @@ fn weighted_rows_of<const N: usize>(block: &[f64], weights: &[(usize, f64)], zer
 
 /// For each weight `(c, w)` in order, adds `w * table[c * stride + o]` to `all[o]` (if given) and,
 /// if `w > threshold`, to `masked[o]`, for every `o < masked.len()`: eight entries at a time in
-/// registers. A weight at or below the threshold is left out of `masked`, as adding its zero
-/// product would leave it: a running sum that starts at `+0` is never `-0` (a rounded sum is
-/// `-0` only of two `-0`), and adding `+0` or `-0` to anything else returns it. `all` and
+/// registers. A weight at or below the threshold adds `+0` to `masked`, which leaves it as
+/// adding its zero product would: a running sum that starts at `+0` is never `-0` (a rounded sum
+/// is `-0` only of two `-0`), and adding `+0` or `-0` to anything else returns it. `all` and
 /// `masked` hold the same values on entry.
 pub(crate) fn add_weighted_columns(
     table: &[f64],
@@ -190,32 +190,31 @@ struct Block<'a> {
 fn add_block<const N: usize>(b: &Block<'_>, all: Option<&mut [f64]>, masked: &mut [f64]) {
     let Ok(masked) = <&mut [f64; N]>::try_from(masked) else { return };
     let mut m = *masked;
-    // A masked weight adds `0 * column[i]` (a zero) to `m` in the plain loop, which leaves it as
-    // it is: it is left out; an unmasked one adds to `m` the same product as to `all`.
+    // A masked weight adds `+0` to `m` (its product with every bit cleared), which leaves it as
+    // it is, as adding `0 * column[i]` would; an unmasked one adds the product it adds to `all`.
+    // No branch on the weight: on a large model whose weights straddle the threshold it would be
+    // mispredicted about half the time.
+    let mask = |w: f64| u64::from(w > b.threshold).wrapping_neg();
     match all.and_then(|a| <&mut [f64; N]>::try_from(a).ok()) {
         Some(all) => {
             let mut q = *all;
             for &(c, w) in b.weights {
                 let Ok(column) = <&[f64; N]>::try_from(&b.table[c * b.stride + b.start..][..N]) else { return };
-                if w > b.threshold {
-                    for i in 0..N {
-                        let p = w * column[i];
-                        q[i] += p;
-                        m[i] += p;
-                    }
-                } else {
-                    for i in 0..N {
-                        q[i] += w * column[i];
-                    }
+                let keep = mask(w);
+                for i in 0..N {
+                    let p = w * column[i];
+                    q[i] += p;
+                    m[i] += f64::from_bits(p.to_bits() & keep);
                 }
             }
             *all = q;
         }
         None => {
-            for &(c, w) in b.weights.iter().filter(|&&(_, w)| w > b.threshold) {
+            for &(c, w) in b.weights {
                 let Ok(column) = <&[f64; N]>::try_from(&b.table[c * b.stride + b.start..][..N]) else { return };
+                let keep = mask(w);
                 for i in 0..N {
-                    m[i] += w * column[i];
+                    m[i] += f64::from_bits((w * column[i]).to_bits() & keep);
                 }
             }
         }
