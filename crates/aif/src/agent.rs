@@ -773,15 +773,16 @@ impl Agent {
         })
     }
 
-    fn solve_with(
+    /// The iteration's start: each factor's `ln+(prior)` into `log_prior`, `q_l` sized, `out`
+    /// uniform; returns its free energy, which has no accuracy term (SPEC section 2, step 2):
+    /// `sum_f (sum q ln+(q) - q . ln+(prior))`, the uniform start's entropy the model's.
+    fn uniform_start(
         &self,
-        log_likelihood: &LogLikelihoods<'_>,
-        start: Option<&OnceLock<Vec<Vec<f64>>>>,
         prior: &Beliefs,
-        scratch: &mut SolveScratch,
+        log_prior: &mut Vec<Vec<f64>>,
+        q_l: &mut Vec<Vec<f64>>,
         out: &mut Beliefs,
-    ) {
-        let SolveScratch { log_prior, q_l, expectations, .. } = scratch;
+    ) -> f64 {
         let nf = self.model.factors.len();
         log_prior.resize_with(nf, Vec::new);
         q_l.resize_with(nf, Vec::new);
@@ -794,30 +795,34 @@ impl Agent {
             ql.clear();
             ql.resize(p.len(), 0.0);
         }
-        let (log_prior, q_l) = (&log_prior[..nf], &mut q_l[..nf]);
-        // The uniform start, in `out`'s buffers.
         let q = &mut out.factors;
         q.resize_with(nf, Vec::new);
         for (qf, f) in q.iter_mut().zip(&self.model.factors) {
             qf.clear();
             qf.resize(f.num_states, 1.0 / f.num_states as f64);
         }
+        q.iter()
+            .zip(&log_prior[..nf])
+            .zip(&self.uniform_neg_entropy)
+            .map(|((qf, lp), &neg_entropy)| {
+                let cross: f64 = qf.iter().zip(lp).map(|(&x, &l)| x * l).sum();
+                neg_entropy - cross
+            })
+            .sum()
+    }
 
-        // sum_f (sum q ln+(q) - q . ln+(prior)), the first term given per factor.
-        let complexity = |q: &[Vec<f64>], neg_entropy: &[f64]| -> f64 {
-            q.iter()
-                .zip(log_prior)
-                .zip(neg_entropy)
-                .map(|((qf, lp), &neg_entropy)| {
-                    let cross: f64 = qf.iter().zip(lp).map(|(&x, &l)| x * l).sum();
-                    neg_entropy - cross
-                })
-                .sum()
-        };
-
-        // The first free energy has no accuracy term (SPEC section 2, step 2); the uniform
-        // start's entropy is the model's.
-        let mut f_prev = complexity(q, &self.uniform_neg_entropy);
+    fn solve_with(
+        &self,
+        log_likelihood: &LogLikelihoods<'_>,
+        start: Option<&OnceLock<Vec<Vec<f64>>>>,
+        prior: &Beliefs,
+        scratch: &mut SolveScratch,
+        out: &mut Beliefs,
+    ) {
+        let SolveScratch { log_prior, q_l, expectations, .. } = scratch;
+        let nf = self.model.factors.len();
+        let mut f_prev = self.uniform_start(prior, log_prior, q_l, out);
+        let (log_prior, q_l, q) = (&log_prior[..nf], &mut q_l[..nf], &mut out.factors);
         let terms = || {
             self.groups.iter().enumerate().map(|(i, g)| GroupTerms {
                 factors: &g.factors,
