@@ -1,7 +1,7 @@
 //! Synthetic operators (SPEC section 3): heterogeneous people drawn from their own random stream,
 //! whose embodiment moves with the setting and who emit the five binned signals.
 
-use uee_rng::{validate_probabilities, Cdf, Generator, RandomError};
+use uee_rng::{Cdf, Generator, RandomError};
 
 use crate::observation::Observation;
 use crate::population::{oracle_setting, MatchFunction, PopulationModel, Rates, SignalModel, TYPE_POSITIONS};
@@ -110,38 +110,27 @@ struct PositionTables {
 impl PositionTables {
     fn new(own: &PopulationModel, position: CueWeighting) -> Result<Self, OperatorError> {
         let pos = position.value();
-        let mut transition = [[[0.0; 3]; 3]; NUM_SETTINGS];
-        let mut signals = [[[[0.0; 3]; 4]; 3]; NUM_SETTINGS];
+        // Every distribution is checked once here and kept as the cumulative distribution its
+        // draws search, so that steps draw without checking. (The arrays' first values are
+        // each replaced.)
+        let first = Cdf::new(&[1.0, 0.0, 0.0])?;
+        let mut transition = [[first; 3]; NUM_SETTINGS];
+        let mut signals = [[[first; 4]; 3]; NUM_SETTINGS];
+        let mut task = [[Cdf::new(&[1.0, 0.0])?; 3]; NUM_SETTINGS];
         for setting in Setting::ALL {
             let s = setting.index();
             for e in 0..3 {
-                transition[s][e] = own.embodiment_transition(pos, setting, e);
-                signals[s][e] = own.signal_likelihoods(pos, setting, e);
-            }
-        }
-        // Every distribution is checked once here, so that steps can draw without checking, from
-        // cumulative distributions made once.
-        let empty = Cdf::of(&[1.0; 3]);
-        let (mut transition_cdf, mut signals_cdf) = ([[empty; 3]; NUM_SETTINGS], [[[empty; 4]; 3]; NUM_SETTINGS]);
-        let mut task = [[Cdf::of(&[1.0; 2]); 3]; NUM_SETTINGS];
-        for setting in Setting::ALL {
-            let s = setting.index();
-            for e in 0..3 {
-                validate_probabilities(&transition[s][e])?;
-                transition_cdf[s][e] = Cdf::of(&transition[s][e]);
-                for m in 0..4 {
-                    validate_probabilities(&signals[s][e][m])?;
-                    signals_cdf[s][e][m] = Cdf::of(&signals[s][e][m]);
+                transition[s][e] = Cdf::new(&own.embodiment_transition(pos, setting, e))?;
+                for (slot, p) in signals[s][e].iter_mut().zip(own.signal_likelihoods(pos, setting, e)) {
+                    *slot = Cdf::new(&p)?;
                 }
-                let p = PopulationModel::task_likelihood(setting, e);
-                validate_probabilities(&p)?;
-                task[s][e] = Cdf::of(&p);
+                task[s][e] = Cdf::new(&PopulationModel::task_likelihood(setting, e))?;
             }
         }
         // The Oracle knows the operator's match, with the population's rates.
         let population = PopulationModel { rates: Rates::default(), ..*own };
         let oracle = oracle_setting(&population, pos);
-        Ok(Self { position, transition: transition_cdf, signals: signals_cdf, task, oracle })
+        Ok(Self { position, transition, signals, task, oracle })
     }
 }
 

@@ -190,16 +190,18 @@ fn cumulative_over_last(p: &[f64], cdf: &mut [f64]) {
     }
 }
 
-/// The cumulative distribution `choice(N, p=p)` searches, made once for a `p` (checked by
-/// [`validate_probabilities`]) that is drawn from many times.
+/// The cumulative distribution `choice(N, p=p)` searches, made once for a `p` that is drawn
+/// from many times.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cdf<const N: usize>([f64; N]);
 
 impl<const N: usize> Cdf<N> {
-    pub fn of(p: &[f64; N]) -> Self {
+    /// `p`'s, checked as `choice` checks it ([`validate_probabilities`]).
+    pub fn new(p: &[f64; N]) -> Result<Self, RandomError> {
+        validate_probabilities(p)?;
         let mut cdf = [0.0; N];
         cumulative_over_last(p, &mut cdf);
-        Self(cdf)
+        Ok(Self(cdf))
     }
 }
 

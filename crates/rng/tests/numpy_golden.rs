@@ -113,9 +113,9 @@ fn choice_from_a_kept_cdf_draws_as_numpy() {
         let want = case["values"].as_array().unwrap();
         let mut rng = Generator::from_entropy(&entropy_u64(&case));
         let draws: Vec<u64> = match p.len() {
-            2 => (0..want.len()).map(|_| rng.choice_cdf(&Cdf::of(&[p[0], p[1]])) as u64).collect(),
+            2 => (0..want.len()).map(|_| rng.choice_cdf(&Cdf::new(&[p[0], p[1]]).unwrap()) as u64).collect(),
             3 => {
-                let cdf = Cdf::of(&[p[0], p[1], p[2]]);
+                let cdf = Cdf::new(&[p[0], p[1], p[2]]).unwrap();
                 (0..want.len()).map(|_| rng.choice_cdf(&cdf) as u64).collect()
             }
             _ => continue,
