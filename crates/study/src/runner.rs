@@ -654,10 +654,14 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
         record: keep_records.then(|| Box::new(rec)),
     };
 
-    // Pass 1: every condition but the yoked ones.
+    // Pass 1: every condition but the yoked ones. One operator per task (`with_max_len(1)`):
+    // rayon otherwise runs chunks of up to a quarter of the operators without a split another
+    // worker could steal, and the last chunk of a scenario kept one worker busy for up to 90 ms
+    // while the other waited.
     let first: Vec<OperatorRuns> = pool.install(|| {
         operators
             .par_iter()
+            .with_max_len(1)
             .map(|&i| -> Result<OperatorRuns, StudyError> {
                 cancelled()?;
                 let outcome_only = |k: usize| !keep_records && !is_source[k];
@@ -673,6 +677,7 @@ pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<Scenari
     let second: Vec<Vec<(usize, Kept)>> = pool.install(|| {
         (0..first.len())
             .into_par_iter()
+            .with_max_len(1)
             .map(|pos| -> Result<Vec<(usize, Kept)>, StudyError> {
                 cancelled()?;
                 let draw = &first[pos].0;
