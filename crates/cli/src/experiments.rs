@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use uee_report::analyses;
 use uee_report::files;
 use uee_report::OutputDir;
@@ -34,8 +34,14 @@ pub fn parse_shard(s: &str) -> Result<Shard, String> {
     Ok(Shard { k, n })
 }
 
-fn progress_bar(name: &str, total: usize) -> ProgressBar {
+/// A progress bar on stderr when it is a terminal (in `bars` when given, which then print
+/// between their redraws), hidden otherwise.
+fn progress_bar(name: &str, total: usize, bars: Option<&MultiProgress>) -> ProgressBar {
     let bar = if std::io::stderr().is_terminal() { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
+    let bar = match bars {
+        Some(bars) => bars.add(bar),
+        None => bar,
+    };
     bar.set_style(
         ProgressStyle::with_template("{prefix:>14} [{bar:40}] {pos}/{len} operators ({elapsed})")
             .expect("valid template")
@@ -51,10 +57,11 @@ fn run_experiment(
     threads: Option<u16>,
     shard: Option<Shard>,
     memo: Option<Arc<SessionMemo>>,
+    bars: Option<&MultiProgress>,
 ) -> Result<Vec<ScenarioResult>> {
     let total: usize =
         exp.scenarios.iter().map(|s| uee_study::shard_operators(s.operators, shard.map(|sh| (sh.k, sh.n))).len()).sum();
-    let bar = progress_bar(&exp.name, total);
+    let bar = progress_bar(&exp.name, total, bars);
     let tick = bar.clone();
     let options = RunOptions {
         threads: threads.map(usize::from),
@@ -89,17 +96,31 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
     // The analyses share the sessions they repeat: the ablation three of the main experiment's
     // conditions, the epistemic analysis the robustness and generalization scenarios' UEE.
     let memo = Arc::new(SessionMemo::new());
-    let (done, results) = files::reproduce(
+    // Each analysis is reported (its tables printed between the next one's progress redraws, its
+    // files written, its figures drawn) while the next runs.
+    let bars = MultiProgress::new();
+    let pool = uee_study::thread_pool(threads.map(usize::from)).context("thread pool")?;
+    let reproduction = files::reproduce(
         &selected,
-        |exp| run_experiment(exp, threads, None, Some(memo.clone())),
+        Some(&pool),
+        |exp| run_experiment(exp, threads, None, Some(memo.clone()), Some(&bars)),
         |a| {
-            let mut stdout = std::io::stdout().lock();
-            files::emit(&mut dir, &a.name, &a.output, a.seconds, a.operators, &mut stdout)?;
+            bars.suspend(|| {
+                files::emit(&mut dir, &a.name, &a.output, a.seconds, a.operators, &mut std::io::stdout().lock())
+            })?;
             Ok(())
         },
     )?;
     let seconds = started.elapsed().as_secs_f64();
-    files::write_reproduction_report(&mut dir, &done, &results, threads, seconds, &mut std::io::stdout().lock())?;
+    let mut stdout = std::io::stdout().lock();
+    files::write_reproduction_report(
+        &mut dir,
+        &reproduction.analyses,
+        &reproduction.figures,
+        threads,
+        seconds,
+        &mut stdout,
+    )?;
     dir.commit()?;
     eprintln!("done in {:.2} s ({} sessions shared between analyses)", started.elapsed().as_secs_f64(), memo.reused());
     Ok(())
@@ -172,7 +193,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         exp.name, work.scenarios, work.sessions, work.operator_steps
     );
     let t0 = Instant::now();
-    let results = run_experiment(&exp, threads, shard, None)?;
+    let results = run_experiment(&exp, threads, shard, None, None)?;
     match shard {
         Some(s) => {
             let name = format!("shard-{}-of-{}.json", s.k, s.n);

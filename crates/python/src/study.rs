@@ -218,6 +218,15 @@ pub struct Reproduction {
     seconds: f64,
 }
 
+/// Why a reproduction stopped: a run, or (never without figures or files) its reporting.
+#[derive(Debug, thiserror::Error)]
+enum ReproduceError {
+    #[error(transparent)]
+    Run(#[from] uee_study::StudyError),
+    #[error(transparent)]
+    Files(#[from] files::FilesError),
+}
+
 /// Runs the paper's analyses `only` (None: all, in the paper's order).
 #[pyfunction]
 #[pyo3(signature = (only=None, threads=None))]
@@ -238,14 +247,18 @@ pub fn reproduce(py: Python<'_>, only: Option<Vec<String>>, threads: Option<u16>
         cancel: Some(cancel.clone()),
         memo,
     };
-    let (analyses, results) = interruptible(py, &cancel, || {
-        files::reproduce(
+    let reproduction = interruptible(py, &cancel, || {
+        files::reproduce::<ReproduceError>(
             &selected,
-            |exp| exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>(),
+            None,
+            |exp| {
+                Ok(exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>()?)
+            },
             |_| Ok(()),
         )
     })?
     .map_err(value_error)?;
+    let files::Reproduction { analyses, results, .. } = reproduction;
     Ok(Reproduction { analyses, results, threads, seconds: t0.elapsed().as_secs_f64() })
 }
 

@@ -124,17 +124,7 @@ pub fn experiment_figures(
             })
             .map_err(FilesError::Figures)
     } else {
-        let mut by_report = Results::new();
-        by_report.insert(exp.report.clone(), results.to_vec());
-        let keep: &[&str] = match exp.report.as_str() {
-            "main" => &["fig2"],
-            "robustness" => &["fig3"],
-            "generalization" => &["fig4"],
-            _ => &[],
-        };
-        crate::figures::draw_all(&by_report)
-            .map(|f| f.into_iter().filter(|fig| keep.iter().any(|k| fig.name.starts_with(k))).collect())
-            .map_err(FilesError::Figures)
+        crate::figures::draw_analysis(&exp.report, results).map_err(FilesError::Figures)
     }
 }
 
@@ -164,33 +154,104 @@ pub struct Analysis {
     pub operators: usize,
 }
 
+/// A reproduction: its analyses in order, every experiment's results, and the figures (when
+/// asked for).
+#[derive(Debug, Clone, Default)]
+pub struct Reproduction {
+    pub analyses: Vec<Analysis>,
+    pub results: Results,
+    pub figures: Vec<Figure>,
+}
+
+/// An analysis whose experiment ran (none for `claims`), on its way to be reported.
+struct Ran {
+    name: String,
+    exp: Option<Experiment>,
+    own: Vec<ScenarioResult>,
+    seconds: f64,
+}
+
 /// Runs the paper's analyses `selected` (names of [`analyses::analysis_names`], `claims` from
-/// those before it) with `run`, calling `done` as each finishes; returns them and every
-/// experiment's results.
-pub fn reproduce<E>(
+/// those before it) with `run`, on the calling thread, one after another. Each is reported on a
+/// second thread while the next runs: its tables and files ([`analyses::report`], then `done`)
+/// and, with `figures`, its figures, drawn in that pool (where they fill the gaps the runs leave
+/// between scenarios). The figures are those of [`crate::figures::draw_all`], in its order.
+///
+/// Stops at the first error, of `run` or of the reporting, and returns that of the earliest
+/// analysis.
+pub fn reproduce<E: Send + From<FilesError>>(
     selected: &[&str],
+    figures: Option<&rayon::ThreadPool>,
     mut run: impl FnMut(&Experiment) -> Result<Vec<ScenarioResult>, E>,
+    done: impl FnMut(&Analysis) -> Result<(), E> + Send,
+) -> Result<Reproduction, E> {
+    let (tx, rx) = std::sync::mpsc::channel::<Ran>();
+    std::thread::scope(|scope| {
+        let reporter = scope.spawn(move || report_each(rx, figures, done));
+        let mut failed = None;
+        for &name in selected {
+            let t0 = std::time::Instant::now();
+            let (exp, own) = if name == "claims" {
+                (None, Vec::new())
+            } else {
+                let exp = uee_study::paper::experiment(name);
+                match run(&exp) {
+                    Ok(own) => (Some(exp), own),
+                    Err(e) => {
+                        failed = Some(e);
+                        break;
+                    }
+                }
+            };
+            let ran = Ran { name: name.to_string(), exp, own, seconds: t0.elapsed().as_secs_f64() };
+            if tx.send(ran).is_err() {
+                break; // the reporter stopped on an error, which it returns
+            }
+        }
+        drop(tx);
+        let reported = reporter.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        match (reported, failed) {
+            (Ok(reproduction), None) => Ok(reproduction),
+            (Err(e), _) | (Ok(_), Some(e)) => Err(e),
+        }
+    })
+}
+
+/// The reporting half of [`reproduce`]: each analysis as it arrives, in order.
+fn report_each<E: From<FilesError>>(
+    rx: std::sync::mpsc::Receiver<Ran>,
+    pool: Option<&rayon::ThreadPool>,
     mut done: impl FnMut(&Analysis) -> Result<(), E>,
-) -> Result<(Vec<Analysis>, Results), E> {
-    let mut results = Results::new();
-    let mut out = Vec::with_capacity(selected.len());
-    for &name in selected {
+) -> Result<Reproduction, E> {
+    let draw = |f: &(dyn Fn() -> Result<Vec<Figure>, crate::figures::FigureError> + Sync)| -> Result<Vec<Figure>, E> {
+        match pool {
+            Some(pool) => pool.install(f).map_err(|e| E::from(FilesError::Figures(e))),
+            None => Ok(Vec::new()),
+        }
+    };
+    let mut out = Reproduction { figures: draw(&crate::figures::draw_model)?, ..Reproduction::default() };
+    // The figures of each analysis, kept until all are drawn and then put in the paper's order.
+    let mut drawn: Vec<(usize, Vec<Figure>)> = Vec::new();
+    for Ran { name, exp, own, seconds } in rx {
         let t0 = std::time::Instant::now();
-        let output = if name == "claims" {
-            analyses::claims_report(&results)
-        } else {
-            let exp = uee_study::paper::experiment(name);
-            let own = run(&exp)?;
-            let output = analyses::report(&exp, &own);
-            results.insert(name.to_string(), own);
-            output
+        let output = match &exp {
+            None => analyses::claims_report(&out.results),
+            Some(exp) => analyses::report(exp, &own),
         };
-        let operators = results.get(name).map_or(0, |r| operators(r));
-        let analysis = Analysis { name: name.to_string(), output, seconds: t0.elapsed().as_secs_f64(), operators };
+        let seconds = seconds + t0.elapsed().as_secs_f64();
+        let analysis = Analysis { name: name.clone(), output, seconds, operators: operators(&own) };
         done(&analysis)?;
-        out.push(analysis);
+        if let Some(rank) = crate::figures::FIGURED_ANALYSES.iter().position(|&n| n == name) {
+            drawn.push((rank, draw(&|| crate::figures::draw_analysis(&name, &own))?));
+        }
+        out.analyses.push(analysis);
+        if exp.is_some() {
+            out.results.insert(name, own);
+        }
     }
-    Ok((out, results))
+    drawn.sort_by_key(|&(rank, _)| rank);
+    out.figures.extend(drawn.into_iter().flat_map(|(_, f)| f));
+    Ok(out)
 }
 
 /// The figures of every analysis and the `report.html` of a reproduction (after each analysis's
@@ -198,18 +259,15 @@ pub fn reproduce<E>(
 pub fn write_reproduction_report(
     dir: &mut OutputDir,
     analyses: &[Analysis],
-    results: &Results,
+    figures: &[Figure],
     threads: Option<u16>,
     seconds: f64,
     log: &mut dyn Write,
 ) -> Result<(), FilesError> {
     let names: Vec<&str> = analyses.iter().map(|a| a.name.as_str()).collect();
     let tables: Vec<Table> = analyses.iter().flat_map(|a| a.output.tables.iter().cloned()).collect();
-    // The figures side by side on the run's threads.
-    let pool = uee_study::thread_pool(threads.map(usize::from)).map_err(|e| FilesError::Threads(e.to_string()))?;
-    let figures = pool.install(|| crate::figures::draw_all(results)).map_err(FilesError::Figures)?;
     let params = run_params(format!("uee reproduce --only {}", names.join(",")), threads, seconds);
-    write_report(dir, "UEE: reproduction of the paper's analyses", params, &tables, &figures, log)
+    write_report(dir, "UEE: reproduction of the paper's analyses", params, &tables, figures, log)
 }
 
 /// Every file of `uee reproduce` (not committed: the caller commits `dir`).
@@ -224,5 +282,8 @@ pub fn write_reproduction(
     for a in analyses {
         emit(dir, &a.name, &a.output, a.seconds, a.operators, log)?;
     }
-    write_reproduction_report(dir, analyses, results, threads, seconds, log)
+    // The figures side by side on the run's threads.
+    let pool = uee_study::thread_pool(threads.map(usize::from)).map_err(|e| FilesError::Threads(e.to_string()))?;
+    let figures = pool.install(|| crate::figures::draw_all(results))?;
+    write_reproduction_report(dir, analyses, &figures, threads, seconds, log)
 }

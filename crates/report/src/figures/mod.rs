@@ -14,7 +14,7 @@ mod plots;
 mod style;
 
 pub use experiments::{draw_comparison, draw_fit_check, draw_sweep};
-pub use paper::draw_all;
+pub use paper::{draw_all, draw_analysis, draw_model, FIGURED_ANALYSES};
 use style::{register_fonts, TEXT_WIDTH_MM, WIDTH};
 
 /// A drawn figure.

@@ -184,25 +184,43 @@ impl Plot for LongRunHeatmap {
     }
 }
 
-/// Every figure the available results allow, in the paper's order: the model's, the main
-/// experiment's, the robustness and the generalization figures drawn side by side (in the
-/// current rayon pool), each group in its order.
+/// The analyses whose results the paper's figures are drawn from, in the figures' order.
+pub const FIGURED_ANALYSES: [&str; 3] = ["main", "robustness", "generalization"];
+
+/// The model's figures (1a and 1b), which need no results.
+pub fn draw_model() -> Result<Vec<Figure>, FigureError> {
+    Ok(vec![
+        render("fig1a_generative_model", "Figure 1a. The controller's generative model", "One step: embodiment E and cue weighting W are hidden; the five observation modalities o are observed; the action u sets the device, S(t+1) = u(t), and changes the embodiment dynamics.", &ModelDiagram)?,
+        render("fig1b_long_run_embodiment", "Figure 1b. Long-run embodiment by setting and type", "Mean stationary embodiment level of an operator held at each setting (rows) for each cue-weighting type (columns), under the population model. Dashed: the Oracle setting for each type; outlined: Mechanical Transparency; below the thick line: the low-gain settings the feedback floor excludes.", &LongRunHeatmap::new())?,
+    ])
+}
+
+/// The figures drawn from analysis `name`'s results, in the paper's order: figure 2 from
+/// `main`, 3 from `robustness`, 4 from `generalization`; none from the other analyses (or from
+/// a main experiment whose UEE kept no records).
+pub fn draw_analysis(name: &str, results: &[ScenarioResult]) -> Result<Vec<Figure>, FigureError> {
+    match name {
+        "main" => {
+            let Some(main) = results.first() else { return Ok(Vec::new()) };
+            let Some(uee) = Uee.find(main).filter(|c| !c.records.is_empty()) else { return Ok(Vec::new()) };
+            Ok(vec![figure_2a(uee)?, figure_2b(main)?, figure_2c(main)?, figure_2d(main)?])
+        }
+        "robustness" => figures_3(results),
+        "generalization" => figures_4(results),
+        _ => Ok(Vec::new()),
+    }
+}
+
+/// Every figure the available results allow, in the paper's order ([`draw_model`], then
+/// [`draw_analysis`] of each of [`FIGURED_ANALYSES`] present), the groups drawn side by side in
+/// the current rayon pool.
 pub fn draw_all(results: &Results) -> Result<Vec<Figure>, FigureError> {
-    let model = || -> Result<Vec<Figure>, FigureError> {
-        Ok(vec![
-            render("fig1a_generative_model", "Figure 1a. The controller's generative model", "One step: embodiment E and cue weighting W are hidden; the five observation modalities o are observed; the action u sets the device, S(t+1) = u(t), and changes the embodiment dynamics.", &ModelDiagram)?,
-            render("fig1b_long_run_embodiment", "Figure 1b. Long-run embodiment by setting and type", "Mean stationary embodiment level of an operator held at each setting (rows) for each cue-weighting type (columns), under the population model. Dashed: the Oracle setting for each type; outlined: Mechanical Transparency; below the thick line: the low-gain settings the feedback floor excludes.", &LongRunHeatmap::new())?,
-        ])
-    };
-    let main = || -> Result<Vec<Figure>, FigureError> {
-        let Some(main) = results.get("main").and_then(|r| r.first()) else { return Ok(Vec::new()) };
-        let Some(uee) = Uee.find(main).filter(|c| !c.records.is_empty()) else { return Ok(Vec::new()) };
-        Ok(vec![figure_2a(uee)?, figure_2b(main)?, figure_2c(main)?, figure_2d(main)?])
-    };
-    let robustness = || results.get("robustness").map_or(Ok(Vec::new()), |rob| figures_3(rob));
-    let generalization = || results.get("generalization").map_or(Ok(Vec::new()), |gen| figures_4(gen));
-    let ((model, main), (robustness, generalization)) =
-        rayon::join(|| rayon::join(model, main), || rayon::join(robustness, generalization));
+    let analysis = |name: &str| results.get(name).map_or(Ok(Vec::new()), |r| draw_analysis(name, r));
+    let [main, robustness, generalization] = FIGURED_ANALYSES;
+    let ((model, main), (robustness, generalization)) = rayon::join(
+        || rayon::join(draw_model, || analysis(main)),
+        || rayon::join(|| analysis(robustness), || analysis(generalization)),
+    );
     let mut out = model?;
     out.extend(main?);
     out.extend(robustness?);
