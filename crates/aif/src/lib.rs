@@ -67,6 +67,7 @@ mod expectations;
 pub mod inductive;
 mod kernels;
 pub mod learning;
+mod libm;
 pub mod mmp;
 mod model;
 mod numeric;

@@ -10,7 +10,7 @@ pub const LOG_EPS: f64 = 1.125_351_747_192_591_1e-7;
 /// `ln(x + 1e-16)`.
 #[inline]
 pub fn ln_plus(x: f64) -> f64 {
-    (x + SPM_EPS).ln()
+    crate::libm::ln(x + SPM_EPS)
 }
 
 /// The index of the first largest value (numpy's `argmax`: the lowest index on ties; 0 for an
@@ -55,7 +55,7 @@ pub fn softmax_update(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
     let (mut total, mut weighted) = (0.0, 0.0);
     for x in q.iter_mut() {
         let d = *x - max;
-        *x = d.exp();
+        *x = crate::libm::exp(d);
         total += *x;
         weighted += *x * d;
     }
@@ -64,7 +64,7 @@ pub fn softmax_update(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
         *x /= total;
         cross += *x * p;
     }
-    (weighted / total - total.ln(), cross)
+    (weighted / total - crate::libm::ln(total), cross)
 }
 
 /// The softmax in place, calling `term(exp(d_i), d_i)` for each entry in order (`d_i = x_i -
@@ -75,7 +75,7 @@ fn softmax_with(x: &mut [f64], mut term: impl FnMut(f64, f64)) -> f64 {
     let mut total = 0.0;
     for v in x.iter_mut() {
         let d = *v - max;
-        *v = d.exp();
+        *v = crate::libm::exp(d);
         total += *v;
         term(*v, d);
     }
