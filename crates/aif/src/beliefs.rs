@@ -185,11 +185,13 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
         }
     }
     let [s0, s1, s2] = &*supports;
-    out.clear();
+    let mut out = NonZero::new(out, s0.len() * s1.len() * s2.len());
     if let [(x2, p2)] = s2[..] {
         for &(x0, w0) in s0 {
             let base = x0 * n[1];
-            out.extend(s1.iter().map(|&(x1, p1)| ((base + x1) * n[2] + x2, w0 * p1 * p2)).filter(|&(_, w)| w != 0.0));
+            for &(x1, p1) in s1 {
+                out.push((base + x1) * n[2] + x2, w0 * p1 * p2);
+            }
         }
         return;
     }
@@ -200,8 +202,39 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
                 continue;
             }
             let base = (x0 * n[1] + x1) * n[2];
-            out.extend(s2.iter().map(|&(x2, p2)| (base + x2, w1 * p2)).filter(|&(_, w)| w != 0.0));
+            for &(x2, p2) in s2 {
+                out.push(base + x2, w1 * p2);
+            }
         }
+    }
+}
+
+/// Appends entries to a list, keeping those of non-zero weight: each is written at the end and
+/// the end moves past it only if its weight is not zero, with no branch per entry (zero products
+/// of beliefs with exact zeros come in no order a branch predictor could learn).
+struct NonZero<'a> {
+    out: &'a mut Vec<(usize, f64)>,
+    len: usize,
+}
+
+impl<'a> NonZero<'a> {
+    /// Room for `most` entries after what `out` holds (cleared).
+    fn new(out: &'a mut Vec<(usize, f64)>, most: usize) -> Self {
+        out.clear();
+        out.resize(most, (0, 0.0));
+        Self { out, len: 0 }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, column: usize, weight: f64) {
+        self.out[self.len] = (column, weight);
+        self.len += usize::from(weight != 0.0);
+    }
+}
+
+impl Drop for NonZero<'_> {
+    fn drop(&mut self) {
+        self.out.truncate(self.len);
     }
 }
 
