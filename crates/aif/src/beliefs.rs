@@ -210,15 +210,16 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
 }
 
 /// Appends entries to a list, keeping those of non-zero weight: each is written at the end and
-/// the end moves past it only if its weight is not zero, with no branch per entry (zero products
-/// of beliefs with exact zeros come in no order a branch predictor could learn).
+/// the end moves past it only if its weight is not zero. The list is sized once, so an entry
+/// costs no length check, store of the length or branch (products of support entries are zero
+/// only by underflow; `Vec::push` behind a filter was the cost, not the zeros).
 struct NonZero<'a> {
     out: &'a mut Vec<(usize, f64)>,
     len: usize,
 }
 
 impl<'a> NonZero<'a> {
-    /// Room for `most` entries after what `out` holds (cleared).
+    /// Room for `most` entries in `out`, emptied first.
     fn new(out: &'a mut Vec<(usize, f64)>, most: usize) -> Self {
         out.clear();
         out.resize(most, (0, 0.0));
