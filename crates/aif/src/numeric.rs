@@ -52,26 +52,24 @@ pub fn softmax_update(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
         *x = l + p;
         max = max.max(*x);
     }
-    let (mut total, mut weighted) = (0.0, 0.0);
-    for x in q.iter_mut() {
-        let d = *x - max;
-        *x = crate::libm::exp(d);
-        total += *x;
-        weighted += *x * d;
-    }
-    let mut cross = -0.0;
-    for (x, &p) in q.iter_mut().zip(lp) {
-        *x /= total;
-        cross += *x * p;
-    }
+    let (lp, mut weighted, mut cross) = (&lp[..q.len()], 0.0, -0.0);
+    let total = softmax_from(q, max, |e, d| weighted += e * d, |i, x| cross += x * lp[i]);
     (weighted / total - crate::libm::ln(total), cross)
 }
 
 /// The softmax in place, calling `term(exp(d_i), d_i)` for each entry in order (`d_i = x_i -
 /// max x`); returns `sum exp(d_i)`.
 #[inline]
-fn softmax_with(x: &mut [f64], mut term: impl FnMut(f64, f64)) -> f64 {
+fn softmax_with(x: &mut [f64], term: impl FnMut(f64, f64)) -> f64 {
     let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    softmax_from(x, max, term, |_, _| {})
+}
+
+/// The softmax in place from `max`, the largest entry: `exp(d_i)` (`d_i = x_i - max`), calling
+/// `term(exp(d_i), d_i)` for each entry in order, then each divided by their sum and passed to
+/// `quotient(i, q_i)` in order; returns the sum.
+#[inline(always)]
+fn softmax_from(x: &mut [f64], max: f64, mut term: impl FnMut(f64, f64), mut quotient: impl FnMut(usize, f64)) -> f64 {
     let mut total = 0.0;
     for v in x.iter_mut() {
         let d = *v - max;
@@ -79,8 +77,9 @@ fn softmax_with(x: &mut [f64], mut term: impl FnMut(f64, f64)) -> f64 {
         total += *v;
         term(*v, d);
     }
-    for v in x.iter_mut() {
+    for (i, v) in x.iter_mut().enumerate() {
         *v /= total;
+        quotient(i, *v);
     }
     total
 }
