@@ -1051,7 +1051,7 @@ impl Agent {
         k: usize,
         work: &mut StepWork,
     ) {
-        let StepWork { scratch, qo: qo_all, qo_masked: masked_all, entropy } = work;
+        let StepWork { scratch, qo: qo_all, qo_masked: masked_all, entropy, logs } = work;
         // The running sums of policy k, in locals: the same additions in the same order.
         let (mut g_k, mut utility, mut info_gain, mut novelty) =
             (eval.g[k], eval.utility[k], eval.info_gain[k], eval.param_info_gain[k]);
@@ -1070,11 +1070,16 @@ impl Agent {
             // the masked ones over those of weight above exp(-16).
             add_weighted_columns(&layout.table, total, weights, LOG_EPS, Some(qo_all), masked_all);
             add_weighted_columns(&layout.entropy, members, weights, LOG_EPS, None, entropy);
+            if terms.info_gain {
+                // Every outcome's logarithm in one run of independent calls, before the sums.
+                logs.clear();
+                logs.extend(masked_all.iter().map(|&x| ln_plus(x)));
+            }
             let spans = g.members.iter().zip(&g.offsets).zip(entropy.iter());
             for ((&m, &offset), &expected_entropy) in spans {
                 let pre = &self.modalities[m];
                 let span = offset..offset + self.model.modalities[m].num_outcomes;
-                let (qo, qo_masked) = (&qo_all[span.clone()], &masked_all[span]);
+                let (qo, qo_masked) = (&qo_all[span.clone()], &masked_all[span.clone()]);
                 if terms.utility {
                     let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
                     let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
@@ -1082,7 +1087,7 @@ impl Agent {
                     g_k += u;
                 }
                 if terms.info_gain {
-                    let h: f64 = qo_masked.iter().map(|&x| x * ln_plus(x)).sum();
+                    let h: f64 = qo_masked.iter().zip(&logs[span]).map(|(&x, &l)| x * l).sum();
                     let ig = expected_entropy - h;
                     info_gain += ig;
                     g_k += ig;
@@ -1140,6 +1145,8 @@ pub(crate) struct StepWork {
     qo: Vec<f64>,
     qo_masked: Vec<f64>,
     entropy: Vec<f64>,
+    /// `ln+` of each of `qo_masked`.
+    logs: Vec<f64>,
 }
 
 impl Agent {
