@@ -210,9 +210,11 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
 }
 
 /// Appends entries to a list, keeping those of non-zero weight: each is written at the end and
-/// the end moves past it only if its weight is not zero. The list is sized once, so an entry
-/// costs no length check, store of the length or branch (products of support entries are zero
-/// only by underflow; `Vec::push` behind a filter was the cost, not the zeros).
+/// the end moves past it only if its weight is not zero. The room is reserved once and not
+/// filled, so an entry costs no length check, store of the length or branch (products of support
+/// entries are zero only by underflow; `Vec::push` behind a filter was the cost, not the zeros),
+/// and the list no fill of its room (filling 1,000 entries before writing them was 15 % of the
+/// random model's learning step's instructions).
 struct NonZero<'a> {
     out: &'a mut Vec<(usize, f64)>,
     len: usize,
@@ -222,20 +224,25 @@ impl<'a> NonZero<'a> {
     /// Room for `most` entries in `out`, emptied first.
     fn new(out: &'a mut Vec<(usize, f64)>, most: usize) -> Self {
         out.clear();
-        out.resize(most, (0, 0.0));
+        out.reserve(most);
         Self { out, len: 0 }
     }
 
+    /// Writes the next entry; at most `most` of them (more panic, at the room's end).
     #[inline(always)]
     fn push(&mut self, column: usize, weight: f64) {
-        self.out[self.len] = (column, weight);
+        // The room past the list's length, which is 0 until the writer is dropped.
+        self.out.spare_capacity_mut()[self.len].write((column, weight));
         self.len += usize::from(weight != 0.0);
     }
 }
 
 impl Drop for NonZero<'_> {
     fn drop(&mut self) {
-        self.out.truncate(self.len);
+        // SAFETY: the entries below `len` are initialized: `len` moves only past an entry `push`
+        // has just written (at index `len` of the room after length 0, within the capacity), and
+        // the list's length stays 0 while the writer holds it.
+        unsafe { self.out.set_len(self.len) };
     }
 }
 
