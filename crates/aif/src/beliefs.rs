@@ -257,24 +257,20 @@ fn joint_weights_direct(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch
     let belief = |k: usize| k.checked_sub(lead).map_or(ONE, |j| &q[factors[j]][..]);
     let (q0, q1, q2) = (belief(0), belief(1), belief(2));
     let (n1, n2) = (q1.len(), q2.len());
-    let out = &mut scratch.weights;
-    out.clear();
-    out.reserve(q0.len() * n1 * n2);
     // One state of the last factor (a one-hot belief, as a setting after a move): each first
     // state's weights in one run over the second factor, the same products in order.
     let mut nonzero = q2.iter().enumerate().filter(|&(_, &p)| p != 0.0);
     if let (Some((x2, &p2)), None) = (nonzero.next(), nonzero.next()) {
+        let mut out = NonZero::new(&mut scratch.weights, q0.len() * n1);
         for (x0, &w0) in q0.iter().enumerate() {
             let base = x0 * n1;
             for (x1, &p1) in q1.iter().enumerate() {
-                let w = w0 * p1 * p2;
-                if w != 0.0 {
-                    out.push(((base + x1) * n2 + x2, w));
-                }
+                out.push((base + x1) * n2 + x2, w0 * p1 * p2);
             }
         }
         return;
     }
+    let mut out = NonZero::new(&mut scratch.weights, q0.len() * n1 * n2);
     for (x0, &w0) in q0.iter().enumerate() {
         for (x1, &p1) in q1.iter().enumerate() {
             let w1 = w0 * p1;
@@ -283,10 +279,7 @@ fn joint_weights_direct(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch
             }
             let base = (x0 * n1 + x1) * n2;
             for (x2, &p2) in q2.iter().enumerate() {
-                let w = w1 * p2;
-                if w != 0.0 {
-                    out.push((base + x2, w));
-                }
+                out.push(base + x2, w1 * p2);
             }
         }
     }
