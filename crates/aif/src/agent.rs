@@ -270,7 +270,10 @@ impl TransitionPlan {
         plan
     }
 
-    /// Marks action `a`'s rows of zeros (after its block changed).
+    /// Marks action `a`'s rows of zeros (after its block changed). Out of line: inlined into
+    /// learning's update of B, its scan compiled to 1,200 more instructions per `update_B` of the
+    /// random model (BENCHMARKS.md, step 11).
+    #[inline(never)]
     fn mark_zero_rows(&mut self, a: usize) {
         let (states, columns) = (self.states, self.columns);
         let block = &self.by_action[a * columns * states..][..columns * states];
