@@ -210,11 +210,11 @@ fn joint_weights_of_three(dims: &[usize], factors: &[usize], q: &[Vec<f64>], scr
 }
 
 /// Appends entries to a list, keeping those of non-zero weight: each is written at the end and
-/// the end moves past it only if its weight is not zero. The room is reserved once and not
-/// filled, so an entry costs no length check, store of the length or branch (products of support
-/// entries are zero only by underflow; `Vec::push` behind a filter was the cost, not the zeros),
-/// and the list no fill of its room (filling 1,000 entries before writing them was 15 % of the
-/// random model's learning step's instructions).
+/// the end moves past it only if its weight is not zero. The room is reserved once, so an entry
+/// costs no length check, store of the length or branch (products of support entries are zero
+/// only by underflow; `Vec::push` behind a filter was the cost, not the zeros), and written into
+/// without being filled first (filling 1,000 entries before writing them was 15 % of the random
+/// model's learning-step instructions).
 struct NonZero<'a> {
     out: &'a mut Vec<(usize, f64)>,
     len: usize,
@@ -228,7 +228,7 @@ impl<'a> NonZero<'a> {
         Self { out, len: 0 }
     }
 
-    /// Writes the next entry; at most `most` of them (more panic, at the room's end).
+    /// Writes the next entry, of at most `most` (writing past the reserved room panics).
     #[inline(always)]
     fn push(&mut self, column: usize, weight: f64) {
         // The room past the list's length, which is 0 until the writer is dropped.
