@@ -2,7 +2,8 @@
 //! (`infer_policies`), with pymdp's exact semantics (SPEC section 2).
 //!
 //! What is constant is computed once when the agent is built: the log-likelihood `ln+(A)`, the
-//! outcome entropy term `sum_o A ln(A + exp(-16))` of every column of A, and `ln+(softmax(C))`.
+//! outcome entropy term `sum_o A ln(A + exp(-16))` of every column of A, `ln+(softmax(C))` and
+//! each column's utility `A[:, x] . ln+(softmax(C))`.
 //! Modalities that depend on the same factors are grouped, so their log-likelihoods are summed once
 //! per observation.
 
@@ -156,13 +157,19 @@ struct Kept {
 /// modalities (512 KB; the UEE model's five modalities need 162 x 135).
 const CACHED_LIKELIHOODS: usize = 1 << 16;
 
-/// A group's tables for G's inner loop.
+/// A group's tables for G's inner loop, one entry per joint state (column) of its factors.
 #[derive(Debug, Clone)]
 struct Layout {
-    /// Every member's A column-major: `table[c * outcomes + offsets[j] + o] = A_{members[j]}[o, c]`.
+    /// Every member's A column-major, and after them the members' outcome entropy terms summed
+    /// (`stride = outcomes + 1` entries per column): `table[c * stride + offsets[j] + o] =
+    /// A_{members[j]}[o, c]`, `table[c * stride + outcomes] = sum_j sum_o A_j[o, c] ln(A_j[o, c] +
+    /// exp(-16))`. One weighted sum over the columns gives the expected outcomes and the expected
+    /// entropy at once.
     table: Vec<f64>,
-    /// `entropy[c * members + j]`: member j's `sum_o A[o, c] ln(A[o, c] + exp(-16))`.
-    entropy: Vec<f64>,
+    /// Per step of the members' preferences (one if none has a time axis): `sum_j sum_o A_j[o, c]
+    /// ln+(softmax(C_j))[o]`, each column's utility, so that a policy's is one sum over its joint
+    /// weights.
+    utility: Vec<Vec<f64>>,
 }
 
 impl Group {
@@ -203,23 +210,38 @@ impl Group {
         self.log_likelihoods.get(index)
     }
 
-    /// The members' tables, laid out from their A in `model` if A changed since they were.
-    fn layout(&self, model: &Model) -> &Layout {
+    /// The entries per column of [`Layout::table`].
+    fn stride(&self) -> usize {
+        self.outcomes + 1
+    }
+
+    /// The members' tables, laid out from their A in `model` (and their preferences in `pre`) if
+    /// A changed since they were.
+    fn layout(&self, model: &Model, pre: &[Precomputed]) -> &Layout {
         self.layout.get_or_init(|| {
-            let (columns, members, total) = (self.columns, self.members.len(), self.outcomes);
-            let mut table = vec![0.0; columns * total];
-            let mut entropy = vec![0.0; columns * members];
-            for (j, &m) in self.members.iter().enumerate() {
+            let (columns, total, stride) = (self.columns, self.outcomes, self.stride());
+            // A member's preferences cover one step or every step of the longest policy (checked
+            // by `Precomputed::new`): the fewest of those that do cover the steps G reads.
+            let steps = self.members.iter().map(|&m| pre[m].ln_c.len()).filter(|&n| n > 1).min().unwrap_or(1);
+            let mut table = vec![0.0; columns * stride];
+            let mut utility = vec![vec![0.0; columns]; steps];
+            for (&m, &offset) in self.members.iter().zip(&self.offsets) {
                 let (a, n) = (&model.modalities[m].likelihood, model.modalities[m].num_outcomes);
+                let ln_c = &pre[m].ln_c;
                 for c in 0..columns {
-                    for o in 0..n {
-                        table[c * total + self.offsets[j] + o] = a[o * columns + c];
+                    let column = (0..n).map(|o| a[o * columns + c]);
+                    for (o, x) in column.clone().enumerate() {
+                        table[c * stride + offset + o] = x;
                     }
-                    entropy[c * members + j] =
-                        (0..n).map(|o| a[o * columns + c] * (a[o * columns + c] + LOG_EPS).ln()).sum();
+                    let entropy: f64 = column.clone().map(|x| x * (x + LOG_EPS).ln()).sum();
+                    table[c * stride + total] += entropy;
+                    for (t, u) in utility.iter_mut().enumerate() {
+                        let ln_c = &ln_c[if ln_c.len() == 1 { 0 } else { t }];
+                        u[c] += column.clone().zip(ln_c).map(|(x, &l)| x * l).sum::<f64>();
+                    }
                 }
             }
-            Layout { table, entropy }
+            Layout { table, utility }
         })
     }
 }
@@ -472,7 +494,7 @@ fn group_modalities(model: &Model, policies: &[Policy]) -> Result<(Vec<Group>, V
         modalities.push(pre);
     }
     for g in &mut groups {
-        g.layout(model);
+        g.layout(model, &modalities);
         g.make_room_for_likelihoods(model);
     }
     Ok((groups, modalities))
@@ -1044,7 +1066,10 @@ impl Agent {
     }
 
     /// Adds the outcome terms of G at one step (beliefs `state`, preferences of step `t`) to
-    /// policy `k`: utility, state information gain and the novelty of A, modality by modality.
+    /// policy `k`: utility, state information gain and the novelty of A. Utility and information
+    /// gain are summed group by group (a group's terms together, from its per-column tables:
+    /// the same quantities as pymdp's per-modality sums, whose order of addition they change
+    /// within a few units of 1e-16), the novelty modality by modality.
     pub(crate) fn outcome_terms(
         &self,
         state: &Beliefs,
@@ -1054,53 +1079,54 @@ impl Agent {
         k: usize,
         work: &mut StepWork,
     ) {
-        let StepWork { scratch, qo: qo_all, qo_masked: masked_all, entropy, logs } = work;
-        // The running sums of policy k, in locals: the same additions in the same order.
+        let StepWork { scratch, qo: qo_all, qo_masked: masked_all, logs } = work;
+        // The running sums of policy k, in locals.
         let (mut g_k, mut utility, mut info_gain, mut novelty) =
             (eval.g[k], eval.utility[k], eval.info_gain[k], eval.param_info_gain[k]);
+        let novelty_a = self.novelty_a.as_ref().filter(|_| terms.novelty);
         for g in &self.groups {
             joint_weights(&g.dims, &g.factors, &state.factors, scratch);
             let weights = &scratch.weights;
-            let (total, members) = (g.outcomes, g.members.len());
-            let layout = g.layout(&self.model);
-            qo_all.clear();
-            qo_all.resize(total, 0.0);
-            masked_all.clear();
-            masked_all.resize(total, 0.0);
-            entropy.clear();
-            entropy.resize(members, 0.0);
-            // Every member's expected outcomes at once; each sum runs over the columns in order,
-            // the masked ones over those of weight above exp(-16).
-            add_weighted_columns(&layout.table, total, weights, LOG_EPS, Some(qo_all), masked_all);
-            add_weighted_columns(&layout.entropy, members, weights, LOG_EPS, None, entropy);
-            if terms.info_gain {
-                // Every outcome's logarithm in one run of independent calls, before the sums.
-                logs.clear();
-                logs.extend(masked_all.iter().map(|&x| ln_plus(x)));
+            let (total, stride) = (g.outcomes, g.stride());
+            let layout = g.layout(&self.model, &self.modalities);
+            if terms.utility {
+                // sum_m qo_m . ln+(softmax(C_m)) = sum_x qx(x) sum_m A_m[:, x] . ln+(softmax(C_m)).
+                let table = &layout.utility[if layout.utility.len() == 1 { 0 } else { t }];
+                let u: f64 = weights.iter().map(|&(c, w)| w * table[c]).sum();
+                utility += u;
+                g_k += u;
             }
-            let spans = g.members.iter().zip(&g.offsets).zip(entropy.iter());
-            for ((&m, &offset), &expected_entropy) in spans {
-                let pre = &self.modalities[m];
-                let span = offset..offset + self.model.modalities[m].num_outcomes;
-                let (qo, qo_masked) = (&qo_all[span.clone()], &masked_all[span.clone()]);
-                if terms.utility {
-                    let ln_c = &pre.ln_c[if pre.ln_c.len() == 1 { 0 } else { t }];
-                    let u: f64 = qo.iter().zip(ln_c).map(|(&x, &l)| x * l).sum();
-                    utility += u;
-                    g_k += u;
-                }
-                if terms.info_gain {
-                    let h: f64 = qo_masked.iter().zip(&logs[span]).map(|(&x, &l)| x * l).sum();
-                    let ig = expected_entropy - h;
-                    info_gain += ig;
-                    g_k += ig;
-                }
-                if let (true, Some(wa)) = (terms.novelty, &self.novelty_a) {
+            if !terms.info_gain && novelty_a.is_none() {
+                continue;
+            }
+            // Every member's expected outcomes and the expected entropy at once, each sum over
+            // the columns in order; the masked ones over those of weight above exp(-16).
+            masked_all.clear();
+            masked_all.resize(stride, 0.0);
+            let all = novelty_a.map(|_| {
+                qo_all.clear();
+                qo_all.resize(stride, 0.0);
+                &mut qo_all[..]
+            });
+            add_weighted_columns(&layout.table, stride, weights, LOG_EPS, all, masked_all);
+            if terms.info_gain {
+                // Every outcome's logarithm in one run of independent calls, before the sum.
+                let qo_masked = &masked_all[..total];
+                logs.clear();
+                logs.extend(qo_masked.iter().map(|&x| ln_plus(x)));
+                let h: f64 = qo_masked.iter().zip(logs.iter()).map(|(&x, &l)| x * l).sum();
+                let ig = masked_all[total] - h;
+                info_gain += ig;
+                g_k += ig;
+            }
+            if let Some(wa) = novelty_a {
+                for (&m, &offset) in g.members.iter().zip(&g.offsets) {
                     // -sum_o qo[o] sum_x wA[o, x] q(x) (pymdp's calc_pA_info_gain_factorized).
-                    let w = &wa[m];
+                    let (w, columns) = (&wa[m], self.modalities[m].columns);
+                    let qo = &qo_all[offset..offset + self.model.modalities[m].num_outcomes];
                     let mut ig = 0.0;
                     for (o, &qo_o) in qo.iter().enumerate() {
-                        let v: f64 = weights.iter().map(|&(c, wc)| w[o * pre.columns + c] * wc).sum();
+                        let v: f64 = weights.iter().map(|&(c, wc)| w[o * columns + c] * wc).sum();
                         ig -= qo_o * v;
                     }
                     novelty += ig;
@@ -1147,7 +1173,6 @@ pub(crate) struct StepWork {
     pub(crate) scratch: Scratch,
     qo: Vec<f64>,
     qo_masked: Vec<f64>,
-    entropy: Vec<f64>,
     /// `ln+` of each of `qo_masked`.
     logs: Vec<f64>,
 }
