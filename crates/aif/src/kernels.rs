@@ -167,9 +167,11 @@ pub(crate) fn add_weighted_columns(
             return;
         }
     }
+    // Up to 16 masked sums alone fit in registers; with the unmasked ones beside them, 8 of each.
+    let most = if all.is_some() { 8 } else { 16 };
     let mut start = 0;
     while start < n {
-        let width = (n - start).min(8);
+        let width = (n - start).min(most);
         let block = Block { table, stride, start, weights, threshold };
         let all = all.as_deref_mut().map(|a| &mut a[start..start + width]);
         let masked = &mut masked[start..start + width];
