@@ -7,11 +7,13 @@
 //! Modalities that depend on the same factors are grouped, so their log-likelihoods are summed once
 //! per observation.
 
-use crate::beliefs::{check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, Scratch};
+use crate::beliefs::{
+    check_actions, check_beliefs, check_distributions, check_outcomes, joint_weights, OneHotLast, Scratch,
+};
 pub use crate::beliefs::{Beliefs, InputError};
 use crate::expectations::{Expectations, GroupTerms};
 use crate::inductive::{Inductive, InductiveOptions};
-use crate::kernels::{add_rows, add_weighted_columns, weighted_rows};
+use crate::kernels::{add_rows, add_weighted_columns, masked_sums_and_utility, weighted_rows};
 use crate::learning::check_counts;
 use crate::model::{Model, ModelError, Policy};
 use crate::numeric::{is_finite_non_negative, ln_plus, softmax, softmax_update, LOG_EPS};
@@ -1085,30 +1087,44 @@ impl Agent {
             (eval.g[k], eval.utility[k], eval.info_gain[k], eval.param_info_gain[k]);
         let novelty_a = self.novelty_a.as_ref().filter(|_| terms.novelty);
         for g in &self.groups {
-            joint_weights(&g.dims, &g.factors, &state.factors, scratch);
-            let weights = &scratch.weights;
             let (total, stride) = (g.outcomes, g.stride());
             let layout = g.layout(&self.model, &self.modalities);
+            let utility_table =
+                terms.utility.then(|| &layout.utility[if layout.utility.len() == 1 { 0 } else { t }][..]);
+            masked_all.clear();
+            masked_all.resize(if terms.info_gain || novelty_a.is_some() { stride } else { 0 }, 0.0);
+            // Every member's expected outcomes and the expected entropy at once, each sum over
+            // the columns in order, the masked ones over those of weight above exp(-16); and
+            // sum_m qo_m . ln+(softmax(C_m)) = sum_x qx(x) sum_m A_m[:, x] . ln+(softmax(C_m)).
+            let one_hot = match novelty_a {
+                None => OneHotLast::new(&g.dims, &g.factors, &state.factors),
+                Some(_) => None,
+            };
+            let u = match one_hot {
+                // The joint weights visited as they are made, not written down.
+                Some(weights) => {
+                    masked_sums_and_utility(&weights, &layout.table, stride, LOG_EPS, utility_table, masked_all)
+                }
+                None => {
+                    joint_weights(&g.dims, &g.factors, &state.factors, scratch);
+                    let weights = &scratch.weights[..];
+                    match novelty_a {
+                        None => {
+                            masked_sums_and_utility(weights, &layout.table, stride, LOG_EPS, utility_table, masked_all)
+                        }
+                        Some(_) => {
+                            qo_all.clear();
+                            qo_all.resize(stride, 0.0);
+                            add_weighted_columns(&layout.table, stride, weights, LOG_EPS, Some(qo_all), masked_all);
+                            utility_table.map_or(0.0, |table| weights.iter().map(|&(c, w)| w * table[c]).sum())
+                        }
+                    }
+                }
+            };
             if terms.utility {
-                // sum_m qo_m . ln+(softmax(C_m)) = sum_x qx(x) sum_m A_m[:, x] . ln+(softmax(C_m)).
-                let table = &layout.utility[if layout.utility.len() == 1 { 0 } else { t }];
-                let u: f64 = weights.iter().map(|&(c, w)| w * table[c]).sum();
                 utility += u;
                 g_k += u;
             }
-            if !terms.info_gain && novelty_a.is_none() {
-                continue;
-            }
-            // Every member's expected outcomes and the expected entropy at once, each sum over
-            // the columns in order; the masked ones over those of weight above exp(-16).
-            masked_all.clear();
-            masked_all.resize(stride, 0.0);
-            let all = novelty_a.map(|_| {
-                qo_all.clear();
-                qo_all.resize(stride, 0.0);
-                &mut qo_all[..]
-            });
-            add_weighted_columns(&layout.table, stride, weights, LOG_EPS, all, masked_all);
             if terms.info_gain {
                 // Every outcome's logarithm in one run of independent calls, before the sum.
                 let qo_masked = &masked_all[..total];
@@ -1120,6 +1136,7 @@ impl Agent {
                 g_k += ig;
             }
             if let Some(wa) = novelty_a {
+                let weights = &scratch.weights;
                 for (&m, &offset) in g.members.iter().zip(&g.offsets) {
                     // -sum_o qo[o] sum_x wA[o, x] q(x) (pymdp's calc_pA_info_gain_factorized).
                     let (w, columns) = (&wa[m], self.modalities[m].columns);

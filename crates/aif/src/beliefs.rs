@@ -249,25 +249,65 @@ impl Drop for NonZero<'_> {
 /// The most joint states whose weights [`joint_weights_direct`] makes.
 const DIRECT_JOINT_STATES: usize = 256;
 
+/// The joint weights of up to three factors whose last factor's belief is one-hot (a setting
+/// after a move), visited without being written down: every state of the first two factors, in C
+/// order, with the products of [`joint_weights`] (`w0 * p1 * p2`), zeros included.
+pub(crate) struct OneHotLast<'a> {
+    q0: &'a [f64],
+    q1: &'a [f64],
+    n2: usize,
+    x2: usize,
+    p2: f64,
+}
+
+impl<'a> OneHotLast<'a> {
+    /// The group's weights under `q`, if it has up to three factors of at most
+    /// [`DIRECT_JOINT_STATES`] joint states and one state of its last factor has all the belief.
+    pub(crate) fn new(dims: &[usize], factors: &[usize], q: &'a [Vec<f64>]) -> Option<Self> {
+        if factors.len() > 3 || dims.iter().product::<usize>() > DIRECT_JOINT_STATES {
+            return None;
+        }
+        let lead = 3 - factors.len();
+        let belief = |k: usize| k.checked_sub(lead).map_or(ONE, |j| &q[factors[j]][..]);
+        Self::of(belief(0), belief(1), belief(2))
+    }
+
+    fn of(q0: &'a [f64], q1: &'a [f64], q2: &[f64]) -> Option<Self> {
+        let mut nonzero = q2.iter().enumerate().filter(|&(_, &p)| p != 0.0);
+        match (nonzero.next(), nonzero.next()) {
+            (Some((x2, &p2)), None) => Some(Self { q0, q1, n2: q2.len(), x2, p2 }),
+            _ => None,
+        }
+    }
+
+    /// Calls `f(column, weight)` for every joint state with the last factor's one state.
+    #[inline(always)]
+    pub(crate) fn for_each(&self, mut f: impl FnMut(usize, f64)) {
+        let (n1, n2, x2, p2) = (self.q1.len(), self.n2, self.x2, self.p2);
+        for (x0, &w0) in self.q0.iter().enumerate() {
+            let base = x0 * n1;
+            for (x1, &p1) in self.q1.iter().enumerate() {
+                f((base + x1) * n2 + x2, w0 * p1 * p2);
+            }
+        }
+    }
+}
+
+/// A factor of one state of belief 1, leading fewer than three factors (`1 * p` is `p`).
+const ONE: &[f64] = &[1.0];
+
 /// [`joint_weights_of_three`] from the beliefs themselves (the beliefs are finite: a zero factor
 /// makes a zero product, left out with it).
 fn joint_weights_direct(factors: &[usize], q: &[Vec<f64>], scratch: &mut Scratch) {
-    const ONE: &[f64] = &[1.0];
     let lead = 3 - factors.len();
     let belief = |k: usize| k.checked_sub(lead).map_or(ONE, |j| &q[factors[j]][..]);
     let (q0, q1, q2) = (belief(0), belief(1), belief(2));
     let (n1, n2) = (q1.len(), q2.len());
     // One state of the last factor (a one-hot belief, as a setting after a move): each first
     // state's weights in one run over the second factor, the same products in order.
-    let mut nonzero = q2.iter().enumerate().filter(|&(_, &p)| p != 0.0);
-    if let (Some((x2, &p2)), None) = (nonzero.next(), nonzero.next()) {
+    if let Some(one_hot) = OneHotLast::of(q0, q1, q2) {
         let mut out = NonZero::new(&mut scratch.weights, q0.len() * n1);
-        for (x0, &w0) in q0.iter().enumerate() {
-            let base = x0 * n1;
-            for (x1, &p1) in q1.iter().enumerate() {
-                out.push((base + x1) * n2 + x2, w0 * p1 * p2);
-            }
-        }
+        one_hot.for_each(|c, w| out.push(c, w));
         return;
     }
     let mut out = NonZero::new(&mut scratch.weights, q0.len() * n1 * n2);
@@ -342,6 +382,19 @@ mod tests {
             joint_weights(&d, &factors, &q, &mut scratch);
             let bits = |v: &[(usize, f64)]| v.iter().map(|&(c, w)| (c, w.to_bits())).collect::<Vec<_>>();
             assert_eq!(bits(&scratch.weights), bits(&plain(&d, &factors, &q)), "factors {factors:?}");
+            // Visited without the list: the same entries, and zeros where the list leaves them out.
+            let last_one_hot = q[factors[factors.len() - 1]].iter().filter(|&&p| p != 0.0).count() == 1;
+            let small = d.iter().product::<usize>() <= DIRECT_JOINT_STATES;
+            match OneHotLast::new(&d, &factors, &q) {
+                Some(one_hot) => {
+                    assert!(factors.len() <= 3 && small && last_one_hot, "factors {factors:?}");
+                    let mut visited = Vec::new();
+                    one_hot.for_each(|c, w| visited.push((c, w)));
+                    visited.retain(|&(_, w)| w != 0.0);
+                    assert_eq!(bits(&visited), bits(&scratch.weights), "factors {factors:?}, visited");
+                }
+                None => assert!(factors.len() > 3 || !small || !last_one_hot, "factors {factors:?}"),
+            }
         }
     }
 }

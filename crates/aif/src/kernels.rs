@@ -224,6 +224,94 @@ fn add_block<const N: usize>(b: &Block<'_>, all: Option<&mut [f64]>, masked: &mu
     *masked = m;
 }
 
+/// Joint weights `(column, weight)` in order, from a list or visited as they are made.
+pub(crate) trait JointWeights {
+    fn for_each(&self, f: impl FnMut(usize, f64));
+}
+
+impl JointWeights for [(usize, f64)] {
+    #[inline(always)]
+    fn for_each(&self, mut f: impl FnMut(usize, f64)) {
+        for &(c, w) in self {
+            f(c, w);
+        }
+    }
+}
+
+impl JointWeights for crate::beliefs::OneHotLast<'_> {
+    #[inline(always)]
+    fn for_each(&self, f: impl FnMut(usize, f64)) {
+        crate::beliefs::OneHotLast::for_each(self, f)
+    }
+}
+
+/// A group's sums for G in one visit of its joint weights: for each weight `(c, w)` in order,
+/// `w * table[c * stride + o]` added to `masked[o]` if `w > threshold` (`+0` otherwise, as in
+/// [`add_weighted_columns`]) for every `o < masked.len()`, and `w * utility[c]` added to the
+/// returned sum (from -0.0, as `Iterator::sum`), if `utility` is given. A zero weight leaves every
+/// sum as it is (the tables are finite), so the weights may include them. Up to 16 masked sums in
+/// registers; more in blocks of 16, one visit each.
+pub(crate) fn masked_sums_and_utility(
+    weights: &(impl JointWeights + ?Sized),
+    table: &[f64],
+    stride: usize,
+    threshold: f64,
+    utility: Option<&[f64]>,
+    masked: &mut [f64],
+) -> f64 {
+    let n = masked.len();
+    let mut u = -0.0;
+    // The utility beside the first block's sums (alone if there are none).
+    let mut utility = utility.map(|table| (table, &mut u));
+    if n == 0 {
+        if let Some((table, u)) = utility.take() {
+            weights.for_each(|c, w| *u += w * table[c]);
+        }
+    }
+    let mut start = 0;
+    while start < n {
+        let width = (n - start).min(16);
+        let block = &mut masked[start..start + width];
+        let first = utility.take();
+        by_size!(width, masked_block, {}, (weights, table, stride, start, threshold, first, block));
+        start += width;
+    }
+    u
+}
+
+#[inline(always)]
+fn masked_block<const N: usize>(
+    weights: &(impl JointWeights + ?Sized),
+    table: &[f64],
+    stride: usize,
+    start: usize,
+    threshold: f64,
+    utility: Option<(&[f64], &mut f64)>,
+    masked: &mut [f64],
+) {
+    let Ok(masked) = <&mut [f64; N]>::try_from(masked) else { return };
+    let mut m = *masked;
+    let add = |m: &mut [f64; N], c: usize, w: f64| {
+        let Ok(column) = <&[f64; N]>::try_from(&table[c * stride + start..][..N]) else { return };
+        let keep = u64::from(w > threshold).wrapping_neg();
+        for i in 0..N {
+            m[i] += f64::from_bits((w * column[i]).to_bits() & keep);
+        }
+    };
+    match utility {
+        Some((utility, u)) => {
+            let mut sum = *u;
+            weights.for_each(|c, w| {
+                add(&mut m, c, w);
+                sum += w * utility[c];
+            });
+            *u = sum;
+        }
+        None => weights.for_each(|c, w| add(&mut m, c, w)),
+    }
+    *masked = m;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -304,6 +392,42 @@ mod tests {
                 add_weighted_columns(&table, stride, &weights, 1e-7, None, &mut only);
                 assert_eq!(bits(&only), bits(&plain_masked), "{n} entries, masked only");
             }
+        }
+    }
+
+    #[test]
+    fn masked_sums_and_utility_are_the_plain_loops() {
+        // Weights straddling the threshold, zeros among them (a visit includes those a list
+        // leaves out); up to 16 sums in one block, more in several, none (the utility alone).
+        let w = values(9, 8);
+        let weights: Vec<(usize, f64)> = [4, 0, 7, 2, 8, 1, 3, 6, 5]
+            .into_iter()
+            .zip(w.iter().enumerate().map(|(i, x)| match i {
+                2 => 0.0,
+                5 => 3e-8,
+                _ => x.abs(),
+            }))
+            .collect();
+        for n in [0, 1, 7, 15, 16, 17, 33] {
+            let stride = n + 3;
+            let table = values(9 * stride, 9);
+            let utility = values(9, 10);
+            let mut masked = vec![0.0; n];
+            let u = masked_sums_and_utility(&weights[..], &table, stride, 1e-7, Some(&utility), &mut masked);
+            let mut plain = vec![0.0; n];
+            for &(c, w) in &weights {
+                let wm = if w > 1e-7 { w } else { 0.0 };
+                for o in 0..n {
+                    plain[o] += wm * table[c * stride + o];
+                }
+            }
+            let plain_u: f64 = weights.iter().map(|&(c, w)| w * utility[c]).sum();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&masked), bits(&plain), "{n} sums");
+            assert_eq!(u.to_bits(), plain_u.to_bits(), "{n} sums, utility");
+            let mut alone = vec![0.0; n];
+            let none = masked_sums_and_utility(&weights[..], &table, stride, 1e-7, None, &mut alone);
+            assert_eq!((bits(&alone), none.to_bits()), (bits(&plain), (-0.0f64).to_bits()), "{n} sums alone");
         }
     }
 
