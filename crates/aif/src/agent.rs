@@ -1082,7 +1082,6 @@ impl Agent {
         work: &mut StepWork,
     ) {
         let StepWork { scratch, qo: qo_all, qo_masked: masked_all, logs } = work;
-        // The running sums of policy k, in locals.
         let (mut g_k, mut utility, mut info_gain, mut novelty) =
             (eval.g[k], eval.utility[k], eval.info_gain[k], eval.param_info_gain[k]);
         let novelty_a = self.novelty_a.as_ref().filter(|_| terms.novelty);
@@ -1096,12 +1095,12 @@ impl Agent {
             // Every member's expected outcomes and the expected entropy at once, each sum over
             // the columns in order, the masked ones over those of weight above exp(-16); and
             // sum_m qo_m . ln+(softmax(C_m)) = sum_x qx(x) sum_m A_m[:, x] . ln+(softmax(C_m)).
+            // A one-hot last factor's joint weights are visited as they are made, not listed.
             let one_hot = match novelty_a {
                 None => OneHotLast::new(&g.dims, &g.factors, &state.factors),
                 Some(_) => None,
             };
             let u = match one_hot {
-                // The joint weights visited as they are made, not written down.
                 Some(weights) => {
                     masked_sums_and_utility(&weights, &layout.table, stride, LOG_EPS, utility_table, masked_all)
                 }
