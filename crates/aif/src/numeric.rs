@@ -47,13 +47,34 @@ pub fn softmax_neg_entropy(x: &mut [f64]) -> f64 {
 /// `sum q_i ln(q_i + 1e-16)` (the offset adds at most `q_i * 1e-16 / q_i = 1e-16` per entry; the
 /// rest is rounding).
 pub fn softmax_update(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if *crate::libm::INLINE_EXP {
+        // SAFETY: INLINE_EXP is true only where the CPU has FMA.
+        return unsafe { softmax_update_fma(q, ql, lp) };
+    }
+    softmax_update_with(q, ql, lp, crate::libm::exp)
+}
+
+/// [`softmax_update`] with glibc's exponential inline ([`crate::libm::exp_fma`]).
+///
+/// # Safety
+/// The CPU must have FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn softmax_update_fma(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
+    // SAFETY: the CPU has FMA (this function's contract).
+    softmax_update_with(q, ql, lp, |x| unsafe { crate::libm::exp_fma(x) })
+}
+
+#[inline(always)]
+fn softmax_update_with(q: &mut [f64], ql: &[f64], lp: &[f64], exp: impl Fn(f64) -> f64) -> (f64, f64) {
     let mut max = f64::NEG_INFINITY;
     for ((x, &l), &p) in q.iter_mut().zip(ql).zip(lp) {
         *x = l + p;
         max = max.max(*x);
     }
     let (lp, mut weighted, mut cross) = (&lp[..q.len()], 0.0, -0.0);
-    let total = softmax_from(q, max, |e, d| weighted += e * d, |i, x| cross += x * lp[i]);
+    let total = softmax_from(q, max, exp, |e, d| weighted += e * d, |i, x| cross += x * lp[i]);
     (weighted / total - crate::libm::ln(total), cross)
 }
 
@@ -62,18 +83,24 @@ pub fn softmax_update(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64) {
 #[inline]
 fn softmax_with(x: &mut [f64], term: impl FnMut(f64, f64)) -> f64 {
     let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    softmax_from(x, max, term, |_, _| {})
+    softmax_from(x, max, crate::libm::exp, term, |_, _| {})
 }
 
 /// The softmax in place from `max`, the largest entry: `exp(d_i)` (`d_i = x_i - max`), calling
 /// `term(exp(d_i), d_i)` for each entry in order, then each divided by their sum and passed to
 /// `quotient(i, q_i)` in order; returns the sum.
 #[inline(always)]
-fn softmax_from(x: &mut [f64], max: f64, mut term: impl FnMut(f64, f64), mut quotient: impl FnMut(usize, f64)) -> f64 {
+fn softmax_from(
+    x: &mut [f64],
+    max: f64,
+    exp: impl Fn(f64) -> f64,
+    mut term: impl FnMut(f64, f64),
+    mut quotient: impl FnMut(usize, f64),
+) -> f64 {
     let mut total = 0.0;
     for v in x.iter_mut() {
         let d = *v - max;
-        *v = crate::libm::exp(d);
+        *v = exp(d);
         total += *v;
         term(*v, d);
     }
