@@ -27,7 +27,24 @@ pub fn first_max(values: &[f64]) -> usize {
 
 /// `exp(x - max x) / sum exp(x - max x)`, in place.
 pub fn softmax(x: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if *crate::libm::INLINE_EXP {
+        // SAFETY: INLINE_EXP is true only where the CPU has FMA.
+        return unsafe { softmax_fma(x) };
+    }
     softmax_with(x, |_, _| {});
+}
+
+/// [`softmax`] with glibc's exponential inline ([`crate::libm::exp_fma`]).
+///
+/// # Safety
+/// The CPU must have FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn softmax_fma(x: &mut [f64]) {
+    let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // SAFETY: the CPU has FMA (this function's contract).
+    softmax_from(x, max, |x| unsafe { crate::libm::exp_fma(x) }, |_, _| {}, |_, _| {});
 }
 
 /// [`softmax`] in place (the same values), returning the negative entropy of the result from the
