@@ -32,7 +32,7 @@ pub fn softmax(x: &mut [f64]) {
         // SAFETY: INLINE_EXP is true only where the CPU has FMA.
         return unsafe { softmax_fma(x) };
     }
-    softmax_with(x, |_, _| {});
+    softmax_with(x, crate::libm::exp, |_, _| {});
 }
 
 /// [`softmax`] with glibc's exponential inline ([`crate::libm::exp_fma`]).
@@ -42,9 +42,8 @@ pub fn softmax(x: &mut [f64]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "fma")]
 unsafe fn softmax_fma(x: &mut [f64]) {
-    let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     // SAFETY: the CPU has FMA (this function's contract).
-    softmax_from(x, max, |x| unsafe { crate::libm::exp_fma(x) }, |_, _| {}, |_, _| {});
+    softmax_with(x, |x| unsafe { crate::libm::exp_fma(x) }, |_, _| {});
 }
 
 /// [`softmax`] in place (the same values), returning the negative entropy of the result from the
@@ -52,7 +51,7 @@ unsafe fn softmax_fma(x: &mut [f64]) {
 #[cfg(test)]
 pub fn softmax_neg_entropy(x: &mut [f64]) -> f64 {
     let mut weighted = 0.0;
-    let total = softmax_with(x, |e, d| weighted += e * d);
+    let total = softmax_with(x, crate::libm::exp, |e, d| weighted += e * d);
     weighted / total - total.ln()
 }
 
@@ -83,6 +82,7 @@ unsafe fn softmax_update_fma(q: &mut [f64], ql: &[f64], lp: &[f64]) -> (f64, f64
     softmax_update_with(q, ql, lp, |x| unsafe { crate::libm::exp_fma(x) })
 }
 
+/// [`softmax_update`] with `exp` for the exponentials.
 #[inline(always)]
 fn softmax_update_with(q: &mut [f64], ql: &[f64], lp: &[f64], exp: impl Fn(f64) -> f64) -> (f64, f64) {
     let mut max = f64::NEG_INFINITY;
@@ -95,17 +95,17 @@ fn softmax_update_with(q: &mut [f64], ql: &[f64], lp: &[f64], exp: impl Fn(f64) 
     (weighted / total - crate::libm::ln(total), cross)
 }
 
-/// The softmax in place, calling `term(exp(d_i), d_i)` for each entry in order (`d_i = x_i -
-/// max x`); returns `sum exp(d_i)`.
+/// The softmax in place by `exp`, calling `term(exp(d_i), d_i)` for each entry in order
+/// (`d_i = x_i - max x`); returns `sum exp(d_i)`.
 #[inline]
-fn softmax_with(x: &mut [f64], term: impl FnMut(f64, f64)) -> f64 {
+fn softmax_with(x: &mut [f64], exp: impl Fn(f64) -> f64, term: impl FnMut(f64, f64)) -> f64 {
     let max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    softmax_from(x, max, crate::libm::exp, term, |_, _| {})
+    softmax_from(x, max, exp, term, |_, _| {})
 }
 
-/// The softmax in place from `max`, the largest entry: `exp(d_i)` (`d_i = x_i - max`), calling
-/// `term(exp(d_i), d_i)` for each entry in order, then each divided by their sum and passed to
-/// `quotient(i, q_i)` in order; returns the sum.
+/// The softmax in place from `max`, the largest entry: `exp(d_i)` (`d_i = x_i - max`, by
+/// `exp`), calling `term(exp(d_i), d_i)` for each entry in order, then each divided by their sum
+/// and passed to `quotient(i, q_i)` in order; returns the sum.
 #[inline(always)]
 fn softmax_from(
     x: &mut [f64],
