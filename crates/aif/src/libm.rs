@@ -9,11 +9,12 @@
 //! beside 7.7 % in `exp` itself). Elsewhere, or if the symbols cannot be found, these are
 //! `f64::exp` and `f64::ln`.
 //!
-//! The fixed-point iteration's exponentials can also be inline ([`exp_fma`]): glibc's `__exp_fma`
-//! (glibc 2.28 and later, the algorithm of ARM's optimized-routines) done operation for
-//! operation, with its table of 2^(k/128) computed by `crates/aif/tools/exp_table.py`. It is used
-//! only where the CPU has FMA and a check against the library at first use finds the same bits
-//! ([`INLINE_EXP`]); another C library, or another algorithm in glibc, keeps the library's calls.
+//! The softmaxes' exponentials (the fixed-point iteration's and `softmax`'s) can also be inline
+//! ([`exp_fma`]): glibc's `__exp_fma` (glibc 2.28 and later, the algorithm of ARM's
+//! optimized-routines) done operation for operation, with its table of 2^(k/128) computed by
+//! `crates/aif/tools/exp_table.py`. It is used only where the CPU has FMA and a check against the
+//! library at first use finds the same bits ([`INLINE_EXP`]); another C library, or another
+//! algorithm in glibc, keeps the library's calls.
 
 use std::sync::LazyLock;
 
