@@ -102,6 +102,8 @@ struct Contraction {
     other_factors: Vec<usize>,
     bases: Vec<usize>,
     stride: usize,
+    /// The kept factor's number of states.
+    kept: usize,
 }
 
 impl Contraction {
@@ -122,7 +124,34 @@ impl Contraction {
                 index[j] = 0;
             }
         }
-        Self { other_factors: others.iter().map(|&j| factors[j]).collect(), other_dims, bases, stride: strides[keep] }
+        Self {
+            other_factors: others.iter().map(|&j| factors[j]).collect(),
+            other_dims,
+            bases,
+            stride: strides[keep],
+            kept: dims[keep],
+        }
+    }
+
+    /// `entry(bases[c] + s * stride)` for every joint state `c` of the other factors and state `s`
+    /// of the kept one, at `c * kept + s`: the entries one joint weight multiplies, side by side.
+    fn gathered(&self, entry: impl Fn(usize) -> f64) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.bases.len() * self.kept);
+        for &base in &self.bases {
+            out.extend((0..self.kept).map(|s| entry(base + s * self.stride)));
+        }
+        out
+    }
+}
+
+/// `acc[s] += column[c * n + s] * w` for every joint weight `(c, w)` in order, `n = acc.len()`: each
+/// entry's products summed in the weights' order.
+fn add_weighted_columns(acc: &mut [f64], columns: &[f64], weights: &[(usize, f64)]) {
+    let n = acc.len();
+    for &(c, w) in weights {
+        for (x, &v) in acc.iter_mut().zip(&columns[c * n..(c + 1) * n]) {
+            *x += v * w;
+        }
     }
 }
 
@@ -133,6 +162,12 @@ struct Plan {
     /// For every factor: `(child, contraction)` of each factor whose B depends on it.
     children: Vec<Vec<(usize, Contraction)>>,
     transition_dims: Vec<Vec<usize>>,
+    /// For every factor and action: its B with the next states of each column side by side,
+    /// `[column][next]`.
+    past: Vec<Vec<Vec<f64>>>,
+    /// For every factor, each of `children`' B under each action, gathered by its contraction for
+    /// every next state: `[next][other parents' joint state][this factor's state]`.
+    future: Vec<Vec<Vec<Vec<f64>>>>,
 }
 
 impl Plan {
@@ -154,9 +189,51 @@ impl Plan {
         };
         let likelihood = plans(model.modalities.iter().map(|m| m.factors.as_slice()).collect());
         let children = plans(model.transitions.iter().map(|t| t.factors.as_slice()).collect());
-        let transition_dims = model.transitions.iter().map(|t| model.dims_of(&t.factors)).collect();
-        Self { likelihood, children, transition_dims }
+        let transition_dims: Vec<Vec<usize>> = model.transitions.iter().map(|t| model.dims_of(&t.factors)).collect();
+        // B_f[next, column, a] is at (next * columns + column) * controls + a.
+        let entry = |f: usize, next: usize, column: usize, a: usize| {
+            let columns: usize = transition_dims[f].iter().product();
+            model.transitions[f].tensor[(next * columns + column) * model.factors[f].num_controls + a]
+        };
+        let past = (0..nf)
+            .map(|f| {
+                let (n, columns): (usize, usize) = (model.factors[f].num_states, transition_dims[f].iter().product());
+                let by_column = |a| (0..columns).flat_map(|c| (0..n).map(move |next| entry(f, next, c, a))).collect();
+                (0..model.factors[f].num_controls).map(by_column).collect()
+            })
+            .collect();
+        let future = children
+            .iter()
+            .map(|of_f| {
+                of_f.iter()
+                    .map(|(i, plan): &(usize, Contraction)| {
+                        let i = *i;
+                        let by_next = |a| {
+                            let next = 0..model.factors[i].num_states;
+                            next.flat_map(|next| plan.gathered(|column| entry(i, next, column, a))).collect()
+                        };
+                        (0..model.factors[i].num_controls).map(by_next).collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Self { likelihood, children, transition_dims, past, future }
     }
+
+    /// Each modality's likelihood slice at one step gathered for every factor's contraction, in
+    /// the order of `likelihood[f]`.
+    fn gathered_likelihoods(&self, lh: &[Vec<f64>]) -> Vec<Vec<Vec<f64>>> {
+        let gather = |of_f: &Vec<(usize, Contraction)>| of_f.iter().map(|(m, c)| c.gathered(|j| lh[*m][j])).collect();
+        self.likelihood.iter().map(gather).collect()
+    }
+}
+
+/// The window's observations as likelihood slices: per step, each modality's slice (`lh`) and
+/// the same gathered for every factor's contraction (`gathered[t][f]`, see
+/// [`Plan::gathered_likelihoods`]).
+struct Window<'a> {
+    lh: &'a [Vec<Vec<f64>>],
+    gathered: &'a [Vec<Vec<Vec<f64>>>],
 }
 
 /// The messages one factor at one time step receives in MMP, and the buffers they are built in
@@ -175,19 +252,14 @@ struct Messages {
 }
 
 impl Messages {
-    /// Adds to `ln_a` the log of each modality's likelihood with the other factors averaged out.
-    fn likelihood(&mut self, plan: &Plan, lh: &[Vec<f64>], q: &[Vec<f64>], f: usize, n: usize) {
-        for (m, plan) in &plan.likelihood[f] {
-            let l = &lh[*m];
+    /// Adds to `ln_a` the log of each modality's likelihood with the other factors averaged out
+    /// (`gathered`: the step's slices of the modalities of `plan.likelihood[f]`, gathered).
+    fn likelihood(&mut self, plan: &Plan, gathered: &[Vec<f64>], q: &[Vec<f64>], f: usize, n: usize) {
+        for ((_, plan), l) in plan.likelihood[f].iter().zip(gathered) {
             joint_weights(&plan.other_dims, &plan.other_factors, q, &mut self.scratch);
             self.msg.clear();
             self.msg.resize(n, 0.0);
-            for &(c, w) in &self.scratch.weights {
-                let base = plan.bases[c];
-                for (s, x) in self.msg.iter_mut().enumerate() {
-                    *x += l[base + s * plan.stride] * w;
-                }
-            }
+            add_weighted_columns(&mut self.msg, l, &self.scratch.weights);
             for (acc, &x) in self.ln_a.iter_mut().zip(&self.msg) {
                 *acc += ln_plus(x);
             }
@@ -196,38 +268,29 @@ impl Messages {
 
     /// Sets `ln_past` to the log of B (under `actions[f]`) applied to the beliefs one step before.
     fn past(&mut self, model: &Model, plan: &Plan, q_prev: &[Vec<f64>], actions: &[usize], f: usize, n: usize) {
-        let tr = &model.transitions[f];
-        let (controls, a) = (model.factors[f].num_controls, actions[f]);
-        let columns: usize = plan.transition_dims[f].iter().product();
-        joint_weights(&plan.transition_dims[f], &tr.factors, q_prev, &mut self.scratch);
-        let weights = &self.scratch.weights;
-        self.ln_past.extend((0..n).map(|s| {
-            let x: f64 = weights.iter().map(|&(c, w)| tr.tensor[(s * columns + c) * controls + a] * w).sum();
-            ln_plus(x)
-        }));
+        joint_weights(&plan.transition_dims[f], &model.transitions[f].factors, q_prev, &mut self.scratch);
+        // Each next state's products from -0.0 in the weights' order, as `Iterator::sum`.
+        self.msg.clear();
+        self.msg.resize(n, -0.0);
+        add_weighted_columns(&mut self.msg, &plan.past[f][actions[f]], &self.scratch.weights);
+        self.ln_past.extend(self.msg.iter().map(|&x| ln_plus(x)));
     }
 
     /// Sets `ln_future` to half the summed log messages back from every child factor at the next
     /// step (`spm_norm(b.T) . q_{t+1}[child]`).
     fn future(&mut self, model: &Model, plan: &Plan, q_next: &[Vec<f64>], actions: &[usize], f: usize, n: usize) {
-        for (i, plan_i) in &plan.children[f] {
+        for ((i, plan_i), gathered) in plan.children[f].iter().zip(&plan.future[f]) {
             let i = *i;
-            let tr = &model.transitions[i];
-            let (controls, a) = (model.factors[i].num_controls, actions[i]);
-            let columns: usize = plan.transition_dims[i].iter().product();
             let ni = model.factors[i].num_states;
+            let gathered = &gathered[actions[i]];
+            let block = plan_i.bases.len() * n;
             // b[s', s_f]: B of child i with its other parents averaged out.
             joint_weights(&plan_i.other_dims, &plan_i.other_factors, q_next, &mut self.scratch);
             self.b.clear();
             self.b.resize(ni * n, 0.0);
             for next in 0..ni {
                 let row = &mut self.b[next * n..(next + 1) * n];
-                for &(c, w) in &self.scratch.weights {
-                    let base = next * columns + plan_i.bases[c];
-                    for (s, x) in row.iter_mut().enumerate() {
-                        *x += tr.tensor[(base + s * plan_i.stride) * controls + a] * w;
-                    }
-                }
+                add_weighted_columns(row, &gathered[next * block..(next + 1) * block], &self.scratch.weights);
             }
             self.msg.clear();
             self.msg.resize(n, 0.0);
@@ -337,12 +400,14 @@ impl Agent {
         }
         let lh = observations.iter().map(|o| self.likelihood_slices(o)).collect::<Result<Vec<_>, _>>()?;
         let plan = Plan::new(self.model());
+        let gathered: Vec<_> = lh.iter().map(|lh| plan.gathered_likelihoods(lh)).collect();
+        let window = Window { lh: &lh, gathered: &gathered };
         let mut qs = Vec::with_capacity(n);
         let mut f = Vec::with_capacity(n);
         for (p, policy) in self.policies().iter().enumerate() {
             let actions: Vec<&[usize]> =
                 past_actions.iter().map(Vec::as_slice).chain(policy.steps.iter().map(Vec::as_slice)).collect();
-            let (seq, free_energy) = self.run_mmp(&plan, &lh, &actions, prior.for_policy(p), options);
+            let (seq, free_energy) = self.run_mmp(&plan, &window, &actions, prior.for_policy(p), options);
             qs.push(seq.into_iter().map(Beliefs::new).collect());
             f.push(free_energy);
         }
@@ -353,7 +418,7 @@ impl Agent {
     fn run_mmp(
         &self,
         plan: &Plan,
-        lh: &[Vec<Vec<f64>>],
+        window: &Window<'_>,
         actions: &[&[usize]],
         prior: &Beliefs,
         options: &MmpOptions,
@@ -361,7 +426,7 @@ impl Agent {
         let model = self.model();
         let nf = model.factors.len();
         let sizes = model.num_states();
-        let past_len = lh.len();
+        let (lh, past_len) = (window.lh, window.lh.len());
         let infer_len = actions.len() + 1;
         let future_cutoff = infer_len - 2;
         let mut qs: Vec<Vec<Vec<f64>>> =
@@ -377,7 +442,7 @@ impl Agent {
                     m.ln_a.clear();
                     m.ln_a.resize(n, 0.0);
                     if t < past_len {
-                        m.likelihood(plan, &lh[t], &qs[t], f, n);
+                        m.likelihood(plan, &window.gathered[t][f], &qs[t], f, n);
                     }
                     m.ln_past.clear();
                     if t == 0 {
