@@ -248,6 +248,8 @@ struct Messages {
     ln_future: Vec<f64>,
     msg: Vec<f64>,
     b: Vec<f64>,
+    /// The gradient step's prediction errors.
+    err: Vec<f64>,
     scratch: Scratch,
 }
 
@@ -255,8 +257,13 @@ impl Messages {
     /// Adds to `ln_a` the log of each modality's likelihood with the other factors averaged out
     /// (`gathered`: the step's slices of the modalities of `plan.likelihood[f]`, gathered).
     fn likelihood(&mut self, plan: &Plan, gathered: &[Vec<f64>], q: &[Vec<f64>], f: usize, n: usize) {
+        let mut weighted: Option<&[usize]> = None;
         for ((_, plan), l) in plan.likelihood[f].iter().zip(gathered) {
-            joint_weights(&plan.other_dims, &plan.other_factors, q, &mut self.scratch);
+            // Modalities over the same factors (all five of the UEE model's) share the weights.
+            if weighted != Some(&plan.other_factors[..]) {
+                joint_weights(&plan.other_dims, &plan.other_factors, q, &mut self.scratch);
+                weighted = Some(&plan.other_factors);
+            }
             self.msg.clear();
             self.msg.resize(n, 0.0);
             add_weighted_columns(&mut self.msg, l, &self.scratch.weights);
@@ -310,23 +317,36 @@ impl Messages {
 
     /// One gradient step of `q` on the free energy (`tau`); returns this marginal's share of F.
     /// `coeff` is 2 where a future message exists, else 1; `edge`: the window's first or last step.
-    fn gradient_step(&self, q: &mut Vec<f64>, coeff: f64, edge: bool, nf: usize, tau: f64) -> f64 {
+    fn gradient_step(&mut self, q: &mut Vec<f64>, coeff: f64, edge: bool, nf: usize, tau: f64) -> f64 {
         let n = q.len();
-        let (ln_a, ln_past, ln_future) = (&self.ln_a, &self.ln_past, &self.ln_future);
-        let mut ln_q: Vec<f64> = q.iter().map(|&x| ln_plus(x)).collect();
-        let err: Vec<f64> = (0..n).map(|s| (coeff * ln_a[s] + ln_past[s] + ln_future[s]) - coeff * ln_q[s]).collect();
+        let Self { ln_a, ln_past, ln_future, msg: ln_q, err, .. } = self;
+        ln_q.clear();
+        ln_q.extend(q.iter().map(|&x| ln_plus(x)));
+        err.clear();
+        err.extend((0..n).map(|s| (coeff * ln_a[s] + ln_past[s] + ln_future[s]) - coeff * ln_q[s]));
         let mean = err.iter().sum::<f64>() / n as f64;
-        for (lq, &e) in ln_q.iter_mut().zip(&err) {
+        for (lq, &e) in ln_q.iter_mut().zip(err.iter()) {
             *lq += tau * (e - mean);
         }
-        softmax(&mut ln_q);
-        let sx = std::mem::replace(q, ln_q);
-        (0..n)
+        softmax(ln_q);
+        // This marginal's share of F, under its beliefs before the step.
+        let share = (0..n)
             .map(|s| {
                 let e = if edge { err[s] } else { err[s] - (nf - 1) as f64 * ln_a[s] / nf as f64 };
-                sx[s] * (0.5 * e)
+                q[s] * (0.5 * e)
             })
-            .sum::<f64>()
+            .sum::<f64>();
+        std::mem::swap(q, ln_q);
+        share
+    }
+
+    /// Sets `q` to the fixed point of its messages, `softmax(ln_a + ln_past + ln_future)`.
+    fn fixed_point(&mut self, q: &mut Vec<f64>) {
+        let Self { ln_a, ln_past, ln_future, msg: x, .. } = self;
+        x.clear();
+        x.extend((0..q.len()).map(|s| ln_a[s] + ln_past[s] + ln_future[s]));
+        softmax(x);
+        std::mem::swap(q, x);
     }
 }
 
@@ -460,9 +480,7 @@ impl Agent {
                         let edge = t == 0 || t == infer_len - 1;
                         free_energy += m.gradient_step(&mut qs[t][f], coeff, edge, nf, options.tau);
                     } else {
-                        let mut x: Vec<f64> = (0..n).map(|s| m.ln_a[s] + m.ln_past[s] + m.ln_future[s]).collect();
-                        softmax(&mut x);
-                        qs[t][f] = x;
+                        m.fixed_point(&mut qs[t][f]);
                     }
                 }
                 if !options.grad_descent {
