@@ -252,3 +252,47 @@ def test_the_agent_demo():
             s[1] = int(action[1])
         return [int(utils.sample(world["A"][m][:, s[0], s[1]])) for m in range(3)]
     compare(setup, observe, 6, 11)
+
+
+def test_action_selection_is_pymdps_to_the_draw():
+    """`sample_action` against pymdp's `control.sample_action` (marginal, deterministic and
+    stochastic) and `select_highest` on the same q_pi and policies from the same global stream:
+    exact ties, near-ties within 1e-8, ties just outside, several factors, a factor of one action."""
+    from pymdp.legacy import control
+
+    rng = np.random.default_rng(3)
+    num_controls = [4, 1, 3]
+    policies = [np.array([[a, 0, b]]) for a in range(4) for b in range(3)]
+    cases = []
+    for k in range(60):
+        q_pi = rng.dirichlet(np.ones(len(policies)))
+        if k % 3 == 0:
+            q_pi = np.round(q_pi * 4) / max(np.round(q_pi * 4).sum(), 1.0)  # exact ties
+        if k % 3 == 1:
+            q_pi[1] = q_pi[0] + (0.5e-8 if k % 2 else 2e-8)  # within and outside 1e-8
+        cases.append(q_pi)
+    M, _ = random_model(np.random.default_rng(5))
+    for selection in ("deterministic", "stochastic"):
+        agent = uee.Agent(A=M["A"], B=M["B"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"],
+                          action_selection=selection)
+        agent.policies, agent.num_controls = policies, num_controls
+        for q_pi in cases:
+            np.random.seed(17)
+            theirs = control.sample_action(q_pi, policies, num_controls, action_selection=selection, alpha=16.0)
+            after_theirs = np.random.random()
+            np.random.seed(17)
+            agent.q_pi = q_pi
+            ours = agent.sample_action()
+            assert list(ours) == list(theirs), f"{selection}: {q_pi}"
+            assert np.random.random() == after_theirs, "a different number of draws"
+    for values in cases + [np.array([0.3, 0.3, 0.4 - 1e-9]), np.array([1.0]), np.array([-2.0, -2.0 + 1e-9])]:
+        np.random.seed(4)
+        theirs = control.select_highest(values)
+        np.random.seed(4)
+        assert uee.agent._select_highest(values) == theirs
+    # Nothing is within 1e-8 of a NaN or infinite maximum: pymdp fails to index, and so does this.
+    for values in (np.array([0.5, np.nan]), np.array([0.2, np.inf]), np.array([np.nan, 1.0, 1.0])):
+        with pytest.raises(IndexError):
+            control.select_highest(values)
+        with pytest.raises(IndexError):
+            uee.agent._select_highest(values)

@@ -59,12 +59,23 @@ def _sample(p):
 
 
 def _select_highest(values):
-    """pymdp's `select_highest`: the maximum; near-ties (1e-8) drawn from numpy's global stream."""
-    best = np.amax(values)
+    """pymdp's `select_highest`: the maximum; near-ties (1e-8) drawn from numpy's global stream.
+    The values as Python floats (the same doubles and arithmetic, without NumPy's per-call cost);
+    a NaN makes the maximum NaN, as `np.amax`, so that nothing is selected, as in pymdp."""
+    values = np.asarray(values, dtype=float).ravel().tolist()
+    best = float("nan") if any(v != v for v in values) else max(values)
     same = [i for i, v in enumerate(values) if abs(v - best) <= 1e-8]
     if len(same) > 1:
         return int(same[np.random.choice(len(same))])
     return int(same[0])
+
+
+def _members(group):
+    """The arrays of a model attribute, as iterating it gives them: an object array's elements, a
+    numeric array's rows, a list's items."""
+    if isinstance(group, np.ndarray) and group.dtype == object:
+        return group.tolist()
+    return list(group)
 
 
 class Agent:
@@ -186,13 +197,15 @@ class Agent:
             groups += [self.pA if self.pA is not None else [], self.pB if self.pB is not None else []]
         if self.H is not None:
             groups.append(self.H)
-        arrays = [np.ascontiguousarray(a, dtype=float) for group in groups for a in group]
-        shapes = tuple(a.shape for a in arrays)
+        groups = [_members(g) for g in groups]
+        # Each array with its dtype and shape (its bytes are C order whatever its strides); what is
+        # not an array is read as the engine reads it.
+        arrays = [a if type(a) is np.ndarray else np.asarray(a, dtype=float) for g in groups for a in g]
+        arrays += [p if type(p) is np.ndarray else np.asarray(p) for p in self.policies]
         scalars = (self.gamma, self.use_utility, self.use_states_info_gain, self.use_param_info_gain,
                    self.inference_params.get("num_iter", 10), self.inference_params.get("dF_tol", 0.001),
                    self.ii_depth, self.ii_threshold, tuple(len(g) for g in groups))
-        policies = np.ascontiguousarray(np.array([np.asarray(p) for p in self.policies], dtype=np.int64))
-        return shapes, scalars, b"".join(a.tobytes() for a in arrays), policies.shape, policies.tobytes()
+        return scalars, [(a.shape, a.dtype) for a in arrays], [a.tobytes() for a in arrays]
 
     def _engine(self):
         key = self._key()
@@ -327,10 +340,11 @@ class Agent:
         return q_pi, G
 
     def _marginals(self):
-        marginals = [np.zeros(n) for n in self.num_controls]
-        for p, policy in enumerate(self.policies):
-            for f, a in enumerate(np.asarray(policy)[0, :]):
-                marginals[f][int(a)] += self.q_pi[p]
+        # Each factor's first actions over the policies, q_pi added in the policies' order (as
+        # `np.bincount` adds its weights) from 0: pymdp's loop, in one call per factor.
+        first = np.array([np.asarray(policy)[0, :] for policy in self.policies]).astype(int)
+        q_pi = np.asarray(self.q_pi, dtype=float)
+        marginals = [np.bincount(first[:, f], weights=q_pi, minlength=n) for f, n in enumerate(self.num_controls)]
         return [m / m.sum() for m in marginals]
 
     def sample_action(self):
