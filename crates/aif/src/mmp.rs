@@ -190,15 +190,16 @@ impl Plan {
         let likelihood = plans(model.modalities.iter().map(|m| m.factors.as_slice()).collect());
         let children = plans(model.transitions.iter().map(|t| t.factors.as_slice()).collect());
         let transition_dims: Vec<Vec<usize>> = model.transitions.iter().map(|t| model.dims_of(&t.factors)).collect();
+        let columns: Vec<usize> = transition_dims.iter().map(|d| d.iter().product()).collect();
         // B_f[next, column, a] is at (next * columns + column) * controls + a.
         let entry = |f: usize, next: usize, column: usize, a: usize| {
-            let columns: usize = transition_dims[f].iter().product();
-            model.transitions[f].tensor[(next * columns + column) * model.factors[f].num_controls + a]
+            model.transitions[f].tensor[(next * columns[f] + column) * model.factors[f].num_controls + a]
         };
         let past = (0..nf)
             .map(|f| {
-                let (n, columns): (usize, usize) = (model.factors[f].num_states, transition_dims[f].iter().product());
-                let by_column = |a| (0..columns).flat_map(|c| (0..n).map(move |next| entry(f, next, c, a))).collect();
+                let n = model.factors[f].num_states;
+                let by_column =
+                    |a| (0..columns[f]).flat_map(|c| (0..n).map(move |next| entry(f, next, c, a))).collect();
                 (0..model.factors[f].num_controls).map(by_column).collect()
             })
             .collect();
