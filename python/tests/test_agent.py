@@ -296,3 +296,34 @@ def test_action_selection_is_pymdps_to_the_draw():
             control.select_highest(values)
         with pytest.raises(IndexError):
             uee.agent._select_highest(values)
+
+
+def test_learning_replaces_the_engines_a_in_place_and_refuses_a_bad_one():
+    """After update_A the engine is the one a rebuild from the new A (and pA) gives (the demos
+    above compare every step with pymdp); a replacement A that is not a distribution, or one
+    without the counts an information-gain agent keeps, is a ValueError naming it."""
+    M, _ = random_model(np.random.default_rng(5))
+    for novelty in (False, True):
+        pA = utils.dirichlet_like(M["A"], scale=2.0)
+        agent = uee.Agent(A=M["A"], B=M["B"], pA=pA, A_factor_list=M["A_factor_list"],
+                          B_factor_list=M["B_factor_list"], use_param_info_gain=novelty)
+        obs = [0] * len(M["A"])
+        agent.infer_states(obs)
+        agent.update_A(obs)
+        in_place = agent._engine_cache
+        agent.infer_policies()
+        assert agent._engine_cache is in_place, "the engine was built again"
+        q_pi, G = agent.q_pi.copy(), agent.G.copy()
+        agent._engine_key = None  # a rebuild from the same arrays
+        q_pi2, G2 = agent.infer_policies()
+        assert agent._engine_cache is not in_place
+        assert q_pi.tobytes() == q_pi2.tobytes() and G.tobytes() == G2.tobytes()
+        engine = agent._engine()
+        bad = [np.array(a, dtype=float) for a in agent.A]
+        bad[0] = bad[0] * 2.0
+        counts = [np.array(p, dtype=float) for p in agent.pA]
+        with pytest.raises(ValueError, match="A\\[m0\\]: summed over its outcome axis.*not 1"):
+            engine.with_likelihoods(list(range(len(bad))), bad, counts)
+        if novelty:
+            with pytest.raises(ValueError, match="give the counts with A"):
+                engine.with_likelihoods([0], [np.array(a, dtype=float) for a in agent.A])

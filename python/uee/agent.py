@@ -385,8 +385,14 @@ class Agent:
             obs = [int(obs)] if isinstance(obs, (int, np.integer)) else [int(o) for o in obs]
             flat = engine.update_a(_floats(self.pA), obs, _floats(self.qs), float(self.lr_pA), modalities)
         qA = _obj_array([v.reshape(self.pA[m].shape) for m, v in enumerate(flat)])
-        self.pA = qA
-        self.A = _norm(qA)
+        A = _norm(qA)
+        # The engine an engine built again from the new A (and pA) would be, made from this one:
+        # only A (every modality's, as pymdp replaces all of it) and the counts changed.
+        novelty = self.use_param_info_gain
+        updated = engine.with_likelihoods(list(range(self.num_modalities)), _floats(A),
+                                          _floats(qA) if novelty else None)
+        self.pA, self.A = qA, A
+        self._engine_cache, self._engine_key = updated, self._key()
         return qA
 
     def update_B(self, qs_prev):

@@ -15,7 +15,7 @@ use crate::expectations::{Expectations, GroupTerms};
 use crate::inductive::{Inductive, InductiveOptions};
 use crate::kernels::{add_rows, add_weighted_columns, masked_sums_and_utility, weighted_rows};
 use crate::learning::check_counts;
-use crate::model::{Model, ModelError, Policy};
+use crate::model::{check_stochastic, Model, ModelError, Policy};
 use crate::numeric::{is_finite_non_negative, ln_plus, softmax, softmax_update, LOG_EPS};
 use std::sync::OnceLock;
 
@@ -598,20 +598,78 @@ impl Agent {
                 });
             };
             crate::learning::expected_into(&pa[m], modality.num_outcomes, &mut modality.likelihood, &mut totals)?;
-            self.modalities[m].likelihood_changed();
-            for g in self.groups.iter_mut().filter(|g| g.members.contains(&m)) {
-                g.layout.take();
-                // A learning agent keeps no log-likelihoods: they would be stale at every step.
-                g.log_likelihoods = Vec::new();
-            }
-            if let Some(all) = self.options.pa.as_mut() {
-                all[m].copy_from_slice(&pa[m]);
-                if let Some(novelty_a) = self.novelty_a.as_mut() {
-                    novelty_a[m] = novelty(&pa[m], self.model.modalities[m].num_outcomes);
-                }
-            }
+            self.likelihood_replaced(m, &pa[m]);
         }
         Ok(())
+    }
+
+    /// Replaces the A of each modality in `which` by its array in `a` (one per modality, each in
+    /// its A's layout), checked as a model's A is (shape, finite, non-negative, columns summing
+    /// to one), and, where the agent keeps pA (`use_param_info_gain`), its counts by `pa`'s: what
+    /// a new agent over the new A and counts would hold, without building one. The tables made
+    /// from those A are made again when an inference first needs them. Nothing changes on an
+    /// error.
+    pub fn set_likelihoods(
+        &mut self,
+        which: &[usize],
+        a: &[Vec<f64>],
+        pa: Option<&[Vec<f64>]>,
+    ) -> Result<(), ModelError> {
+        let n = self.model.modalities.len();
+        let counts = match (&self.options.pa, pa) {
+            (Some(_), None) => {
+                return Err(ModelError::Invalid {
+                    what: "pA".into(),
+                    why: "this agent keeps pA (use_param_info_gain): give the counts with A".into(),
+                })
+            }
+            (Some(_), Some(pa)) => Some(pa),
+            (None, _) => None,
+        };
+        let sizes: Vec<usize> = self.model.modalities.iter().map(|m| m.likelihood.len()).collect();
+        if a.len() != n {
+            return Err(ModelError::Invalid {
+                what: "A".into(),
+                why: format!("{} arrays for {n} modalities", a.len()),
+            });
+        }
+        if let Some(pa) = counts {
+            check_counts("pA", pa, &sizes)?;
+        }
+        for &m in which {
+            let Some(modality) = self.model.modalities.get(m) else {
+                return Err(ModelError::Invalid {
+                    what: "modalities".into(),
+                    why: format!("index {m}; there are {n}"),
+                });
+            };
+            let mut shape = vec![modality.num_outcomes];
+            shape.extend(self.model.dims_of(&modality.factors));
+            check_stochastic(&format!("A[{}]", modality.name), &shape, &a[m], "outcome")?;
+        }
+        for &m in which {
+            self.model.modalities[m].likelihood.copy_from_slice(&a[m]);
+            let empty = Vec::new();
+            self.likelihood_replaced(m, counts.map_or(&empty, |pa| &pa[m]));
+        }
+        Ok(())
+    }
+
+    /// What depends on modality `m`'s A, after it changed: its tables, to be made again, and,
+    /// where the agent keeps pA, its counts `pa_m` and their novelty.
+    fn likelihood_replaced(&mut self, m: usize, pa_m: &[f64]) {
+        self.modalities[m].likelihood_changed();
+        for g in self.groups.iter_mut().filter(|g| g.members.contains(&m)) {
+            g.layout.take();
+            // A learning agent keeps no log-likelihoods: they would be stale at every step.
+            g.log_likelihoods = Vec::new();
+        }
+        if let Some(all) = self.options.pa.as_mut() {
+            all[m].copy_from_slice(pa_m);
+            if let Some(novelty_a) = self.novelty_a.as_mut() {
+                novelty_a[m] = novelty(pa_m, self.model.modalities[m].num_outcomes);
+            }
+        }
     }
 
     /// Makes factor `f`'s B under action `a` the expected value of its counts `pb` (the whole

@@ -347,7 +347,12 @@ fn check_len(tensor: &str, shape: &[usize], got: usize) -> Result<(), ModelError
 }
 
 /// Checks shape, non-negativity and that every column over the first axis sums to one.
-fn check_stochastic(tensor: &str, shape: &[usize], values: &[f64], first_axis: &'static str) -> Result<(), ModelError> {
+pub(crate) fn check_stochastic(
+    tensor: &str,
+    shape: &[usize],
+    values: &[f64],
+    first_axis: &'static str,
+) -> Result<(), ModelError> {
     check_len(tensor, shape, values.len())?;
     if let Some(i) = values.iter().position(|&v| !is_finite_non_negative(v)) {
         return Err(ModelError::Negative { tensor: tensor.to_string(), index: unravel(i, shape), value: values[i] });

@@ -511,3 +511,49 @@ fn dependencies_by_index_build_the_same_model_and_a_bad_index_is_named() {
         .unwrap_err();
     assert!(matches!(&e, ModelError::UnknownFactor(name, _) if name == "#3"), "{e}");
 }
+
+proptest! {
+    /// `set_likelihoods` makes the agent a new agent over the new A (and pA) would be: the same
+    /// posteriors, G and q_pi to the bit, with and without the parameter information gain; a
+    /// bad A changes nothing.
+    #[test]
+    fn replacing_a_is_building_the_agent_again(
+        s in spec(),
+        w in prop::collection::vec(0.05f64..1.0, 48),
+        novelty in any::<bool>(),
+    ) {
+        // The same model but for A, made from `w`.
+        let new_a = |a: &[f64], outcomes: usize| stochastic(&w[..a.len()], outcomes);
+        let t = Spec { a0: new_a(&s.a0, s.outcomes[0]), a1: new_a(&s.a1, s.outcomes[1]), ..s.clone() };
+        let (before, after) = (build(&s), build(&t));
+        let policies: Vec<Policy> = (0..2).flat_map(|a| (0..2).map(move |b| Policy::one_step(vec![a, b]))).collect();
+        let counts = |m: &Model| m.modalities.iter().map(|x| x.likelihood.iter().map(|p| 3.0 * p).collect()).collect::<Vec<Vec<f64>>>();
+        let options = |m: &Model| AgentOptions {
+            use_param_info_gain: novelty,
+            pa: novelty.then(|| counts(m)),
+            ..AgentOptions::new(policies.clone())
+        };
+        let mut replaced = Agent::new(before.clone(), options(&before)).unwrap();
+        // Used before the change, so that its tables exist and must be made again.
+        let prior = replaced.initial_beliefs();
+        replaced.infer_policies(&replaced.infer_states(&[0, 1], &prior).unwrap()).unwrap();
+        let a: Vec<Vec<f64>> = after.modalities.iter().map(|m| m.likelihood.clone()).collect();
+        let pa = counts(&after);
+        let mut bad = a.clone();
+        bad[1][0] += 0.5;
+        let unchanged = replaced.clone();
+        prop_assert!(replaced.set_likelihoods(&[0, 1], &bad, Some(&pa)).is_err());
+        prop_assert_eq!(replaced.model(), unchanged.model());
+        replaced.set_likelihoods(&[0, 1], &a, Some(&pa)).unwrap();
+        let fresh = Agent::new(after.clone(), options(&after)).unwrap();
+        prop_assert_eq!(replaced.model(), fresh.model());
+        for obs in [[0usize, 0], [1, 1], [0, 1]] {
+            let q = replaced.infer_states(&obs, &prior).unwrap();
+            let q_fresh = fresh.infer_states(&obs, &prior).unwrap();
+            prop_assert_eq!(&q, &q_fresh);
+            let (e, e_fresh) = (replaced.infer_policies(&q).unwrap(), fresh.infer_policies(&q).unwrap());
+            prop_assert_eq!(e.g, e_fresh.g);
+            prop_assert_eq!(e.q_pi, e_fresh.q_pi);
+        }
+    }
+}

@@ -239,6 +239,23 @@ impl Engine {
         Ok(evaluation(py, eval))
     }
 
+    /// This engine with the A of the modalities `which` replaced by `a`'s (every modality's array
+    /// given, as `Engine(...)` takes them) and, where it keeps pA, its counts by `pa`'s: what
+    /// building an engine again from the new arrays gives, without building it.
+    #[pyo3(signature = (which, a, pa=None))]
+    fn with_likelihoods(
+        &self,
+        which: Vec<usize>,
+        a: Vec<PyReadonlyArrayDyn<'_, f64>>,
+        pa: Option<Vec<PyReadonlyArrayDyn<'_, f64>>>,
+    ) -> PyResult<Engine> {
+        let a = flat_tensors("A", &a)?;
+        let pa = pa.map(|pa| flat_tensors("pA", &pa)).transpose()?;
+        let mut agent = self.agent.clone();
+        agent.set_likelihoods(&which, &a, pa.as_deref()).map_err(value_error)?;
+        Ok(Engine { agent })
+    }
+
     /// pymdp's `update_A` counts: pA after `obs` (outcomes) under beliefs `qs`.
     fn update_a<'py>(
         &self,
