@@ -66,6 +66,14 @@ def test_malformed_models_and_inputs_never_panic():
     call(engine.infer_states_mmp, [[0, 0]], False, [], [], False, 0, True, float("inf"))
     call(engine.infer_policies_mmp, [[q]], np.zeros(5))
     call(engine.update_b, [b.copy() for b in B], [7, 0], q, q, 1.0, None)
+    for _ in range(100):
+        a = [x.copy() for x in A]
+        k = int(rng.integers(0, len(a)))
+        a[k] = mutate(rng, a[k])
+        call(engine.with_likelihoods, [0, 1], a)
+        call(engine.with_likelihoods, [0, 1], a, [x * 2.0 for x in a])
+    for which, a in (([2], A), ([0, 0], A), ([0], A[:1]), ([], []), ([1], A + A)):
+        call(engine.with_likelihoods, which, a)
     call(engine.update_b, [b.copy() for b in B], [0, 0], q, q, 1.0, [9])
     call(_uee.construct_policies, [2, 3], [0, 0], 0, [5])
     call(_uee.construct_policies, [], None, 3, None)
