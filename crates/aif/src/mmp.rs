@@ -144,15 +144,11 @@ impl Contraction {
     }
 }
 
-/// `acc[s] += column[c * n + s] * w` for every joint weight `(c, w)` in order, `n = acc.len()`: each
-/// entry's products summed in the weights' order.
+/// `acc[s] += w * columns[c * n + s]` for every joint weight `(c, w)` in order, `n = acc.len()`:
+/// each entry's products summed in the weights' order, by the engine's kernel with no weight
+/// masked (the weights are products of checked beliefs, never NaN).
 fn add_weighted_columns(acc: &mut [f64], columns: &[f64], weights: &[(usize, f64)]) {
-    let n = acc.len();
-    for &(c, w) in weights {
-        for (x, &v) in acc.iter_mut().zip(&columns[c * n..(c + 1) * n]) {
-            *x += v * w;
-        }
-    }
+    crate::kernels::add_weighted_columns(columns, acc.len(), weights, f64::NEG_INFINITY, None, acc);
 }
 
 /// What one MMP call needs of the model, shared by every policy.
