@@ -986,6 +986,15 @@ impl Agent {
         }
     }
 
+    /// Factor `f`'s beliefs one step ahead under its action `a` (one factor of
+    /// [`Agent::predict`], for MMP's messages from the past), into `out`. `predict_with` keeps
+    /// its own loop over the factors: through this call its benchmark ran 2 % slower.
+    pub(crate) fn predict_factor(&self, f: usize, q: &[Vec<f64>], a: usize, scratch: &mut Scratch, out: &mut Vec<f64>) {
+        let plan = &self.transition_plans[f];
+        joint_weights(&plan.dims, &self.model.transitions[f].factors, q, scratch);
+        plan.apply(&scratch.weights, a, out);
+    }
+
     /// For every factor, the joint weights under `q` of the factors its B depends on.
     pub(crate) fn transition_weights(&self, q: &Beliefs, scratch: &mut Scratch, out: &mut Vec<Vec<(usize, f64)>>) {
         out.resize_with(self.model.factors.len(), Vec::new);

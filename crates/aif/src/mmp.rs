@@ -157,10 +157,6 @@ struct Plan {
     likelihood: Vec<Vec<(usize, Contraction)>>,
     /// For every factor: `(child, contraction)` of each factor whose B depends on it.
     children: Vec<Vec<(usize, Contraction)>>,
-    transition_dims: Vec<Vec<usize>>,
-    /// For every factor and action: its B with the next states of each column side by side,
-    /// `[column][next]`.
-    past: Vec<Vec<Vec<f64>>>,
     /// For every factor, each of `children`' B under each action, gathered by its contraction for
     /// every next state: `[next][other parents' joint state][this factor's state]`.
     future: Vec<Vec<Vec<Vec<f64>>>>,
@@ -185,20 +181,12 @@ impl Plan {
         };
         let likelihood = plans(model.modalities.iter().map(|m| m.factors.as_slice()).collect());
         let children = plans(model.transitions.iter().map(|t| t.factors.as_slice()).collect());
-        let transition_dims: Vec<Vec<usize>> = model.transitions.iter().map(|t| model.dims_of(&t.factors)).collect();
-        let columns: Vec<usize> = transition_dims.iter().map(|d| d.iter().product()).collect();
+        let columns: Vec<usize> =
+            model.transitions.iter().map(|t| model.dims_of(&t.factors).iter().product()).collect();
         // B_f[next, column, a] is at (next * columns + column) * controls + a.
         let entry = |f: usize, next: usize, column: usize, a: usize| {
             model.transitions[f].tensor[(next * columns[f] + column) * model.factors[f].num_controls + a]
         };
-        let past = (0..nf)
-            .map(|f| {
-                let n = model.factors[f].num_states;
-                let by_column =
-                    |a| (0..columns[f]).flat_map(|c| (0..n).map(move |next| entry(f, next, c, a))).collect();
-                (0..model.factors[f].num_controls).map(by_column).collect()
-            })
-            .collect();
         let future = children
             .iter()
             .map(|of_f| {
@@ -214,7 +202,7 @@ impl Plan {
                     .collect()
             })
             .collect();
-        Self { likelihood, children, transition_dims, past, future }
+        Self { likelihood, children, future }
     }
 
     /// Each modality's likelihood slice at one step gathered for every factor's contraction, in
@@ -270,13 +258,11 @@ impl Messages {
         }
     }
 
-    /// Sets `ln_past` to the log of B (under `actions[f]`) applied to the beliefs one step before.
-    fn past(&mut self, model: &Model, plan: &Plan, q_prev: &[Vec<f64>], actions: &[usize], f: usize, n: usize) {
-        joint_weights(&plan.transition_dims[f], &model.transitions[f].factors, q_prev, &mut self.scratch);
-        // Each next state's products from -0.0 in the weights' order, as `Iterator::sum`.
-        self.msg.clear();
-        self.msg.resize(n, -0.0);
-        add_weighted_columns(&mut self.msg, &plan.past[f][actions[f]], &self.scratch.weights);
+    /// Sets `ln_past` to the log of B (under `actions[f]`) applied to the beliefs one step before:
+    /// the agent's own prediction of the factor (the same products in the same order; a sum's
+    /// sign of zero, which may differ, is lost in `ln(x + 1e-16)`).
+    fn past(&mut self, agent: &Agent, q_prev: &[Vec<f64>], actions: &[usize], f: usize) {
+        agent.predict_factor(f, q_prev, actions[f], &mut self.scratch, &mut self.msg);
         self.ln_past.extend(self.msg.iter().map(|&x| ln_plus(x)));
     }
 
@@ -465,7 +451,7 @@ impl Agent {
                     if t == 0 {
                         m.ln_past.extend_from_slice(&ln_prior[f]);
                     } else {
-                        m.past(model, plan, &qs[t - 1], actions[t - 1], f, n);
+                        m.past(self, &qs[t - 1], actions[t - 1], f);
                     }
                     m.ln_future.clear();
                     m.ln_future.resize(n, 0.0);
