@@ -1,6 +1,6 @@
 """Checks the workspace's architecture (run by tests/all.sh; Python's standard library only):
 - each crate depends only on the crates of lower layers (README: rng, aif, embodiment, study,
-  report, then the front ends cli and python);
+  report, the application layer app, then the front ends cli and python);
 - inside a crate, no module imports another in a circle (`crate::a` in b and `crate::b` in a,
   or longer), tests aside;
 - no `serde_json::Value` in crates/report/src (typed results between the study and the report);
@@ -10,9 +10,9 @@ import os
 import re
 import sys
 
-LAYERS = {"rng": 1, "aif": 2, "embodiment": 3, "study": 4, "report": 5, "cli": 6, "python": 6}
+LAYERS = {"rng": 1, "aif": 2, "embodiment": 3, "study": 4, "report": 5, "app": 6, "cli": 7, "python": 7}
 CRATE_OF = {"uee-rng": "rng", "uee-aif": "aif", "uee-embodiment": "embodiment", "uee-study": "study",
-            "uee-report": "report", "uee": "cli", "uee-python": "python"}
+            "uee-report": "report", "uee-app": "app", "uee": "cli", "uee-python": "python"}
 root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 problems = []
 

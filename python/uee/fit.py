@@ -12,11 +12,9 @@ import json
 import os
 
 from . import _uee
+from .live import config_argument
 
 __all__ = ["fit", "Fit"]
-
-_KINDS = {".csv": "csv", ".jsonl": "jsonl", ".ndjson": "jsonl", ".json": "jsonl", ".log": "jsonl"}
-
 
 class Fit:
     """A fitted operator model. `estimates`: one dict per estimated number (`key`, `value`, `se`,
@@ -77,7 +75,9 @@ class Fit:
 
 
 def _inputs(data):
-    """(origin, kind, text) for each input: paths, folders, a DataFrame."""
+    """Each input as the native fit takes it: ("path", path) for files and folders (found and
+    read by uee's fit job, as `uee fit` finds and reads them), (origin, "csv", text) for a
+    DataFrame."""
     if hasattr(data, "to_csv") and hasattr(data, "columns"):
         return [("DataFrame", "csv", data.to_csv(index=False))]
     items = [data] if isinstance(data, (str, os.PathLike)) else data
@@ -87,28 +87,7 @@ def _inputs(data):
     for item in items:
         if not isinstance(item, (str, os.PathLike)):
             raise TypeError(f"data: each input must be a path, got {type(item).__name__}")
-        path = os.fspath(item)
-        if os.path.isdir(path):
-            found = sorted(os.path.join(path, f) for f in os.listdir(path)
-                           if os.path.splitext(f)[1] in _KINDS and os.path.isfile(os.path.join(path, f)))
-            if not found:
-                raise ValueError(f"{path}: no .csv, .jsonl, .ndjson, .json or .log files in it")
-        else:
-            found = [path]
-        for f in found:
-            kind = _KINDS.get(os.path.splitext(f)[1])
-            if kind is None:
-                raise ValueError(f"{f}: unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log")
-            if not os.path.isfile(f):
-                raise FileNotFoundError(f"{f}: no such file")
-            with open(f, "rb") as fh:
-                raw = fh.read()
-            try:
-                text = raw.decode("utf-8")
-            except UnicodeDecodeError as e:
-                line = raw[:e.start].count(b"\n") + 1
-                raise ValueError(f"{f}:{line}: not UTF-8 text") from None
-            out.append((f, kind, text))
+        out.append(("path", os.fspath(item)))
     if not out:
         raise ValueError("data: no inputs")
     return out
@@ -127,12 +106,7 @@ def fit(data, config=None, free=None, match=None, types=None, compare=False, per
     types; `compare`: also fit the other match functions and type grids; `per_operator`: also
     fit each operator's own noise and up/down rates (`Fit.own`). `threads` (1-256) changes
     nothing in the result."""
-    if config is not None:
-        if not isinstance(config, (str, os.PathLike)):
-            raise TypeError(f"config must be a TOML file's path or text, got {type(config).__name__}")
-        if os.path.exists(config):
-            with open(config, encoding="utf-8") as f:
-                config = f.read()
+    config, config_is_path = config_argument(config)
     if free is not None:
         if isinstance(free, str):
             free = [free]
@@ -153,6 +127,6 @@ def fit(data, config=None, free=None, match=None, types=None, compare=False, per
         raise TypeError(f"start_embodiment must be three probabilities, got {start_embodiment!r}") from None
     if len(start) != 3:
         raise ValueError(f"start_embodiment must be three probabilities (low, mid, high), got {len(start)}")
-    native = _uee.fit(_inputs(data), config=config, free=free, match_family=match, types=types,
+    native = _uee.fit(_inputs(data), config=config, config_is_path=config_is_path, free=free, match_family=match, types=types,
                       compare=bool(compare), per_operator=bool(per_operator), start_embodiment=start, starts=starts, seed=seed, threads=threads)
     return Fit(native)

@@ -18,19 +18,32 @@ from . import _uee
 __all__ = ["LiveController", "replay"]
 
 
+def config_argument(config):
+    """(config, is_path) as the native calls take a configuration: a path (os.PathLike, an
+    existing file, or a one-line name ending in .toml, which then must exist) or TOML text."""
+    if config is None:
+        return None, False
+    if isinstance(config, os.PathLike):
+        return os.fspath(config), True
+    if not isinstance(config, str):
+        raise TypeError(f"config must be a TOML file's path or text, got {type(config).__name__}")
+    if not config.strip():
+        raise ValueError("config: empty; give a TOML file's path or text, or None for the paper's UEE")
+    if "\n" not in config and (config.endswith(".toml") or os.path.isfile(config)):
+        return config, True
+    return config, False
+
+
 class LiveController:
     """One live session. `config`: a `uee control --config` TOML file's path or its text (None:
     the paper's UEE); `log`: the session log to write (refused if it exists unless `overwrite`)."""
 
     def __init__(self, config=None, log=None, overwrite=False):
-        if config is not None and not isinstance(config, (str, os.PathLike)):
-            raise TypeError(f"config must be a TOML file's path or text, got {type(config).__name__}")
-        if config is not None and os.path.exists(config):
-            with open(config, encoding="utf-8") as f:
-                config = f.read()
+        config, config_is_path = config_argument(config)
         if log is not None and not isinstance(log, (str, os.PathLike)):
             raise TypeError(f"log must be a path, got {type(log).__name__}")
-        self._live = _uee.Live(config=config, log=None if log is None else os.fspath(log), overwrite=bool(overwrite))
+        self._live = _uee.Live(config=config, log=None if log is None else os.fspath(log), overwrite=bool(overwrite),
+                               config_is_path=config_is_path)
         self.last_error = None
 
     def step(self, observation):

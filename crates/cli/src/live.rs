@@ -1,4 +1,5 @@
-//! `uee control` and `uee replay`: the live controller over stdin/stdout with a session log.
+//! `uee control` and `uee replay`: the live session of the application layer (`uee_app::live`)
+//! over stdin/stdout.
 //!
 //! Every way a session ends writes a closing summary (to the log where it can still be written,
 //! and to stderr): end of input, SIGINT, SIGTERM, SIGHUP, stdout closed, a log write failure,
@@ -6,20 +7,19 @@
 //! that never waits on stdout: each line's record is written (under the session's lock) before
 //! its decision is written to stdout (outside it). See docs/live.md.
 
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::Write;
 use std::os::fd::AsFd;
-use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result};
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-use uee_embodiment::{
-    read_line, verify_log, ControllerError, Ending, LiveConfig, LiveController, LiveSession, ReplayError, Summary,
-};
+use uee_app::config::ConfigSource;
+use uee_app::live::{self, LogTarget};
+use uee_embodiment::{read_line, Ending, LiveSession, Summary};
 
-use crate::{read_text, usage, Exit};
+use crate::{fail, Exit};
 
 /// What to do with a line that cannot be used.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -30,77 +30,12 @@ pub enum OnBadInput {
     Stop,
 }
 
-/// Reads a live configuration file (TOML) and builds its controller; errors name the file, the
-/// line and the key.
-pub fn load_config(path: Option<&Path>) -> Result<LiveController> {
-    let Some(path) = path else {
-        return LiveController::new(LiveConfig::default()).map_err(|e| anyhow!("the default configuration: {e}"));
-    };
-    let shown = path.display();
-    let text = read_text(path)?;
-    let config: LiveConfig = toml::from_str(&text).map_err(|e| usage(format!("{shown}: {e}")))?;
-    LiveController::new(config).map_err(|e| match &e {
-        ControllerError::Config { field, why } => {
-            let mut key: Vec<&str> = if *field == "calibration" { vec![] } else { vec!["controller"] };
-            key.extend(field.split('.'));
-            let line = uee_study::experiment::line_of_key(&text, &key).map(|l| format!(":{l}")).unwrap_or_default();
-            usage(format!("{shown}{line}: {}: {why}", key.join(".")))
-        }
-        other => usage(format!("{shown}: {other}")),
-    })
-}
-
-/// The (device, inode) of an open file.
-fn identity(file: &impl AsFd) -> Option<(u64, u64)> {
-    let file = File::from(file.as_fd().try_clone_to_owned().ok()?);
-    file.metadata().ok().map(|m| (m.dev(), m.ino()))
-}
-
-/// Opens the session log: a new file, or with `overwrite` an existing one that is neither this
-/// session's input nor its output.
-fn open_log(path: &Path, overwrite: bool) -> Result<File> {
-    let shown = path.display();
-    if !overwrite {
-        return OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::AlreadyExists {
-                usage(format!("--log {shown} exists; pass --overwrite to replace it, or choose another file"))
-            } else {
-                usage(format!("--log {shown}: {e}"))
-            }
-        });
-    }
-    let file = OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(path)
-        .map_err(|e| usage(format!("--log {shown}: {e}")))?;
-    let me = identity(&file);
-    for (name, other) in [("input", identity(&std::io::stdin())), ("output", identity(&std::io::stdout()))] {
-        if me.is_some() && me == other {
-            return Err(usage(format!("--log {shown} is this session's own {name}; choose another file")));
-        }
-    }
-    file.set_len(0).map_err(|e| usage(format!("--log {shown}: {e}")))?;
-    Ok(file)
-}
-
 fn lock(session: &Mutex<LiveSession>) -> MutexGuard<'_, LiveSession> {
     session.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 fn report(summary: &Summary) {
-    eprintln!(
-        "uee control: session ended ({}): {}: {} lines, {} accepted, {} rejected, {} setting changes, {} decisions delivered, final setting {}",
-        serde_json::to_value(summary.ended).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(),
-        summary.detail,
-        summary.lines,
-        summary.accepted,
-        summary.rejected,
-        summary.changes,
-        summary.delivered,
-        summary.final_setting
-    );
+    eprintln!("uee control: {}", live::summary_line(summary));
 }
 
 /// Ends the session with a summary in the log (where it can be written) and on stderr.
@@ -140,12 +75,9 @@ pub struct ControlArgs {
 }
 
 pub fn control(args: ControlArgs) -> Result<()> {
-    let controller = load_config(args.config.as_deref())?;
-    let log = match &args.log {
-        Some(path) => Some((open_log(path, args.overwrite)?, path.as_path())),
-        None => None,
-    };
-    let session = Arc::new(Mutex::new(LiveSession::new(controller, log)?));
+    let config = ConfigSource::file_or_default(args.config.as_deref());
+    let log = args.log.map(|path| LogTarget { path, overwrite: args.overwrite });
+    let session = Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?));
     handle_signals(Arc::clone(&session))?;
     // Decisions go to fd 1 unbuffered, one write per line, outside the session's lock.
     let mut stdout = File::from(std::io::stdout().as_fd().try_clone_to_owned().context("opening stdout")?);
@@ -200,25 +132,19 @@ pub fn control(args: ControlArgs) -> Result<()> {
 /// Re-runs a session log and checks everything it holds. Exit 1 on the first difference, 3 when
 /// the log verifies but is incomplete (no summary, or a torn last record).
 pub fn replay(path: &Path) -> Result<()> {
-    let shown = path.display();
-    let file = File::open(path).map_err(|e| usage(format!("{shown}: {e}")))?;
-    match verify_log(std::io::BufReader::new(file)) {
-        Ok(v) => {
-            if v.uee_version != env!("CARGO_PKG_VERSION") {
-                eprintln!(
-                    "uee replay: note: the log was written by uee {}, this is uee {}",
-                    v.uee_version,
-                    env!("CARGO_PKG_VERSION")
-                );
-            }
-            println!(
-                "{shown}: {} inputs replayed, every decision and the summary reproduced; the session ended: {}",
-                v.replayed, v.summary.detail
-            );
-            Ok(())
-        }
-        Err(e @ ReplayError::Incomplete { .. }) => Err(Exit::new(3, format!("{shown}: {e}")).into()),
-        Err(e @ ReplayError::Read(_)) => Err(usage(format!("{shown}: {e}"))),
-        Err(e) => Err(Exit::new(1, format!("{shown}: {e}")).into()),
+    let v = live::replay(path).map_err(fail)?;
+    if v.uee_version != env!("CARGO_PKG_VERSION") {
+        eprintln!(
+            "uee replay: note: the log was written by uee {}, this is uee {}",
+            v.uee_version,
+            env!("CARGO_PKG_VERSION")
+        );
     }
+    println!(
+        "{}: {} inputs replayed, every decision and the summary reproduced; the session ended: {}",
+        path.display(),
+        v.replayed,
+        v.summary.detail
+    );
+    Ok(())
 }

@@ -13,8 +13,10 @@ use std::sync::Arc;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
-use uee_embodiment::{factor, CueWeighting, SessionRecord, Setting};
-use uee_study::{paper, simulate_operator};
+use uee_app::config::ConfigSource;
+use uee_app::simulate::SimulateJob;
+use uee_app::slurm::SlurmJob;
+use uee_embodiment::CueWeighting;
 
 #[derive(Parser)]
 #[command(
@@ -82,7 +84,7 @@ enum Command {
         #[arg(long)]
         time: Option<String>,
         /// Memory per task, e.g. 4G (default: twice the estimate, at least 512M).
-        #[arg(long, value_parser = slurm::parse_mem)]
+        #[arg(long, value_parser = uee_app::slurm::parse_mem)]
         mem: Option<u64>,
         /// CPUs (threads) per task.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=256))]
@@ -192,6 +194,15 @@ fn usage(msg: impl Into<String>) -> anyhow::Error {
     Exit::new(2, msg).into()
 }
 
+/// An application-layer error as the binary reports it: its message (arguments spelled as
+/// options) and its exit code; a broken pipe stays an I/O error (the reader's choice).
+fn fail(e: uee_app::Error) -> anyhow::Error {
+    match e {
+        uee_app::Error::Output(io) => io.into(),
+        other => Exit::new(other.exit_code(), other.cli_message()).into(),
+    }
+}
+
 /// An error reported with its own exit code (2 for usage, `uee replay`'s 3 for an incomplete log).
 #[derive(Debug)]
 struct Exit {
@@ -213,18 +224,6 @@ impl std::fmt::Display for Exit {
 
 impl std::error::Error for Exit {}
 
-/// A text file given by the user; an error names the file and, for bytes that are not UTF-8,
-/// the line.
-fn read_text(path: &std::path::Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| usage(format!("{}: {e}", path.display())))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let bytes = e.as_bytes();
-        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-        usage(format!("{}:{line}: not UTF-8 text (byte 0x{:02X} at offset {at})", path.display(), bytes[at]))
-    })
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // A write past the file-size limit must fail as an error (EFBIG) that names its file, not
@@ -235,19 +234,17 @@ fn main() -> ExitCode {
         Command::Run { file, out, threads, shard, allow_large, dry_run } => {
             experiments::run(experiments::RunArgs { file, out, threads, shard, allow_large, dry_run })
         }
-        Command::Slurm { file, tasks, out, partition, time, mem, cpus, submit } => slurm::slurm(slurm::SlurmArgs {
-            file,
-            tasks: tasks as usize,
-            out,
-            partition,
-            time,
-            mem_mib: mem,
-            cpus,
-            submit,
-        }),
+        Command::Slurm { file, tasks, out, partition, time, mem, cpus, submit } => {
+            slurm::slurm(&SlurmJob { file, tasks: tasks as usize, out, partition, time, mem_mib: mem, cpus, submit })
+        }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
-            simulate(&condition, r#type, position, seed, operator, steps as usize, format)
+            let position = match (r#type, position) {
+                (Some(w), _) => Some(CueWeighting::Type(usize::from(w))),
+                (None, p) => p.map(CueWeighting::Continuous),
+            };
+            let job = SimulateJob { condition, position, seed, operator, steps: steps as usize };
+            simulate(&job, format)
         }
         Command::Control { config, log, overwrite, on_bad_input } => {
             live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
@@ -259,7 +256,16 @@ fn main() -> ExitCode {
                 PilotScheduleArg::Balanced => uee_study::fit::PilotSchedule::Balanced,
                 PilotScheduleArg::Random => uee_study::fit::PilotSchedule::Random,
             };
-            fit::pilot(fit::PilotArgs { config, operators, steps, schedule, dwell, homogeneous, seed, out })
+            let job = uee_app::fit::PilotJob {
+                config: ConfigSource::file_or_default(config.as_deref()),
+                operators: operators as usize,
+                steps: steps as usize,
+                schedule,
+                dwell: dwell as usize,
+                homogeneous,
+                seed,
+            };
+            fit::pilot(&job, &out)
         }
         Command::Replay { log } => live::replay(&log),
     };
@@ -281,132 +287,31 @@ fn main() -> ExitCode {
     }
 }
 
-fn simulate(
-    condition: &str,
-    ty: Option<u8>,
-    position: Option<f64>,
-    seed: u64,
-    operator: usize,
-    steps: usize,
-    format: Format,
-) -> Result<()> {
-    let mut scenario = paper::main_scenario();
-    scenario.seed = seed;
-    scenario.steps = steps;
-    scenario.operators = scenario.operators.max(operator + 1);
-    if scenario.condition_index(condition).is_none() {
-        return Err(usage(format!(
-            "unknown --condition {condition:?}; allowed: {}",
-            scenario.conditions.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
-        )));
-    }
-    let position = match (ty, position) {
-        (Some(w), _) => Some(CueWeighting::Type(usize::from(w))),
-        (None, Some(p)) if (-1.0..=1.0).contains(&p) => Some(CueWeighting::Continuous(p)),
-        (None, Some(p)) => return Err(usage(format!("--position {p} is outside [-1, 1]"))),
-        (None, None) => None,
-    };
-    let (draw, rec) = simulate_operator(&scenario, condition, operator, position)?;
+fn simulate(job: &SimulateJob, format: Format) -> Result<()> {
+    let trace = uee_app::simulate::simulate(job).map_err(fail)?;
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let widths = trace.belief_widths();
     if let Format::Csv = format {
-        writeln!(
-            out,
-            "t,setting,gain,mapping,E,pupil,gte,ghlt,lat,task,success,true_type,choice_step,q_E_low,q_E_mid,q_E_high{}",
-            (0..5).map(|w| format!(",q_W{w}")).collect::<String>()
-        )?;
+        writeln!(out, "{}", trace.csv_header())?;
     }
-    for t in 0..rec.settings.len() {
-        let row = SimulatedStep::of(&rec, t)?;
+    for t in 0..trace.len() {
+        let row = trace.step(t).map_err(fail)?;
         match format {
-            Format::Csv => writeln!(out, "{}", row.csv())?,
+            Format::Csv => writeln!(out, "{}", row.csv(widths))?,
             Format::Jsonl => writeln!(out, "{}", serde_json::to_string(&row)?)?,
         }
     }
     out.flush()?;
-    let outcome = rec.outcome();
+    let outcome = trace.record.outcome();
     eprintln!(
-        "operator {} ({:?}), {condition}: E last 60 s {:.3}, session {:.3}, success {:.3}, {} changes",
-        draw.index, draw.position, outcome.e_last60, outcome.e_all, outcome.success, outcome.switches
+        "operator {} ({:?}), {}: E last 60 s {:.3}, session {:.3}, success {:.3}, {} changes",
+        trace.draw.index,
+        trace.draw.position,
+        trace.condition,
+        outcome.e_last60,
+        outcome.e_all,
+        outcome.success,
+        outcome.switches
     );
     Ok(())
-}
-
-/// One step of `uee simulate`'s output (a CSV row or a JSON line).
-#[derive(serde::Serialize)]
-struct SimulatedStep<'a> {
-    t: usize,
-    setting: usize,
-    gain: &'static str,
-    mapping: &'static str,
-    #[serde(rename = "E")]
-    embodiment: u8,
-    bins: Bins,
-    success: bool,
-    true_type: u8,
-    choice_step: bool,
-    belief: Option<StepBelief<'a>>,
-}
-
-/// The observed bins, by modality.
-#[derive(serde::Serialize)]
-struct Bins {
-    pupil: usize,
-    gte: usize,
-    ghlt: usize,
-    lat: usize,
-    task: usize,
-}
-
-#[derive(serde::Serialize)]
-struct StepBelief<'a> {
-    #[serde(rename = "E")]
-    embodiment: &'a [f64],
-    #[serde(rename = "W")]
-    weighting: &'a [f64],
-}
-
-impl<'a> SimulatedStep<'a> {
-    fn of(rec: &'a SessionRecord, t: usize) -> Result<Self> {
-        let s = Setting::from_index(usize::from(rec.settings[t]))
-            .ok_or_else(|| anyhow::anyhow!("step {t}: recorded setting {} is not a setting", rec.settings[t]))?;
-        let [pupil, gte, ghlt, lat, task] = rec.observations[t];
-        Ok(Self {
-            t,
-            setting: s.index(),
-            gain: s.gain_name(),
-            mapping: s.mapping_name(),
-            embodiment: rec.embodiment[t],
-            bins: Bins { pupil, gte, ghlt, lat, task },
-            success: rec.success[t],
-            true_type: rec.true_type[t],
-            choice_step: rec.choice_steps[t],
-            belief: rec.posteriors.get(t).map(|q| StepBelief { embodiment: &q[factor::E], weighting: &q[factor::W] }),
-        })
-    }
-
-    fn csv(&self) -> String {
-        let cells = |v: Option<&[f64]>, n: usize| match v {
-            Some(v) => v.iter().map(|x| format!(",{x}")).collect::<String>(),
-            None => ",".repeat(n),
-        };
-        let b = &self.bins;
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}{}{}",
-            self.t,
-            self.setting,
-            self.gain,
-            self.mapping,
-            self.embodiment,
-            b.pupil,
-            b.gte,
-            b.ghlt,
-            b.lat,
-            b.task,
-            u8::from(self.success),
-            self.true_type,
-            u8::from(self.choice_step),
-            cells(self.belief.as_ref().map(|q| q.embodiment), 3),
-            cells(self.belief.as_ref().map(|q| q.weighting), 5),
-        )
-    }
 }

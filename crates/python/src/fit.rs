@@ -1,36 +1,49 @@
-//! `uee.fit`: `uee fit` from Python. Sessions come in as text (files read by the Python side, a
-//! DataFrame as CSV), the fit runs with the GIL released, and the result is the typed fit of the
-//! study crate, handed over as the JSON of `fit.json`.
+//! `uee.fit`: the application layer's fit job (`uee_app::fit`) from Python. Inputs come as
+//! paths (files and folders, discovered by the job as `uee fit` discovers them) or as text (a
+//! DataFrame as CSV); the fit runs with the GIL released, and the result is the typed fit,
+//! handed over as the JSON of `fit.json`.
 
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use uee_embodiment::{LiveConfig, LiveController};
-use uee_report::files;
-use uee_report::fit as report;
-use uee_study::fit::{data, Fit, FitOptions, FitRequest, MatchFamily, Parameter};
+use uee_app::fit::{self as jobs, FitInput, FitJob, Fitted};
+use uee_app::inputs::SessionFileKind;
+use uee_study::fit::{MatchFamily, Parameter};
 
-use crate::study::{check_threads, write_whole};
+use crate::study::{interruptible, write_whole};
+use crate::{app_error, value_error};
 
 /// A finished fit.
 #[pyclass(module = "uee._uee", frozen)]
 pub struct FitRun {
-    fits: Vec<Fit>,
-    options: FitOptions,
-    config: LiveConfig,
-    inputs: Vec<String>,
-    threads: Option<u16>,
-    seconds: f64,
+    fitted: Fitted,
 }
 
-/// Fits `inputs` (`(origin, kind, text)`: kind `csv` or `jsonl`, a session log being JSON lines).
+/// One input: `("path", path)`, or `(origin, kind, text)` with kind `csv` or `jsonl`.
+fn input(item: &Bound<'_, PyAny>) -> PyResult<FitInput> {
+    if let Ok((tag, path)) = item.extract::<(String, std::path::PathBuf)>() {
+        if tag == "path" {
+            return Ok(FitInput::Path(path));
+        }
+    }
+    let (origin, kind, text): (String, String, String) = item.extract()?;
+    let kind = match kind.as_str() {
+        "csv" => SessionFileKind::Csv,
+        "jsonl" => SessionFileKind::JsonLines,
+        other => return Err(value_error(format!("{origin}: unknown kind {other:?}; allowed: csv, jsonl"))),
+    };
+    Ok(FitInput::Text { origin, kind, text })
+}
+
+/// Fits `inputs`; `config` is a TOML file's path or text (`config_is_path`).
 #[pyfunction]
-#[pyo3(signature = (inputs, config=None, free=None, match_family=None, types=None, compare=false,
-                    per_operator=false, start_embodiment=(1.0, 0.0, 0.0), starts=3, seed=2026, threads=None))]
+#[pyo3(signature = (inputs, config=None, config_is_path=false, free=None, match_family=None, types=None,
+                    compare=false, per_operator=false, start_embodiment=(1.0, 0.0, 0.0), starts=3, seed=2026,
+                    threads=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn fit(
     py: Python<'_>,
-    inputs: Vec<(String, String, String)>,
-    config: Option<&str>,
+    inputs: Vec<Bound<'_, PyAny>>,
+    config: Option<String>,
+    config_is_path: bool,
     free: Option<Vec<String>>,
     match_family: Option<&str>,
     types: Option<usize>,
@@ -41,101 +54,62 @@ pub fn fit(
     seed: u64,
     threads: Option<u16>,
 ) -> PyResult<FitRun> {
-    check_threads(threads)?;
-    let config: LiveConfig = match config {
-        None => LiveConfig::default(),
-        Some(text) => toml::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?,
-    };
-    // The checks of `uee control`, so that what is fitted can be driven live.
-    LiveController::new(config.clone()).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-    let free = match free {
-        Some(names) => Parameter::parse_list(&names).map_err(|e| PyValueError::new_err(format!("free: {e}")))?,
-        None => Parameter::default_free(),
-    };
+    let inputs = inputs.iter().map(input).collect::<PyResult<Vec<_>>>()?;
+    let free =
+        free.map(|names| Parameter::parse_list(&names)).transpose().map_err(|e| value_error(format!("free: {e}")))?;
     let match_family =
-        match_family.map(MatchFamily::parse).transpose().map_err(|e| PyValueError::new_err(format!("match: {e}")))?;
-    if starts == 0 || starts > 100 {
-        return Err(PyValueError::new_err(format!("starts: {starts}; allowed: 1 to 100")));
-    }
+        match_family.map(MatchFamily::parse).transpose().map_err(|e| value_error(format!("match: {e}")))?;
     let (a, b, c) = start_embodiment;
-    let request = FitRequest {
-        controller: config.controller.clone(),
+    let job = FitJob {
+        config: crate::config_source(config, config_is_path),
+        free,
         match_family,
         types,
         compare,
         per_operator,
-        options: FitOptions { free, start_embodiment: [a, b, c], starts, seed, ..FitOptions::default() },
+        start_embodiment: [a, b, c],
+        starts,
+        seed,
+        threads,
+        ..FitJob::new(inputs)
     };
-    request.base().map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-    let calibration = config.calibration;
-    let origins: Vec<String> = inputs.iter().map(|(origin, _, _)| origin.clone()).collect();
-    let t0 = std::time::Instant::now();
-    let fits = py
-        .detach(|| -> Result<Vec<Fit>, String> {
-            let mut loaded = Vec::new();
-            for (origin, kind, text) in &inputs {
-                let l = match kind.as_str() {
-                    "csv" => data::read_csv(text, origin, calibration.as_ref()),
-                    "jsonl" => data::read_json_lines(text, origin, calibration.as_ref()),
-                    other => return Err(format!("{origin}: unknown kind {other:?}; allowed: csv, jsonl")),
-                }
-                .map_err(|e| e.to_string())?;
-                loaded.push((origin.clone(), l));
-            }
-            let data = data::combine(loaded).map_err(|e| e.to_string())?;
-            let pool = pool(threads)?;
-            pool.install(|| request.run(&data)).map_err(|e| e.to_string())
-        })
-        .map_err(PyValueError::new_err)?;
-    Ok(FitRun { fits, options: request.options, config, inputs: origins, threads, seconds: t0.elapsed().as_secs_f64() })
-}
-
-fn pool(threads: Option<u16>) -> Result<std::sync::Arc<uee_study::ThreadPool>, String> {
-    uee_study::thread_pool(threads.map(usize::from)).map_err(|e| e.to_string())
+    let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let fitted = interruptible(py, &cancel, || jobs::fit(&job, |_| Ok(())))?.map_err(app_error)?;
+    Ok(FitRun { fitted })
 }
 
 #[pymethods]
 impl FitRun {
     /// The text of `fit.json`: the fit, its options and the comparison.
     fn json(&self) -> PyResult<String> {
-        let file = report::FitFile {
-            uee_version: env!("CARGO_PKG_VERSION"),
-            inputs: &self.inputs,
-            options: &self.options,
-            fit: &self.fits[0],
-            comparison: report::comparison(&self.fits),
-        };
-        serde_json::to_string(&file).map_err(|e| PyValueError::new_err(e.to_string()))
+        self.fitted.json().map_err(app_error)
     }
 
     /// The text of `fitted.toml`.
     fn fitted_toml(&self) -> String {
-        report::fitted_toml(&self.fits[0], &self.config.controller, self.config.calibration, &self.inputs)
+        self.fitted.fitted_toml()
     }
 
     /// The tables `uee fit` prints (estimates, comparison, starts, bins, operators).
     fn tables(&self) -> Vec<String> {
-        report::tables(&self.fits).iter().map(|t| t.to_text()).collect()
+        self.fitted.tables().iter().map(|t| t.to_text()).collect()
+    }
+
+    /// What reading the inputs noticed (a torn last record skipped).
+    fn notes(&self) -> Vec<String> {
+        self.fitted.notes.clone()
     }
 
     #[getter]
     fn seconds(&self) -> f64 {
-        self.seconds
+        self.fitted.seconds
     }
 
     /// Writes the files `uee fit` writes into `dir`, whole or not at all; returns the folder.
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
-        let params = files::run_params(format!("uee.fit({} inputs)", self.inputs.len()), self.threads, self.seconds);
-        let run = report::FitRun {
-            fits: &self.fits,
-            options: &self.options,
-            base: &self.config.controller,
-            calibration: self.config.calibration,
-            inputs: &self.inputs,
-            params,
-        };
+        let command = format!("uee.fit({} inputs)", self.fitted.inputs.len());
         write_whole(py, dir, |out| {
-            report::write_fit(out, &run, &mut std::io::sink()).map(|_| ()).map_err(|e| e.to_string())
+            self.fitted.write(out, command, &mut std::io::sink()).map(|_| ()).map_err(|e| e.to_string())
         })
     }
 }

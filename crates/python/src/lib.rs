@@ -1,4 +1,6 @@
-//! `uee._uee`: the native half of the Python package `uee`. It holds an engine built from NumPy
+//! `uee._uee`: the native half of the Python package `uee`, a front end of the application layer
+//! (`uee_app`: runs, reproductions, fits, simulations and live sessions are its jobs; this crate
+//! adapts their arguments and converts their results). It also holds an engine built from NumPy
 //! arrays (pymdp's object arrays, one array per modality or factor) and exposes the engine's
 //! stateless calls; the pymdp-compatible `uee.Agent` (Python, `python/uee/agent.py`) keeps the
 //! Agent's state around them. Every bad argument is a `ValueError` naming it; nothing panics
@@ -10,11 +12,15 @@ mod study;
 use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use std::sync::Mutex;
 use uee_aif::{
     Agent, AgentOptions, Beliefs, EdgePrior, InductiveOptions, InferenceOptions, MmpOptions, MmpPosterior, Model,
     ModelBuilder, Observation, Policy, PolicyEvaluation, SophisticatedOptions,
 };
-use uee_embodiment::{verify_log, Ending, LiveConfig, LiveController, LiveSession};
+
+use uee_app::config::ConfigSource;
+use uee_app::live::{self, LogTarget};
+use uee_embodiment::{Ending, LiveSession};
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -403,81 +409,101 @@ fn construct_policies(
     Ok(policies.into_iter().map(|p| p.steps).collect())
 }
 
-/// One live session: the controller of `uee control`, its bad-input handling and its session log.
-#[pyclass(module = "uee._uee", unsendable)]
+/// An application-layer error as Python raises it: a `ValueError` naming the argument, file,
+/// line or key (a failed write to a stream, an `OSError`).
+fn app_error(e: uee_app::Error) -> PyErr {
+    match e {
+        uee_app::Error::Output(io) => io.into(),
+        uee_app::Error::NotFound(m) => pyo3::exceptions::PyFileNotFoundError::new_err(m),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+/// A configuration given to Python as a TOML file's path or as its text.
+fn config_source(config: Option<String>, is_path: bool) -> ConfigSource {
+    match config {
+        None => ConfigSource::Default,
+        Some(path) if is_path => ConfigSource::File(path.into()),
+        Some(text) => ConfigSource::Text { text, origin: "config".into() },
+    }
+}
+
+/// One live session: the application layer's (`uee_app::live`), as `uee control` runs it. It
+/// can be driven from any thread (a device SDK's callback, an executor's worker): the session
+/// is behind a lock, one line at a time.
+#[pyclass(module = "uee._uee", frozen)]
 pub struct Live {
-    session: LiveSession,
-    lines: usize,
+    session: Mutex<(LiveSession, usize)>,
+}
+
+impl Live {
+    fn session(&self) -> std::sync::MutexGuard<'_, (LiveSession, usize)> {
+        self.session.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
 }
 
 #[pymethods]
 impl Live {
-    /// `config`: the TOML text of a `uee control --config` file (None: the paper's UEE); `log`:
-    /// the session log to write, refused if it exists unless `overwrite`.
+    /// `config`: a `uee control --config` file's path (`config_is_path`) or TOML text (None: the
+    /// paper's UEE); `log`: the session log to write, refused if it exists unless `overwrite`,
+    /// and always while another session holds it.
     #[new]
-    #[pyo3(signature = (config=None, log=None, overwrite=false))]
-    fn new(config: Option<&str>, log: Option<std::path::PathBuf>, overwrite: bool) -> PyResult<Self> {
-        let config: LiveConfig = match config {
-            None => LiveConfig::default(),
-            Some(text) => toml::from_str(text).map_err(|e| PyValueError::new_err(format!("config: {e}")))?,
-        };
-        let controller = LiveController::new(config).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-        let file = match &log {
-            None => None,
-            Some(path) => {
-                let mut options = std::fs::OpenOptions::new();
-                options.write(true);
-                if overwrite {
-                    options.create(true).truncate(true);
-                } else {
-                    options.create_new(true);
-                }
-                let file = options.open(path).map_err(|e| match e.kind() {
-                    std::io::ErrorKind::AlreadyExists => PyValueError::new_err(format!(
-                        "log {}: exists; pass overwrite=True to replace it, or choose another file",
-                        path.display()
-                    )),
-                    _ => PyValueError::new_err(format!("log {}: {e}", path.display())),
-                })?;
-                Some(file)
-            }
-        };
-        let session = LiveSession::new(controller, file.zip(log.as_deref())).map_err(value_error)?;
-        Ok(Self { session, lines: 0 })
+    #[pyo3(signature = (config=None, log=None, overwrite=false, config_is_path=false))]
+    fn new(
+        config: Option<String>,
+        log: Option<std::path::PathBuf>,
+        overwrite: bool,
+        config_is_path: bool,
+    ) -> PyResult<Self> {
+        let log = log.map(|path| LogTarget { path, overwrite });
+        let session = live::open(&config_source(config, config_is_path), log.as_ref()).map_err(app_error)?;
+        Ok(Self { session: Mutex::new((session, 0)) })
     }
 
     /// One input line (a JSON object, as `uee control` reads): the decision as JSON, and the
     /// reason when the line was rejected (the setting then held).
-    fn step(&mut self, line: &str) -> PyResult<(String, Option<String>)> {
-        if self.session.is_closed() {
-            return Err(PyValueError::new_err("the session is closed"));
-        }
-        self.lines += 1;
-        let mut bytes = line.as_bytes();
-        let parsed = uee_embodiment::read_line(&mut bytes).map_err(value_error)?;
-        let parsed = parsed.ok_or_else(|| PyValueError::new_err("an empty line"))?;
-        let step = self.session.step(self.lines, &parsed).map_err(value_error)?;
-        self.session.delivered();
-        let text = serde_json::to_string(&step.output).map_err(value_error)?;
-        Ok((text, step.rejected.map(|b| b.to_string())))
+    fn step(&self, py: Python<'_>, line: &str) -> PyResult<(String, Option<String>)> {
+        py.detach(|| {
+            let mut guard = self.session();
+            let (session, lines) = &mut *guard;
+            if session.is_closed() {
+                return Err("the session is closed".to_string());
+            }
+            *lines += 1;
+            let mut bytes = line.as_bytes();
+            let parsed = uee_embodiment::read_line(&mut bytes).map_err(|e| e.to_string())?;
+            let parsed = parsed.ok_or_else(|| "an empty line".to_string())?;
+            let step = session.step(*lines, &parsed).map_err(|e| e.to_string())?;
+            session.delivered();
+            let text = serde_json::to_string(&step.output).map_err(|e| e.to_string())?;
+            Ok((text, step.rejected.map(|b| b.to_string())))
+        })
+        .map_err(PyValueError::new_err)
     }
 
     /// Ends the session (the log's summary record); returns the summary as JSON.
-    fn close(&mut self) -> PyResult<String> {
-        if self.session.is_closed() {
-            return Err(PyValueError::new_err("the session is closed"));
-        }
-        let (summary, written) = self.session.close(Ending::EndOfInput, "end of input");
-        written.map_err(value_error)?;
-        serde_json::to_string(&summary).map_err(value_error)
+    fn close(&self, py: Python<'_>) -> PyResult<String> {
+        py.detach(|| {
+            let mut guard = self.session();
+            let session = &mut guard.0;
+            if session.is_closed() {
+                return Err("the session is closed".to_string());
+            }
+            let (summary, written) = session.close(Ending::EndOfInput, "end of input");
+            written.map_err(|e| e.to_string())?;
+            serde_json::to_string(&summary).map_err(|e| e.to_string())
+        })
+        .map_err(PyValueError::new_err)
     }
 }
 
 impl Drop for Live {
-    /// A session whose object goes away unclosed still ends with its summary record.
+    /// A session whose object goes away unclosed still ends with its summary record, on
+    /// whichever thread drops it.
     fn drop(&mut self) {
-        if !self.session.is_closed() {
-            let _ = self.session.close(Ending::EndOfInput, "the Python object was released without close()");
+        let session = &mut self.session.get_mut().unwrap_or_else(|poisoned| poisoned.into_inner()).0;
+        if !session.is_closed() {
+            let _ = session.close(Ending::EndOfInput, "the Python object was released without close()");
         }
     }
 }
@@ -486,9 +512,7 @@ impl Drop for Live {
 /// first line that differs.
 #[pyfunction]
 fn replay(path: std::path::PathBuf) -> PyResult<String> {
-    let file = std::fs::File::open(&path).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
-    let verified = verify_log(std::io::BufReader::new(file))
-        .map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
+    let verified = live::replay(&path).map_err(app_error)?;
     serde_json::to_string(&verified.summary).map_err(value_error)
 }
 

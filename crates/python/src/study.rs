@@ -5,22 +5,26 @@
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use uee_app::experiments::{self as jobs, Loaded, Quiet, Ran, RunJob, Watch};
+use uee_app::simulate::SimulateJob;
+use uee_embodiment::factor;
 use uee_report::analyses::{self, AnalysisOutput};
 use uee_report::{files, OutputDir};
-use uee_study::experiment::{self, Experiment};
-use uee_study::shards::{self, ShardHeader};
-use uee_study::work::Work;
-use uee_study::{RunOptions, ScenarioResult};
+use uee_study::ScenarioResult;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::value_error;
+use crate::{app_error, value_error};
 
 /// Runs `work` on another thread with the GIL released, checking for Ctrl-C (and any other
 /// pending signal) every 50 ms; on one, sets `cancel`, waits for the work to stop and raises
 /// the signal's exception (KeyboardInterrupt).
-fn interruptible<T: Send>(py: Python<'_>, cancel: &AtomicBool, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+pub(crate) fn interruptible<T: Send>(
+    py: Python<'_>,
+    cancel: &AtomicBool,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
     std::thread::scope(|scope| {
         let handle = scope.spawn(work);
         loop {
@@ -54,14 +58,8 @@ type Metrics<'py> = Vec<(&'static str, Bound<'py, PyArray1<f64>>)>;
 /// A finished run.
 #[pyclass(module = "uee._uee", frozen)]
 pub struct Run {
-    exp: Experiment,
-    origin: String,
-    source: String,
-    results: Vec<ScenarioResult>,
+    ran: Ran,
     output: AnalysisOutput,
-    threads: Option<u16>,
-    shard: Option<(usize, usize)>,
-    seconds: f64,
 }
 
 /// Runs the experiment in `text` (its origin names it in messages).
@@ -75,53 +73,31 @@ pub fn run(
     shard: Option<(usize, usize)>,
     allow_large: bool,
 ) -> PyResult<Run> {
-    check_threads(threads)?;
-    if let Some((k, n)) = shard {
-        if n == 0 || k >= n {
-            return Err(PyValueError::new_err(format!("shard ({k}, {n}): needs 0 <= K < N")));
-        }
-    }
-    let exp = experiment::load(text, origin).map_err(value_error)?;
-    let work = Work::of(&exp, shard);
-    if let (Some(why), false) = (work.over_bounds(), allow_large) {
-        return Err(PyValueError::new_err(format!(
-            "{origin}: {} scenarios, {} sessions: {why}; split it with shard=(K, N), or pass allow_large=True",
-            work.scenarios, work.sessions
-        )));
-    }
-    let t0 = std::time::Instant::now();
+    let loaded = jobs::load_text(text.into(), origin.into()).map_err(app_error)?;
+    let job = RunJob { threads, shard, allow_large };
+    jobs::plan(&loaded, &job, "shard=(K, N), or pass allow_large=True").map_err(app_error)?;
     let cancel = Arc::new(AtomicBool::new(false));
-    let options = RunOptions {
-        threads: threads.map(usize::from),
-        shard,
-        progress: None,
-        cancel: Some(cancel.clone()),
-        memo: None,
-    };
-    let results = interruptible(py, &cancel, || {
-        exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>()
-    })?
-    .map_err(|e| PyValueError::new_err(format!("experiment {}: {e}", exp.name)))?;
-    let output = analyses::report(&exp, &results);
-    let seconds = t0.elapsed().as_secs_f64();
-    Ok(Run { exp, origin: origin.into(), source: text.into(), results, output, threads, shard, seconds })
+    let watch = Watch { progress: &Quiet, cancel: Some(&cancel) };
+    let ran = interruptible(py, &cancel, || jobs::run(loaded, &job, watch))?.map_err(app_error)?;
+    let output = ran.report();
+    Ok(Run { ran, output })
 }
 
 #[pymethods]
 impl Run {
     #[getter]
     fn name(&self) -> &str {
-        &self.exp.name
+        &self.ran.loaded.exp.name
     }
 
     #[getter]
     fn report(&self) -> &str {
-        &self.exp.report
+        &self.ran.loaded.exp.report
     }
 
     /// Every scenario's display label, in file order.
     fn labels(&self) -> Vec<String> {
-        self.results.iter().map(|r| r.label.clone()).collect()
+        self.ran.results.iter().map(|r| r.label.clone()).collect()
     }
 
     /// The conditions of scenario `k`, in order.
@@ -167,43 +143,31 @@ impl Run {
     /// The run's wall time in seconds.
     #[getter]
     fn seconds(&self) -> f64 {
-        self.seconds
+        self.ran.seconds
     }
 
     /// Writes the files `uee run` writes into `dir` (a shard's run: its shard file), whole or not
     /// at all; returns the folder.
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
-        write_whole(py, dir, |out| match self.shard {
-            Some(shard) => {
-                let header = ShardHeader {
-                    uee_version: env!("CARGO_PKG_VERSION").into(),
-                    experiment_file: self.origin.clone(),
-                    experiment_source: self.source.clone(),
-                    shard,
-                };
-                let text = shards::write_shard(&header, &self.results).map_err(|e| e.to_string())?;
-                out.write(&format!("shard-{}-of-{}.json", shard.0, shard.1), text.as_bytes())
-                    .map(|_| ())
-                    .map_err(|e| e.to_string())
-            }
-            None => {
-                // The report computed with the run, not again.
-                let params = files::run_params(format!("uee.run({:?})", self.origin), self.threads, self.seconds);
-                let (exp, results, output) = (&self.exp, &self.results, &self.output);
-                files::write_experiment(out, exp, results, output, params, self.seconds, &mut std::io::sink())
-                    .map_err(|e| e.to_string())
-            }
+        // The report computed with the run, not again.
+        let command = format!("uee.run({:?})", self.ran.loaded.origin);
+        write_whole(py, dir, |out| {
+            self.ran
+                .write(out, Some(&self.output), command, &mut std::io::sink())
+                .map(|_| ())
+                .map_err(|e| e.to_string())
         })
     }
 }
 
 impl Run {
     fn scenario(&self, k: usize) -> PyResult<&ScenarioResult> {
-        self.results.get(k).ok_or_else(|| {
+        let results = &self.ran.results;
+        results.get(k).ok_or_else(|| {
             PyValueError::new_err(format!(
                 "scenario {k}: the run has {} scenarios (0 to {})",
-                self.results.len(),
-                self.results.len().saturating_sub(1)
+                results.len(),
+                results.len().saturating_sub(1)
             ))
         })
     }
@@ -218,48 +182,16 @@ pub struct Reproduction {
     seconds: f64,
 }
 
-/// Why a reproduction stopped: a run, or (never without figures or files) its reporting.
-#[derive(Debug, thiserror::Error)]
-enum ReproduceError {
-    #[error(transparent)]
-    Run(#[from] uee_study::StudyError),
-    #[error(transparent)]
-    Files(#[from] files::FilesError),
-}
-
 /// Runs the paper's analyses `only` (None: all, in the paper's order).
 #[pyfunction]
 #[pyo3(signature = (only=None, threads=None))]
 pub fn reproduce(py: Python<'_>, only: Option<Vec<String>>, threads: Option<u16>) -> PyResult<Reproduction> {
-    check_threads(threads)?;
-    let selected = match only {
-        None => analyses::analysis_names(),
-        Some(names) => analyses::select(&names).map_err(|e| PyValueError::new_err(format!("only: {e}")))?,
-    };
-    let t0 = std::time::Instant::now();
+    let selected = jobs::select(only.as_deref()).map_err(app_error)?;
     let cancel = Arc::new(AtomicBool::new(false));
-    // The analyses share the sessions they repeat (uee_study::SessionMemo).
-    let memo = Some(Arc::new(uee_study::SessionMemo::new()));
-    let options = RunOptions {
-        threads: threads.map(usize::from),
-        shard: None,
-        progress: None,
-        cancel: Some(cancel.clone()),
-        memo,
-    };
-    let reproduction = interruptible(py, &cancel, || {
-        files::reproduce::<ReproduceError>(
-            &selected,
-            None,
-            |exp| {
-                Ok(exp.scenarios.iter().map(|s| uee_study::run_scenario(s, &options)).collect::<Result<Vec<_>, _>>()?)
-            },
-            |_| Ok(()),
-        )
-    })?
-    .map_err(value_error)?;
-    let files::Reproduction { analyses, results, .. } = reproduction;
-    Ok(Reproduction { analyses, results, threads, seconds: t0.elapsed().as_secs_f64() })
+    let watch = Watch { progress: &Quiet, cancel: Some(&cancel) };
+    let done = interruptible(py, &cancel, || jobs::reproduce(&selected, threads, watch, None))?.map_err(app_error)?;
+    let files::Reproduction { analyses, results, .. } = done.reproduction;
+    Ok(Reproduction { analyses, results, threads, seconds: done.seconds })
 }
 
 #[pymethods]
@@ -275,16 +207,14 @@ impl Reproduction {
         let results = self.results.get(name).ok_or_else(|| {
             PyValueError::new_err(format!("{name} runs no experiment of its own; see its files and tables"))
         })?;
-        Ok(Run {
+        let loaded = Loaded {
             exp: uee_study::paper::experiment(name),
-            origin: format!("the paper's {name} analysis"),
             source: String::new(),
-            results: results.clone(),
-            output: analysis.output.clone(),
-            threads: self.threads,
-            shard: None,
-            seconds: analysis.seconds,
-        })
+            origin: format!("the paper's {name} analysis"),
+        };
+        let ran =
+            Ran { loaded, results: results.clone(), threads: self.threads, shard: None, seconds: analysis.seconds };
+        Ok(Run { ran, output: analysis.output.clone() })
     }
 
     /// Analysis `name`'s JSON files: `[(file name, JSON text)]`.
@@ -340,15 +270,6 @@ fn json_files(output: &AnalysisOutput) -> PyResult<Vec<(String, String)>> {
     Ok(output.files.clone())
 }
 
-pub(crate) fn check_threads(threads: Option<u16>) -> PyResult<()> {
-    match threads {
-        Some(t) if !(1..=256).contains(&t) => {
-            Err(PyValueError::new_err(format!("threads: {t}; allowed: 1 to 256, or None for one per core")))
-        }
-        _ => Ok(()),
-    }
-}
-
 /// One operator of the main experiment in one condition, step by step (`uee simulate`): each
 /// column of its trace as `(name, NumPy array)`; `q_E` and `q_W` are NaN where the condition
 /// holds no beliefs.
@@ -365,27 +286,14 @@ pub fn simulate<'py>(
 ) -> PyResult<Vec<(&'static str, Bound<'py, PyAny>)>> {
     use numpy::PyArray2;
     use uee_embodiment::{CueWeighting, Setting};
-    if !(1..=100_000).contains(&steps) {
-        return Err(PyValueError::new_err(format!("steps: {steps}; allowed: 1 to 100000")));
-    }
-    let mut scenario = uee_study::paper::main_scenario();
-    scenario.seed = seed;
-    scenario.steps = steps;
-    scenario.operators = scenario.operators.max(operator.saturating_add(1));
-    if scenario.condition_index(condition).is_none() {
-        let known: Vec<&str> = scenario.conditions.iter().map(|c| c.name.as_str()).collect();
-        return Err(PyValueError::new_err(format!("condition {condition:?}; allowed: {}", known.join(", "))));
-    }
     let position = match (cue_type, position) {
         (Some(_), Some(_)) => return Err(PyValueError::new_err("give cue_type or position, not both")),
-        (Some(w), None) if w < 5 => Some(CueWeighting::Type(w)),
-        (Some(w), None) => return Err(PyValueError::new_err(format!("cue_type: {w}; allowed: 0 to 4"))),
-        (None, Some(p)) if (-1.0..=1.0).contains(&p) => Some(CueWeighting::Continuous(p)),
-        (None, Some(p)) => return Err(PyValueError::new_err(format!("position: {p}; allowed: -1 to 1"))),
-        (None, None) => None,
+        (Some(w), None) => Some(CueWeighting::Type(w)),
+        (None, p) => p.map(CueWeighting::Continuous),
     };
-    let (_, rec) =
-        py.detach(|| uee_study::simulate_operator(&scenario, condition, operator, position)).map_err(value_error)?;
+    let job = SimulateJob { condition: condition.into(), position, seed, operator, steps };
+    let trace = py.detach(|| uee_app::simulate::simulate(&job)).map_err(app_error)?;
+    let (widths, rec) = (trace.belief_widths(), &trace.record);
     let n = rec.settings.len();
     let ints = |v: Vec<i64>| PyArray1::from_vec(py, v).into_any();
     let settings: Vec<i64> = rec.settings.iter().map(|&s| i64::from(s)).collect();
@@ -414,7 +322,7 @@ pub fn simulate<'py>(
         ("success", PyArray1::from_vec(py, rec.success.clone()).into_any()),
         ("true_type", ints(rec.true_type.iter().map(|&w| i64::from(w)).collect())),
         ("choice_step", PyArray1::from_vec(py, rec.choice_steps.clone()).into_any()),
-        ("q_E", belief(0, 3)?),
-        ("q_W", belief(1, 5)?),
+        ("q_E", belief(factor::E, widths.0)?),
+        ("q_W", belief(factor::W, widths.1)?),
     ])
 }

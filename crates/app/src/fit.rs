@@ -1,0 +1,259 @@
+//! `fit` (the controller's operator model fitted to recorded sessions) and `pilot` (simulated
+//! pilot sessions for it), for `uee fit`, `uee pilot` and `uee.fit`. See docs/fit.md.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use uee_embodiment::{LiveConfig, OperatorSpec};
+use uee_report::{files, fit as report, OutputDir};
+use uee_study::fit::{
+    self, data, Fit, FitOptions, FitRequest, MatchFamily, OperatorModel, Parameter, PilotData, PilotPlan,
+    PilotPopulation, PilotSchedule,
+};
+
+use crate::config::{self, ConfigSource};
+use crate::inputs::{self, SessionFileKind};
+use crate::{pool, Error, Result};
+
+/// One input of a fit.
+#[derive(Clone, Debug)]
+pub enum FitInput {
+    /// A session log of `uee control --log`, a CSV or JSON-lines file, or a folder of them.
+    Path(PathBuf),
+    /// Text read elsewhere (a DataFrame as CSV): its origin names it in messages.
+    Text { origin: String, kind: SessionFileKind, text: String },
+}
+
+/// What to fit, as `uee fit` and `uee.fit` take it.
+#[derive(Clone, Debug)]
+pub struct FitJob {
+    pub inputs: Vec<FitInput>,
+    /// The controller to calibrate: where the fit starts, what it holds fixed, its calibration.
+    pub config: ConfigSource,
+    /// The parameters to estimate (None: all but drift; `Parameter::parse_list` reads names).
+    pub free: Option<Vec<Parameter>>,
+    /// The match function to fit (None: the config's).
+    pub match_family: Option<MatchFamily>,
+    pub types: Option<usize>,
+    pub compare: bool,
+    pub per_operator: bool,
+    pub start_embodiment: [f64; 3],
+    pub starts: usize,
+    pub seed: u64,
+    pub threads: Option<u16>,
+}
+
+impl FitJob {
+    /// The fit of `inputs` with the defaults of `uee fit`.
+    pub fn new(inputs: Vec<FitInput>) -> Self {
+        Self {
+            inputs,
+            config: ConfigSource::Default,
+            free: None,
+            match_family: None,
+            types: None,
+            compare: false,
+            per_operator: false,
+            start_embodiment: [1.0, 0.0, 0.0],
+            starts: 3,
+            seed: 2026,
+            threads: None,
+        }
+    }
+}
+
+/// A finished fit: what `uee fit` prints and writes.
+pub struct Fitted {
+    /// `fits[0]` is the fit reported; the others are compared with it.
+    pub fits: Vec<Fit>,
+    pub options: FitOptions,
+    pub config: LiveConfig,
+    /// Each input file (or text) by its origin.
+    pub inputs: Vec<String>,
+    pub sessions: usize,
+    pub steps: usize,
+    /// What reading the inputs noticed (a torn last record skipped).
+    pub notes: Vec<String>,
+    pub threads: Option<u16>,
+    pub seconds: f64,
+}
+
+/// A checked fit with its data read, nothing fitted yet.
+struct Prepared {
+    request: FitRequest,
+    config: LiveConfig,
+    data: PilotData,
+    inputs: Vec<String>,
+    notes: Vec<String>,
+}
+
+/// Checks `job` and reads its inputs.
+fn prepare(job: &FitJob) -> Result<Prepared> {
+    crate::check_threads(job.threads)?;
+    if !(1..=100).contains(&job.starts) {
+        return Err(Error::argument("starts", format!("{}; allowed: 1 to 100", job.starts)));
+    }
+    let live = config::live_config(&job.config)?;
+    let free = job.free.clone().unwrap_or_else(Parameter::default_free);
+    let request = FitRequest {
+        controller: live.controller.clone(),
+        match_family: job.match_family,
+        types: job.types,
+        compare: job.compare,
+        per_operator: job.per_operator,
+        options: FitOptions {
+            free,
+            start_embodiment: job.start_embodiment,
+            starts: job.starts,
+            seed: job.seed,
+            ..FitOptions::default()
+        },
+    };
+    request.base().map_err(|e| Error::usage(format!("config: {e}")))?;
+    let (data, inputs, notes) = read_inputs(&job.inputs, &live)?;
+    Ok(Prepared { request, config: live, data, inputs, notes })
+}
+
+/// Every session of every input, folders expanded once here for every front end.
+fn read_inputs(inputs: &[FitInput], live: &LiveConfig) -> Result<(PilotData, Vec<String>, Vec<String>)> {
+    let calibration = live.calibration.as_ref();
+    let mut loaded = Vec::new();
+    for input in inputs {
+        match input {
+            FitInput::Path(path) => {
+                for file in inputs::discover(std::slice::from_ref(path), &inputs::SESSION_FILES)? {
+                    let l = data::read_file(&file, calibration).map_err(|e| Error::usage(e.to_string()))?;
+                    loaded.push((file.display().to_string(), l));
+                }
+            }
+            FitInput::Text { origin, kind, text } => {
+                let l = match kind {
+                    SessionFileKind::Csv => data::read_csv(text, origin, calibration),
+                    SessionFileKind::JsonLines => data::read_json_lines(text, origin, calibration),
+                }
+                .map_err(|e| Error::usage(e.to_string()))?;
+                loaded.push((origin.clone(), l));
+            }
+        }
+    }
+    if loaded.is_empty() {
+        return Err(Error::usage("no inputs"));
+    }
+    let origins: Vec<String> = loaded.iter().map(|(o, _)| o.clone()).collect();
+    let notes: Vec<String> = loaded.iter().flat_map(|(_, l)| l.notes.clone()).collect();
+    let data = data::combine(loaded).map_err(|e| Error::usage(e.to_string()))?;
+    Ok((data, origins, notes))
+}
+
+/// Fits the operator model; `before_work` runs once everything is checked and read, before the
+/// fit (the CLI creates its output folder there, so that a bad `--out` costs no fit).
+pub fn fit(job: &FitJob, before_work: impl FnOnce(&[String]) -> Result<()>) -> Result<Fitted> {
+    let t0 = Instant::now();
+    let Prepared { request, config, data, inputs, notes } = prepare(job)?;
+    before_work(&notes)?;
+    let pool = pool(job.threads)?;
+    let fits = pool.install(|| request.run(&data)).map_err(|e| Error::usage(e.to_string()))?;
+    Ok(Fitted {
+        fits,
+        options: request.options,
+        config,
+        inputs,
+        sessions: data.sessions().len(),
+        steps: data.steps(),
+        notes,
+        threads: job.threads,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+impl Fitted {
+    /// The text of `fit.json`: the fit, its options and the comparison.
+    pub fn json(&self) -> Result<String> {
+        let file = report::FitFile {
+            uee_version: env!("CARGO_PKG_VERSION"),
+            inputs: &self.inputs,
+            options: &self.options,
+            fit: &self.fits[0],
+            comparison: report::comparison(&self.fits),
+        };
+        serde_json::to_string(&file).map_err(|e| Error::failed(e.to_string()))
+    }
+
+    /// The text of `fitted.toml`.
+    pub fn fitted_toml(&self) -> String {
+        report::fitted_toml(&self.fits[0], &self.config.controller, self.config.calibration, &self.inputs)
+    }
+
+    /// The tables `uee fit` prints (estimates, comparison, starts, bins, operators).
+    pub fn tables(&self) -> Vec<uee_report::Table> {
+        report::tables(&self.fits)
+    }
+
+    /// Writes fit.json, fitted.toml, fit.html and the figures into `dir` (not committed),
+    /// printing the tables to `out`; `command` is shown in the report. Returns the files.
+    pub fn write(&self, dir: &mut OutputDir, command: String, out: &mut dyn Write) -> Result<Vec<PathBuf>> {
+        let mut params = files::run_params(command, self.threads, self.seconds);
+        params.push(("sessions".into(), format!("{} ({} steps)", self.sessions, self.steps)));
+        params.push(("free".into(), self.options.free.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")));
+        let run = report::FitRun {
+            fits: &self.fits,
+            options: &self.options,
+            base: &self.config.controller,
+            calibration: self.config.calibration,
+            inputs: &self.inputs,
+            params,
+        };
+        let mut out = out;
+        Ok(report::write_fit(dir, &run, &mut out)?)
+    }
+}
+
+/// Simulated pilot sessions, as `uee pilot` writes them.
+#[derive(Clone, Debug)]
+pub struct PilotJob {
+    pub config: ConfigSource,
+    pub operators: usize,
+    pub steps: usize,
+    pub schedule: PilotSchedule,
+    pub dwell: usize,
+    /// Every operator has exactly the config's model (else drawn as in the study).
+    pub homogeneous: bool,
+    pub seed: u64,
+}
+
+/// The CSV text of simulated pilot sessions (`operator,t,setting,pupil,gte,ghlt,lat,task`).
+pub fn pilot_csv(job: &PilotJob) -> Result<String> {
+    let live = config::live_config(&job.config)?;
+    let population = if job.homogeneous {
+        let m = OperatorModel::of_controller(&live.controller).map_err(|e| Error::usage(format!("config: {e}")))?;
+        PilotPopulation::Homogeneous(m)
+    } else {
+        PilotPopulation::Drawn { spec: OperatorSpec::default(), positions: None }
+    };
+    let plan = PilotPlan { operators: job.operators, steps: job.steps, schedule: job.schedule, dwell: job.dwell };
+    let sessions =
+        fit::simulate_pilot(&population, &plan, &live.controller, job.seed).map_err(|e| Error::usage(e.to_string()))?;
+    let mut text = String::from("operator,t,setting,pupil,gte,ghlt,lat,task\n");
+    for s in &sessions {
+        for (t, step) in s.steps.iter().enumerate() {
+            let b = step.bins;
+            let setting = step.setting.index();
+            text.push_str(&format!("{},{t},{setting},{},{},{},{},{}\n", s.operator, b[0], b[1], b[2], b[3], b[4]));
+        }
+    }
+    Ok(text)
+}
+
+/// Writes `text` as the file `path`, whole or not at all.
+pub fn write_file_whole(path: &Path, text: &str) -> Result<PathBuf> {
+    let file = path
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .ok_or_else(|| Error::usage(format!("{}: give a file name", path.display())))?;
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut dir = OutputDir::create(parent)?;
+    let written = dir.write(&file, text.as_bytes())?;
+    dir.commit()?;
+    Ok(written)
+}
