@@ -64,7 +64,9 @@ pub fn open_log(path: &Path, overwrite: bool) -> Result<File> {
     if !overwrite {
         let file = OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
             if e.kind() == std::io::ErrorKind::AlreadyExists {
-                bad(format!("{shown} exists; pass --overwrite to replace it, or choose another file"))
+                bad(format!(
+                    "{shown} exists; replace it with overwrite (--overwrite, overwrite=True), or choose another file"
+                ))
             } else {
                 bad(format!("{shown}: {e}"))
             }

@@ -67,9 +67,12 @@ impl Written {
     }
 }
 
+/// Memory a task needs besides its results (MiB).
+const PROGRAM_MIB: u64 = 256;
+
 /// Memory a task is given when `--mem` is not: twice the estimate, plus room for the program.
 fn default_mem_mib(per_task_bytes: u128) -> u64 {
-    u64::try_from(((per_task_bytes * 2) >> 20) + 256).unwrap_or(u64::MAX).max(512)
+    u64::try_from(((per_task_bytes * 2) >> 20) + u128::from(PROGRAM_MIB)).unwrap_or(u64::MAX).max(512)
 }
 
 /// Parses `--mem` as SLURM writes it: a number of MiB, or with a K, M, G or T suffix.
@@ -195,6 +198,16 @@ pub fn slurm(job: &SlurmJob) -> Result<Written> {
     if job.tasks == 0 || job.tasks > MAX_SHARDS {
         return Err(Error::argument("tasks", format!("{}; allowed: 1 to {MAX_SHARDS}", job.tasks)));
     }
+    let most = loaded.exp.scenarios.iter().map(|s| s.operators).max().unwrap_or(0);
+    if job.tasks > most {
+        return Err(Error::argument(
+            "tasks",
+            format!(
+                "{}: the experiment has at most {most} operators in a scenario, so at most {most} tasks have work",
+                job.tasks
+            ),
+        ));
+    }
     script_path("out", &job.out)?;
     let (tasks, mem, task, notes) = task_count_and_memory(job, &loaded.exp)?;
     let common = sbatch_common(job, mem)?;
@@ -243,7 +256,13 @@ fn task_count_and_memory(job: &SlurmJob, exp: &Experiment) -> Result<(usize, u64
     let mut notes = Vec::new();
     let per_task = |n: usize| Work::of(exp, Some((0, n))).memory_bytes;
     if let Some(mem) = job.mem_mib {
-        let budget = u128::from(mem.saturating_sub(256)) << 20;
+        if mem <= PROGRAM_MIB {
+            return Err(Error::argument(
+                "mem",
+                format!("{mem}M: a task needs more than {PROGRAM_MIB}M (the program) plus its results"),
+            ));
+        }
+        let budget = u128::from(mem - PROGRAM_MIB) << 20;
         while per_task(tasks) * 2 > budget && tasks < MAX_SHARDS {
             tasks = (tasks * 2).min(MAX_SHARDS);
         }

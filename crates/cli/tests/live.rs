@@ -477,3 +477,48 @@ fn a_session_that_learns_its_likelihood_is_logged_and_replayed() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+#[test]
+fn a_log_that_a_running_session_holds_is_refused_and_stays_whole() {
+    // Issue 32, C2: a second session on the same log, even with --overwrite, must not truncate it.
+    let log = temp("held.log");
+    let (mut child, mut stdin, mut out) = started(&log);
+    let (code, _, err) = control(&["--overwrite", "--log", log.to_str().unwrap()], &format!("{{{GOOD}}}\n"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--log") && err.contains("still running"), "{err}");
+    // The first session goes on, then ends; its log is whole and replays.
+    writeln!(stdin, "{{{GOOD}}}").unwrap();
+    stdin.flush().unwrap();
+    let mut second = String::new();
+    out.read_line(&mut second).unwrap();
+    assert!(second.contains("\"setting\""), "{second}");
+    drop(stdin);
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+    let records = records(&log);
+    assert_eq!(records.len(), 4, "header, two steps, summary");
+    assert_eq!(replay(&log).0, Some(0));
+    // Once it has ended, the log may be replaced on purpose.
+    let (code, _, err) = control(&["--overwrite", "--log", log.to_str().unwrap()], &format!("{{{GOOD}}}\n"));
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn a_log_that_is_a_folder_a_link_or_a_pipe_is_refused_by_name() {
+    let dir = temp("a-folder");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (code, _, err) = control(&["--log", dir.to_str().unwrap()], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("is a folder"), "{err}");
+    let target = temp("link-target.log");
+    std::fs::write(&target, "precious\n").unwrap();
+    let link = temp("a-link.log");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let (code, _, err) = control(&["--overwrite", "--log", link.to_str().unwrap()], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("symbolic link"), "{err}");
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious\n");
+    let (code, _, err) = control(&["--overwrite", "--log", "/dev/null"], "");
+    assert_eq!(code, Some(2));
+    assert!(err.contains("not a regular file"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

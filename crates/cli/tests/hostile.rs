@@ -1,0 +1,104 @@
+//! Issue 32 (safety and data integrity, second round): each finding that the binary can show,
+//! as a test that failed before its fix.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+mod common;
+use common::{stderr, temp, uee};
+
+fn experiment(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join("exp.toml");
+    std::fs::write(
+        &path,
+        "[experiment]\nname = \"small\"\nbaseline = \"MT\"\ncompare = [[\"UEE\", \"MT\"]]\n\n[defaults]\nseed = 2026\n\
+         operators = 4\nsteps = 30\nconditions = [\"UEE\", \"MT\"]\n\n[controllers.UEE]\nkind = \"uee\"\n\n\
+         [controllers.MT]\nkind = \"mechanical_transparency\"\n\n[[scenario]]\nlabel = \"small\"\n",
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn slurm_refuses_control_characters_in_paths_and_writes_nothing() {
+    // C1: a newline in --out used to end the #SBATCH line and inject shell commands.
+    let dir = temp("slurm-newline");
+    let exp = experiment(&dir);
+    let out = dir.join("o1\ntouch PWNED\n#");
+    let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--out") && stderr(&o).contains("control character"), "{}", stderr(&o));
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn slurm_scripts_and_the_submit_line_quote_every_path() {
+    // C1: a space, `$(...)`, a quote and a `%` in the output folder are the folder's own.
+    let dir = temp("slurm-quoting");
+    let exp = experiment(&dir);
+    let out = dir.join("my run $(touch PWNED) it's 50%");
+    let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed = String::from_utf8_lossy(&o.stdout).into_owned();
+    let array = out.join("slurm/array.sh");
+    let script = std::fs::read_to_string(&array).unwrap();
+    let logs = out.canonicalize().unwrap().join("slurm/logs");
+    let expected = format!("#SBATCH --output=\"{}/shard-%a-of-2.out\"", logs.display().to_string().replace('%', "%%"));
+    assert!(script.contains(&expected), "{script}");
+    // The printed command, pasted into bash with a stand-in sbatch, passes the paths whole.
+    let line = printed.lines().find_map(|l| l.strip_prefix("submit with: ")).expect("a submit line").to_string();
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let args_file = dir.join("sbatch-args");
+    let stub =
+        format!("#!/bin/bash\nfor a in \"$@\"; do printf '%s\\n' \"$a\"; done >> '{}'\necho 42\n", args_file.display());
+    std::fs::write(bin.join("sbatch"), stub).unwrap();
+    Command::new("chmod").args(["+x", bin.join("sbatch").to_str().unwrap()]).status().unwrap();
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let run = Command::new("bash").args(["-c", &line]).current_dir(&dir).env("PATH", &path).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let args = std::fs::read_to_string(&args_file).unwrap();
+    assert!(args.lines().any(|a| Path::new(a) == array.canonicalize().unwrap()), "{args}");
+    assert!(args.lines().any(|a| a == "--dependency=afterok:42"), "{args}");
+    // The array script itself, run as one task, writes its shard where it should.
+    let task = Command::new("bash")
+        .arg(&array)
+        .current_dir(&dir)
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("SLURM_CPUS_PER_TASK", "1")
+        .output()
+        .unwrap();
+    assert!(task.status.success(), "{}", String::from_utf8_lossy(&task.stderr));
+    assert!(out.join("shards/shard-1-of-2.json").is_file());
+    assert!(!dir.join("PWNED").exists() && !Path::new("PWNED").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_shard_count_past_the_bound_is_refused_before_any_work() {
+    // M4: `--shard 0/100000000000` was accepted and `uee merge` then aborted on an allocation.
+    let dir = temp("shard-bound");
+    let exp = experiment(&dir);
+    let o = uee(&["run", exp.to_str().unwrap(), "--shard", "0/100000000000", "--out", dir.join("o").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--shard") && stderr(&o).contains("100000"), "{}", stderr(&o));
+    assert!(!dir.join("o").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn slurm_memory_below_a_task_or_past_a_count_is_refused() {
+    // M7: `--mem 256M` turned 2 tasks into 1,048,576; `--mem 17592186044417T` wrapped silently.
+    let dir = temp("slurm-mem");
+    let exp = experiment(&dir);
+    let out = dir.join("o");
+    for mem in ["256M", "17592186044417T"] {
+        let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "2", "--mem", mem, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "--mem {mem}: {}", stderr(&o));
+        assert!(stderr(&o).contains("--mem"), "{}", stderr(&o));
+        assert!(!out.join("slurm/array.sh").exists(), "--mem {mem} wrote scripts");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
