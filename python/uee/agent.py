@@ -187,6 +187,15 @@ class Agent:
         self.action = None
         self.prev_actions = None
 
+    # A copy (copy.deepcopy, pickle, multiprocessing) carries the Agent's arrays, not its engine:
+    # the copy builds its own from the same arrays at its first call.
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_engine_cache"] = None
+        state["_engine_key"] = None
+        return state
+
     # The engine, rebuilt when a model array or option has changed.
 
     def _key(self):

@@ -237,8 +237,8 @@ impl LiveSession {
         self.summary.is_some()
     }
 
-    /// Ends the session: writes the summary where the log can still be written. Ending twice
-    /// keeps the first summary.
+    /// Ends the session: writes the summary where the log can still be written, then closes the
+    /// log (releasing whatever lock its file held). Ending twice keeps the first summary.
     pub fn close(&mut self, ended: Ending, detail: impl Into<String>) -> (Summary, Result<(), LogError>) {
         if let Some(s) = &self.summary {
             return (s.clone(), Ok(()));
@@ -255,6 +255,7 @@ impl LiveSession {
         };
         self.summary = Some(summary.clone());
         let written = self.record(&LogRecord::Summary(summary.clone()));
+        self.log = None;
         (summary, written)
     }
 }

@@ -1,0 +1,85 @@
+"""Issue 32 (safety and data integrity, second round), the Python findings: a used `uee.Agent`
+copies and pickles (M11), a session log held by a running session is refused to a second one
+(C2), and a `LiveController` works from any thread, closing its log wherever it is released
+(M12)."""
+import copy
+import gc
+import json
+import pickle
+import threading
+
+import numpy as np
+import pytest
+from pymdp.legacy.envs import TMazeEnv
+
+import uee
+
+GOOD = {"pupil": 2, "gte": 2, "ghlt": 1, "lat": 1, "task": 0}
+
+
+def tmaze_agent():
+    env = TMazeEnv(reward_probs=[0.98, 0.02])
+    agent = uee.Agent(A=env.get_likelihood_dist(), B=env.get_transition_dist(), control_fac_idx=[0])
+    agent.C[1][1], agent.C[1][2] = 3.0, -3.0
+    return agent
+
+
+@pytest.mark.parametrize("clone", [copy.deepcopy, lambda a: pickle.loads(pickle.dumps(a))])
+def test_a_used_agent_copies_and_pickles_and_the_copy_goes_on_the_same(clone):
+    agent = tmaze_agent()
+    agent.infer_states([0, 0, 0])
+    agent.infer_policies()
+    twin = clone(agent)
+    for a in (agent, twin):
+        a.infer_states([1, 1, 0])
+    q_pi, G = agent.infer_policies()
+    q_pi2, G2 = twin.infer_policies()
+    np.testing.assert_array_equal(q_pi, q_pi2)
+    np.testing.assert_array_equal(G, G2)
+    for f in range(len(agent.qs)):
+        np.testing.assert_array_equal(agent.qs[f], twin.qs[f])
+
+
+def test_a_log_held_by_a_running_session_is_refused_and_stays_whole(tmp_path):
+    log = tmp_path / "shared.jsonl"
+    first = uee.LiveController(log=log)
+    first.step(GOOD)
+    with pytest.raises(ValueError, match="still running"):
+        uee.LiveController(log=log, overwrite=True)
+    first.step(GOOD)
+    first.close()
+    assert uee.replay(log)["accepted"] == 2
+    with uee.LiveController(log=log, overwrite=True) as again:  # ended: may be replaced on purpose
+        again.step(GOOD)
+    assert uee.replay(log)["accepted"] == 1
+
+
+def test_a_live_controller_is_driven_from_other_threads_and_closed_where_it_is_released(tmp_path):
+    log = tmp_path / "threads.jsonl"
+    live = uee.LiveController(log=log)
+    decisions, errors = [], []
+
+    def worker():
+        try:
+            for _ in range(5):
+                decisions.append(live.step(GOOD))
+        except BaseException as e:  # a PanicException is a BaseException
+            errors.append(e)
+
+    threads = [threading.Thread(target=worker) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and len(decisions) == 20
+    # Released on another thread without close(): the log still ends with its summary.
+    holder = [live]
+    del live
+    releaser = threading.Thread(target=lambda: holder.clear())
+    releaser.start()
+    releaser.join()
+    gc.collect()
+    summary = uee.replay(log)
+    assert summary["accepted"] == 20
+    last = json.loads(log.read_text().splitlines()[-1])
+    assert last["kind"] == "summary"
