@@ -102,3 +102,53 @@ fn slurm_memory_below_a_task_or_past_a_count_is_refused() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The small experiment with `from` replaced by `to` in its text.
+fn variant(dir: &Path, from: &str, to: &str) -> PathBuf {
+    let base = experiment(dir);
+    let text = std::fs::read_to_string(&base).unwrap().replace(from, to);
+    let path = dir.join("variant.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn an_experiment_name_that_is_not_a_file_name_is_refused_before_any_work() {
+    // M1: `name = "../../../X"` wrote figures outside --out; M2: a 300-character name failed
+    // only at the write, after the whole run (and under SLURM after the whole array).
+    let dir = temp("bad-names");
+    let long = "n".repeat(300);
+    for (name, says) in
+        [("../../../X", "letters, digits"), ("a/b", "letters, digits"), (long.as_str(), "300 characters")]
+    {
+        let exp = variant(&dir, "name = \"small\"", &format!("name = \"{name}\""));
+        let out = dir.join("out");
+        for args in [
+            vec!["run", exp.to_str().unwrap(), "--out", out.to_str().unwrap()],
+            vec!["run", exp.to_str().unwrap(), "--dry-run"],
+        ] {
+            let o = uee(&args);
+            assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+            assert!(stderr(&o).contains("experiment.name") && stderr(&o).contains(says), "{}", stderr(&o));
+        }
+        let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "2", "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(!out.exists() && !dir.join("X").exists() && !Path::new("/tmp/X").exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn two_scenarios_with_one_label_are_refused() {
+    // M3: results keyed by label silently kept one of two scenarios with the same label.
+    let dir = temp("same-label");
+    let exp = variant(
+        &dir,
+        "[[scenario]]\nlabel = \"small\"\n",
+        "[[scenario]]\nlabel = \"small\"\nid = \"a\"\n\n[[scenario]]\nlabel = \"small\"\nid = \"b\"\n",
+    );
+    let o = uee(&["run", exp.to_str().unwrap(), "--dry-run"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("label") && stderr(&o).contains("another scenario"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -76,6 +76,13 @@ impl OutputDir {
     /// returned is where the file appears on [`OutputDir::commit`].
     pub fn write(&mut self, relative: &str, bytes: &[u8]) -> Result<PathBuf, OutputError> {
         let target = self.root.join(relative);
+        // Only inside the folder: no absolute path, no `..`, nothing empty.
+        let inside = !relative.is_empty()
+            && Path::new(relative).components().all(|c| matches!(c, std::path::Component::Normal(_)));
+        if !inside {
+            let why = std::io::Error::new(std::io::ErrorKind::InvalidInput, "a file outside the output folder");
+            return Err(OutputError::Write { path: target, why });
+        }
         let staged = self.staging.join(relative);
         let result = (|| {
             if let Some(parent) = staged.parent() {
@@ -154,6 +161,18 @@ mod tests {
         let names: Vec<_> = fs::read_dir(dir.join("a")).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names.len(), 1);
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_file_outside_the_folder_is_refused() {
+        let dir = std::env::temp_dir().join(format!("uee-output-escape-{}", std::process::id()));
+        let mut out = OutputDir::create(&dir).unwrap();
+        for bad in ["../escaped.txt", "figures/../../escaped.txt", "/tmp/escaped.txt", ""] {
+            let err = out.write(bad, b"x").unwrap_err().to_string();
+            assert!(err.contains("outside the output folder"), "{bad}: {err}");
+        }
+        assert!(!dir.parent().unwrap().join("escaped.txt").exists());
+        drop(out);
     }
 
     #[test]

@@ -192,6 +192,21 @@ struct Header {
     oracle: Option<String>,
 }
 
+/// The longest experiment name: it names files (`figures/NAME_....svg`) and SLURM jobs.
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// An experiment's name, checked before any work: it becomes part of file names, so it is 1 to
+/// [`MAX_NAME_CHARS`] ASCII letters, digits, `-`, `_` and `.`, and does not start with `.`.
+pub fn check_name(name: &str) -> Result<(), String> {
+    if name.is_empty() || name.len() > MAX_NAME_CHARS {
+        return Err(format!("{} characters; allowed: 1 to {MAX_NAME_CHARS}", name.chars().count()));
+    }
+    if name.starts_with('.') || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
+        return Err(format!("{name:?}: names files, so letters, digits, - _ and . only, not starting with ."));
+    }
+    Ok(())
+}
+
 fn default_report() -> String {
     "comparison".into()
 }
@@ -391,6 +406,10 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
     let header_value = get(&root, "experiment")
         .ok_or_else(|| ctx.error(Some(&root_span), "experiment", "missing [experiment] table with at least a name"))?;
     let header: Header = ctx.de(header_value, "experiment")?;
+    if let Err(why) = check_name(&header.name) {
+        let span = span_at(as_table(&ctx, header_value, "experiment")?, &["name"]);
+        return Err(ctx.error(span.as_ref(), "experiment.name", why));
+    }
     if !REPORTS.contains(&header.report.as_str()) {
         let span = span_at(as_table(&ctx, header_value, "experiment")?, &["report"]);
         return Err(ctx.error(
@@ -469,6 +488,14 @@ fn expand_scenarios(
                     span_at(own, &[id_field]).as_ref(),
                     &format!("scenario {:?}.{id_field}", scenario.id),
                     "is the id of another scenario (scenarios without an `id` are named by their label)",
+                ));
+            }
+            // Results are keyed by label in per_operator.json and in Python's outcomes.
+            if scenarios.iter().any(|s: &Scenario| s.label == scenario.label) {
+                return Err(ctx.error(
+                    span_at(own, &["label"]).as_ref(),
+                    &format!("scenario {:?}.label", scenario.label),
+                    "is the label of another scenario; labels name the results and must differ",
                 ));
             }
             scenarios.push(scenario);
