@@ -115,6 +115,20 @@ fn prepare(job: &FitJob) -> Result<Prepared> {
     Ok(Prepared { request, config: live, data, inputs, notes })
 }
 
+/// The sessions of one file's text, read as its kind.
+fn read_kind(
+    kind: SessionFileKind,
+    text: &str,
+    origin: &str,
+    calibration: Option<&uee_embodiment::Calibration>,
+) -> Result<data::Loaded> {
+    match kind {
+        SessionFileKind::Csv => data::read_csv(text, origin, calibration),
+        SessionFileKind::JsonLines => data::read_json_lines(text, origin, calibration),
+    }
+    .map_err(|e| Error::usage(e.to_string()))
+}
+
 /// Every session of every input, folders expanded once here for every front end.
 fn read_inputs(inputs: &[FitInput], live: &LiveConfig) -> Result<(PilotData, Vec<String>, Vec<String>)> {
     let calibration = live.calibration.as_ref();
@@ -123,17 +137,18 @@ fn read_inputs(inputs: &[FitInput], live: &LiveConfig) -> Result<(PilotData, Vec
         match input {
             FitInput::Path(path) => {
                 for file in inputs::discover(std::slice::from_ref(path), &inputs::SESSION_FILES)? {
-                    let l = data::read_file(&file, calibration).map_err(|e| Error::usage(e.to_string()))?;
-                    loaded.push((file.display().to_string(), l));
+                    let origin = file.display().to_string();
+                    let kind = SessionFileKind::of(&file).ok_or_else(|| {
+                        Error::usage(format!(
+                            "{origin}: unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log"
+                        ))
+                    })?;
+                    let text = inputs::read_text_bounded(&file, inputs::MAX_LINE_BYTES)?;
+                    loaded.push((origin.clone(), read_kind(kind, &text, &origin, calibration)?));
                 }
             }
             FitInput::Text { origin, kind, text } => {
-                let l = match kind {
-                    SessionFileKind::Csv => data::read_csv(text, origin, calibration),
-                    SessionFileKind::JsonLines => data::read_json_lines(text, origin, calibration),
-                }
-                .map_err(|e| Error::usage(e.to_string()))?;
-                loaded.push((origin.clone(), l));
+                loaded.push((origin.clone(), read_kind(*kind, text, origin, calibration)?));
             }
         }
     }
@@ -222,8 +237,21 @@ pub struct PilotJob {
     pub seed: u64,
 }
 
+/// The most rows (operators x steps) one pilot file holds: about 2.5 GB of CSV, built in memory.
+pub const MAX_PILOT_ROWS: u128 = 100_000_000;
+
 /// The CSV text of simulated pilot sessions (`operator,t,setting,pupil,gte,ghlt,lat,task`).
 pub fn pilot_csv(job: &PilotJob) -> Result<String> {
+    let rows = job.operators as u128 * job.steps as u128;
+    if rows > MAX_PILOT_ROWS {
+        return Err(Error::argument(
+            "operators",
+            format!(
+                "{} operators x {} steps = {rows} rows; one pilot file holds at most {MAX_PILOT_ROWS}: write several with different seeds",
+                job.operators, job.steps
+            ),
+        ));
+    }
     let live = config::live_config(&job.config)?;
     let population = if job.homogeneous {
         let m = OperatorModel::of_controller(&live.controller).map_err(|e| Error::usage(format!("config: {e}")))?;
@@ -245,8 +273,28 @@ pub fn pilot_csv(job: &PilotJob) -> Result<String> {
     Ok(text)
 }
 
-/// Writes `text` as the file `path`, whole or not at all.
-pub fn write_file_whole(path: &Path, text: &str) -> Result<PathBuf> {
+fn refuse_existing(path: &Path, overwrite: bool) -> Result<()> {
+    if !overwrite && std::fs::symlink_metadata(path).is_ok() {
+        return Err(Error::argument(
+            "out",
+            format!("{} exists; replace it with overwrite (--overwrite), or choose another file", path.display()),
+        ));
+    }
+    Ok(())
+}
+
+/// `uee pilot`: simulated pilot sessions written as the CSV file `out` (an existing one
+/// refused before any work unless `overwrite`).
+pub fn pilot(job: &PilotJob, out: &Path, overwrite: bool) -> Result<PathBuf> {
+    refuse_existing(out, overwrite)?;
+    let text = pilot_csv(job)?;
+    write_file_whole(out, &text, overwrite)
+}
+
+/// Writes `text` as the file `path`, whole or not at all; an existing file is replaced only with
+/// `overwrite` (a pilot file may be a lab's real recordings).
+pub fn write_file_whole(path: &Path, text: &str, overwrite: bool) -> Result<PathBuf> {
+    refuse_existing(path, overwrite)?;
     let file = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())

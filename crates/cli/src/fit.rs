@@ -120,9 +120,8 @@ pub fn fit(args: FitArgs) -> Result<()> {
 
 /// Simulated pilot sessions as CSV rows (`operator,t,setting,pupil,gte,ghlt,lat,task`),
 /// written whole.
-pub fn pilot(job: &PilotJob, out: &Path) -> Result<()> {
-    let text = jobs::pilot_csv(job).map_err(fail)?;
-    jobs::write_file_whole(out, &text).map_err(|e| fail(e.context("--out")))?;
+pub fn pilot(job: &PilotJob, out: &Path, overwrite: bool) -> Result<()> {
+    jobs::pilot(job, out, overwrite).map_err(fail)?;
     eprintln!(
         "[pilot] {} operators x {} steps ({} schedule) -> {}",
         job.operators,

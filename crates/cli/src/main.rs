@@ -165,9 +165,12 @@ enum Command {
         homogeneous: bool,
         #[arg(long, default_value_t = 2026)]
         seed: u64,
-        /// The CSV file to write.
+        /// The CSV file to write; must not exist yet.
         #[arg(long, default_value = "pilot.csv")]
         out: PathBuf,
+        /// Replace an existing --out file.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Re-run a `uee control` session log and check every decision is reproduced.
     Replay {
@@ -250,7 +253,7 @@ fn main() -> ExitCode {
             live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
         }
         Command::Fit(args) => fit::fit(args),
-        Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out } => {
+        Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out, overwrite } => {
             let schedule = match schedule {
                 PilotScheduleArg::Uee => uee_study::fit::PilotSchedule::Uee,
                 PilotScheduleArg::Balanced => uee_study::fit::PilotSchedule::Balanced,
@@ -265,7 +268,7 @@ fn main() -> ExitCode {
                 homogeneous,
                 seed,
             };
-            fit::pilot(&job, &out)
+            fit::pilot(&job, &out, overwrite)
         }
         Command::Replay { log } => live::replay(&log),
     };

@@ -152,3 +152,51 @@ fn two_scenarios_with_one_label_are_refused() {
     assert!(stderr(&o).contains("label") && stderr(&o).contains("another scenario"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn pilot_never_replaces_a_file_unless_asked_and_bounds_its_rows() {
+    // M9: `uee pilot --out FILE` replaced real recordings; M10: no bound on operators x steps.
+    let dir = temp("pilot-out");
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("pilot.csv");
+    std::fs::write(&csv, "precious recordings\n").unwrap();
+    let o = uee(&["pilot", "--operators", "2", "--steps", "5", "--out", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--out") && stderr(&o).contains("exists"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), "precious recordings\n");
+    let o = uee(&["pilot", "--operators", "2", "--steps", "5", "--out", csv.to_str().unwrap(), "--overwrite"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 11);
+    let big = dir.join("big.csv");
+    let o = uee(&["pilot", "--operators", "1000000", "--steps", "100000", "--out", big.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--operators") && stderr(&o).contains("at most"), "{}", stderr(&o));
+    assert!(!big.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn replay_and_fit_read_lines_only_up_to_their_bound() {
+    // M15: a 1 GB line took 1 GB; /dev/zero aborted. Here a 3 MB line and /dev/zero itself.
+    let dir = temp("long-lines");
+    std::fs::create_dir_all(&dir).unwrap();
+    let long = dir.join("long.jsonl");
+    std::fs::write(&long, format!("{{\"x\": \"{}\"}}\n", "a".repeat(3 << 20))).unwrap();
+    for (args, says) in [
+        (vec!["replay", long.to_str().unwrap()], "longer than"),
+        (vec!["replay", "/dev/zero"], "longer than"),
+        (vec!["fit", long.to_str().unwrap(), "--out", dir.join("fit").to_str().unwrap()], "longer than"),
+    ] {
+        let o = uee(&args);
+        assert!(matches!(o.status.code(), Some(1 | 2)), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(says) && (e.contains("line 1:") || e.contains(":1:")), "{args:?}: {e}");
+    }
+    let zero = dir.join("zero.csv");
+    std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    let o = uee(&["fit", zero.to_str().unwrap(), "--out", dir.join("fit").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("longer than"), "{}", stderr(&o));
+    assert!(!dir.join("fit").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -41,7 +41,7 @@ pub use controller::{
 pub use live::{
     from_hex, read_line, to_hex, verify_log, BadInput, Calibration, Ending, Line, LiveConfig, LiveController,
     LiveOutput, LiveSession, LiveStep, LogError, LogRecord, ReplayError, SignalCalibration, StepRecord, Summary,
-    Verified, MAX_LINE_BYTES,
+    Verified, MAX_LINE_BYTES, MAX_RECORD_BYTES,
 };
 pub use observation::{Observation, GHLT, GTE, LAT, PUPIL, TASK};
 pub use operator::{CueWeighting, OperatorError, OperatorSpec, SyntheticOperator, TypeSwitch};

@@ -7,7 +7,7 @@
 //! line. [`verify_log`] re-runs a log and checks every record, the summary's counts included.
 
 use std::fs::File;
-use std::io::{BufRead, Seek, SeekFrom, Write};
+use std::io::{BufRead, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -260,6 +260,10 @@ impl LiveSession {
     }
 }
 
+/// The longest record a session log holds: a header's configuration, or a step with its input
+/// line (at most [`super::MAX_LINE_BYTES`], written as hex when it is not UTF-8) and its decision.
+pub const MAX_RECORD_BYTES: usize = 1 << 20;
+
 /// What a verified log held.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verified {
@@ -297,10 +301,17 @@ pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
     let mut n = 0usize;
     loop {
         buf.clear();
-        if reader.read_until(b'\n', &mut buf)? == 0 {
+        // Read at most one record's bound (and a byte to tell a longer line): a line of 1 GB, or
+        // /dev/zero, is not a record and costs no more than the bound.
+        let limit = MAX_RECORD_BYTES as u64 + 1;
+        if (&mut reader).take(limit).read_until(b'\n', &mut buf)? == 0 {
             break;
         }
         n += 1;
+        if buf.len() > MAX_RECORD_BYTES {
+            let why = format!("longer than {MAX_RECORD_BYTES} bytes, which no record of uee control is");
+            return Err(ReplayError::NotARecord { line: n, why });
+        }
         let whole = buf.last() == Some(&b'\n');
         let record: LogRecord = match serde_json::from_slice(&buf) {
             Ok(r) => r,

@@ -17,7 +17,9 @@ mod input;
 mod log;
 
 pub use input::{from_hex, read_line, to_hex, Line, MAX_LINE_BYTES};
-pub use log::{verify_log, Ending, LiveSession, LogError, LogRecord, ReplayError, StepRecord, Summary, Verified};
+pub use log::{
+    verify_log, Ending, LiveSession, LogError, LogRecord, ReplayError, StepRecord, Summary, Verified, MAX_RECORD_BYTES,
+};
 
 use std::collections::BTreeMap;
 
