@@ -69,8 +69,7 @@ pub fn load_text(source: String, origin: String) -> Result<Loaded> {
     Ok(Loaded { exp, source, origin })
 }
 
-/// The most shards a run is split into (as `uee slurm --tasks`).
-pub const MAX_SHARDS: usize = 100_000;
+pub use uee_study::shards::MAX_SHARDS;
 
 /// `shard`, checked: 0 <= K < N <= [`MAX_SHARDS`].
 pub fn check_shard(shard: Option<(usize, usize)>) -> Result<()> {

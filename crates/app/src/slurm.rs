@@ -155,6 +155,36 @@ fn done_shards(shard_dir: &Path, source: &str, n: usize) -> Vec<bool> {
         .collect()
 }
 
+/// Shards of an earlier submission with another task count would break the merge of this one
+/// after the whole array: refused before anything is submitted, nothing deleted.
+fn refuse_other_counts(shard_dir: &Path, tasks: usize) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(shard_dir) else { return Ok(()) };
+    let mut others: Vec<usize> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let rest = name.strip_prefix("shard-")?.strip_suffix(".json")?;
+            let (_, n) = rest.split_once("-of-")?;
+            n.parse::<usize>().ok().filter(|&n| n != tasks)
+        })
+        .collect();
+    others.sort_unstable();
+    others.dedup();
+    if others.is_empty() {
+        return Ok(());
+    }
+    let counts: Vec<String> = others.iter().map(|n| n.to_string()).collect();
+    Err(Error::argument(
+        "tasks",
+        format!(
+            "{tasks} tasks, but {} holds shards of {} tasks from an earlier submission, which the merge would refuse; \
+             submit with that count, or move those shards away",
+            shard_dir.display(),
+            counts.join(" and ")
+        ),
+    ))
+}
+
 /// `0-3,5,7-9` for SLURM's `--array`.
 pub fn array_spec(ks: &[usize]) -> String {
     let mut parts = Vec::new();
@@ -221,6 +251,7 @@ pub fn slurm(job: &SlurmJob) -> Result<Written> {
     let experiment = dirs.experiment();
     std::fs::write(&experiment, &loaded.source).map_err(|e| io_error("writing", &experiment, e))?;
     let (array, merge) = dirs.write_scripts(&common, job.cpus, &loaded.exp.name, tasks)?;
+    refuse_other_counts(&dirs.shards, tasks)?;
     let done = done_shards(&dirs.shards, &loaded.source, tasks);
     let missing: Vec<usize> = (0..tasks).filter(|&k| !done[k]).collect();
     let mut written = Written {

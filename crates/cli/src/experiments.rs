@@ -81,9 +81,11 @@ impl Progress for Bars {
     }
 }
 
-/// The output folder, checked before any work; its files appear together on commit.
-fn output_dir(out: &std::path::Path) -> Result<OutputDir> {
-    OutputDir::create(out).map_err(|e| fail(Error::argument("out", e.to_string())))
+/// The output folder, checked before any work; its files appear together on commit. A result
+/// set replaces the set there before; a shard joins the other shards.
+fn output_dir(out: &std::path::Path, set: bool) -> Result<OutputDir> {
+    let dir = if set { OutputDir::create_set(out) } else { OutputDir::create(out) };
+    dir.map_err(|e| fail(Error::argument("out", e.to_string())))
 }
 
 pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, list: bool) -> Result<()> {
@@ -94,7 +96,7 @@ pub fn reproduce(only: Option<Vec<String>>, out: PathBuf, threads: Option<u16>, 
         return Ok(());
     }
     let selected = jobs::select(only.as_deref()).map_err(fail)?;
-    let mut dir = output_dir(&out)?;
+    let mut dir = output_dir(&out, true)?;
     let bars = Bars::new(true);
     let watch = Watch { progress: &bars, cancel: None };
     let mut stdout = std::io::stdout();
@@ -147,7 +149,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     if dry {
         return dry_run(&loaded.exp, &work);
     }
-    let mut dir = output_dir(&out)?;
+    let mut dir = output_dir(&out, job.shard.is_none())?;
     eprintln!(
         "[{}] {} scenarios, {} sessions, {} operator-steps",
         loaded.exp.name, work.scenarios, work.sessions, work.operator_steps
@@ -173,7 +175,7 @@ pub fn run(args: RunArgs) -> Result<()> {
 pub fn merge(inputs: Vec<PathBuf>, out: PathBuf) -> Result<()> {
     let (merged, files) = jobs::merge(&inputs).map_err(fail)?;
     // Every check has passed: only now is anything created.
-    let mut dir = output_dir(&out)?;
+    let mut dir = output_dir(&out, true)?;
     let mut stdout = std::io::stdout();
     merged.write(&mut dir, None, format!("uee merge ({files} shard files)"), &mut stdout).map_err(fail)?;
     dir.commit()?;

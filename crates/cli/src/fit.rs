@@ -103,7 +103,7 @@ pub fn fit(args: FitArgs) -> Result<()> {
         for note in notes {
             eprintln!("note: {note}");
         }
-        dir = Some(OutputDir::create(&args.out).map_err(|e| Error::argument("out", e.to_string()))?);
+        dir = Some(OutputDir::create_set(&args.out).map_err(|e| Error::argument("out", e.to_string()))?);
         Ok(())
     })
     .map_err(fail)?;

@@ -20,7 +20,8 @@ fn reproduce_main_prints_table_1_and_writes_identical_files_for_any_thread_count
     }
     let names: Vec<String> =
         std::fs::read_dir(&a).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    assert!(names.iter().all(|n| !n.starts_with('.')), "temporary files left: {names:?}");
+    // The result set's manifest aside (it names the set's files for the next set to replace).
+    assert!(names.iter().all(|n| !n.starts_with('.') || n == ".uee-result-set"), "temporary files left: {names:?}");
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
@@ -114,7 +115,7 @@ fn a_result_set_that_cannot_be_written_whole_leaves_the_last_one_as_it_was() {
     let debris: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.') && e.file_name() != ".uee-result-set")
         .collect();
     assert!(debris.is_empty(), "left behind: {:?}", debris.iter().map(|e| e.file_name()).collect::<Vec<_>>());
 }

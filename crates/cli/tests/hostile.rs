@@ -200,3 +200,82 @@ fn replay_and_fit_read_lines_only_up_to_their_bound() {
     assert!(!dir.join("fit").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_shard_whose_header_was_edited_or_is_out_of_bounds_is_refused() {
+    // M5: the checksum covered the results only: an edited `experiment_source` merged as the
+    // edited experiment with the original numbers. M4: a header's N was allocated unchecked.
+    let dir = temp("shard-header");
+    let exp = experiment(&dir);
+    let shards = dir.join("shards");
+    for k in 0..2 {
+        let o = uee(&["run", exp.to_str().unwrap(), "--shard", &format!("{k}/2"), "--out", shards.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let first = shards.join("shard-0-of-2.json");
+    let text = std::fs::read_to_string(&first).unwrap();
+    let merged = dir.join("merged");
+    let o = uee(&["merge", shards.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    assert!(o.status.success(), "the untouched shards merge: {}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&merged);
+    for (from, to, says) in
+        [("steps = 30", "steps = 31", "checksum"), ("\"shard\":[0,2]", "\"shard\":[0,100000000000]", "not a slice")]
+    {
+        assert!(text.contains(from), "{from} not in the shard file");
+        std::fs::write(&first, text.replace(from, to)).unwrap();
+        let o = uee(&["merge", shards.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{}", stderr(&o));
+        assert!(!merged.exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_result_folder_holds_one_result_set() {
+    // M14: files of an earlier run stayed in --out beside a new run's (sweep.json, figures).
+    let dir = temp("one-set");
+    let sweep = dir.join("sweep.toml");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(experiment(&dir)).unwrap();
+    std::fs::write(
+        &sweep,
+        text.replace("name = \"small\"", "name = \"swept\"") + "\n[sweep]\n\"operator.fixed_noise\" = [0.1, 0.4]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = uee(&["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("sweep.json").is_file());
+    std::fs::write(out.join("my-notes.txt"), "kept").unwrap();
+    let o = uee(&["run", dir.join("exp.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("sweep.json").exists(), "the sweep's file stayed beside the new run's");
+    let figures: Vec<String> = std::fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(figures.iter().all(|f| !f.contains("swept")), "{figures:?}");
+    assert_eq!(std::fs::read_to_string(out.join("my-notes.txt")).unwrap(), "kept");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn slurm_again_with_another_task_count_is_refused_while_old_shards_are_there() {
+    // M8: the old shards stayed, and the merge failed after the whole array.
+    let dir = temp("slurm-recount");
+    let exp = experiment(&dir);
+    let out = dir.join("o");
+    let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let task = Command::new("bash").arg(out.join("slurm/array.sh")).env("SLURM_ARRAY_TASK_ID", "0").output().unwrap();
+    assert!(task.status.success(), "{}", String::from_utf8_lossy(&task.stderr));
+    let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "4", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--tasks") && stderr(&o).contains("shards of 2 tasks"), "{}", stderr(&o));
+    assert!(out.join("shards/shard-0-of-2.json").is_file(), "nothing is deleted");
+    let o = uee(&["slurm", exp.to_str().unwrap(), "--tasks", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("--array=1 "), "{}", String::from_utf8_lossy(&o.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}

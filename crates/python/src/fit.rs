@@ -108,7 +108,7 @@ impl FitRun {
     /// Writes the files `uee fit` writes into `dir`, whole or not at all; returns the folder.
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
         let command = format!("uee.fit({} inputs)", self.fitted.inputs.len());
-        write_whole(py, dir, |out| {
+        write_whole(py, dir, true, |out| {
             self.fitted.write(out, command, &mut std::io::sink()).map(|_| ()).map_err(|e| e.to_string())
         })
     }

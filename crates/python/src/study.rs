@@ -151,7 +151,7 @@ impl Run {
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
         // The report computed with the run, not again.
         let command = format!("uee.run({:?})", self.ran.loaded.origin);
-        write_whole(py, dir, |out| {
+        write_whole(py, dir, self.ran.shard.is_none(), |out| {
             self.ran
                 .write(out, Some(&self.output), command, &mut std::io::sink())
                 .map(|_| ())
@@ -234,7 +234,7 @@ impl Reproduction {
 
     /// Writes the files `uee reproduce` writes into `dir`, whole or not at all.
     fn write(&self, py: Python<'_>, dir: std::path::PathBuf) -> PyResult<String> {
-        write_whole(py, dir, |out| {
+        write_whole(py, dir, true, |out| {
             let (threads, seconds) = (self.threads, self.seconds);
             files::write_reproduction(out, &self.analyses, &self.results, threads, seconds, &mut std::io::sink())
                 .map_err(|e| e.to_string())
@@ -255,9 +255,12 @@ impl Reproduction {
 pub(crate) fn write_whole(
     py: Python<'_>,
     dir: std::path::PathBuf,
+    set: bool,
     fill: impl FnOnce(&mut OutputDir) -> Result<(), String> + Send,
 ) -> PyResult<String> {
-    let mut out = OutputDir::create(&dir).map_err(value_error)?;
+    // A result set replaces the set there before; a shard joins the other shards.
+    let out = if set { OutputDir::create_set(&dir) } else { OutputDir::create(&dir) };
+    let mut out = out.map_err(value_error)?;
     py.detach(|| -> Result<(), String> {
         fill(&mut out)?;
         out.commit().map(|_| ()).map_err(|e| e.to_string())

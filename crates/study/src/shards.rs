@@ -2,8 +2,9 @@
 //! into the results of the whole experiment.
 //!
 //! A shard file carries the experiment's source text, the version that wrote it and a CRC-32 of
-//! its results as written, so that a merge can refuse shards of another experiment or version,
-//! edited or half-written files, and a missing or doubled slice, before anything is written.
+//! its header and its results as written, so that a merge can refuse shards of another
+//! experiment or version, edited or half-written files (an edit of the experiment's source as
+//! much as of the numbers), and a missing or doubled slice, before anything is written.
 //! Scenarios are matched by id and conditions by name, never by position.
 
 use serde::{Deserialize, Serialize};
@@ -23,12 +24,23 @@ pub struct ShardHeader {
     pub shard: (usize, usize),
 }
 
+/// The most slices an experiment is run in (as `uee slurm --tasks` and `uee run --shard`).
+pub const MAX_SHARDS: usize = 100_000;
+
 #[derive(Serialize)]
 struct ShardOut<'a> {
     #[serde(flatten)]
     header: &'a ShardHeader,
-    results_crc32: u32,
+    crc32: u32,
     results: &'a RawValue,
+}
+
+/// The CRC-32 of a shard: its header (as JSON, in field order) then its results as written.
+fn checksum(header: &ShardHeader, results: &str) -> Result<u32, serde_json::Error> {
+    let mut hasher = crc32fast::Hasher::new();
+    hasher.update(serde_json::to_string(header)?.as_bytes());
+    hasher.update(results.as_bytes());
+    Ok(hasher.finalize())
 }
 
 #[derive(Deserialize)]
@@ -38,7 +50,7 @@ struct ShardIn {
     experiment_file: String,
     experiment_source: String,
     shard: (usize, usize),
-    results_crc32: u32,
+    crc32: u32,
     results: Box<RawValue>,
 }
 
@@ -46,7 +58,7 @@ struct ShardIn {
 pub enum ShardError {
     #[error("{file}: not a shard file: {why}")]
     NotAShard { file: String, why: String },
-    #[error("{file}: the results do not match their checksum (edited, or written by a task that did not finish); run shard {k}/{n} again")]
+    #[error("{file}: the header and results do not match their checksum (edited, or written by a task that did not finish); run shard {k}/{n} again")]
     Checksum { file: String, k: usize, n: usize },
     #[error("{file}: written by uee {found}; this is uee {ours}: run the shards with one version")]
     Version { file: String, found: String, ours: String },
@@ -70,7 +82,7 @@ pub enum ShardError {
 pub fn write_shard(header: &ShardHeader, results: &[ScenarioResult]) -> Result<String, serde_json::Error> {
     let text = serde_json::to_string(results)?;
     let raw = RawValue::from_string(text)?;
-    serde_json::to_string(&ShardOut { header, results_crc32: crc32fast::hash(raw.get().as_bytes()), results: &raw })
+    serde_json::to_string(&ShardOut { header, crc32: checksum(header, raw.get())?, results: &raw })
 }
 
 /// A shard file read and checked against its checksum; `file` names it in errors.
@@ -86,24 +98,21 @@ pub fn read_shard(text: &str, file: &str) -> Result<Shard, ShardError> {
     let not = |why: String| ShardError::NotAShard { file: file.to_string(), why };
     let raw: ShardIn = serde_json::from_str(text).map_err(|e| not(e.to_string()))?;
     let (k, n) = raw.shard;
-    if n == 0 || k >= n {
-        return Err(not(format!("shard {k}/{n} is not a slice K/N with 0 <= K < N")));
+    if n == 0 || k >= n || n > MAX_SHARDS {
+        return Err(not(format!("shard {k}/{n} is not a slice K/N with 0 <= K < N <= {MAX_SHARDS}")));
     }
-    if crc32fast::hash(raw.results.get().as_bytes()) != raw.results_crc32 {
+    let header = ShardHeader {
+        uee_version: raw.uee_version,
+        experiment_file: raw.experiment_file,
+        experiment_source: raw.experiment_source,
+        shard: raw.shard,
+    };
+    if checksum(&header, raw.results.get()).ok() != Some(raw.crc32) {
         return Err(ShardError::Checksum { file: file.to_string(), k, n });
     }
     let results: Vec<ScenarioResult> =
         serde_json::from_str(raw.results.get()).map_err(|e| not(format!("results: {e}")))?;
-    Ok(Shard {
-        file: file.to_string(),
-        header: ShardHeader {
-            uee_version: raw.uee_version,
-            experiment_file: raw.experiment_file,
-            experiment_source: raw.experiment_source,
-            shard: raw.shard,
-        },
-        results,
-    })
+    Ok(Shard { file: file.to_string(), header, results })
 }
 
 /// Checks that the shards are every slice of one experiment, written by this version, exactly
