@@ -202,7 +202,10 @@ pub fn merge(inputs: &[PathBuf]) -> Result<(Ran, usize)> {
     let mut read = Vec::with_capacity(files.len());
     for f in &files {
         let text = inputs::read_text(f)?;
-        read.push(shards::read_shard(&text, &f.display().to_string()).map_err(|e| Error::usage(e.to_string()))?);
+        read.push(
+            shards::read_shard(&text, &f.display().to_string(), env!("CARGO_PKG_VERSION"))
+                .map_err(|e| Error::usage(e.to_string()))?,
+        );
     }
     let (exp, merged) = shards::merge(read, env!("CARGO_PKG_VERSION"))
         .map_err(|e| Error::usage(format!("merging {} shard files: {e}", files.len())))?;

@@ -146,7 +146,7 @@ fn done_shards(shard_dir: &Path, source: &str, n: usize) -> Vec<bool> {
         .map(|k| {
             let path = shard_dir.join(format!("shard-{k}-of-{n}.json"));
             let Ok(text) = std::fs::read_to_string(&path) else { return false };
-            shards::read_shard(&text, &path.display().to_string()).is_ok_and(|s| {
+            shards::read_shard(&text, &path.display().to_string(), env!("CARGO_PKG_VERSION")).is_ok_and(|s| {
                 s.header.experiment_source == source
                     && s.header.uee_version == env!("CARGO_PKG_VERSION")
                     && s.header.shard == (k, n)

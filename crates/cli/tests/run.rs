@@ -25,10 +25,12 @@ fn same(a: &Path, b: &Path, file: &str) {
 fn run_gives_the_numbers_of_reproduce() {
     let (a, b) = (temp("reproduce"), temp("run"));
     ok(&uee(&["reproduce", "--only", "ablation,epistemic", "--out", a.to_str().unwrap()]));
+    // One result set per folder: each run its own.
+    let c = temp("run-epistemic");
     ok(&uee(&["run", &experiment("ablation"), "--out", b.to_str().unwrap()]));
-    ok(&uee(&["run", &experiment("epistemic"), "--out", b.to_str().unwrap()]));
+    ok(&uee(&["run", &experiment("epistemic"), "--out", c.to_str().unwrap()]));
     same(&a, &b, "ablation.json");
-    same(&a, &b, "epistemic.json");
+    same(&a, &c, "epistemic.json");
 }
 
 #[test]

@@ -91,8 +91,8 @@ impl Run {
     }
 
     #[getter]
-    fn report(&self) -> &str {
-        &self.ran.loaded.exp.report
+    fn report(&self) -> &'static str {
+        self.ran.loaded.exp.report.name()
     }
 
     /// Every scenario's display label, in file order.

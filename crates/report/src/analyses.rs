@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use uee_study::experiment::Experiment;
+use uee_study::experiment::{Experiment, ReportKind};
 use uee_study::paper;
 use uee_study::{claims, ScenarioResult};
 
@@ -55,8 +55,8 @@ pub fn select(names: &[String]) -> Result<Vec<&'static str>, UnknownAnalysis> {
 
 /// The report an experiment asks for.
 pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOutput {
-    match experiment.report.as_str() {
-        "main" => {
+    match experiment.report {
+        ReportKind::Main => {
             let r = &results[0];
             AnalysisOutput {
                 tables: vec![tables::table1(r)],
@@ -68,7 +68,7 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
                 ..Default::default()
             }
         }
-        "ablation" => {
+        ReportKind::Ablation => {
             let ablation = paper::ablation(&results[0]);
             AnalysisOutput {
                 tables: vec![tables::table2(&ablation)],
@@ -76,7 +76,7 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
                 ..Default::default()
             }
         }
-        "robustness" => {
+        ReportKind::Robustness => {
             let robustness = paper::robustness(results);
             AnalysisOutput {
                 tables: vec![tables::table3(&robustness)],
@@ -87,7 +87,7 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
                 ..Default::default()
             }
         }
-        "generalization" => {
+        ReportKind::Generalization => {
             let generalization = paper::generalization(results);
             AnalysisOutput {
                 tables: vec![tables::out_of_family_table(&generalization), tables::sweep_table(&generalization)],
@@ -95,7 +95,7 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
                 ..Default::default()
             }
         }
-        "epistemic" => {
+        ReportKind::Epistemic => {
             let epistemic = paper::epistemic(results);
             AnalysisOutput {
                 tables: vec![tables::epistemic_table(&epistemic)],
@@ -103,7 +103,7 @@ pub fn report(experiment: &Experiment, results: &[ScenarioResult]) -> AnalysisOu
                 ..Default::default()
             }
         }
-        _ => crate::comparison::comparison_report(experiment, results),
+        ReportKind::Comparison => crate::comparison::comparison_report(experiment, results),
     }
 }
 

@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use uee_study::experiment::Experiment;
+use uee_study::experiment::{Experiment, ReportKind};
 use uee_study::ScenarioResult;
 
 use crate::analyses::{self, AnalysisOutput, Results};
@@ -116,7 +116,7 @@ pub fn experiment_figures(
     results: &[ScenarioResult],
     output: &AnalysisOutput,
 ) -> Result<Vec<Figure>, FilesError> {
-    if exp.report == "comparison" {
+    if exp.report == ReportKind::Comparison {
         crate::figures::draw_comparison(&exp.name, results)
             .and_then(|mut f| {
                 f.extend(crate::figures::draw_sweep(&exp.name, &output.sweep)?);
@@ -124,7 +124,7 @@ pub fn experiment_figures(
             })
             .map_err(FilesError::Figures)
     } else {
-        crate::figures::draw_analysis(&exp.report, results).map_err(FilesError::Figures)
+        crate::figures::draw_analysis(exp.report, results).map_err(FilesError::Figures)
     }
 }
 
@@ -241,8 +241,9 @@ fn report_each<E: From<FilesError>>(
         let seconds = seconds + t0.elapsed().as_secs_f64();
         let analysis = Analysis { name: name.clone(), output, seconds, operators: operators(&own) };
         done(&analysis)?;
-        if let Some(rank) = crate::figures::FIGURED_ANALYSES.iter().position(|&n| n == name) {
-            drawn.push((rank, draw(&|| crate::figures::draw_analysis(&name, &own))?));
+        if let Some(rank) = crate::figures::FIGURED_ANALYSES.iter().position(|k| k.name() == name) {
+            let kind = crate::figures::FIGURED_ANALYSES[rank];
+            drawn.push((rank, draw(&|| crate::figures::draw_analysis(kind, &own))?));
         }
         out.analyses.push(analysis);
         if exp.is_some() {

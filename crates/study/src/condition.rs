@@ -96,18 +96,59 @@ impl PaperCondition {
     }
 }
 
-/// The conditions each of the paper's reports reads: every scenario of an experiment with that
-/// `report` must have them.
-pub fn report_needs(report: &str) -> Option<&'static [PaperCondition]> {
-    use PaperCondition::*;
-    Some(match report {
-        "main" => &[Mt, Yoked, Uee, Oracle, NaivePe, UeeNoDwell, UeeUtility, Ts, Ucb],
-        "ablation" => &[AblationFull, AblationEpistemicFloor, AblationEpistemicNoFloor, AblationNaiveFloor],
-        "robustness" => &[Uee, Mt],
-        "generalization" => &[Uee, Mt, Oracle],
-        "epistemic" => &[Uee, UtilityOnly],
-        _ => return None,
-    })
+/// How an experiment's results are reported: one of the paper's analyses, or the comparison
+/// report of any experiment. A new kind is added here, and the compiler then lists every place
+/// that must say what it needs, writes and draws (`needs` below, the report crate's `analyses::
+/// report` and `files::experiment_figures`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ReportKind {
+    Main,
+    Ablation,
+    Robustness,
+    Generalization,
+    Epistemic,
+    Comparison,
+}
+
+impl ReportKind {
+    pub const ALL: [Self; 6] =
+        [Self::Main, Self::Ablation, Self::Robustness, Self::Generalization, Self::Epistemic, Self::Comparison];
+
+    /// Its name in experiment files (`report = "main"`), and of the paper's analysis it is.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Main => "main",
+            Self::Ablation => "ablation",
+            Self::Robustness => "robustness",
+            Self::Generalization => "generalization",
+            Self::Epistemic => "epistemic",
+            Self::Comparison => "comparison",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The conditions the report reads: every scenario of an experiment with this report must
+    /// have them (none for the comparison report, which reads what the experiment compares).
+    pub fn needs(self) -> Option<&'static [PaperCondition]> {
+        use PaperCondition::*;
+        Some(match self {
+            Self::Main => &[Mt, Yoked, Uee, Oracle, NaivePe, UeeNoDwell, UeeUtility, Ts, Ucb],
+            Self::Ablation => &[AblationFull, AblationEpistemicFloor, AblationEpistemicNoFloor, AblationNaiveFloor],
+            Self::Robustness => &[Uee, Mt],
+            Self::Generalization => &[Uee, Mt, Oracle],
+            Self::Epistemic => &[Uee, UtilityOnly],
+            Self::Comparison => return None,
+        })
+    }
+}
+
+impl std::fmt::Display for ReportKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 #[cfg(test)]
@@ -116,12 +157,14 @@ mod tests {
 
     #[test]
     fn names_are_distinct_and_table1_has_nine_rows() {
-        let all = ["main", "ablation", "epistemic"].iter().flat_map(|r| report_needs(r).unwrap()).map(|c| c.name());
+        use ReportKind::*;
+        let all = [Main, Ablation, Epistemic].iter().flat_map(|r| r.needs().unwrap()).map(|c| c.name());
         let mut names: Vec<&str> = all.collect();
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), 14);
-        assert_eq!(report_needs("main").map(<[_]>::len), Some(9));
-        assert_eq!(report_needs("comparison"), None);
+        assert_eq!(Main.needs().map(<[_]>::len), Some(9));
+        assert_eq!(Comparison.needs(), None);
+        assert!(ReportKind::ALL.iter().all(|k| ReportKind::parse(k.name()) == Some(*k)));
     }
 }

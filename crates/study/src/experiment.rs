@@ -18,7 +18,7 @@ use uee_embodiment::{OperatorSpec, UeeConfig};
 mod sweep;
 pub use sweep::SweptValue;
 
-use crate::condition::report_needs;
+pub use crate::condition::ReportKind;
 use crate::scenario::{
     ChangeSpec, Condition, ControllerSpec, PilotSpec, PopulationDraw, Recording, Scenario, StreamLayout,
 };
@@ -28,9 +28,8 @@ use crate::scenario::{
 pub struct Experiment {
     pub name: String,
     pub description: String,
-    /// How its results are reported: `main`, `ablation`, `robustness`, `generalization`,
-    /// `epistemic` (the paper's) or `comparison` (any experiment).
-    pub report: String,
+    /// How its results are reported: one of the paper's analyses or the comparison report.
+    pub report: ReportKind,
     /// Paired comparisons `[x, y]` for the `comparison` report.
     pub compare: Vec<(String, String)>,
     /// For the `comparison` report: the condition gains are measured against (e.g. `MT`) and the
@@ -49,9 +48,6 @@ pub struct ExperimentError {
     pub key: String,
     pub message: String,
 }
-
-/// The reports an experiment may ask for.
-pub const REPORTS: [&str; 6] = ["main", "ablation", "robustness", "generalization", "epistemic", "comparison"];
 
 pub use crate::scenario::{ScenarioProblem, MAX_OPERATORS, MAX_STEPS, MAX_TYPES};
 /// An experiment file's size and its number of scenarios: beyond them the file alone would take
@@ -410,14 +406,15 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         let span = span_at(as_table(&ctx, header_value, "experiment")?, &["name"]);
         return Err(ctx.error(span.as_ref(), "experiment.name", why));
     }
-    if !REPORTS.contains(&header.report.as_str()) {
+    let Some(report) = ReportKind::parse(&header.report) else {
         let span = span_at(as_table(&ctx, header_value, "experiment")?, &["report"]);
+        let allowed: Vec<&str> = ReportKind::ALL.iter().map(|k| k.name()).collect();
         return Err(ctx.error(
             span.as_ref(),
             "experiment.report",
-            format!("unknown report {:?}; allowed: {}", header.report, REPORTS.join(", ")),
+            format!("unknown report {:?}; allowed: {}", header.report, allowed.join(", ")),
         ));
-    }
+    };
     let empty = DeTable::new();
     let defaults = match get(&root, "defaults") {
         Some(v) => as_table(&ctx, v, "defaults")?.clone(),
@@ -443,11 +440,11 @@ pub fn load(text: &str, origin: &str) -> Result<Experiment, ExperimentError> {
         ));
     }
     let scenarios = expand_scenarios(&ctx, &scenario_values, get(&root, "sweep"), &defaults, &controllers)?;
-    check_reports(&ctx, &header, header_value, &scenarios)?;
+    check_reports(&ctx, report, &header, header_value, &scenarios)?;
     Ok(Experiment {
         name: header.name,
         description: header.description,
-        report: header.report,
+        report,
         compare: header.compare,
         baseline: header.baseline,
         oracle: header.oracle,
@@ -616,12 +613,12 @@ fn scenario_at_point(
 /// What the experiment's report and comparisons need of every scenario.
 fn check_reports(
     ctx: &Ctx<'_>,
+    report: ReportKind,
     header: &Header,
     header_value: &Spanned<DeValue<'_>>,
     scenarios: &[Scenario],
 ) -> Result<(), ExperimentError> {
-    if let Some(needs) = report_needs(&header.report) {
-        let report = &header.report;
+    if let Some(needs) = report.needs() {
         for s in scenarios {
             if let Some(missing) = needs.iter().map(|c| c.name()).find(|n| s.condition_index(n).is_none()) {
                 let span = span_at(as_table(ctx, header_value, "experiment")?, &["report"]);
@@ -629,7 +626,7 @@ fn check_reports(
                     span.as_ref(),
                     "experiment.report",
                     format!(
-                        "the {report:?} report needs the conditions {}; scenario {:?} has no {missing:?} (use report = \"comparison\" for other conditions)",
+                        "the \"{report}\" report needs the conditions {}; scenario {:?} has no {missing:?} (use report = \"comparison\" for other conditions)",
                         needs.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "),
                         s.label
                     ),

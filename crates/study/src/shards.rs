@@ -93,9 +93,19 @@ pub struct Shard {
     pub results: Vec<ScenarioResult>,
 }
 
-/// Reads a shard file's text.
-pub fn read_shard(text: &str, file: &str) -> Result<Shard, ShardError> {
+/// Reads a shard file's text; `ours` is this version (a shard of another version is refused as
+/// such before its checksum, whose layout is the writing version's).
+pub fn read_shard(text: &str, file: &str, ours: &str) -> Result<Shard, ShardError> {
     let not = |why: String| ShardError::NotAShard { file: file.to_string(), why };
+    #[derive(Deserialize)]
+    struct Version {
+        uee_version: String,
+    }
+    if let Ok(v) = serde_json::from_str::<Version>(text) {
+        if v.uee_version != ours {
+            return Err(ShardError::Version { file: file.into(), found: v.uee_version, ours: ours.into() });
+        }
+    }
     let raw: ShardIn = serde_json::from_str(text).map_err(|e| not(e.to_string()))?;
     let (k, n) = raw.shard;
     if n == 0 || k >= n || n > MAX_SHARDS {

@@ -47,7 +47,7 @@ fn the_base_file_loads() {
     let exp = load(BASE, "t.toml").unwrap();
     assert_eq!(exp.scenarios.len(), 1);
     assert_eq!(exp.scenarios[0].operators, 10);
-    assert_eq!(exp.report, "comparison");
+    assert_eq!(exp.report, uee_study::experiment::ReportKind::Comparison);
 }
 
 #[test]

@@ -4,6 +4,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use uee_embodiment::{long_run_embodiment, oracle_setting, PopulationModel, Setting, TYPE_POSITIONS};
 use uee_study::condition::PaperCondition::*;
+use uee_study::condition::ReportKind;
 use uee_study::paper::embodiment_trajectory;
 use uee_study::stats::Paired;
 use uee_study::{ConditionResult, ScenarioResult};
@@ -185,7 +186,7 @@ impl Plot for LongRunHeatmap {
 }
 
 /// The analyses whose results the paper's figures are drawn from, in the figures' order.
-pub const FIGURED_ANALYSES: [&str; 3] = ["main", "robustness", "generalization"];
+pub const FIGURED_ANALYSES: [ReportKind; 3] = [ReportKind::Main, ReportKind::Robustness, ReportKind::Generalization];
 
 /// The model's figures (1a and 1b), which need no results.
 pub fn draw_model() -> Result<Vec<Figure>, FigureError> {
@@ -198,16 +199,16 @@ pub fn draw_model() -> Result<Vec<Figure>, FigureError> {
 /// The figures drawn from analysis `name`'s results, in the paper's order: figure 2 from
 /// `main`, 3 from `robustness`, 4 from `generalization`; none from the other analyses (or from
 /// a main experiment whose UEE kept no records).
-pub fn draw_analysis(name: &str, results: &[ScenarioResult]) -> Result<Vec<Figure>, FigureError> {
-    match name {
-        "main" => {
+pub fn draw_analysis(report: ReportKind, results: &[ScenarioResult]) -> Result<Vec<Figure>, FigureError> {
+    match report {
+        ReportKind::Main => {
             let Some(main) = results.first() else { return Ok(Vec::new()) };
             let Some(uee) = Uee.find(main).filter(|c| !c.records.is_empty()) else { return Ok(Vec::new()) };
             Ok(vec![figure_2a(uee)?, figure_2b(main)?, figure_2c(main)?, figure_2d(main)?])
         }
-        "robustness" => figures_3(results),
-        "generalization" => figures_4(results),
-        _ => Ok(Vec::new()),
+        ReportKind::Robustness => figures_3(results),
+        ReportKind::Generalization => figures_4(results),
+        ReportKind::Ablation | ReportKind::Epistemic | ReportKind::Comparison => Ok(Vec::new()),
     }
 }
 
@@ -215,7 +216,7 @@ pub fn draw_analysis(name: &str, results: &[ScenarioResult]) -> Result<Vec<Figur
 /// [`draw_analysis`] of each of [`FIGURED_ANALYSES`] present), the groups drawn side by side in
 /// the current rayon pool.
 pub fn draw_all(results: &Results) -> Result<Vec<Figure>, FigureError> {
-    let analysis = |name: &str| results.get(name).map_or(Ok(Vec::new()), |r| draw_analysis(name, r));
+    let analysis = |kind: ReportKind| results.get(kind.name()).map_or(Ok(Vec::new()), |r| draw_analysis(kind, r));
     let [main, robustness, generalization] = FIGURED_ANALYSES;
     let ((model, main), (robustness, generalization)) = rayon::join(
         || rayon::join(draw_model, || analysis(main)),
