@@ -83,3 +83,19 @@ def test_a_live_controller_is_driven_from_other_threads_and_closed_where_it_is_r
     assert summary["accepted"] == 20
     last = json.loads(log.read_text().splitlines()[-1])
     assert last["kind"] == "summary"
+
+
+def test_arguments_that_used_to_mislead_are_named(tmp_path):
+    # Issue 32's minor findings: threads=10**6 was an OverflowError not naming threads; a config
+    # path that does not exist was parsed as TOML text; config="" meant the default; a log that
+    # is a folder was said to "exist".
+    for call in (lambda: uee.run("x.toml", threads=10**6), lambda: uee.reproduce(threads=10**6),
+                 lambda: uee.fit("x.csv", threads=10**6)):
+        with pytest.raises(ValueError, match="threads: 1000000; allowed: 1 to 256"):
+            call()
+    with pytest.raises(ValueError, match="missing.toml"):
+        uee.LiveController(config=str(tmp_path / "missing.toml"))
+    with pytest.raises(ValueError, match="config: empty"):
+        uee.LiveController(config="")
+    with pytest.raises(ValueError, match="is a folder"):
+        uee.LiveController(log=tmp_path)

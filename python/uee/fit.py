@@ -13,6 +13,7 @@ import os
 
 from . import _uee
 from .live import config_argument
+from .study import _check_threads
 
 __all__ = ["fit", "Fit"]
 
@@ -106,6 +107,7 @@ def fit(data, config=None, free=None, match=None, types=None, compare=False, per
     types; `compare`: also fit the other match functions and type grids; `per_operator`: also
     fit each operator's own noise and up/down rates (`Fit.own`). `threads` (1-256) changes
     nothing in the result."""
+    _check_threads(threads)
     config, config_is_path = config_argument(config)
     if free is not None:
         if isinstance(free, str):
@@ -115,9 +117,8 @@ def fit(data, config=None, free=None, match=None, types=None, compare=False, per
         free = list(free)
     if match is not None and not isinstance(match, str):
         raise TypeError(f"match must be 'gaussian' or 'triangular', got {type(match).__name__}")
-    for name, value in (("types", types), ("threads", threads)):
-        if value is not None and (not isinstance(value, int) or isinstance(value, bool)):
-            raise TypeError(f"{name} must be an int or None, got {type(value).__name__}")
+    if types is not None and (not isinstance(types, int) or isinstance(types, bool)):
+        raise TypeError(f"types must be an int or None, got {type(types).__name__}")
     for name, value in (("starts", starts), ("seed", seed)):
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise TypeError(f"{name} must be a non-negative int, got {value!r}")

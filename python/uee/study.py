@@ -61,10 +61,21 @@ class Results:
         return f"<uee.Results {self.name!r}: {len(self.labels)} scenarios, {len(self.outcomes)} conditions>"
 
 
+def _check_threads(threads):
+    """`threads`: None or an int from 1 to 256 (a larger one named, not an OverflowError)."""
+    if threads is None:
+        return
+    if not isinstance(threads, int) or isinstance(threads, bool):
+        raise TypeError(f"threads must be an int or None, got {type(threads).__name__}")
+    if not 1 <= threads <= 256:
+        raise ValueError(f"threads: {threads}; allowed: 1 to 256, or None for one per core")
+
+
 def run(experiment, threads=None, shard=None, allow_large=False):
     """Runs an experiment: a TOML file's path, or its text. `threads` (1-256, None: one per
     core) changes nothing in the results; `shard=(K, N)` runs the K-th of N slices of the
     operators (merge the written shard files with `uee merge`)."""
+    _check_threads(threads)
     if isinstance(experiment, os.PathLike) or (isinstance(experiment, str) and "\n" not in experiment):
         path = os.fspath(experiment)
         if not os.path.isfile(path):
@@ -75,8 +86,6 @@ def run(experiment, threads=None, shard=None, allow_large=False):
         text, origin = experiment, "<text>"
     else:
         raise TypeError(f"experiment must be a path or TOML text, got {type(experiment).__name__}")
-    if threads is not None and not isinstance(threads, int):
-        raise TypeError(f"threads must be an int or None, got {type(threads).__name__}")
     if shard is not None:
         if not (isinstance(shard, tuple) and len(shard) == 2 and all(isinstance(x, int) for x in shard)):
             raise TypeError(f"shard must be a (K, N) tuple of ints, got {shard!r}")
@@ -109,12 +118,11 @@ class Reproduction:
 def reproduce(only=None, threads=None):
     """Runs the paper's analyses (`only`: a list of names such as ["main", "claims"]; None: all),
     as `uee reproduce` does."""
+    _check_threads(threads)
     if only is not None:
         if isinstance(only, str) or not all(isinstance(x, str) for x in only):
             raise TypeError("only must be a list of analysis names, e.g. ['main', 'claims']")
         only = list(only)
-    if threads is not None and not isinstance(threads, int):
-        raise TypeError(f"threads must be an int or None, got {type(threads).__name__}")
     return Reproduction(_uee.reproduce(only=only, threads=threads))
 
 

@@ -194,9 +194,12 @@ pub fn read_csv(text: &str, origin: &str, calibration: Option<&Calibration>) -> 
     let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
     let headers = reader.headers().map_err(|e| err(1, format!("not CSV: {e}")))?.clone();
     let known = ["operator", "t", "setting"].iter().chain(&BIN_FIELDS).chain(&RAW_FIELDS).copied().collect::<Vec<_>>();
-    for h in &headers {
+    for (k, h) in headers.iter().enumerate() {
         if !known.contains(&h) {
             return Err(err(1, format!("unknown column {h:?}; allowed: {}", known.join(", "))));
+        }
+        if headers.iter().take(k).any(|earlier| earlier == h) {
+            return Err(err(1, format!("column {h:?} appears twice; name each column once")));
         }
     }
     for required in ["operator", "setting"] {
@@ -430,6 +433,7 @@ mod tests {
                 "x.csv:2: raw signals need a [calibration]",
             ),
             ("operator,setting,pupil,gte,ghlt,lat,task\na,1,0,0,0\n", "x.csv:2: a row of 5 cells; the header has 7 columns"),
+            ("operator,setting,pupil,pupil,gte,ghlt,lat,task\na,1,0,0,0,0,0,0\n", "x.csv:1: column \"pupil\" appears twice"),
         ];
         for (text, want) in cases {
             let e = read_csv(text, "x.csv", None).unwrap_err().to_string();

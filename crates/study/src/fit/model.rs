@@ -173,9 +173,16 @@ impl Parameter {
         })
     }
 
-    /// A list of names as `--free` takes it: names, `all`, `none`.
+    /// A list of names as `--free` takes it: names, `all`, `none` (`all` and `none` alone).
     pub fn parse_list<S: AsRef<str>>(names: &[S]) -> Result<Vec<Self>, FitError> {
         let mut out = Vec::new();
+        let whole = names.iter().find(|n| matches!(n.as_ref().trim(), "all" | "none"));
+        if let (Some(w), true) = (whole, names.len() > 1) {
+            return Err(FitError::Parameter(format!(
+                "{:?} stands alone: give it by itself, or a list of parameter names",
+                w.as_ref().trim()
+            )));
+        }
         for n in names {
             match n.as_ref().trim() {
                 "all" => out.extend(Self::ALL),
@@ -368,6 +375,17 @@ impl Coordinates {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn all_and_none_stand_alone_in_a_list_of_free_parameters() {
+        assert_eq!(Parameter::parse_list(&["all"]).unwrap(), Parameter::ALL.to_vec());
+        assert!(Parameter::parse_list(&["none"]).unwrap().is_empty());
+        assert_eq!(Parameter::parse_list(&["noise", "up"]).unwrap(), vec![Parameter::Noise, Parameter::Up]);
+        for bad in [&["all", "none"][..], &["noise", "all"], &["none", "noise"]] {
+            let e = Parameter::parse_list(bad).unwrap_err().to_string();
+            assert!(e.contains("stands alone"), "{bad:?}: {e}");
+        }
+    }
 
     fn paper() -> OperatorModel {
         OperatorModel::of_controller(&UeeConfig::default()).unwrap()
