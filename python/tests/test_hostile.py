@@ -99,3 +99,28 @@ def test_arguments_that_used_to_mislead_are_named(tmp_path):
         uee.LiveController(config="")
     with pytest.raises(ValueError, match="is a folder"):
         uee.LiveController(log=tmp_path)
+
+
+def test_ctrl_c_stops_a_long_fit_within_moments(tmp_path):
+    # M13: Ctrl-C during uee.fit took effect only when the fit ended (52 s on a 3,000-operator pilot).
+    import signal
+    import subprocess
+    import sys
+    import time
+    import os
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+    cli = os.environ.get("UEE_BIN", os.path.join(root, "target", "debug", "uee"))
+    pilot = tmp_path / "pilot.csv"
+    subprocess.run([cli, "pilot", "--operators", "3000", "--out", str(pilot)], check=True, capture_output=True)
+    code = f"import uee; print('started', flush=True); uee.fit({str(pilot)!r}, compare=True, threads=2)"
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(3.0)
+    assert p.poll() is None, "the fit ended before it could be interrupted"
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=60)
+    stopped = time.monotonic() - t0
+    err = p.stderr.read()
+    assert "KeyboardInterrupt" in err, err
+    assert stopped < 5.0, f"the fit took {stopped:.1f} s to stop"

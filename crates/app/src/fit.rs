@@ -8,8 +8,8 @@ use std::time::Instant;
 use uee_embodiment::{LiveConfig, OperatorSpec};
 use uee_report::{files, fit as report, OutputDir};
 use uee_study::fit::{
-    self, data, Fit, FitOptions, FitRequest, MatchFamily, OperatorModel, Parameter, PilotData, PilotPlan,
-    PilotPopulation, PilotSchedule,
+    self, data, Cancel, Fit, FitError, FitOptions, FitRequest, MatchFamily, OperatorModel, Parameter, PilotData,
+    PilotPlan, PilotPopulation, PilotSchedule,
 };
 
 use crate::config::{self, ConfigSource};
@@ -42,6 +42,9 @@ pub struct FitJob {
     pub starts: usize,
     pub seed: u64,
     pub threads: Option<u16>,
+    /// Set by the caller to stop the fit (Ctrl-C in Python): it then ends within moments with
+    /// [`Error::Interrupted`].
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl FitJob {
@@ -59,6 +62,7 @@ impl FitJob {
             starts: 3,
             seed: 2026,
             threads: None,
+            cancel: None,
         }
     }
 }
@@ -107,6 +111,7 @@ fn prepare(job: &FitJob) -> Result<Prepared> {
             start_embodiment: job.start_embodiment,
             starts: job.starts,
             seed: job.seed,
+            cancel: Cancel(job.cancel.clone()),
             ..FitOptions::default()
         },
     };
@@ -168,7 +173,10 @@ pub fn fit(job: &FitJob, before_work: impl FnOnce(&[String]) -> Result<()>) -> R
     let Prepared { request, config, data, inputs, notes } = prepare(job)?;
     before_work(&notes)?;
     let pool = pool(job.threads)?;
-    let fits = pool.install(|| request.run(&data)).map_err(|e| Error::usage(e.to_string()))?;
+    let fits = pool.install(|| request.run(&data)).map_err(|e| match e {
+        FitError::Interrupted => Error::Interrupted(e.to_string()),
+        other => Error::usage(other.to_string()),
+    })?;
     Ok(Fitted {
         fits,
         options: request.options,

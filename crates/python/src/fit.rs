@@ -74,6 +74,7 @@ pub fn fit(
         ..FitJob::new(inputs)
     };
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let job = FitJob { cancel: Some(cancel.clone()), ..job };
     let fitted = interruptible(py, &cancel, || jobs::fit(&job, |_| Ok(())))?.map_err(app_error)?;
     Ok(FitRun { fitted })
 }

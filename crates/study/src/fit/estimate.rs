@@ -26,6 +26,26 @@ pub struct FitOptions {
     pub starts: usize,
     pub seed: u64,
     pub max_iterations: u64,
+    /// Set by the caller to stop the fit (Ctrl-C): it ends within one likelihood evaluation with
+    /// [`FitError::Interrupted`]. Not part of what the fit is, so neither written nor compared.
+    #[serde(skip)]
+    pub cancel: Cancel,
+}
+
+/// A flag that stops a fit; equal to every other (it says nothing about the fit's result).
+#[derive(Debug, Clone, Default)]
+pub struct Cancel(pub Option<std::sync::Arc<std::sync::atomic::AtomicBool>>);
+
+impl Cancel {
+    pub fn is_set(&self) -> bool {
+        self.0.as_ref().is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl PartialEq for Cancel {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl Default for FitOptions {
@@ -36,6 +56,7 @@ impl Default for FitOptions {
             starts: 3,
             seed: 2026,
             max_iterations: 300,
+            cancel: Cancel::default(),
         }
     }
 }
@@ -204,6 +225,7 @@ struct Objective<'a> {
     coords: &'a Coordinates,
     base: &'a OperatorModel,
     start: [f64; 3],
+    cancel: &'a Cancel,
 }
 
 impl Objective<'_> {
@@ -214,6 +236,9 @@ impl Objective<'_> {
     /// `ln L(theta)` and `d ln L / d theta` (the chain rule through central differences of the
     /// tables, which are cheap next to the sessions).
     fn value_and_gradient(&self, theta: &[f64]) -> Result<(f64, Vec<f64>), String> {
+        if self.cancel.is_set() {
+            return Err(INTERRUPTED.into());
+        }
         let tables = self.tables(theta);
         if let Some(why) = tables.invalid() {
             return Err(why);
@@ -355,13 +380,19 @@ fn starting_points(coords: &Coordinates, base: &OperatorModel, options: &FitOpti
     points
 }
 
+/// Why a likelihood evaluation of a cancelled fit failed.
+const INTERRUPTED: &str = "interrupted";
+
 /// Fits `base`'s free parameters to `data`.
 pub fn fit(data: &PilotData, base: &OperatorModel, label: &str, options: &FitOptions) -> Result<Fit, FitError> {
     let coords = check_options(options, base)?;
-    let objective = Objective { data, coords: &coords, base, start: options.start_embodiment };
+    let objective = Objective { data, coords: &coords, base, start: options.start_embodiment, cancel: &options.cancel };
     let mut starts = Vec::new();
     let mut best: Option<(f64, Vec<f64>)> = None;
     for u0 in starting_points(&coords, base, options) {
+        if options.cancel.is_set() {
+            return Err(FitError::Interrupted);
+        }
         let (outcome, u) = if coords.is_empty() {
             let ll = log_likelihood(data, &Tables::of(base), &options.start_embodiment, false).0;
             (StartOutcome { log_likelihood: ll, iterations: 0, termination: "nothing free".into() }, u0)
@@ -401,6 +432,9 @@ pub fn fit(data: &PilotData, base: &OperatorModel, label: &str, options: &FitOpt
     let u = coords.u_of_theta(&theta);
     let model = coords.model_at(base, &theta);
     let estimates = estimates(&objective, &u, &theta, &model);
+    if options.cancel.is_set() {
+        return Err(FitError::Interrupted);
+    }
     let (operators, bins) = diagnostics(data, &model, &options.start_embodiment);
     let k = coords.len();
     let n = data.steps();

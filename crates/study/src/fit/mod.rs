@@ -18,8 +18,8 @@ mod model;
 pub mod pilot;
 
 pub use estimate::{
-    compare, default_candidates, fit, log_likelihood_of, per_operator, BinCheck, Candidate, Estimate, Fit, FitOptions,
-    OperatorFit, OwnParameters, StartOutcome, OWN_PARAMETERS,
+    compare, default_candidates, fit, log_likelihood_of, per_operator, BinCheck, Cancel, Candidate, Estimate, Fit,
+    FitOptions, OperatorFit, OwnParameters, StartOutcome, OWN_PARAMETERS,
 };
 pub use model::{Coordinates, MatchFamily, OperatorModel, Parameter};
 pub use pilot::{pilot_stream, simulate_pilot, PilotPlan, PilotPopulation, PilotSchedule, PilotSpec};
@@ -156,4 +156,6 @@ pub enum FitError {
     Model(String),
     #[error("the optimizer failed from every start: {0}")]
     Optimizer(String),
+    #[error("the fit was interrupted")]
+    Interrupted,
 }
