@@ -142,14 +142,8 @@ fn read_inputs(inputs: &[FitInput], live: &LiveConfig) -> Result<(PilotData, Vec
         match input {
             FitInput::Path(path) => {
                 for file in inputs::discover(std::slice::from_ref(path), &inputs::SESSION_FILES)? {
-                    let origin = file.display().to_string();
-                    let kind = SessionFileKind::of(&file).ok_or_else(|| {
-                        Error::usage(format!(
-                            "{origin}: unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log"
-                        ))
-                    })?;
-                    let text = inputs::read_text_bounded(&file, inputs::MAX_LINE_BYTES)?;
-                    loaded.push((origin.clone(), read_kind(kind, &text, &origin, calibration)?));
+                    let l = data::read_file(&file, calibration).map_err(|e| Error::usage(e.to_string()))?;
+                    loaded.push((file.display().to_string(), l));
                 }
             }
             FitInput::Text { origin, kind, text } => {

@@ -17,34 +17,6 @@ pub fn read_text(path: &Path) -> Result<String> {
     })
 }
 
-/// The longest line of a recorded-session file (a CSV row, a JSON line, a session-log record).
-pub const MAX_LINE_BYTES: usize = uee_embodiment::MAX_RECORD_BYTES;
-
-/// A text file read line by line, each line bounded by `max_line` bytes: a line past it (a
-/// file of one 1 GB line, `/dev/zero`) is an error naming the file and the line, read no
-/// further. Bytes that are not UTF-8 are an error naming the line.
-pub fn read_text_bounded(path: &Path, max_line: usize) -> Result<String> {
-    use std::io::{BufRead, Read};
-    let shown = path.display();
-    let file = std::fs::File::open(path).map_err(|e| Error::usage(format!("{shown}: cannot read: {e}")))?;
-    let mut reader = std::io::BufReader::new(file);
-    let (mut text, mut line, mut n) = (String::new(), Vec::new(), 0usize);
-    loop {
-        line.clear();
-        let read = (&mut reader).take(max_line as u64 + 1).read_until(b'\n', &mut line);
-        let read = read.map_err(|e| Error::usage(format!("{shown}: cannot read: {e}")))?;
-        if read == 0 {
-            return Ok(text);
-        }
-        n += 1;
-        if line.len() > max_line {
-            return Err(Error::usage(format!("{shown}:{n}: a line longer than {max_line} bytes; not a session file")));
-        }
-        let piece = std::str::from_utf8(&line).map_err(|_| Error::usage(format!("{shown}:{n}: not UTF-8 text")))?;
-        text.push_str(piece);
-    }
-}
-
 /// Which files of a folder an input takes, and how to say that none was there.
 pub struct Discovery {
     /// Whether a file (by its name) belongs to the input.

@@ -376,20 +376,38 @@ pub fn combine(files: Vec<(String, Loaded)>) -> Result<super::PilotData, DataErr
     super::PilotData::new(sessions).map_err(|e| DataError { origin: "the data".into(), line: 0, why: e.to_string() })
 }
 
-/// Reads one file by its kind: `.csv`, or JSON lines (`.jsonl`, `.ndjson`, `.json`, `.log`).
+/// The longest line of a recorded-session file (a CSV row, a JSON line, a session-log record).
+pub const MAX_LINE_BYTES: usize = uee_embodiment::MAX_RECORD_BYTES;
+
+/// Reads one file by its kind: `.csv`, or JSON lines (`.jsonl`, `.ndjson`, `.json`, `.log`). The
+/// file is read line by line, each line bounded by [`MAX_LINE_BYTES`]: a longer one (a file of
+/// one 1 GB line, `/dev/zero`) is an error naming the line, read no further.
 pub fn read_file(path: &Path, calibration: Option<&Calibration>) -> Result<Loaded, DataError> {
+    use std::io::{BufRead, Read};
     let origin = path.display().to_string();
-    let err = |why: String| DataError { origin: origin.clone(), line: 0, why };
-    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-        DataError { origin: origin.clone(), line, why: "not UTF-8 text".into() }
-    })?;
-    match path.extension().and_then(|e| e.to_str()) {
+    let err = |line: usize, why: String| DataError { origin: origin.clone(), line, why };
+    let kind = path.extension().and_then(|e| e.to_str());
+    if !matches!(kind, Some("csv" | "jsonl" | "ndjson" | "json" | "log")) {
+        return Err(err(0, "unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log".into()));
+    }
+    let file = std::fs::File::open(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
+    let mut reader = std::io::BufReader::new(file);
+    let (mut text, mut line, mut n) = (String::new(), Vec::new(), 0usize);
+    loop {
+        line.clear();
+        let read = (&mut reader).take(MAX_LINE_BYTES as u64 + 1).read_until(b'\n', &mut line);
+        if read.map_err(|e| err(0, format!("cannot read: {e}")))? == 0 {
+            break;
+        }
+        n += 1;
+        if line.len() > MAX_LINE_BYTES {
+            return Err(err(n, format!("a line longer than {MAX_LINE_BYTES} bytes; not a session file")));
+        }
+        text.push_str(std::str::from_utf8(&line).map_err(|_| err(n, "not UTF-8 text".into()))?);
+    }
+    match kind {
         Some("csv") => read_csv(&text, &origin, calibration),
-        Some("jsonl" | "ndjson" | "json" | "log") => read_json_lines(&text, &origin, calibration),
-        _ => Err(err("unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json / .log".into())),
+        _ => read_json_lines(&text, &origin, calibration),
     }
 }
 
