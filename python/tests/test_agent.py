@@ -331,3 +331,39 @@ def test_learning_keeps_the_engine_and_an_edit_reaches_it():
         agent.A[0] *= 2.0
         with pytest.raises(ValueError, match="A\\[m0\\]: summed over its outcome axis.*not 1"):
             agent.infer_policies()
+
+
+ATTRIBUTES = ["num_controls", "control_fac_idx", "A_factor_list", "B_factor_list", "mb_dict", "factorized",
+              "policies", "C", "D", "E", "edge_handling_params", "inference_params", "inference_horizon",
+              "inference_algo", "num_obs", "num_states"]
+
+
+@pytest.mark.parametrize("k", range(12))
+def test_the_constructors_defaults_are_pymdps(k):
+    """What each constructor makes of what a script leaves out (num_controls from B or the
+    policies, control_fac_idx, factor lists, mb_dict, policies, C, D from pD, E, the edge
+    handling, inference_params): the same attributes as pymdp's."""
+    rng = np.random.default_rng(100 + k)
+    model, num_obs = random_model(rng)
+    given = dict(A=model["A"], B=model["B"])
+    if k % 2:
+        given.update(A_factor_list=model["A_factor_list"], B_factor_list=model["B_factor_list"])
+    else:
+        given["A"] = utils.random_A_matrix(num_obs, [b.shape[0] for b in model["B"]])
+        given["B"] = utils.random_B_matrix([b.shape[0] for b in model["B"]], [b.shape[-1] for b in model["B"]])
+    if k % 3 == 1:
+        given["pD"] = utils.obj_array_from_list([rng.uniform(0.5, 3.0, size=b.shape[0]) for b in given["B"]])
+    if k % 4 == 2:
+        given["policies"] = [np.array([[int(rng.integers(0, b.shape[-1])) for b in given["B"]]]) for _ in range(3)]
+    if k % 4 == 3:
+        given.update(inference_algo="MMP", inference_horizon=2, policy_sep_prior=bool(k % 8 == 7))
+    if k % 5 == 4:
+        given["policy_len"] = 2
+    ours, theirs = uee.Agent(**given), PymdpAgent(**given)
+    for name in ATTRIBUTES:
+        a, b = getattr(ours, name), getattr(theirs, name)
+        if name in ("C", "D", "E", "policies"):
+            same(name, a, b)
+            assert len(a) == len(b), name
+        else:
+            assert a == b or (np.asarray(a) == np.asarray(b)).all(), f"{name}: {a!r} and {b!r}"

@@ -175,56 +175,43 @@ class Agent:
         self.num_factors = len(self.num_states)
         self.pB = pB
 
-        if num_controls is None:
-            if policies is None:
-                num_controls = [b.shape[-1] for b in self.B]
-            else:
-                num_controls = list(np.max(np.vstack(policies), axis=0).astype(int) + 1)
-        self.num_controls = _index_list(num_controls, "num_controls", len(self.num_states), 1, _MOST)
-
-        self.A_factor_list = A_factor_list if A_factor_list is not None else [list(range(self.num_factors))] * self.num_modalities
-        self.B_factor_list = B_factor_list if B_factor_list is not None else [[f] for f in range(self.num_factors)]
-        self.factorized = A_factor_list is not None or B_factor_list is not None
-        self.mb_dict = {
-            "A_factor_list": self.A_factor_list,
-            "A_modality_list": [[m for m in range(self.num_modalities) if f in self.A_factor_list[m]] for f in range(self.num_factors)],
-        }
-        if control_fac_idx is None:
-            control_fac_idx = [f for f in range(self.num_factors) if self.num_controls[f] > 1]
-        else:
+        given_policies = None
+        if policies is not None:
+            given_policies = [np.asarray(p).astype(int).tolist() for p in policies]
+            if any(v < 0 for p in given_policies for step in p for v in step):
+                raise ValueError("policies entries must be non-negative actions")
+        if num_controls is not None:
+            num_controls = _index_list(num_controls, "num_controls", len(self.num_states), 1, _MOST)
+        if control_fac_idx is not None:
             control_fac_idx = _index_list(control_fac_idx, "control_fac_idx", None, 0, self.num_factors - 1)
-        self.control_fac_idx = control_fac_idx
-        if policies is None:
-            policies = [np.array(p, dtype=int) for p in _uee.construct_policies(self.num_states, self.num_controls, policy_len, control_fac_idx)]
-        self.policies = policies
-
-        default_C, default_D, default_E = _uee.agent_defaults(
-            self.num_obs, self.num_states, len(self.policies),
-            None if pD is None or D is not None else [np.asarray(d, dtype=float).ravel().tolist() for d in pD])
-        self.C = _to_obj_array(C, "C") if C is not None else _obj_array([np.array(c) for c in default_C])
-        self.D = _to_obj_array(D, "D") if D is not None else _obj_array([np.array(d) for d in default_D])
+        # Every default is the engine's (uee_aif::defaults), as pymdp 1.0.4's constructor sets it.
+        made = _uee.agent_defaults(
+            self.num_obs, self.num_states, [b.shape[-1] for b in self.B], num_controls=num_controls,
+            control_fac_idx=control_fac_idx, policies=given_policies, policy_len=policy_len,
+            a_factor_list=None if A_factor_list is None else [list(map(int, d)) for d in A_factor_list],
+            b_factor_list=None if B_factor_list is None else [list(map(int, d)) for d in B_factor_list],
+            pd=None if pD is None or D is not None else [np.asarray(d, dtype=float).ravel().tolist() for d in pD],
+            inference_algo=inference_algo, inference_horizon=inference_horizon, use_bma=bool(use_BMA),
+            policy_sep_prior=bool(policy_sep_prior))
+        self.num_controls = made.num_controls
+        self.A_factor_list = A_factor_list if A_factor_list is not None else made.A_factor_list
+        self.B_factor_list = B_factor_list if B_factor_list is not None else made.B_factor_list
+        self.factorized = made.factorized
+        self.mb_dict = {"A_factor_list": self.A_factor_list, "A_modality_list": made.A_modality_list}
+        self.control_fac_idx = made.control_fac_idx
+        self.policies = policies if policies is not None else [np.array(p, dtype=int) for p in made.policies]
+        self.C = _to_obj_array(C, "C") if C is not None else _obj_array([np.array(c) for c in made.C])
+        self.D = _to_obj_array(D, "D") if D is not None else _obj_array([np.array(d) for d in made.D])
         self.pD = pD
-        self.E = E if E is not None else np.array(default_E)
+        self.E = E if E is not None else np.array(made.E)
         self.H = H
         self.ii_depth = ii_depth
         self.ii_threshold = ii_threshold
-        self.edge_handling_params = {"use_BMA": use_BMA, "policy_sep_prior": policy_sep_prior}
-        if policy_sep_prior and use_BMA:
-            self.edge_handling_params["use_BMA"] = False
-        if inference_algo is None:
-            inference_algo = "VANILLA"
-        if inference_algo not in ("VANILLA", "MMP"):
-            raise ValueError(f"inference_algo must be 'VANILLA' or 'MMP', got {inference_algo!r}")
-        self.inference_algo = inference_algo
+        self.edge_handling_params = {"use_BMA": made.use_BMA, "policy_sep_prior": made.policy_sep_prior}
+        self.inference_algo = inference_algo if inference_algo is not None else "VANILLA"
         # As pymdp 1.0.4: the `inference_params` argument is not used; the attribute is.
-        if inference_algo == "VANILLA":
-            self.inference_params = {"num_iter": 10, "dF": 1.0, "dF_tol": 0.001, "compute_vfe": True}
-            self.inference_horizon = 1
-        else:
-            self.inference_params = {"num_iter": 10, "grad_descent": True, "tau": 0.25}
-            self.inference_horizon = inference_horizon
-            if not (use_BMA or policy_sep_prior):
-                raise ValueError("MMP needs use_BMA or policy_sep_prior (pymdp 1.0.4 fails with neither)")
+        self.inference_params = made.inference_params
+        self.inference_horizon = made.inference_horizon
         self.save_belief_hist = bool(save_belief_hist)
         self._core = _uee.StatefulAgent(**self._arguments())
         # As pymdp: given pA or pB, A or B are their expected values from the start.

@@ -63,6 +63,7 @@
 mod agent;
 mod beliefs;
 pub mod control;
+pub mod defaults;
 mod exact_math;
 mod expectations;
 pub mod inductive;
@@ -79,6 +80,7 @@ pub use control::{
     action_marginals, construct_policies, sample_actions, selection_distributions, selection_probabilities,
     ActionSelection, Draws,
 };
+pub use defaults::Defaults;
 pub use inductive::{Inductive, InductiveOptions};
 pub use learning::{
     expected, update_initial, update_likelihood, update_likelihood_distributional, update_transitions, LearningError,
@@ -89,4 +91,4 @@ pub use model::{
 };
 pub use numeric::{first_max, ln_plus, softmax, LOG_EPS, SPM_EPS};
 pub use sophisticated::SophisticatedOptions;
-pub use stateful::{AgentError, AgentState, Counts, Defaults, EdgeHandling, History, LearningOptions, StatefulAgent};
+pub use stateful::{AgentError, AgentState, Counts, EdgeHandling, History, LearningOptions, StatefulAgent};

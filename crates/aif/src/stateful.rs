@@ -39,44 +39,6 @@ use crate::mmp::{average_over_policies, EdgePrior, MmpOptions, MmpPosterior, Mmp
 use crate::model::{Model, ModelError};
 use crate::sophisticated::SophisticatedOptions;
 
-/// What pymdp's `Agent` takes when a script leaves it out: `C` zeros per modality, `D` the
-/// expected value of `pD` when `pD` is given and uniform otherwise, `E` uniform over `num_policies`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Defaults {
-    pub c: Vec<Vec<f64>>,
-    pub d: Vec<Vec<f64>>,
-    pub e: Vec<f64>,
-}
-
-impl Defaults {
-    /// The defaults for a model of `num_obs` outcomes and `num_states` states per factor; `pd`
-    /// (one count vector per factor) checked as the agent checks it.
-    pub fn new(
-        num_obs: &[usize],
-        num_states: &[usize],
-        num_policies: usize,
-        pd: Option<&[Vec<f64>]>,
-    ) -> Result<Self, ModelError> {
-        let d = match pd {
-            None => num_states.iter().map(|&n| vec![1.0 / n as f64; n]).collect(),
-            Some(pd) => {
-                if pd.len() != num_states.len() {
-                    return Err(ModelError::Invalid {
-                        what: "pD".into(),
-                        why: format!("{} arrays for {} factors", pd.len(), num_states.len()),
-                    });
-                }
-                pd.iter().map(|p| crate::learning::expected(p, p.len())).collect::<Result<_, _>>()?
-            }
-        };
-        Ok(Self {
-            c: num_obs.iter().map(|&n| vec![0.0; n]).collect(),
-            d,
-            e: vec![1.0 / num_policies as f64; num_policies],
-        })
-    }
-}
-
 /// How the agent learns (pymdp's `lr_pA`, `lr_pB`, `lr_pD`, `modalities_to_learn`,
 /// `factors_to_learn`; `None` is `"all"`).
 #[derive(Debug, Clone, PartialEq)]

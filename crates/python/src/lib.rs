@@ -37,19 +37,124 @@ fn construct_policies(
     Ok(policies.into_iter().map(|p| p.steps).collect())
 }
 
-/// pymdp's `Agent` defaults for what a script leaves out: `(C, D, E)` (zeros; the expected
-/// value of `pD`, or uniform; uniform over the policies).
+/// What pymdp's legacy `Agent` constructor makes of what a script leaves out
+/// (`uee_aif::defaults`), as the attributes `uee.Agent` keeps.
+#[pyclass(module = "uee._uee", frozen)]
+pub struct AgentDefaults {
+    #[pyo3(get)]
+    num_controls: Vec<usize>,
+    #[pyo3(get)]
+    control_fac_idx: Vec<usize>,
+    #[pyo3(get, name = "A_factor_list")]
+    a_factor_list: Vec<Vec<usize>>,
+    #[pyo3(get, name = "B_factor_list")]
+    b_factor_list: Vec<Vec<usize>>,
+    #[pyo3(get, name = "A_modality_list")]
+    a_modality_list: Vec<Vec<usize>>,
+    #[pyo3(get)]
+    factorized: bool,
+    #[pyo3(get)]
+    policies: Option<Vec<Vec<Vec<usize>>>>,
+    #[pyo3(get, name = "C")]
+    c: Vec<Vec<f64>>,
+    #[pyo3(get, name = "D")]
+    d: Vec<Vec<f64>>,
+    #[pyo3(get, name = "E")]
+    e: Vec<f64>,
+    #[pyo3(get, name = "use_BMA")]
+    use_bma: bool,
+    #[pyo3(get)]
+    policy_sep_prior: bool,
+    #[pyo3(get)]
+    inference_horizon: usize,
+    inference_params: uee_aif::defaults::InferenceParams,
+}
+
+#[pymethods]
+impl AgentDefaults {
+    /// pymdp's `inference_params` for the algorithm, as its constructor sets them.
+    #[getter]
+    fn inference_params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        use uee_aif::defaults::InferenceParams;
+        let out = pyo3::types::PyDict::new(py);
+        match self.inference_params {
+            InferenceParams::Vanilla { num_iter, df, df_tol, compute_vfe } => {
+                out.set_item("num_iter", num_iter)?;
+                out.set_item("dF", df)?;
+                out.set_item("dF_tol", df_tol)?;
+                out.set_item("compute_vfe", compute_vfe)?;
+            }
+            InferenceParams::Mmp { num_iter, grad_descent, tau } => {
+                out.set_item("num_iter", num_iter)?;
+                out.set_item("grad_descent", grad_descent)?;
+                out.set_item("tau", tau)?;
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// `agent_defaults(num_obs, num_states, b_actions, ...)`: the constructor's defaults, each
+/// argument as the script gave it (`None`: left out); a `ValueError` names the one that cannot be.
 #[pyfunction]
-#[pyo3(signature = (num_obs, num_states, num_policies, pd=None))]
-#[allow(clippy::type_complexity)]
+#[pyo3(signature = (num_obs, num_states, b_actions, num_controls=None, control_fac_idx=None, policies=None,
+    policy_len=1, a_factor_list=None, b_factor_list=None, pd=None, inference_algo="VANILLA", inference_horizon=1,
+    use_bma=true, policy_sep_prior=false))]
+#[allow(clippy::too_many_arguments)]
 fn agent_defaults(
     num_obs: Vec<usize>,
     num_states: Vec<usize>,
-    num_policies: usize,
+    b_actions: Vec<usize>,
+    num_controls: Option<Vec<usize>>,
+    control_fac_idx: Option<Vec<usize>>,
+    policies: Option<Vec<Vec<Vec<usize>>>>,
+    policy_len: usize,
+    a_factor_list: Option<Vec<Vec<usize>>>,
+    b_factor_list: Option<Vec<Vec<usize>>>,
     pd: Option<Vec<Vec<f64>>>,
-) -> PyResult<(Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>)> {
-    let d = uee_aif::Defaults::new(&num_obs, &num_states, num_policies, pd.as_deref()).map_err(value_error)?;
-    Ok((d.c, d.d, d.e))
+    inference_algo: Option<&str>,
+    inference_horizon: usize,
+    use_bma: bool,
+    policy_sep_prior: bool,
+) -> PyResult<AgentDefaults> {
+    use uee_aif::defaults::{Algorithm, Given};
+    let algorithm = match inference_algo.unwrap_or("VANILLA") {
+        "VANILLA" => Algorithm::Vanilla,
+        "MMP" => Algorithm::Mmp { horizon: inference_horizon },
+        other => return Err(value_error(format!("inference_algo must be 'VANILLA' or 'MMP', got {other:?}"))),
+    };
+    let given = Given {
+        num_obs: &num_obs,
+        num_states: &num_states,
+        b_actions: &b_actions,
+        num_controls: num_controls.as_deref(),
+        control_fac_idx: control_fac_idx.as_deref(),
+        policies: policies.as_deref(),
+        policy_len,
+        a_factor_list: a_factor_list.as_deref(),
+        b_factor_list: b_factor_list.as_deref(),
+        pd: pd.as_deref(),
+        algorithm,
+        use_bma,
+        policy_sep_prior,
+    };
+    let d = uee_aif::Defaults::resolve(&given).map_err(value_error)?;
+    Ok(AgentDefaults {
+        num_controls: d.num_controls,
+        control_fac_idx: d.control_fac_idx,
+        a_factor_list: d.a_factor_list,
+        b_factor_list: d.b_factor_list,
+        a_modality_list: d.a_modality_list,
+        factorized: d.factorized,
+        policies: d.policies,
+        c: d.c,
+        d: d.d,
+        e: d.e,
+        use_bma: d.use_bma,
+        policy_sep_prior: d.policy_sep_prior,
+        inference_horizon: d.inference_horizon,
+        inference_params: d.inference_params,
+    })
 }
 
 /// An application-layer error as Python raises it: a `ValueError` naming the argument, file,
@@ -189,6 +294,7 @@ fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit::fit, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(construct_policies, m)?)?;
+    m.add_class::<AgentDefaults>()?;
     m.add_function(wrap_pyfunction!(agent_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(signals::degrees, m)?)?;
     m.add_function(wrap_pyfunction!(signals::velocities, m)?)?;
