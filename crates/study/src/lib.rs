@@ -11,6 +11,8 @@ pub mod claims;
 pub mod condition;
 pub mod experiment;
 pub mod fit;
+mod lines;
+pub mod recordings;
 mod memo;
 pub mod paper;
 mod runner;

@@ -4,8 +4,9 @@
 
 use super::Event;
 
-/// How blinks are found: see [`blinks`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How blinks are found: see [`blinks`]. The defaults are pymovements' (and `uee.signals.blinks`').
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BlinkOptions {
     /// The absolute sample-to-sample change that flags a sample; `None`: five times the 95th
     /// percentile (numpy's linear interpolation) of the valid changes.
@@ -18,6 +19,12 @@ pub struct BlinkOptions {
     pub min_gap: usize,
     /// ... when at least this many of the samples just before and just after them are flagged.
     pub around_gap: (usize, usize),
+}
+
+impl Default for BlinkOptions {
+    fn default() -> Self {
+        Self { delta: None, min_duration: 0.05, max_duration: Some(0.5), min_gap: 5, around_gap: (2, 2) }
+    }
 }
 
 /// numpy's `percentile(values, q)` with its default (linear) interpolation, of values without NaN.

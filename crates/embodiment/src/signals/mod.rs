@@ -5,11 +5,18 @@
 //! own tool (`python/tests/test_signals.py` runs pymovements 0.28 on the same samples).
 
 mod blinks;
+pub mod entropy;
+pub mod features;
 mod fixations;
 mod geometry;
+pub mod pupil;
+pub mod recording;
+pub mod task;
 mod velocity;
 
 pub use blinks::{blinks, BlinkOptions};
+pub use entropy::{transition_entropy, Area, SelfTransitions};
+pub use features::{extract, FeatureOptions, Features, FixationMethod, GazeSample, Recording};
 pub use fixations::{idt, ivt, Event};
 pub use geometry::{Display, DisplayError};
 pub use velocity::{velocities, VelocityMethod};

@@ -15,21 +15,14 @@ use std::path::Path;
 use uee_embodiment::{Calibration, Given, LiveConfig, LogRecord, Object, Reading, Scalar, Setting};
 
 use super::{PilotSession, PilotStep};
+pub use crate::lines::{DataError, MAX_LINE_BYTES};
+use crate::lines::{reader_lines, text_lines, LinesRead, SourceLine};
 
 /// What a file held: its sessions, and what was skipped (a torn last record of a log).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Loaded {
     pub sessions: Vec<PilotSession>,
     pub notes: Vec<String>,
-}
-
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}: {why}", if *line == 0 { origin.clone() } else { format!("{origin}:{line}") })]
-pub struct DataError {
-    pub origin: String,
-    /// 1-based; 0 for the file as a whole.
-    pub line: usize,
-    pub why: String,
 }
 
 /// One row, its fields read through the observation schema ([`Given`]) as a live line's are.
@@ -123,98 +116,6 @@ impl Sessions {
             .iter()
             .map(|id| PilotSession { operator: id.clone(), steps: self.by.remove(id).map(|v| v.0).unwrap_or_default() })
             .collect()
-    }
-}
-
-/// One line of a file: its number (1-based), its text without the newline, and whether a
-/// newline ended it (only the last may lack one).
-struct SourceLine {
-    number: usize,
-    text: String,
-    ended: bool,
-}
-
-/// The lines of a text.
-fn text_lines(text: &str) -> impl Iterator<Item = Result<SourceLine, DataError>> + '_ {
-    text.split_inclusive('\n').enumerate().map(|(i, raw)| {
-        Ok(SourceLine {
-            number: i + 1,
-            text: raw.trim_end_matches(['\n', '\r']).to_string(),
-            ended: raw.ends_with('\n'),
-        })
-    })
-}
-
-/// The lines a reader gives, each bounded by [`MAX_LINE_BYTES`] and checked to be UTF-8 (a
-/// longer line, `/dev/zero`, is an error naming it, read no further); `progress` is told the bytes
-/// read so far.
-fn reader_lines<'a>(
-    mut reader: impl std::io::BufRead + 'a,
-    origin: &'a str,
-    mut progress: impl FnMut(u64) + 'a,
-) -> impl Iterator<Item = Result<SourceLine, DataError>> + 'a {
-    use std::io::{BufRead, Read};
-    let (mut number, mut read, mut done) = (0usize, 0u64, false);
-    std::iter::from_fn(move || {
-        if done {
-            return None;
-        }
-        let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
-        let mut bytes = Vec::new();
-        let n = match (&mut reader).take(MAX_LINE_BYTES as u64 + 1).read_until(b'\n', &mut bytes) {
-            Ok(n) => n,
-            Err(e) => {
-                done = true;
-                return Some(Err(err(0, format!("cannot read: {e}"))));
-            }
-        };
-        if n == 0 {
-            return None;
-        }
-        number += 1;
-        read += n as u64;
-        progress(read);
-        let ended = bytes.last() == Some(&b'\n');
-        if bytes.len() > MAX_LINE_BYTES && !ended {
-            done = true;
-            return Some(Err(err(number, format!("a line longer than {MAX_LINE_BYTES} bytes; not a session file"))));
-        }
-        let Ok(text) = String::from_utf8(bytes) else {
-            done = true;
-            return Some(Err(err(number, "not UTF-8 text".into())));
-        };
-        Some(Ok(SourceLine { number, text: text.trim_end_matches(['\n', '\r']).to_string(), ended }))
-    })
-}
-
-/// Lines as the bytes a CSV reader takes; the first error of the lines is kept for the caller.
-struct LinesRead<I> {
-    lines: I,
-    pending: Vec<u8>,
-    at: usize,
-    failed: std::rc::Rc<std::cell::RefCell<Option<DataError>>>,
-}
-
-impl<I: Iterator<Item = Result<SourceLine, DataError>>> std::io::Read for LinesRead<I> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        while self.at == self.pending.len() {
-            match self.lines.next() {
-                None => return Ok(0),
-                Some(Err(e)) => {
-                    *self.failed.borrow_mut() = Some(e);
-                    return Err(std::io::Error::other("the file's lines"));
-                }
-                Some(Ok(line)) => {
-                    self.pending = line.text.into_bytes();
-                    self.pending.push(b'\n');
-                    self.at = 0;
-                }
-            }
-        }
-        let n = buf.len().min(self.pending.len() - self.at);
-        buf[..n].copy_from_slice(&self.pending[self.at..self.at + n]);
-        self.at += n;
-        Ok(n)
     }
 }
 
@@ -396,9 +297,6 @@ pub fn combine(files: Vec<(String, Loaded)>) -> Result<super::PilotData, DataErr
     }
     super::PilotData::new(sessions).map_err(|e| DataError { origin: "the data".into(), line: 0, why: e.to_string() })
 }
-
-/// The longest line of a recorded-session file (a CSV row, a JSON line, a session-log record).
-pub const MAX_LINE_BYTES: usize = uee_embodiment::MAX_RECORD_BYTES;
 
 /// Reads one file by its kind: `.csv`, or JSON lines (`.jsonl`, `.ndjson`, `.json`, `.log`). The
 /// file is read line by line, each line bounded by [`MAX_LINE_BYTES`]: a longer one (a file of

@@ -1,0 +1,206 @@
+//! Recordings of raw samples from files, for the signals pipeline (`uee features`, and `uee fit`
+//! through it): CSV or JSON lines, each record one sample of one stream (gaze, hand, task; see
+//! `uee_embodiment::signals::recording` for the fields). A file may hold every stream (each
+//! record says its `stream`) or one: a CSV without a `stream` column holds the stream its header
+//! names (a `kind` column: task; `pupil`, `pupil_left`, `pupil_right`, `valid` or `confidence`:
+//! gaze; else hand). The files of one recording are read in order into one [`Recording`]: each
+//! stream's times must not go back, within a file or across files.
+
+use std::path::Path;
+
+use uee_embodiment::signals::recording::{parse, Builder, Input, Pixels};
+use uee_embodiment::signals::Recording;
+use uee_embodiment::{Object, Scalar};
+
+use crate::lines::{reader_lines, DataError, LinesRead, SourceLine};
+
+/// The files' samples as one recording, in the order given.
+pub fn read_recording(paths: &[&Path], input: &Input, pixels: Pixels) -> Result<Recording, DataError> {
+    let mut builder = Builder::default();
+    for path in paths {
+        read_into(path, input, pixels, &mut builder)?;
+    }
+    Ok(builder.finish())
+}
+
+fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) -> Result<(), DataError> {
+    let origin = path.display().to_string();
+    let err = |line: usize, why: String| DataError { origin: origin.clone(), line, why };
+    let kind = path.extension().and_then(|e| e.to_str());
+    if !matches!(kind, Some("csv" | "jsonl" | "ndjson" | "json")) {
+        return Err(err(0, "unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json".into()));
+    }
+    let file = std::fs::File::open(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
+    let lines = reader_lines(std::io::BufReader::new(file), &origin, |_| {});
+    match kind {
+        Some("csv") => csv_into(lines, &origin, input, pixels, builder),
+        _ => json_into(lines, &origin, input, pixels, builder),
+    }
+}
+
+/// A file's column (or key) as the field it gives: `Ok(None)` for one skipped, an error for one
+/// that is no field.
+fn field(input: &Input, column: &str) -> Result<Option<&'static str>, String> {
+    match input.field_of(column) {
+        Some(f) => Ok(Some(f)),
+        None if input.ignore_other_columns => Ok(None),
+        None => Err(format!(
+            "unknown column {column:?}: fields are {} (name the file's own under [signals.input.columns], or set \
+             signals.input.ignore_other_columns = true)",
+            uee_embodiment::signals::recording::known_fields().join(", ")
+        )),
+    }
+}
+
+fn json_into(
+    lines: impl Iterator<Item = Result<SourceLine, DataError>>,
+    origin: &str,
+    input: &Input,
+    pixels: Pixels,
+    builder: &mut Builder,
+) -> Result<(), DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    for line in lines {
+        let line = line?;
+        let text = line.text.strip_prefix('\u{feff}').unwrap_or(&line.text);
+        if text.trim().is_empty() {
+            continue;
+        }
+        let at = |why: String| err(line.number, why);
+        let object = Object::parse(text).map_err(at)?;
+        let mut fields = Vec::with_capacity(object.0.len());
+        for (key, value) in object.0 {
+            if let Some(f) = field(input, &key).map_err(at)? {
+                if fields.iter().any(|(g, _)| *g == f) {
+                    return Err(at(format!("{key:?} gives the field {f} twice")));
+                }
+                fields.push((f, value));
+            }
+        }
+        let sample = parse(&fields, None, input, pixels).map_err(at)?;
+        builder.push(sample).map_err(at)?;
+    }
+    Ok(())
+}
+
+fn csv_into(
+    lines: impl Iterator<Item = Result<SourceLine, DataError>>,
+    origin: &str,
+    input: &Input,
+    pixels: Pixels,
+    builder: &mut Builder,
+) -> Result<(), DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let failed = std::rc::Rc::new(std::cell::RefCell::new(None));
+    let source = LinesRead { lines, pending: Vec::new(), at: 0, failed: failed.clone() };
+    let lines_error = |e: DataError| -> DataError { failed.borrow_mut().take().unwrap_or(e) };
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(source);
+    let headers = reader.headers().map_err(|e| lines_error(err(1, format!("not CSV: {e}"))))?.clone();
+    let mut fields: Vec<Option<&'static str>> = Vec::with_capacity(headers.len());
+    for (k, h) in headers.iter().enumerate() {
+        let h = if k == 0 { h.strip_prefix('\u{feff}').unwrap_or(h) } else { h };
+        let f = field(input, h).map_err(|why| err(1, why))?;
+        if f.is_some() && fields.contains(&f) {
+            return Err(err(1, format!("column {h:?} gives the field {} twice", f.unwrap_or_default())));
+        }
+        fields.push(f);
+    }
+    let has = |name: &str| fields.contains(&Some(name));
+    let stream = if has("stream") {
+        None
+    } else if has("kind") {
+        Some("task")
+    } else if ["pupil", "pupil_left", "pupil_right", "valid", "confidence"].iter().any(|f| has(f)) {
+        Some("gaze")
+    } else {
+        Some("hand")
+    };
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            match e.kind() {
+                csv::ErrorKind::UnequalLengths { len, .. } => {
+                    err(line, format!("a row of {len} cells; the header has {} columns", headers.len()))
+                }
+                _ => lines_error(err(line, format!("not CSV: {e}"))),
+            }
+        })?;
+        let line = record.position().map_or(0, |p| p.line() as usize);
+        // An empty cell, or `null`, `nan` or `NaN` (as trackers write a lost sample), is no value.
+        let values: Vec<(&'static str, Option<Scalar>)> = fields
+            .iter()
+            .zip(record.iter())
+            .filter_map(|(f, c)| {
+                let value = (!matches!(c, "" | "null" | "nan" | "NaN")).then(|| Scalar::from_cell(c));
+                f.map(|f| (f, value))
+            })
+            .collect();
+        let sample = parse(&values, stream, input, pixels).map_err(|why| err(line, why))?;
+        builder.push(sample).map_err(|why| err(line, why))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn folder(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("uee-recordings-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn file(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+        let path = dir.join(name);
+        std::fs::File::create(&path).unwrap().write_all(text.as_bytes()).unwrap();
+        path
+    }
+
+    #[test]
+    fn streams_from_csv_and_json_lines() {
+        let dir = folder("streams");
+        let gaze = file(&dir, "gaze.csv", "timestamp,x,y,pupil,confidence\n1000,0.5,0.5,3.1,0.9\n1004,nan,nan,0,0.1\n");
+        let rest = file(
+            &dir,
+            "rest.jsonl",
+            "{\"stream\":\"hand\",\"t\":1000,\"x\":0.1,\"y\":0.2}\n\n{\"stream\":\"task\",\"timestamp\":1100,\"kind\":\"success\"}\n",
+        );
+        let input = Input {
+            columns: [("t".to_string(), "timestamp".to_string())].into(),
+            time_scale: 0.001,
+            ..Input::default()
+        };
+        let r = read_recording(&[&gaze, &rest], &input, None).unwrap();
+        assert_eq!(r.gaze.len(), 2);
+        assert_eq!((r.gaze[0].t, r.gaze[0].pupil), (1.0, 3.1));
+        assert!(r.gaze[1].x.is_nan() && r.gaze[1].pupil.is_nan());
+        assert_eq!(r.hand, vec![(1.0, 0.1, 0.2)]);
+        assert_eq!(r.events.len(), 1);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn bad_files_name_the_line() {
+        let dir = folder("bad");
+        for (name, text, message) in [
+            ("a.csv", "t,x,y,mood\n", "a.csv:1: unknown column \"mood\""),
+            ("b.csv", "t,x,y\n1,0,0\n0.5,0,0\n", "b.csv:3: t = 0.5 goes back from 1 on the hand stream"),
+            ("c.jsonl", "{\"stream\":\"gaze\",\"t\":1}\n{\"t\":2}\n", "c.jsonl:2: a record needs its stream"),
+            ("d.jsonl", "[1,2]\n", "d.jsonl:1: expected a JSON object"),
+            ("e.csv", "t,x,y\n1,0\n", "e.csv:2: a row of 2 cells"),
+            ("f.txt", "", "f.txt: unknown kind of file"),
+            ("g.csv", "t,x,x\n", "g.csv:1: column \"x\" gives the field x twice"),
+            ("i.csv", "t,timestamp,x,y\n", "i.csv:1: column \"timestamp\" gives the field t twice"),
+            ("j.jsonl", "{\"stream\":\"hand\",\"t\":1,\"timestamp\":1}\n", "j.jsonl:1: \"timestamp\" gives the field t twice"),
+            ("h.jsonl", "{\"stream\":\"task\",\"t\":1,\"kind\":\"target\",\"id\":1,\"x\":0,\"y\":0}\n", "h.jsonl:1: missing field \"radius\""),
+        ] {
+            let path = file(&dir, name, text);
+            let input = Input { columns: [("t".to_string(), "timestamp".to_string())].into(), ..Input::default() };
+            let e = read_recording(&[&path], &input, None).unwrap_err().to_string();
+            assert!(e.contains(message), "{name}: {e}");
+        }
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
