@@ -11,14 +11,16 @@
 - `uee.fit`: the controller's operator model fitted to recorded sessions (`uee fit`): estimates
   with 95% CIs, the fitted config for `uee.LiveController`, `.write(dir)` with the CLI's files.
 - `uee.signals`: raw eye-tracker samples to the paper's signals: degrees of visual angle,
-  velocity, fixations (I-VT, I-DT), equal to pymovements' on the same samples.
+  velocity, fixations (I-VT, I-DT) and blinks, equal to pymovements' on the same samples;
+  `uee.features` the whole pipeline on recordings (`uee features`), a pandas DataFrame.
 """
 from . import _uee, signals
 from .agent import Agent
 from .fit import Fit, fit
 from .live import LiveController, replay
+from .signals import features
 from .study import Reproduction, Results, reproduce, run, simulate
 
 construct_policies = _uee.construct_policies
 
-__all__ = ["Agent", "Fit", "LiveController", "Reproduction", "Results", "construct_policies", "fit", "replay", "reproduce", "run", "signals", "simulate"]
+__all__ = ["Agent", "Fit", "LiveController", "Reproduction", "Results", "construct_policies", "features", "fit", "replay", "reproduce", "run", "signals", "simulate"]

@@ -64,8 +64,29 @@ class Live:
 def replay(path: Union[str, PathLike[str]]) -> str: ...
 def construct_policies(num_states: Sequence[int], num_controls: Optional[Sequence[int]], policy_len: int = ...,
                        control_fac_idx: Optional[Sequence[int]] = ...) -> list[list[list[int]]]: ...
-def agent_defaults(num_obs: Sequence[int], num_states: Sequence[int], num_policies: int,
-                   pd: Optional[Sequence[Sequence[float]]] = ...) -> Tuple[list[list[float]], list[list[float]], list[float]]: ...
+class AgentDefaults:
+    num_controls: list[int]
+    control_fac_idx: list[int]
+    A_factor_list: list[list[int]]
+    B_factor_list: list[list[int]]
+    A_modality_list: list[list[int]]
+    factorized: bool
+    policies: Optional[list[list[list[int]]]]
+    C: list[list[float]]
+    D: list[list[float]]
+    E: list[float]
+    use_BMA: bool
+    policy_sep_prior: bool
+    inference_horizon: int
+    inference_params: dict[str, Union[int, float, bool]]
+
+def agent_defaults(num_obs: Sequence[int], num_states: Sequence[int], b_actions: Sequence[int],
+                   num_controls: Optional[Sequence[int]] = ..., control_fac_idx: Optional[Sequence[int]] = ...,
+                   policies: Optional[Sequence[Sequence[Sequence[int]]]] = ..., policy_len: int = ...,
+                   a_factor_list: Optional[Sequence[Sequence[int]]] = ...,
+                   b_factor_list: Optional[Sequence[Sequence[int]]] = ...,
+                   pd: Optional[Sequence[Sequence[float]]] = ..., inference_algo: Optional[str] = ...,
+                   inference_horizon: int = ..., use_bma: bool = ..., policy_sep_prior: bool = ...) -> AgentDefaults: ...
 
 class Run:
     name: str
@@ -106,6 +127,9 @@ def fit(inputs: Sequence[Union[Tuple[str, str], Tuple[str, str, str]]], config: 
         match_family: Optional[str] = ..., types: Optional[int] = ..., compare: bool = ...,
         per_operator: bool = ..., start_embodiment: Tuple[float, float, float] = ..., starts: int = ..., seed: int = ...,
         threads: Optional[int] = ...) -> FitRun: ...
+
+def features(recordings: Sequence[str], config: str, config_is_path: bool = ...,
+             threads: Optional[int] = ...) -> str: ...
 
 def degrees(x: npt.NDArray[np.float64], y: npt.NDArray[np.float64], width_px: float, height_px: float,
             width_cm: float, height_cm: float, distance_cm: float

@@ -1,5 +1,5 @@
-"""Raw eye-tracker samples to the paper's signals (issue 36), the first parts: the display's
-geometry, gaze velocity and fixation detection, on uee's Rust code. Each function follows its
+"""Raw eye-tracker samples to the paper's signals, on uee's Rust code: the display's geometry,
+gaze velocity, fixation and blink detection, and `features`, the whole pipeline (docs/signals.md). Each function follows its
 published definition as pymovements implements it (python/tests/test_signals.py runs pymovements
 on the same samples); the docs of `uee_embodiment::signals` say where a choice was pymovements'.
 
@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _uee
 
-__all__ = ["degrees", "velocities", "ivt", "idt", "blinks"]
+__all__ = ["degrees", "velocities", "ivt", "idt", "blinks", "features"]
 
 
 def _floats(name, x):
@@ -72,3 +72,34 @@ def blinks(t, pupil, delta=None, min_duration=0.05, max_duration=0.5, min_gap=5,
     return _events(_uee.blinks(_floats("t", t), _floats("pupil", pupil), None if delta is None else float(delta),
                                float(min_duration), None if max_duration is None else float(max_duration),
                                int(min_gap), tuple(around_gap)))
+
+
+def features(recordings, config, threads=None):
+    """The per-step signals of raw recordings, as `uee features` writes them: a pandas DataFrame
+    with a row per step and recording (operator, t, setting, pupil_diameter, gaze_entropy,
+    gaze_hand_lead, look_ahead_ratio, task_success, start, end, the bins under the config's
+    [calibration], samples, valid_share, effective_rate, blinks, longest_gap; NaN where a signal
+    is missing). `recordings`: a path or a list of them (each a file holding its streams, or a
+    folder of its stream files); `config`: a TOML file's path or text with a [signals] table."""
+    import io
+    import os
+
+    import pandas as pd
+
+    from .live import config_argument
+
+    if isinstance(recordings, (str, os.PathLike)):
+        recordings = [recordings]
+    try:
+        paths = [os.fspath(r) for r in recordings]
+    except TypeError:
+        raise TypeError("recordings must be a path or a list of paths") from None
+    if config is None:
+        raise ValueError("config: give a TOML file's path or text with a [signals] table (the display at least)")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256):
+        raise ValueError(f"threads must be an integer from 1 to 256, or None for one per core; got {threads!r}")
+    config, is_path = config_argument(config)
+    text = _uee.features(paths, config, is_path, threads)
+    frame = pd.read_csv(io.StringIO(text), na_values=["null"], keep_default_na=False,
+                        dtype={"operator": str})
+    return frame

@@ -50,7 +50,11 @@ pub fn live_config(source: &ConfigSource) -> Result<LiveConfig> {
 fn located(e: &ControllerError, text: &str, origin: &str) -> Error {
     match e {
         ControllerError::Config { field, why } => {
-            let mut key: Vec<&str> = if field.starts_with("calibration.") { vec![] } else { vec!["controller"] };
+            let mut key: Vec<&str> = if field.starts_with("calibration.") || field.starts_with("signals.") {
+                vec![]
+            } else {
+                vec!["controller"]
+            };
             key.extend(field.split('.'));
             let line = uee_study::experiment::line_of_key(text, &key).map(|l| format!(":{l}")).unwrap_or_default();
             Error::usage(format!("{origin}{line}: {}: {why}", key.join(".")))

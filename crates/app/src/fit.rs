@@ -216,7 +216,7 @@ impl Fitted {
 
     /// The text of `fitted.toml`.
     pub fn fitted_toml(&self) -> String {
-        report::fitted_toml(&self.fits[0], &self.config.controller, self.config.calibration, &self.inputs)
+        report::fitted_toml(&self.fits[0], &self.config, &self.inputs)
     }
 
     /// The tables `uee fit` prints (estimates, comparison, starts, bins, operators).
@@ -233,8 +233,7 @@ impl Fitted {
         let run = report::FitRun {
             fits: &self.fits,
             options: &self.options,
-            base: &self.config.controller,
-            calibration: self.config.calibration,
+            base: &self.config,
             inputs: &self.inputs,
             params,
         };
@@ -292,7 +291,7 @@ pub fn pilot_csv(job: &PilotJob) -> Result<String> {
     Ok(text)
 }
 
-fn refuse_existing(path: &Path, overwrite: bool) -> Result<()> {
+pub(crate) fn refuse_existing(path: &Path, overwrite: bool) -> Result<()> {
     if !overwrite && std::fs::symlink_metadata(path).is_ok() {
         return Err(Error::argument(
             "out",

@@ -8,6 +8,7 @@
 //! | `slurm` (a job array of shards and a merge job) | [`slurm`] |
 //! | `simulate` (one operator, step by step) | [`simulate`] |
 //! | `fit`, `pilot` (the operator model from recorded sessions) | [`fit`] |
+//! | `features` (raw samples to the per-step signals) | [`features`] |
 //! | the live session and `replay` | [`live`] |
 //!
 //! Configuration files are read once ([`config`]), inputs discovered once ([`inputs`]); every
@@ -16,6 +17,7 @@
 pub mod config;
 mod error;
 pub mod experiments;
+pub mod features;
 pub mod fit;
 pub mod inputs;
 pub mod live;

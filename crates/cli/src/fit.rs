@@ -133,6 +133,14 @@ pub fn pilot(job: &PilotJob, out: &Path, overwrite: bool) -> Result<()> {
     Ok(())
 }
 
+/// `uee features`: the recordings' per-step signals written as `out`.
+pub fn features(job: &uee_app::features::FeaturesJob, out: &Path, overwrite: bool) -> Result<()> {
+    let (set, _) = uee_app::features::features_to(job, out, overwrite).map_err(fail)?;
+    let steps: usize = set.extracted.iter().map(|e| e.steps.len()).sum();
+    eprintln!("[features] {} recording(s), {steps} steps -> {}", set.names.len(), out.display());
+    Ok(())
+}
+
 /// Files from this size on show their reading on stderr, every tenth of the file.
 const SHOWN_FROM_BYTES: u64 = 64 << 20;
 

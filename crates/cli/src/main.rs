@@ -172,6 +172,26 @@ enum Command {
         #[arg(long)]
         overwrite: bool,
     },
+    /// Turn raw recordings (gaze, hand, task events) into the per-second signals, their bins and
+    /// data quality (CSV or JSON lines, read by `uee fit`). See docs/signals.md.
+    Features {
+        /// Recordings: each a file holding its streams, or a folder of its stream files.
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+        /// The config with its [signals] table (display, layout, pipeline settings) and, for
+        /// bins, its [calibration].
+        #[arg(long)]
+        config: PathBuf,
+        /// The file to write (.csv or .jsonl); must not exist yet.
+        #[arg(long, default_value = "features.csv")]
+        out: PathBuf,
+        /// Replace an existing --out file.
+        #[arg(long)]
+        overwrite: bool,
+        /// Worker threads (default: one per core); the output does not depend on it.
+        #[arg(long)]
+        threads: Option<u16>,
+    },
     /// Re-run a `uee control` session log and check every decision is reproduced.
     Replay {
         /// The log written by `uee control --log`.
@@ -269,6 +289,10 @@ fn main() -> ExitCode {
                 seed,
             };
             fit::pilot(&job, &out, overwrite)
+        }
+        Command::Features { recordings, config, out, overwrite, threads } => {
+            let job = uee_app::features::FeaturesJob { config: ConfigSource::File(config), recordings, threads };
+            fit::features(&job, &out, overwrite)
         }
         Command::Replay { log } => live::replay(&log),
     };

@@ -78,7 +78,7 @@ proptest! {
 
     #[test]
     fn floor_dwell_and_clock_hold_for_any_input(raw in prop::collection::vec(line(), 1..120), dwell in 1usize..7) {
-        let config = LiveConfig { controller: UeeConfig { dwell, ..UeeConfig::default() }, calibration: None };
+        let config = LiveConfig { controller: UeeConfig { dwell, ..UeeConfig::default() }, calibration: None, signals: None };
         let mut live = LiveController::new(config).unwrap();
         let mut clock = 0.0;
         let mut accepted = 0usize;

@@ -114,3 +114,23 @@ impl FitRun {
         })
     }
 }
+
+/// `uee features`'s rows as CSV text for `recordings` (files or folders); `config` a TOML file's
+/// path or text (`config_is_path`) with its `[signals]` table. Runs with the GIL released.
+#[pyfunction]
+#[pyo3(signature = (recordings, config, config_is_path=false, threads=None))]
+pub fn features(
+    py: Python<'_>,
+    recordings: Vec<std::path::PathBuf>,
+    config: String,
+    config_is_path: bool,
+    threads: Option<u16>,
+) -> PyResult<String> {
+    let job = uee_app::features::FeaturesJob {
+        config: crate::config_source(Some(config), config_is_path),
+        recordings,
+        threads,
+    };
+    let set = py.detach(|| uee_app::features::features(&job)).map_err(app_error)?;
+    Ok(set.csv())
+}

@@ -6,7 +6,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use serde::Serialize;
-use uee_embodiment::{Calibration, LiveConfig, Setting, UeeConfig};
+use uee_embodiment::{LiveConfig, Setting};
 use uee_study::fit::{Fit, FitOptions, MODALITIES};
 
 use crate::figures::{self, Figure};
@@ -179,8 +179,8 @@ pub fn own_table(fit: &Fit) -> Table {
 /// The `[controller]` section of a fit: `base` with the fitted model, and the calibration of
 /// raw signals if there was one. `uee control --config` takes the file as it is, and so does an
 /// experiment file's `[controllers.NAME]` with `kind = "uee"` and `config = "PATH"`.
-pub fn fitted_toml(fit: &Fit, base: &UeeConfig, calibration: Option<Calibration>, inputs: &[String]) -> String {
-    let config = LiveConfig { controller: fit.model.clone().into_controller(base.clone()), calibration };
+pub fn fitted_toml(fit: &Fit, base: &LiveConfig, inputs: &[String]) -> String {
+    let config = LiveConfig { controller: fit.model.clone().into_controller(base.controller.clone()), ..base.clone() };
     let body = toml::to_string(&config).unwrap_or_else(|e| format!("# not written: {e}\n"));
     format!(
         "# Written by `uee fit` {} from {} session(s) ({} steps): {}.\n# ln L = {:.3}, AIC {:.2}, BIC {:.2}. \
@@ -202,9 +202,9 @@ pub struct FitRun<'a> {
     /// `fits[0]` is the fit reported; the others are compared with it.
     pub fits: &'a [Fit],
     pub options: &'a FitOptions,
-    /// The configuration fitted from: its other keys go into `fitted.toml` as they were.
-    pub base: &'a UeeConfig,
-    pub calibration: Option<Calibration>,
+    /// The configuration fitted from: its other keys (the calibration, the signals) go into
+    /// `fitted.toml` as they were.
+    pub base: &'a LiveConfig,
     pub inputs: &'a [String],
     /// Shown at the top of `fit.html`.
     pub params: Vec<(String, String)>,
@@ -213,7 +213,7 @@ pub struct FitRun<'a> {
 /// Everything `uee fit` writes, as one set in `dir`: fit.json, fitted.toml, fit.html and the
 /// figure; the estimates (and the comparison) are printed on `log`.
 pub fn write_fit(dir: &mut OutputDir, run: &FitRun<'_>, log: &mut dyn Write) -> Result<Vec<PathBuf>, FilesError> {
-    let FitRun { fits, options, base, calibration, inputs, params } = run.clone();
+    let FitRun { fits, options, base, inputs, params } = run.clone();
     let Some(fit) = fits.first() else { return Ok(Vec::new()) };
     let rows = comparison(fits);
     let tables = tables(fits);
@@ -221,7 +221,7 @@ pub fn write_fit(dir: &mut OutputDir, run: &FitRun<'_>, log: &mut dyn Write) -> 
     let mut written = Vec::new();
     let file = FitFile { uee_version: env!("CARGO_PKG_VERSION"), inputs, options, fit, comparison: rows };
     written.push(dir.write_json("fit.json", &file)?);
-    written.push(dir.write("fitted.toml", fitted_toml(fit, base, calibration, inputs).as_bytes())?);
+    written.push(dir.write("fitted.toml", fitted_toml(fit, base, inputs).as_bytes())?);
     written.push(dir.write(&format!("figures/{}.svg", figure.name), figure.svg.as_bytes())?);
     written.push(dir.write(&format!("figures/{}.png", figure.name), &figure.png)?);
     let page = crate::html::report(&format!("uee fit: {}", fit.label), &params, &tables, &[figure]);

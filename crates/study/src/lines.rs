@@ -104,4 +104,3 @@ impl<I: Iterator<Item = Result<SourceLine, DataError>>> std::io::Read for LinesR
         Ok(n)
     }
 }
-

@@ -6,10 +6,11 @@
 //! gaze; else hand). The files of one recording are read in order into one [`Recording`]: each
 //! stream's times must not go back, within a file or across files.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use uee_embodiment::signals::features::Extracted;
 use uee_embodiment::signals::recording::{parse, Builder, Input, Pixels};
-use uee_embodiment::signals::Recording;
+use uee_embodiment::signals::{extract, FeatureOptions, Recording};
 use uee_embodiment::{Object, Scalar};
 
 use crate::lines::{reader_lines, DataError, LinesRead, SourceLine};
@@ -21,6 +22,24 @@ pub fn read_recording(paths: &[&Path], input: &Input, pixels: Pixels) -> Result<
         read_into(path, input, pixels, &mut builder)?;
     }
     Ok(builder.finish())
+}
+
+/// Each recording (its files, in order) read and put through the signals pipeline, in parallel
+/// on the current pool; the results in the order given, the first failure (in that order) the
+/// error.
+pub fn extract_all(recordings: &[Vec<PathBuf>], options: &FeatureOptions) -> Result<Vec<Extracted>, DataError> {
+    use rayon::prelude::*;
+    let pixels = Some((options.display.width_px, options.display.height_px));
+    recordings
+        .par_iter()
+        .map(|files| {
+            let paths: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+            let recording = read_recording(&paths, &options.input, pixels)?;
+            extract(&recording, options).map_err(|e| DataError { origin: "config".into(), line: 0, why: e.to_string() })
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect()
 }
 
 fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) -> Result<(), DataError> {
@@ -193,8 +212,16 @@ mod tests {
             ("f.txt", "", "f.txt: unknown kind of file"),
             ("g.csv", "t,x,x\n", "g.csv:1: column \"x\" gives the field x twice"),
             ("i.csv", "t,timestamp,x,y\n", "i.csv:1: column \"timestamp\" gives the field t twice"),
-            ("j.jsonl", "{\"stream\":\"hand\",\"t\":1,\"timestamp\":1}\n", "j.jsonl:1: \"timestamp\" gives the field t twice"),
-            ("h.jsonl", "{\"stream\":\"task\",\"t\":1,\"kind\":\"target\",\"id\":1,\"x\":0,\"y\":0}\n", "h.jsonl:1: missing field \"radius\""),
+            (
+                "j.jsonl",
+                "{\"stream\":\"hand\",\"t\":1,\"timestamp\":1}\n",
+                "j.jsonl:1: \"timestamp\" gives the field t twice",
+            ),
+            (
+                "h.jsonl",
+                "{\"stream\":\"task\",\"t\":1,\"kind\":\"target\",\"id\":1,\"x\":0,\"y\":0}\n",
+                "h.jsonl:1: missing field \"radius\"",
+            ),
         ] {
             let path = file(&dir, name, text);
             let input = Input { columns: [("t".to_string(), "timestamp".to_string())].into(), ..Input::default() };

@@ -114,6 +114,7 @@ fn a_controller_file_is_taken_as_it_is() {
             ..Default::default()
         },
         calibration: None,
+        signals: None,
     };
     std::fs::write(dir.join("fitted.toml"), toml::to_string(&fitted).unwrap()).unwrap();
     let text = FILE.replace("kind = \"uee\"\nmodel = \"fitted\"", "kind = \"uee\"\nconfig = \"fitted.toml\"");

@@ -37,6 +37,8 @@ use crate::setting::Setting;
 pub struct LiveConfig {
     pub controller: UeeConfig,
     pub calibration: Option<Calibration>,
+    /// The signals pipeline, for raw samples (`uee features`, raw lines).
+    pub signals: Option<Box<crate::signals::FeatureOptions>>,
 }
 
 impl LiveConfig {
@@ -50,8 +52,11 @@ impl LiveConfig {
                     .into(),
             });
         }
-        match self.calibration.as_ref().map(Calibration::check) {
-            Some(Err((field, why))) => Err(ControllerError::Config { field, why }),
+        if let Some(Err((field, why))) = self.calibration.as_ref().map(Calibration::check) {
+            return Err(ControllerError::Config { field, why });
+        }
+        match self.signals.as_deref().map(crate::signals::FeatureOptions::check) {
+            Some(Err(e)) => Err(ControllerError::Config { field: e.key, why: e.why }),
             _ => Ok(()),
         }
     }

@@ -20,6 +20,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::entropy::{area_of, transition_entropy, Area, SelfTransitions};
+use super::recording::{GazeSample, Input, Recording};
 use super::task::{self, Fixation, TaskEvent};
 use super::{blinks, idt, ivt, pupil, velocities, BlinkOptions, Display, Event, VelocityMethod};
 use crate::observation::{Calibration, Modality, Reading};
@@ -40,6 +41,9 @@ pub enum FixationMethod {
 #[serde(deny_unknown_fields)]
 pub struct FeatureOptions {
     pub display: Display,
+    /// How the recording's files and lines are laid out.
+    #[serde(default)]
+    pub input: Input,
     /// The tracker's nominal rate (Hz); left out, the median of the sample intervals gives it.
     #[serde(default)]
     pub rate: Option<f64>,
@@ -116,85 +120,74 @@ mod defaults {
 
 /// A setting that cannot be: its key under `signals` and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("signals.{key}: {why}")]
+#[error("{key}: {why}")]
 pub struct OptionsError {
-    pub key: String,
+    /// The key from the config's top, `signals.window` say.
+    pub key: &'static str,
     pub why: String,
 }
 
 impl FeatureOptions {
     /// Every setting in its range.
     pub fn check(&self) -> Result<(), OptionsError> {
-        let bad = |key: &str, why: &str| Err(OptionsError { key: key.into(), why: why.into() });
+        let bad = |key: &'static str, why: &str| Err(OptionsError { key, why: why.into() });
         self.display.check().map_err(|e| OptionsError {
-            key: format!("display.{}", e.key),
+            key: match e.key {
+                "width_px" => "signals.display.width_px",
+                "height_px" => "signals.display.height_px",
+                "width_cm" => "signals.display.width_cm",
+                "height_cm" => "signals.display.height_cm",
+                _ => "signals.display.distance_cm",
+            },
             why: format!("must be a finite number above 0, got {}", e.value),
         })?;
-        let positive = [("step", self.step), ("window", self.window)];
+        self.input.check().map_err(|(key, why)| OptionsError { key, why })?;
+        let positive = [("signals.step", self.step), ("signals.window", self.window)];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0 && v <= 3600.0) {
                 return bad(key, "must be a number of seconds above 0, at most 3600");
             }
         }
-        for (key, v) in
-            [("blink_padding", self.blink_padding), ("pupil_max_gap", self.pupil_max_gap), ("lead_lag", self.lead_lag)]
-        {
+        for (key, v) in [
+            ("signals.blink_padding", self.blink_padding),
+            ("signals.pupil_max_gap", self.pupil_max_gap),
+            ("signals.lead_lag", self.lead_lag),
+        ] {
             if !(v.is_finite() && (0.0..=60.0).contains(&v)) {
                 return bad(key, "must be a number of seconds from 0 to 60");
             }
         }
         if let Some(r) = self.rate {
             if !(r.is_finite() && (1.0..=100_000.0).contains(&r)) {
-                return bad("rate", "must be a rate in Hz from 1 to 100000");
+                return bad("signals.rate", "must be a rate in Hz from 1 to 100000");
             }
         }
         if !(self.min_valid_share.is_finite() && (0.0..=1.0).contains(&self.min_valid_share)) {
-            return bad("min_valid_share", "must be a share from 0 to 1");
+            return bad("signals.min_valid_share", "must be a share from 0 to 1");
         }
         let [from, to] = self.baseline;
         if !(from.is_finite() && to.is_finite() && from < to) {
-            return bad("baseline", "must be [from, to] in seconds with from < to");
+            return bad("signals.baseline", "must be [from, to] in seconds with from < to");
         }
         match self.fixations {
             FixationMethod::Ivt { threshold, min_duration } => {
                 if !(threshold.is_finite() && threshold > 0.0 && min_duration.is_finite() && min_duration >= 0.0) {
-                    return bad("fixations", "I-VT needs a threshold above 0 and a min_duration of at least 0");
+                    return bad("signals.fixations", "I-VT needs a threshold above 0 and a min_duration of at least 0");
                 }
             }
             FixationMethod::Idt { threshold, min_samples } => {
                 if !(threshold.is_finite() && threshold > 0.0 && (2..=1_000_000).contains(&min_samples)) {
-                    return bad("fixations", "I-DT needs a threshold above 0 and min_samples from 2 to 1000000");
+                    return bad(
+                        "signals.fixations",
+                        "I-DT needs a threshold above 0 and min_samples from 2 to 1000000",
+                    );
                 }
             }
         }
         if self.areas.len() > 1000 {
-            return bad("areas", "at most 1000 areas of interest");
+            return bad("signals.areas", "at most 1000 areas of interest");
         }
         Ok(())
-    }
-}
-
-/// A recording: gaze samples (time, normalized x and y, pupil size in mm; NaN where invalid),
-/// hand samples (time, x, y) and task events (time, event), each in time order.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Recording {
-    pub gaze: Vec<GazeSample>,
-    pub hand: Vec<(f64, f64, f64)>,
-    pub events: Vec<(f64, TaskEvent)>,
-}
-
-/// One gaze sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GazeSample {
-    pub t: f64,
-    pub x: f64,
-    pub y: f64,
-    pub pupil: f64,
-}
-
-impl GazeSample {
-    fn valid(&self) -> bool {
-        self.x.is_finite() && self.y.is_finite()
     }
 }
 
@@ -218,8 +211,29 @@ pub struct Features {
     pub gaze_hand_lead: Option<f64>,
     pub look_ahead_ratio: Option<f64>,
     pub task_success: Option<bool>,
+    /// The device setting in force at the step's end (the last `setting` event), if the task
+    /// says.
+    pub setting: Option<usize>,
     pub quality: Quality,
 }
+
+/// The columns a features file has beside the operator, `t`, the setting and the raw signals:
+/// the step's bounds, its bins (with a calibration) and its quality. `uee fit` reads the
+/// signals of such a file and passes over these.
+pub const EXTRA_COLUMNS: [&str; 12] = [
+    "start",
+    "end",
+    "pupil_bin",
+    "gte_bin",
+    "ghlt_bin",
+    "lat_bin",
+    "task_bin",
+    "samples",
+    "valid_share",
+    "effective_rate",
+    "blinks",
+    "longest_gap",
+];
 
 impl Features {
     /// The step's bins through `calibration`, a missing signal missing.
@@ -356,6 +370,12 @@ pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extrac
             gaze_hand_lead: (!known.is_empty()).then(|| known.iter().sum::<f64>() / known.len() as f64),
             look_ahead_ratio: task::look_ahead(&targets, &spans, &fixations[from..to.max(from)]),
             task_success: outcome(&recording.events, start, end),
+            setting: recording.events[..recording.events.partition_point(|e| e.0 < end)].iter().rev().find_map(|e| {
+                match e.1 {
+                    TaskEvent::Setting { setting } => Some(setting),
+                    _ => None,
+                }
+            }),
             quality: quality(gaze, a, b, start, end, &blinks),
         });
     }

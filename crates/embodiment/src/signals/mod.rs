@@ -16,7 +16,8 @@ mod velocity;
 
 pub use blinks::{blinks, BlinkOptions};
 pub use entropy::{transition_entropy, Area, SelfTransitions};
-pub use features::{extract, FeatureOptions, Features, FixationMethod, GazeSample, Recording};
+pub use features::{extract, FeatureOptions, Features, FixationMethod};
 pub use fixations::{idt, ivt, Event};
 pub use geometry::{Display, DisplayError};
+pub use recording::{GazeSample, Recording};
 pub use velocity::{velocities, VelocityMethod};

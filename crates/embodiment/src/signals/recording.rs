@@ -17,9 +17,33 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::features::{GazeSample, Recording};
 use super::task::TaskEvent;
 use crate::observation::{Scalar, MAX_T};
+
+/// A recording: gaze samples (time, normalized x and y, pupil size in mm; NaN where invalid),
+/// hand samples (time, x, y) and task events (time, event), each in time order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    pub gaze: Vec<GazeSample>,
+    pub hand: Vec<(f64, f64, f64)>,
+    pub events: Vec<(f64, TaskEvent)>,
+}
+
+/// One gaze sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GazeSample {
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    pub pupil: f64,
+}
+
+impl GazeSample {
+    /// Whether the gaze is there (finite coordinates).
+    pub fn valid(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite()
+    }
+}
 
 /// The fields a record may have, by stream.
 pub const GAZE_FIELDS: [&str; 9] =
@@ -78,22 +102,22 @@ impl Default for Input {
 }
 
 impl Input {
-    /// The layout's own checks: the key at fault under `signals.input` and why.
-    pub fn check(&self) -> Result<(), (String, String)> {
+    /// The layout's own checks: the key at fault and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         let known = known_fields();
         for (field, column) in &self.columns {
             if !known.contains(&field.as_str()) {
-                return Err((format!("columns.{field}"), format!("no such field; fields: {}", known.join(", "))));
+                return Err(("signals.input.columns", format!("{field:?} is no field; fields: {}", known.join(", "))));
             }
             if column.is_empty() {
-                return Err((format!("columns.{field}"), "must name a column".into()));
+                return Err(("signals.input.columns", format!("{field} must name a column")));
             }
         }
         if !(self.time_scale.is_finite() && self.time_scale > 0.0) {
-            return Err(("time_scale".into(), "must be a number above 0 (seconds per unit)".into()));
+            return Err(("signals.input.time_scale", "must be a number above 0 (seconds per unit)".into()));
         }
         if !(self.min_confidence.is_finite() && (0.0..=1.0).contains(&self.min_confidence)) {
-            return Err(("min_confidence".into(), "must be from 0 to 1".into()));
+            return Err(("signals.input.min_confidence", "must be from 0 to 1".into()));
         }
         Ok(())
     }
@@ -403,6 +427,6 @@ mod tests {
         assert_eq!(input.field_of("x"), Some("x"));
         assert_eq!(input.field_of("norm_pos_x"), None);
         let bad = Input { columns: [("when".to_string(), "timestamp".to_string())].into(), ..Input::default() };
-        assert!(bad.check().unwrap_err().0.contains("columns.when"));
+        assert!(bad.check().unwrap_err().1.contains("\"when\" is no field"));
     }
 }

@@ -15,8 +15,9 @@ use std::path::Path;
 use uee_embodiment::{Calibration, Given, LiveConfig, LogRecord, Object, Reading, Scalar, Setting};
 
 use super::{PilotSession, PilotStep};
-pub use crate::lines::{DataError, MAX_LINE_BYTES};
 use crate::lines::{reader_lines, text_lines, LinesRead, SourceLine};
+pub use crate::lines::{DataError, MAX_LINE_BYTES};
+use uee_embodiment::signals::features::EXTRA_COLUMNS;
 
 /// What a file held: its sessions, and what was skipped (a torn last record of a log).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -63,6 +64,8 @@ impl Row {
                 name if Given::is_field(name) => {
                     given.take(name, value);
                 }
+                // What `uee features` writes beside the signals: bounds, bins, quality.
+                name if EXTRA_COLUMNS.contains(&name) => {}
                 other => return Err(format!("unknown field {other:?}; allowed: {}", columns().join(", "))),
             }
         }
@@ -81,7 +84,7 @@ impl Row {
 
 /// Every field a row may have, in the order the docs give them.
 fn columns() -> Vec<&'static str> {
-    ["operator", "t", "setting"].into_iter().chain(Given::fields()).collect()
+    ["operator", "t", "setting"].into_iter().chain(Given::fields()).chain(EXTRA_COLUMNS).collect()
 }
 
 /// Groups checked rows into sessions, in order of first appearance.
