@@ -221,11 +221,64 @@ pub enum Scalar {
     Text(String),
 }
 
+/// Whether `s` is a number in JSON's grammar: `-? (0 | [1-9][0-9]*) (. [0-9]+)? ([eE] [+-]? [0-9]+)?`.
+fn is_json_number(s: &str) -> bool {
+    let b = s.as_bytes();
+    let mut i = usize::from(b.first() == Some(&b'-'));
+    let digits = |i: &mut usize| {
+        let from = *i;
+        while *i < b.len() && b[*i].is_ascii_digit() {
+            *i += 1;
+        }
+        *i - from
+    };
+    let whole = i;
+    match digits(&mut i) {
+        0 => return false,
+        n if n > 1 && b[whole] == b'0' => return false,
+        _ => {}
+    }
+    if b.get(i) == Some(&b'.') {
+        i += 1;
+        if digits(&mut i) == 0 {
+            return false;
+        }
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        i += 1;
+        if matches!(b.get(i), Some(b'+' | b'-')) {
+            i += 1;
+        }
+        if digits(&mut i) == 0 {
+            return false;
+        }
+    }
+    i == b.len()
+}
+
 impl Scalar {
     /// A CSV cell: a JSON boolean or number if it is one, else text.
     pub fn from_cell(cell: &str) -> Self {
-        match serde_json::from_str::<Scalar>(cell) {
-            Ok(s @ (Scalar::Bool(_) | Scalar::Number(_))) => s,
+        let trimmed = cell.trim();
+        match trimmed {
+            "true" => Scalar::Bool(true),
+            "false" => Scalar::Bool(false),
+            // A number as JSON writes it, read as serde_json reads one (correctly rounded),
+            // without its parser: a recording has millions of cells.
+            number if is_json_number(number) => {
+                use serde_json::Number;
+                // An integer is an integer while it fits (-0 is a float, as serde_json has it).
+                let integer = match number.contains(['.', 'e', 'E']) {
+                    true => None,
+                    false => number
+                        .parse::<u64>()
+                        .map(Number::from)
+                        .ok()
+                        .or_else(|| number.parse::<i64>().ok().filter(|&i| i != 0).map(Number::from)),
+                };
+                let n = integer.or_else(|| number.parse::<f64>().ok().and_then(Number::from_f64));
+                n.map_or_else(|| Scalar::Text(cell.to_string()), Scalar::Number)
+            }
             _ => Scalar::Text(cell.to_string()),
         }
     }
@@ -457,6 +510,50 @@ fn signal_bin(m: Modality, v: &Scalar, calibration: Option<&Calibration>) -> Res
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_cell_means_what_the_json_scalar_would() {
+        use super::Scalar;
+        for cell in [
+            "1",
+            "-2.5",
+            "1e3",
+            "0.1",
+            "18446744073709551616",
+            "-9223372036854775809",
+            "true",
+            " false",
+            "null",
+            "abc",
+            "\"x\"",
+            "01",
+            "1.",
+            ".5",
+            "NaN",
+            "-",
+            "",
+            "+1",
+            "1 2",
+            "-0",
+            "0.000",
+            "1E+5",
+            "2e-400",
+            "1e400",
+            " 7 ",
+            "3.000000000000000444089209850062616169452667236328125",
+            "1e",
+            "1e+",
+            "--1",
+            "0x10",
+            "inf",
+        ] {
+            let json = match serde_json::from_str::<Scalar>(cell) {
+                Ok(s @ (Scalar::Bool(_) | Scalar::Number(_))) => s,
+                _ => Scalar::Text(cell.to_string()),
+            };
+            assert_eq!(Scalar::from_cell(cell), json, "{cell:?}");
+        }
+    }
+
     use super::*;
 
     fn given(fields: &[(&str, &str)]) -> Given {

@@ -104,3 +104,47 @@ impl<I: Iterator<Item = Result<SourceLine, DataError>>> std::io::Read for LinesR
         Ok(n)
     }
 }
+
+/// A reader's bytes passed through as they are, refused from the first line longer than
+/// [`MAX_LINE_BYTES`] (a file of one 1 GB line, `/dev/zero`): for a CSV reader over a big file,
+/// without a copy per line. The error, naming the line, is kept in `failed` for the caller.
+pub(crate) struct Bounded<R> {
+    pub inner: R,
+    pub origin: String,
+    pub since_newline: usize,
+    pub line: usize,
+    pub failed: std::rc::Rc<std::cell::RefCell<Option<DataError>>>,
+}
+
+impl<R: std::io::Read> Bounded<R> {
+    pub fn new(inner: R, origin: &str, failed: std::rc::Rc<std::cell::RefCell<Option<DataError>>>) -> Self {
+        Self { inner, origin: origin.to_string(), since_newline: 0, line: 1, failed }
+    }
+}
+
+impl<R: std::io::Read> std::io::Read for Bounded<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf).map_err(|e| {
+            *self.failed.borrow_mut() =
+                Some(DataError { origin: self.origin.clone(), line: 0, why: format!("cannot read: {e}") });
+            e
+        })?;
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                self.line += 1;
+                self.since_newline = 0;
+            } else {
+                self.since_newline += 1;
+                if self.since_newline > MAX_LINE_BYTES {
+                    *self.failed.borrow_mut() = Some(DataError {
+                        origin: self.origin.clone(),
+                        line: self.line,
+                        why: format!("a line longer than {MAX_LINE_BYTES} bytes; not a recording"),
+                    });
+                    return Err(std::io::Error::other("a line too long"));
+                }
+            }
+        }
+        Ok(n)
+    }
+}

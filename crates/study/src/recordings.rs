@@ -13,7 +13,15 @@ use uee_embodiment::signals::recording::{parse, Builder, Input, Pixels};
 use uee_embodiment::signals::{extract, FeatureOptions, Recording};
 use uee_embodiment::{Object, Scalar};
 
-use crate::lines::{reader_lines, DataError, LinesRead, SourceLine};
+use crate::lines::{reader_lines, Bounded, DataError, SourceLine};
+
+/// A CSV reader's complaint; bytes that are not UTF-8 said so.
+fn not_csv(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::Utf8 { .. } => "not UTF-8 text".into(),
+        _ => format!("not CSV: {e}"),
+    }
+}
 
 /// The files' samples as one recording, in the order given.
 pub fn read_recording(paths: &[&Path], input: &Input, pixels: Pixels) -> Result<Recording, DataError> {
@@ -50,10 +58,9 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
         return Err(err(0, "unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json".into()));
     }
     let file = std::fs::File::open(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
-    let lines = reader_lines(std::io::BufReader::new(file), &origin, |_| {});
     match kind {
-        Some("csv") => csv_into(lines, &origin, input, pixels, builder),
-        _ => json_into(lines, &origin, input, pixels, builder),
+        Some("csv") => csv_into(file, &origin, input, pixels, builder),
+        _ => json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder),
     }
 }
 
@@ -103,7 +110,7 @@ fn json_into(
 }
 
 fn csv_into(
-    lines: impl Iterator<Item = Result<SourceLine, DataError>>,
+    file: impl std::io::Read,
     origin: &str,
     input: &Input,
     pixels: Pixels,
@@ -111,13 +118,13 @@ fn csv_into(
 ) -> Result<(), DataError> {
     let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
     let failed = std::rc::Rc::new(std::cell::RefCell::new(None));
-    let source = LinesRead { lines, pending: Vec::new(), at: 0, failed: failed.clone() };
+    let source = Bounded::new(file, origin, failed.clone());
     let lines_error = |e: DataError| -> DataError { failed.borrow_mut().take().unwrap_or(e) };
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(source);
-    let headers = reader.headers().map_err(|e| lines_error(err(1, format!("not CSV: {e}"))))?.clone();
+    let mut reader = csv::ReaderBuilder::new().buffer_capacity(1 << 16).from_reader(source);
+    let headers = reader.headers().map_err(|e| lines_error(err(1, not_csv(&e))))?.clone();
     let mut fields: Vec<Option<&'static str>> = Vec::with_capacity(headers.len());
     for (k, h) in headers.iter().enumerate() {
-        let h = if k == 0 { h.strip_prefix('\u{feff}').unwrap_or(h) } else { h };
+        let h = if k == 0 { h.strip_prefix('\u{feff}').unwrap_or(h) } else { h }.trim();
         let f = field(input, h).map_err(|why| err(1, why))?;
         if f.is_some() && fields.contains(&f) {
             return Err(err(1, format!("column {h:?} gives the field {} twice", f.unwrap_or_default())));
@@ -134,26 +141,30 @@ fn csv_into(
     } else {
         Some("hand")
     };
-    for record in reader.records() {
-        let record = record.map_err(|e| {
+    let mut record = csv::StringRecord::new();
+    let mut values: Vec<(&'static str, Option<Scalar>)> = Vec::with_capacity(fields.len());
+    loop {
+        let more = reader.read_record(&mut record).map_err(|e| {
             let line = e.position().map_or(0, |p| p.line() as usize);
             match e.kind() {
                 csv::ErrorKind::UnequalLengths { len, .. } => {
                     err(line, format!("a row of {len} cells; the header has {} columns", headers.len()))
                 }
-                _ => lines_error(err(line, format!("not CSV: {e}"))),
+                _ => lines_error(err(line, not_csv(&e))),
             }
         })?;
+        if !more {
+            break;
+        }
         let line = record.position().map_or(0, |p| p.line() as usize);
         // An empty cell, or `null`, `nan` or `NaN` (as trackers write a lost sample), is no value.
-        let values: Vec<(&'static str, Option<Scalar>)> = fields
-            .iter()
-            .zip(record.iter())
-            .filter_map(|(f, c)| {
-                let value = (!matches!(c, "" | "null" | "nan" | "NaN")).then(|| Scalar::from_cell(c));
-                f.map(|f| (f, value))
-            })
-            .collect();
+        values.clear();
+        for (f, c) in fields.iter().zip(record.iter()) {
+            let c = c.trim();
+            if let Some(f) = f {
+                values.push((f, (!matches!(c, "" | "null" | "nan" | "NaN")).then(|| Scalar::from_cell(c))));
+            }
+        }
         let sample = parse(&values, stream, input, pixels).map_err(|why| err(line, why))?;
         builder.push(sample).map_err(|why| err(line, why))?;
     }
@@ -228,6 +239,14 @@ mod tests {
             let e = read_recording(&[&path], &input, None).unwrap_err().to_string();
             assert!(e.contains(message), "{name}: {e}");
         }
+        let long = format!("t,x,y\n1,0,0\n{}\n", "1".repeat(crate::lines::MAX_LINE_BYTES + 1));
+        let path = file(&dir, "long.csv", &long);
+        let e = read_recording(&[&path], &Input::default(), None).unwrap_err().to_string();
+        assert!(e.contains("long.csv:3: a line longer than"), "{e}");
+        let path = dir.join("bytes.csv");
+        std::fs::write(&path, b"t,x,y\n1,0,\xff\n").unwrap();
+        let e = read_recording(&[&path], &Input::default(), None).unwrap_err().to_string();
+        assert!(e.contains("bytes.csv:2: not UTF-8 text"), "{e}");
         std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -168,7 +168,7 @@ pub fn parse(
     input: &Input,
     pixels: Pixels,
 ) -> Result<Sample, String> {
-    let record = Fields(fields);
+    let record = Fields::new(fields);
     let get = |name: &str| record.get(name);
     let stream = match get("stream") {
         Some(Scalar::Text(s)) => s.as_str(),
@@ -181,7 +181,8 @@ pub fn parse(
         "task" => &TASK_FIELDS,
         other => return Err(format!("unknown stream {}: allowed gaze, hand, task", Scalar::Text(other.into()))),
     };
-    if let Some((f, _)) = fields.iter().find(|(f, v)| !allowed.contains(f) && v.is_some()) {
+    let other = |f: &&'static str| !allowed.contains(f);
+    if let Some((f, _)) = fields.iter().filter(|(_, v)| v.is_some()).find(|(f, _)| other(f)) {
         return Err(format!("{f} is not a field of the {stream} stream (its fields: {})", allowed.join(", ")));
     }
     let t = get("t").ok_or("missing field \"t\"")?;
@@ -222,12 +223,59 @@ pub fn parse(
     }
 }
 
-/// A record's fields by name.
-struct Fields<'a>(&'a [(&'static str, Option<Scalar>)]);
+/// Every field, in the order of [`Fields`]' slots.
+const FIELDS: [&str; 13] = [
+    "stream",
+    "t",
+    "x",
+    "y",
+    "pupil",
+    "pupil_left",
+    "pupil_right",
+    "valid",
+    "confidence",
+    "kind",
+    "id",
+    "radius",
+    "setting",
+];
+
+/// A field's slot (a `match`, not a search: millions of records go through it).
+fn slot(name: &str) -> Option<usize> {
+    Some(match name {
+        "stream" => 0,
+        "t" => 1,
+        "x" => 2,
+        "y" => 3,
+        "pupil" => 4,
+        "pupil_left" => 5,
+        "pupil_right" => 6,
+        "valid" => 7,
+        "confidence" => 8,
+        "kind" => 9,
+        "id" => 10,
+        "radius" => 11,
+        "setting" => 12,
+        _ => return None,
+    })
+}
+
+/// A record's values by field.
+struct Fields<'a>([Option<&'a Scalar>; FIELDS.len()]);
 
 impl<'a> Fields<'a> {
+    fn new(fields: &'a [(&'static str, Option<Scalar>)]) -> Self {
+        let mut out = [None; FIELDS.len()];
+        for (name, value) in fields {
+            if let Some(k) = slot(name) {
+                out[k] = value.as_ref();
+            }
+        }
+        Self(out)
+    }
+
     fn get(&self, name: &str) -> Option<&'a Scalar> {
-        self.0.iter().find(|(f, _)| *f == name).and_then(|(_, v)| v.as_ref())
+        slot(name).and_then(|k| self.0[k])
     }
 
     fn number(&self, name: &str) -> Result<Option<f64>, String> {
