@@ -324,7 +324,7 @@ def test_learning_keeps_the_engine_and_an_edit_reaches_it():
         agent.infer_policies()
         assert agent._core is in_place, "the engine was built again"
         q_pi, G = agent.q_pi.copy(), agent.G.copy()
-        agent._synced = None  # a rebuild from the same arrays
+        agent._snapshot = uee._uee.Snapshot()  # forgets what was pushed: a rebuild from the same arrays
         q_pi2, G2 = agent.infer_policies()
         assert agent._core is not in_place
         assert q_pi.tobytes() == q_pi2.tobytes() and G.tobytes() == G2.tobytes()
@@ -340,8 +340,8 @@ ATTRIBUTES = ["num_controls", "control_fac_idx", "A_factor_list", "B_factor_list
 
 @pytest.mark.parametrize("k", range(12))
 def test_the_constructors_defaults_are_pymdps(k):
-    """What each constructor makes of what a script leaves out (num_controls from B or the
-    policies, control_fac_idx, factor lists, mb_dict, policies, C, D from pD, E, the edge
+    """What each constructor makes of what a script leaves out (num_controls from each B's last
+    axis, control_fac_idx, factor lists, mb_dict, policies, C, D from pD, E, the edge
     handling, inference_params): the same attributes as pymdp's."""
     rng = np.random.default_rng(100 + k)
     model, num_obs = random_model(rng)
@@ -367,3 +367,36 @@ def test_the_constructors_defaults_are_pymdps(k):
             assert len(a) == len(b), name
         else:
             assert a == b or (np.asarray(a) == np.asarray(b)).all(), f"{name}: {a!r} and {b!r}"
+
+
+def test_an_edit_in_place_is_seen_and_nothing_else_rebuilds():
+    """uee.Agent pushes its arrays to the engine only when their bytes change: the snapshot sees
+    an edit in place at any depth, a member replaced, a dtype or shape changed, None given or
+    taken, and nothing when nothing changed."""
+    s = uee._uee.Snapshot()
+    a = utils.obj_array_from_list([np.zeros(3), np.ones((2, 2))])
+    b = np.arange(6.0).reshape(2, 3)
+    assert s.changed(a, b, None) and not s.changed(a, b, None)
+    a[1][0, 1] = 0.5
+    assert s.changed(a, b, None) and not s.changed(a, b, None)
+    a[0] = np.zeros(3)  # the same bytes in a new array: nothing to push
+    assert not s.changed(a, b, None)
+    a[0] = np.zeros(4)
+    assert s.changed(a, b, None)
+    assert s.changed(a, b.T, None) and not s.changed(a, b.T, None)  # not contiguous
+    assert s.changed(a, b.astype(np.int64), None)
+    assert s.changed(a, b, [np.array([0, 1])]) and not s.changed(a, b, [np.array([0, 1])])
+    assert s.changed(a, b, [np.array([0, 1]), np.array([1, 0])])
+    assert s.changed(a, b)
+    M, _ = random_model(np.random.default_rng(9))
+    agent = uee.Agent(A=M["A"], B=M["B"], C=M["C"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"])
+    theirs = PymdpAgent(A=M["A"], B=M["B"], C=M["C"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"])
+    for k in range(4):
+        obs = [k % n for n in [a.shape[0] for a in M["A"]]]
+        core = agent._core
+        same("qs", agent.infer_states(obs), theirs.infer_states(obs))
+        same("q_pi", agent.infer_policies()[0], theirs.infer_policies()[0])
+        assert (agent._core is core) == (k != 2), k
+        if k == 1:  # in place, as pymdp's demos edit preferences
+            agent.C[0][0] += 3.0
+            theirs.C[0][0] += 3.0

@@ -250,27 +250,28 @@ class Agent:
             sampling_mode=self.sampling_mode, action_selection=self.action_selection, alpha=float(self.alpha),
             mmp=mmp, sophisticated=si, save_belief_hist=self.save_belief_hist)
 
-    def _key(self):
-        """Everything the engine is built from, as bytes (compared whole, so that a script may
-        change an array in place between calls)."""
-        groups = [self.A, self.B, self.C, self.D, [self.E]]
-        groups += [g for g in (self.pA, self.pB, self.pD, self.H) if g is not None]
-        groups = [_members(g) for g in groups]
-        arrays = [a if type(a) is np.ndarray else np.asarray(a, dtype=float) for g in groups for a in g]
-        arrays += [p if type(p) is np.ndarray else np.asarray(p) for p in self.policies]
-        scalars = (self.gamma, self.alpha, self.action_selection, self.sampling_mode, self.use_utility,
-                   self.use_states_info_gain, self.use_param_info_gain, self.lr_pA, self.lr_pB, self.lr_pD,
-                   str(self.modalities_to_learn), str(self.factors_to_learn), str(self.inference_params),
-                   self.ii_depth, self.ii_threshold, tuple(len(g) for g in groups),
-                   tuple(g is None for g in (self.pA, self.pB, self.pD, self.H)))
-        return scalars, [(a.shape, a.dtype) for a in arrays], [a.tobytes() for a in arrays]
+    def _scalars(self):
+        return (self.gamma, self.alpha, self.action_selection, self.sampling_mode, self.use_utility,
+                self.use_states_info_gain, self.use_param_info_gain, self.lr_pA, self.lr_pB, self.lr_pD,
+                str(self.modalities_to_learn), str(self.factors_to_learn), str(self.inference_params),
+                self.ii_depth, self.ii_threshold)
+
+    def _changed(self):
+        """Whether anything the engine is built from changed since the last push: the options,
+        or any array's bytes (compared whole in Rust, so that a script may change an array in
+        place between calls)."""
+        scalars = self._scalars()
+        arrays = self._snapshot.changed(self.A, self.B, self.C, self.D, self.E, self.pA, self.pB, self.pD, self.H,
+                                        self.policies)
+        if scalars != self.__dict__.get("_synced_scalars"):
+            self._synced_scalars = scalars
+            return True
+        return arrays
 
     def _engine(self):
         """The engine, given the arrays and options as they stand now (its state kept)."""
-        key = self._key()
-        if key != self.__dict__.get("_synced"):
+        if self._changed():
             self._core = _uee.StatefulAgent(**self._arguments(), state_from=self._core)
-            self._synced = key
         return self._core
 
     def _pull(self, A=False, B=False, D=False):
@@ -281,12 +282,13 @@ class Agent:
             self.B = self._core.B
         if D:
             self.D = self._core.D
-        self._synced = self._key()
+        self._snapshot = _uee.Snapshot()
+        self._changed()
 
     # A copy (copy.deepcopy, pickle, multiprocessing) carries the arrays and the engine's state.
 
     def __getstate__(self):
-        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_synced")}
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_snapshot", "_synced_scalars")}
         state["_engine_state"] = self._engine().state()
         return state
 
@@ -295,7 +297,8 @@ class Agent:
         self.__dict__.update(state)
         self._core = _uee.StatefulAgent(**self._arguments())
         self._core.set_state(engine_state)
-        self._synced = self._key()
+        self._snapshot = _uee.Snapshot()
+        self._changed()
 
     # The state, read from the engine (pymdp's attributes; missing until pymdp would set them).
 

@@ -8,6 +8,7 @@
 mod agent;
 mod fit;
 mod signals;
+mod snapshot;
 mod study;
 
 use pyo3::exceptions::PyValueError;
@@ -284,6 +285,7 @@ fn replay(path: std::path::PathBuf) -> PyResult<String> {
 #[pymodule]
 fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agent::StatefulAgent>()?;
+    m.add_class::<snapshot::Snapshot>()?;
     m.add_class::<Live>()?;
     m.add_class::<study::Run>()?;
     m.add_function(wrap_pyfunction!(study::run, m)?)?;
