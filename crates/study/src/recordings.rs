@@ -13,7 +13,7 @@ use uee_embodiment::signals::recording::{parse, Builder, Input, Pixels};
 use uee_embodiment::signals::{extract, FeatureOptions, Recording};
 use uee_embodiment::{Object, Scalar};
 
-use crate::lines::{reader_lines, Bounded, DataError, SourceLine};
+use crate::lines::{reader_lines, Bounded, DataError, SourceLine, MAX_LINE_BYTES};
 
 /// A CSV reader's complaint; bytes that are not UTF-8 said so.
 fn not_csv(e: &csv::Error) -> String {
@@ -58,6 +58,18 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
         return Err(err(0, "unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json".into()));
     }
     let file = std::fs::File::open(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
+    let size = file.metadata().ok().filter(|m| m.is_file()).map_or(0, |m| m.len());
+    if kind == Some("csv") && (PARALLEL_FROM_BYTES..=PARALLEL_TO_BYTES).contains(&size) {
+        use std::io::Read;
+        let mut bytes = Vec::with_capacity(size as usize);
+        file.take(PARALLEL_TO_BYTES).read_to_end(&mut bytes).map_err(|e| err(0, format!("cannot read: {e}")))?;
+        if let Some(read) = csv_parallel(&bytes, &origin, input, pixels) {
+            return builder.append(read).map_err(|why| err(0, why));
+        }
+        let mut alone = Builder::default();
+        csv_into(bytes.as_slice(), &origin, input, pixels, &mut alone)?;
+        return builder.append(alone).map_err(|why| err(0, why));
+    }
     match kind {
         Some("csv") => csv_into(file, &origin, input, pixels, builder),
         _ => json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder),
@@ -109,21 +121,21 @@ fn json_into(
     Ok(())
 }
 
-fn csv_into(
-    file: impl std::io::Read,
-    origin: &str,
+/// A CSV file's header: each column's field (`None`: skipped) and the stream of a file without
+/// a `stream` column.
+struct Header {
+    columns: usize,
+    fields: Vec<Option<&'static str>>,
+    stream: Option<&'static str>,
+}
+
+fn csv_header(
+    record: &csv::StringRecord,
     input: &Input,
-    pixels: Pixels,
-    builder: &mut Builder,
-) -> Result<(), DataError> {
-    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
-    let failed = std::rc::Rc::new(std::cell::RefCell::new(None));
-    let source = Bounded::new(file, origin, failed.clone());
-    let lines_error = |e: DataError| -> DataError { failed.borrow_mut().take().unwrap_or(e) };
-    let mut reader = csv::ReaderBuilder::new().buffer_capacity(1 << 16).from_reader(source);
-    let headers = reader.headers().map_err(|e| lines_error(err(1, not_csv(&e))))?.clone();
-    let mut fields: Vec<Option<&'static str>> = Vec::with_capacity(headers.len());
-    for (k, h) in headers.iter().enumerate() {
+    err: &dyn Fn(usize, String) -> DataError,
+) -> Result<Header, DataError> {
+    let mut fields: Vec<Option<&'static str>> = Vec::with_capacity(record.len());
+    for (k, h) in record.iter().enumerate() {
         let h = if k == 0 { h.strip_prefix('\u{feff}').unwrap_or(h) } else { h }.trim();
         let f = field(input, h).map_err(|why| err(1, why))?;
         if f.is_some() && fields.contains(&f) {
@@ -141,34 +153,144 @@ fn csv_into(
     } else {
         Some("hand")
     };
+    Ok(Header { columns: record.len(), fields, stream })
+}
+
+/// The CSV rows from `source` (a file after its header, or a part of one whose first line is
+/// line `first_line`), each parsed and pushed.
+fn csv_rows(
+    source: impl std::io::Read,
+    first_line: usize,
+    header: &Header,
+    origin: &str,
+    input: &Input,
+    pixels: Pixels,
+    builder: &mut Builder,
+) -> Result<(), DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let failed = std::rc::Rc::new(std::cell::RefCell::new(None));
+    let mut bounded = Bounded::new(source, origin, failed.clone());
+    bounded.line = first_line;
+    let lines_error = |e: DataError| -> DataError { failed.borrow_mut().take().unwrap_or(e) };
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).buffer_capacity(1 << 16).from_reader(bounded);
     let mut record = csv::StringRecord::new();
-    let mut values: Vec<(&'static str, Option<Scalar>)> = Vec::with_capacity(fields.len());
+    let mut values: Vec<(&'static str, Option<Scalar>)> = Vec::with_capacity(header.fields.len());
     loop {
         let more = reader.read_record(&mut record).map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line() as usize);
+            let line = e.position().map_or(0, |p| p.line() as usize + first_line - 1);
             match e.kind() {
                 csv::ErrorKind::UnequalLengths { len, .. } => {
-                    err(line, format!("a row of {len} cells; the header has {} columns", headers.len()))
+                    err(line, format!("a row of {len} cells; the header has {} columns", header.columns))
                 }
                 _ => lines_error(err(line, not_csv(&e))),
             }
         })?;
         if !more {
-            break;
+            return Ok(());
         }
-        let line = record.position().map_or(0, |p| p.line() as usize);
+        if record.len() != header.columns {
+            let line = record.position().map_or(0, |p| p.line() as usize + first_line - 1);
+            return Err(err(
+                line,
+                format!("a row of {} cells; the header has {} columns", record.len(), header.columns),
+            ));
+        }
+        let line = record.position().map_or(0, |p| p.line() as usize + first_line - 1);
         // An empty cell, or `null`, `nan` or `NaN` (as trackers write a lost sample), is no value.
         values.clear();
-        for (f, c) in fields.iter().zip(record.iter()) {
+        for (f, c) in header.fields.iter().zip(record.iter()) {
             let c = c.trim();
             if let Some(f) = f {
                 values.push((f, (!matches!(c, "" | "null" | "nan" | "NaN")).then(|| Scalar::from_cell(c))));
             }
         }
-        let sample = parse(&values, stream, input, pixels).map_err(|why| err(line, why))?;
+        let sample = parse(&values, header.stream, input, pixels).map_err(|why| err(line, why))?;
         builder.push(sample).map_err(|why| err(line, why))?;
     }
-    Ok(())
+}
+
+/// A CSV file read as it streams by.
+fn csv_into(
+    file: impl std::io::Read,
+    origin: &str,
+    input: &Input,
+    pixels: Pixels,
+    builder: &mut Builder,
+) -> Result<(), DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let mut file = std::io::BufReader::new(file);
+    let mut first = Vec::new();
+    {
+        use std::io::{BufRead, Read};
+        (&mut file)
+            .take(MAX_LINE_BYTES as u64 + 1)
+            .read_until(b'\n', &mut first)
+            .map_err(|e| err(0, format!("cannot read: {e}")))?;
+    }
+    if first.len() > MAX_LINE_BYTES {
+        return Err(err(1, format!("a line longer than {MAX_LINE_BYTES} bytes; not a recording")));
+    }
+    let header = header_of(&first, origin, input)?;
+    csv_rows(file, 2, &header, origin, input, pixels, builder)
+}
+
+fn header_of(first: &[u8], origin: &str, input: &Input) -> Result<Header, DataError> {
+    let err = |line: usize, why: String| DataError { origin: origin.to_string(), line, why };
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(first);
+    let mut record = csv::StringRecord::new();
+    match reader.read_record(&mut record) {
+        Ok(true) => csv_header(&record, input, &err),
+        Ok(false) => Err(err(1, "no header: a CSV recording starts with a line naming its columns".into())),
+        Err(e) => Err(err(1, not_csv(&e))),
+    }
+}
+
+/// Files from this size on are read whole and parsed in parts, one per worker.
+const PARALLEL_FROM_BYTES: u64 = 8 << 20;
+/// ... up to this size (beyond it they stream).
+const PARALLEL_TO_BYTES: u64 = 4 << 30;
+
+/// A big CSV file without quotes (no cell can hold a newline) in memory, parsed in parts in
+/// parallel and joined in order; `None` when a part fails, and the caller reads the file again as
+/// it streams by for the first error, exactly as the one reading would say it.
+fn csv_parallel(bytes: &[u8], origin: &str, input: &Input, pixels: Pixels) -> Option<Builder> {
+    use rayon::prelude::*;
+    let end_of_header = bytes.iter().position(|&b| b == b'\n')?;
+    if end_of_header > MAX_LINE_BYTES || bytes.contains(&b'"') {
+        return None;
+    }
+    let header = header_of(&bytes[..=end_of_header], origin, input).ok()?;
+    let body = &bytes[end_of_header + 1..];
+    let parts = (rayon::current_num_threads() * 2).max(1);
+    let mut cuts = vec![0usize];
+    for k in 1..parts {
+        let at = (body.len() * k / parts).max(*cuts.last().unwrap_or(&0));
+        match body[at..].iter().position(|&b| b == b'\n') {
+            Some(nl) if at + nl + 1 < body.len() => cuts.push(at + nl + 1),
+            _ => break,
+        }
+    }
+    cuts.push(body.len());
+    cuts.dedup();
+    let chunks: Vec<&[u8]> = cuts.windows(2).map(|w| &body[w[0]..w[1]]).collect();
+    let newlines: Vec<usize> = chunks.par_iter().map(|c| c.iter().filter(|&&b| b == b'\n').count()).collect();
+    let mut first_lines = vec![2usize];
+    for n in &newlines {
+        first_lines.push(first_lines.last().copied().unwrap_or(2) + n);
+    }
+    let built: Vec<Option<Builder>> = chunks
+        .par_iter()
+        .zip(first_lines.par_iter())
+        .map(|(chunk, &first)| {
+            let mut b = Builder::default();
+            csv_rows(*chunk, first, &header, origin, input, pixels, &mut b).ok().map(|()| b)
+        })
+        .collect();
+    let mut out = Builder::default();
+    for b in built {
+        out.append(b?).ok()?;
+    }
+    Some(out)
 }
 
 #[cfg(test)]
@@ -208,6 +330,39 @@ mod tests {
         assert!(r.gaze[1].x.is_nan() && r.gaze[1].pupil.is_nan());
         assert_eq!(r.hand, vec![(1.0, 0.1, 0.2)]);
         assert_eq!(r.events.len(), 1);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// A big file parsed in parts gives the recording and the first error of one reading.
+    #[test]
+    fn a_big_file_in_parts_is_the_file_read_once() {
+        let dir = folder("big");
+        let mut text = String::from("t,x,y,pupil\n");
+        for i in 0..400_000 {
+            text.push_str(&format!(
+                "{},{},{},{}\n",
+                i as f64 * 0.004,
+                (i % 97) as f64 / 97.0,
+                0.5,
+                3.0 + (i % 13) as f64 / 100.0
+            ));
+        }
+        assert!(text.len() as u64 > PARALLEL_FROM_BYTES);
+        let path = file(&dir, "big.csv", &text);
+        let input = Input::default();
+        let parts = read_recording(&[&path], &input, None).unwrap();
+        let mut once = Builder::default();
+        csv_into(text.as_bytes(), "big.csv", &input, None, &mut once).unwrap();
+        assert_eq!(parts, once.finish());
+        assert_eq!(parts.gaze.len(), 400_000);
+        // An error deep in the file, and time going back across where the parts join.
+        for (line, replacement) in [(300_001, "1199.996,left,0.5,3.0"), (200_001, "0.5,0.5,0.5,3.0")] {
+            let mut lines: Vec<&str> = text.lines().collect();
+            lines[line - 1] = replacement;
+            let path = file(&dir, "bad.csv", &(lines.join("\n") + "\n"));
+            let e = read_recording(&[&path], &input, None).unwrap_err().to_string();
+            assert!(e.contains(&format!("bad.csv:{line}: ")), "{e}");
+        }
         std::fs::remove_dir_all(dir).unwrap();
     }
 

@@ -359,6 +359,31 @@ impl Builder {
         Ok(())
     }
 
+    /// Adds every sample of `later` (gathered apart, from the rest of a file) after these; an
+    /// error names the stream whose time would go back at the join.
+    pub fn append(&mut self, later: Builder) -> Result<(), String> {
+        let r = &self.recording;
+        let joins = [
+            ("gaze", r.gaze.last().map(|g| g.t), later.recording.gaze.first().map(|g| g.t)),
+            ("hand", r.hand.last().map(|h| h.0), later.recording.hand.first().map(|h| h.0)),
+            ("task", r.events.last().map(|e| e.0), later.recording.events.first().map(|e| e.0)),
+        ];
+        if let Some((stream, Some(last), Some(first))) =
+            joins.into_iter().find(|(_, l, f)| matches!((l, f), (Some(l), Some(f)) if f < l))
+        {
+            return Err(format!("t = {first} goes back from {last} on the {stream} stream"));
+        }
+        if self.samples + later.samples > MAX_SAMPLES {
+            return Err(format!("more than {MAX_SAMPLES} samples"));
+        }
+        self.samples += later.samples;
+        let later = later.recording;
+        self.recording.gaze.extend(later.gaze);
+        self.recording.hand.extend(later.hand);
+        self.recording.events.extend(later.events);
+        Ok(())
+    }
+
     pub fn finish(self) -> Recording {
         self.recording
     }
