@@ -400,3 +400,14 @@ def test_an_edit_in_place_is_seen_and_nothing_else_rebuilds():
         if k == 1:  # in place, as pymdp's demos edit preferences
             agent.C[0][0] += 3.0
             theirs.C[0][0] += 3.0
+    # Options edited in place count too (a dict, a list), and equal ones do not.
+    core = agent._core
+    agent.infer_policies()
+    assert agent._core is core
+    agent.inference_params["num_iter"] = 3
+    agent.infer_policies()
+    assert agent._core is not core
+    core = agent._core
+    agent.gamma = float(agent.gamma)
+    agent.infer_policies()
+    assert agent._core is core

@@ -14,6 +14,8 @@ The state (`qs`, `q_pi`, `G`, `F`, `action`, `prev_actions`, `prev_obs`, `curr_t
 `latest_belief`, `qs_hist`, `q_pi_hist`) is read from the engine. Where pymdp 1.0.4 itself fails
 (see docs/pymdp.md) this raises a `ValueError` saying why.
 """
+import copy
+
 import numpy as np
 
 from . import _uee
@@ -102,6 +104,11 @@ def _members(group):
     if isinstance(group, np.ndarray) and group.dtype == object:
         return group.tolist()
     return list(group)
+
+
+def _plain(x):
+    """An option as a value that compares with `==` (a NumPy array as a list)."""
+    return x.tolist() if isinstance(x, np.ndarray) else x
 
 
 # The draws, from NumPy's global stream as pymdp takes them.
@@ -250,21 +257,21 @@ class Agent:
             sampling_mode=self.sampling_mode, action_selection=self.action_selection, alpha=float(self.alpha),
             mmp=mmp, sophisticated=si, save_belief_hist=self.save_belief_hist)
 
-    def _scalars(self):
+    def _options(self):
         return (self.gamma, self.alpha, self.action_selection, self.sampling_mode, self.use_utility,
                 self.use_states_info_gain, self.use_param_info_gain, self.lr_pA, self.lr_pB, self.lr_pD,
-                str(self.modalities_to_learn), str(self.factors_to_learn), str(self.inference_params),
+                _plain(self.modalities_to_learn), _plain(self.factors_to_learn), self.inference_params,
                 self.ii_depth, self.ii_threshold)
 
     def _changed(self):
-        """Whether anything the engine is built from changed since the last push: the options,
-        or any array's bytes (compared whole in Rust, so that a script may change an array in
-        place between calls)."""
-        scalars = self._scalars()
+        """Whether anything the engine is built from changed since the last push: the options
+        (kept as a copy, so that a list or dict changed in place counts), or any array's bytes
+        (compared whole in Rust, so that a script may change an array in place between calls)."""
+        options = self._options()
         arrays = self._snapshot.changed(self.A, self.B, self.C, self.D, self.E, self.pA, self.pB, self.pD, self.H,
                                         self.policies)
-        if scalars != self.__dict__.get("_synced_scalars"):
-            self._synced_scalars = scalars
+        if options != self.__dict__.get("_synced_options"):
+            self._synced_options = copy.deepcopy(options)
             return True
         return arrays
 
@@ -288,7 +295,7 @@ class Agent:
     # A copy (copy.deepcopy, pickle, multiprocessing) carries the arrays and the engine's state.
 
     def __getstate__(self):
-        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_snapshot", "_synced_scalars")}
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_snapshot", "_synced_options")}
         state["_engine_state"] = self._engine().state()
         return state
 

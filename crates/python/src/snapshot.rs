@@ -3,7 +3,7 @@
 //! (`agent.C[1][0] = 3`), as pymdp's demos do, and the edit must reach the engine; comparing in
 //! Rust costs a memcmp where building Python bytes of every array cost most of a call.
 
-use numpy::{PyArrayDescrMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
@@ -52,28 +52,48 @@ fn put(part: Part, at: &mut usize, parts: &mut Vec<Part>, same: &mut bool) {
     *at += 1;
 }
 
+/// What [`visit`] needs of NumPy, looked up once per call.
+struct Kinds<'py> {
+    object: Bound<'py, numpy::PyArrayDescr>,
+}
+
 /// Visits `x`: None, an array (an object array's members each), or a list or tuple of members.
-fn visit(x: &Bound<'_, PyAny>, at: &mut usize, parts: &mut Vec<Part>, same: &mut bool) -> PyResult<()> {
+fn visit(
+    x: &Bound<'_, PyAny>,
+    kinds: &Kinds<'_>,
+    at: &mut usize,
+    parts: &mut Vec<Part>,
+    same: &mut bool,
+) -> PyResult<()> {
     if x.is_none() {
         put(Part::Nothing, at, parts, same);
         return Ok(());
     }
     if let Ok(a) = x.cast::<PyUntypedArray>() {
         let dtype = a.dtype();
-        if dtype.is_equiv_to(&numpy::dtype::<Py<PyAny>>(x.py())) {
+        if dtype.is_equiv_to(&kinds.object) {
+            if let Ok(members) = a.cast::<numpy::PyArray1<Py<PyAny>>>() {
+                let members = members.readonly();
+                if let Ok(slice) = members.as_slice() {
+                    put(Part::Group(slice.len()), at, parts, same);
+                    for m in slice {
+                        visit(m.bind(x.py()), kinds, at, parts, same)?;
+                    }
+                    return Ok(());
+                }
+            }
             let members = a.call_method0("tolist")?;
             let members = members.cast::<PyList>()?;
             put(Part::Group(members.len()), at, parts, same);
             for m in members.iter() {
-                visit(&m, at, parts, same)?;
+                visit(&m, kinds, at, parts, same)?;
             }
             return Ok(());
         }
         let key = (dtype.char(), dtype.itemsize());
-        let shape = a.shape().to_vec();
         // Compared in place while it matches; copied only when it changed.
         if let (Some(Part::Array { dtype: d, shape: s, bytes: b }), Some(now)) = (parts.get(*at), contiguous_bytes(a)) {
-            if *d == key && *s == shape && b.as_slice() == now {
+            if *d == key && s.as_slice() == a.shape() && b.as_slice() == now {
                 *at += 1;
                 return Ok(());
             }
@@ -82,26 +102,26 @@ fn visit(x: &Bound<'_, PyAny>, at: &mut usize, parts: &mut Vec<Part>, same: &mut
             Some(b) => b.to_vec(),
             None => a.call_method0("tobytes")?.extract::<Vec<u8>>()?,
         };
-        put(Part::Array { dtype: key, shape, bytes }, at, parts, same);
+        put(Part::Array { dtype: key, shape: a.shape().to_vec(), bytes }, at, parts, same);
         return Ok(());
     }
     if let Ok(list) = x.cast::<PyList>() {
         put(Part::Group(list.len()), at, parts, same);
         for m in list.iter() {
-            visit(&m, at, parts, same)?;
+            visit(&m, kinds, at, parts, same)?;
         }
         return Ok(());
     }
     if let Ok(tuple) = x.cast::<PyTuple>() {
         put(Part::Group(tuple.len()), at, parts, same);
         for m in tuple.iter() {
-            visit(&m, at, parts, same)?;
+            visit(&m, kinds, at, parts, same)?;
         }
         return Ok(());
     }
     // Anything else (a number, a nested sequence) as NumPy would make it an array.
     let array = x.py().import("numpy")?.call_method1("asarray", (x,))?;
-    visit(&array, at, parts, same)
+    visit(&array, kinds, at, parts, same)
 }
 
 #[pymethods]
@@ -116,8 +136,9 @@ impl Snapshot {
     #[pyo3(signature = (*groups))]
     fn changed(&mut self, groups: &Bound<'_, PyTuple>) -> PyResult<bool> {
         let (mut at, mut same) = (0usize, true);
+        let kinds = Kinds { object: numpy::dtype::<Py<PyAny>>(groups.py()) };
         for g in groups.iter() {
-            visit(&g, &mut at, &mut self.parts, &mut same)?;
+            visit(&g, &kinds, &mut at, &mut self.parts, &mut same)?;
         }
         if at != self.parts.len() {
             self.parts.truncate(at);
