@@ -324,8 +324,14 @@ def test_the_cli_writes_the_same_rows_and_fit_reads_them(tmp_path):
     uee_bin = Path(os.environ.get("UEE_BIN", ROOT / "target" / "debug" / "uee"))
     assert uee_bin.exists(), f"{uee_bin}: build the CLI first (cargo build -p uee), or set UEE_BIN"
     out = tmp_path / "features.csv"
-    subprocess.run([uee_bin, "features", tmp_path / "a.csv", "--config", tmp_path / "config.toml", "--out", out],
-                   check=True, capture_output=True)
+    subprocess.run([uee_bin, "features", tmp_path / "a.csv", "--config", tmp_path / "config.toml", "--out", out,
+                    "--figure", "0"], check=True, capture_output=True)
+    svg, png = (tmp_path / "features_minute_0.svg").read_text(), (tmp_path / "features_minute_0.png").read_bytes()
+    assert svg.startswith("<svg") and "Per-second signals" in svg and png[:8] == b"\x89PNG\r\n\x1a\n"
+    late = subprocess.run([uee_bin, "features", tmp_path / "a.csv", "--config", tmp_path / "config.toml", "--out",
+                           tmp_path / "other.csv", "--figure", "5"], capture_output=True, text=True)
+    assert late.returncode == 2 and "--figure: 5: a has 2 minute(s)" in late.stderr, late.stderr
+    assert not (tmp_path / "other.csv").exists()
     frame = uee.features(tmp_path / "a.csv", tmp_path / "config.toml")
     text = out.read_text().splitlines()
     assert len(text) == len(frame) + 1

@@ -19,6 +19,9 @@ pub struct FeaturesJob {
     pub config: ConfigSource,
     pub recordings: Vec<PathBuf>,
     pub threads: Option<u16>,
+    /// Draw this minute (from 0) of the first recording: its raw traces, fixations, blinks and
+    /// per-second signals (`features_to` writes it beside the rows).
+    pub figure_minute: Option<usize>,
 }
 
 /// How a features file is written.
@@ -46,6 +49,8 @@ pub struct FeatureSet {
     pub extracted: Vec<Extracted>,
     pub calibration: Option<Calibration>,
     pub options: FeatureOptions,
+    /// The figure asked for.
+    pub figure: Option<uee_report::figures::Figure>,
 }
 
 /// The files of one recording argument, and its name.
@@ -89,17 +94,65 @@ pub fn features(job: &FeaturesJob) -> Result<FeatureSet> {
     let extracted = pool
         .install(|| uee_study::recordings::extract_all(&files, &options))
         .map_err(|e| Error::usage(e.to_string()))?;
-    Ok(FeatureSet { names, extracted, calibration: live.calibration, options })
+    let figure = match job.figure_minute {
+        None => None,
+        Some(minute) => Some(minute_figure(&names[0], &files[0], &extracted[0], &live, &options, minute)?),
+    };
+    Ok(FeatureSet { names, extracted, calibration: live.calibration, options, figure })
 }
 
-/// `uee features`: [`features`] written as `out` (its format from its name); a bad name or an
+/// The figure of one minute of a recording (read again: the rows keep no samples).
+fn minute_figure(
+    name: &str,
+    files: &[PathBuf],
+    extracted: &Extracted,
+    live: &uee_embodiment::LiveConfig,
+    options: &FeatureOptions,
+    minute: usize,
+) -> Result<uee_report::figures::Figure> {
+    let minutes = extracted.steps.len().div_ceil(60).max(1);
+    if minute >= minutes {
+        return Err(Error::argument("figure", format!("{minute}: {name} has {minutes} minute(s), from 0")));
+    }
+    let paths: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    let pixels = Some((options.display.width_px, options.display.height_px));
+    let recording = uee_study::recordings::read_recording(&paths, &options.input, pixels)
+        .map_err(|e| Error::usage(e.to_string()))?;
+    uee_report::figures::draw_signal_minute(name, &recording, extracted, live.calibration.as_ref(), minute)
+        .map_err(|e| Error::failed(e.to_string()))
+}
+
+/// `uee features`: [`features`] written as `out` (its format from its name), the figure (if
+/// asked for) beside it as `STEM_minute_M.svg` and `.png`, all whole or none; a bad name or an
 /// existing file (unless `overwrite`) is refused before any work.
-pub fn features_to(job: &FeaturesJob, out: &Path, overwrite: bool) -> Result<(FeatureSet, PathBuf)> {
-    FeaturesFormat::of(out)?;
-    crate::fit::refuse_existing(out, overwrite)?;
+pub fn features_to(job: &FeaturesJob, out: &Path, overwrite: bool) -> Result<(FeatureSet, Vec<PathBuf>)> {
+    let format = FeaturesFormat::of(out)?;
+    let figure_paths = figure_paths(out, job.figure_minute);
+    for p in std::iter::once(out.to_path_buf()).chain(figure_paths.iter().cloned()) {
+        crate::fit::refuse_existing(&p, overwrite)?;
+    }
     let set = features(job)?;
-    let written = set.write(out, overwrite)?;
+    let text = match format {
+        FeaturesFormat::Csv => set.csv(),
+        FeaturesFormat::JsonLines => set.json_lines(),
+    };
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = |p: &Path| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut dir = uee_report::OutputDir::create(parent)?;
+    dir.write(&name(out), text.as_bytes())?;
+    if let (Some(figure), [svg, png]) = (&set.figure, figure_paths.as_slice()) {
+        dir.write(&name(svg), figure.svg.as_bytes())?;
+        dir.write(&name(png), &figure.png)?;
+    }
+    let written = dir.commit()?;
     Ok((set, written))
+}
+
+/// Where the figure of `minute` goes beside `out`.
+fn figure_paths(out: &Path, minute: Option<usize>) -> Vec<PathBuf> {
+    let Some(minute) = minute else { return Vec::new() };
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "features".into());
+    ["svg", "png"].iter().map(|ext| out.with_file_name(format!("{stem}_minute_{minute}.{ext}"))).collect()
 }
 
 /// The columns of a features file, in order.

@@ -191,6 +191,10 @@ enum Command {
         /// Worker threads (default: one per core); the output does not depend on it.
         #[arg(long)]
         threads: Option<u16>,
+        /// Also draw this minute (from 0) of the first recording: raw traces, fixations, blinks and
+        /// the per-second signals, as OUT-STEM_minute_M.svg and .png beside --out.
+        #[arg(long, value_name = "MINUTE")]
+        figure: Option<usize>,
     },
     /// Re-run a `uee control` session log and check every decision is reproduced.
     Replay {
@@ -290,8 +294,13 @@ fn main() -> ExitCode {
             };
             fit::pilot(&job, &out, overwrite)
         }
-        Command::Features { recordings, config, out, overwrite, threads } => {
-            let job = uee_app::features::FeaturesJob { config: ConfigSource::File(config), recordings, threads };
+        Command::Features { recordings, config, out, overwrite, threads, figure } => {
+            let job = uee_app::features::FeaturesJob {
+                config: ConfigSource::File(config),
+                recordings,
+                threads,
+                figure_minute: figure,
+            };
             fit::features(&job, &out, overwrite)
         }
         Command::Replay { log } => live::replay(&log),

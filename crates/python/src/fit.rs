@@ -130,6 +130,7 @@ pub fn features(
         config: crate::config_source(Some(config), config_is_path),
         recordings,
         threads,
+        figure_minute: None,
     };
     let set = py.detach(|| uee_app::features::features(&job)).map_err(app_error)?;
     Ok(set.csv())

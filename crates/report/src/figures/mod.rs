@@ -12,10 +12,12 @@ mod experiments;
 mod layout;
 mod paper;
 mod plots;
+mod signals;
 mod style;
 
 pub use experiments::{draw_comparison, draw_fit_check, draw_sweep};
 pub use paper::{draw_all, draw_analysis, draw_model, FIGURED_ANALYSES};
+pub use signals::draw_signal_minute;
 use style::{register_fonts, TEXT_WIDTH_MM, WIDTH};
 
 /// A drawn figure.
