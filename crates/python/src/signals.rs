@@ -92,7 +92,18 @@ pub fn velocities<'py>(
     Ok(pair(py, v))
 }
 
-fn events(events: Vec<Event>) -> (Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>) {
+/// Events as Python takes them: first and last samples, onsets, offsets.
+type Events = (Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>);
+
+/// A duration bound: finite, from 0.
+fn check_min_duration(min_duration: f64) -> PyResult<()> {
+    if min_duration.is_finite() && min_duration >= 0.0 {
+        return Ok(());
+    }
+    Err(PyValueError::new_err(format!("min_duration must be a finite number from 0, got {min_duration}")))
+}
+
+fn events(events: Vec<Event>) -> Events {
     let mut out = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for e in events {
         out.0.push(e.first);
@@ -122,7 +133,6 @@ fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
 /// I-VT fixations: `(first, last, onset, offset)` of each.
 #[pyfunction]
 #[pyo3(signature = (t, vx, vy, threshold, min_duration, include_nan=false))]
-#[allow(clippy::type_complexity)]
 pub fn ivt(
     t: PyReadonlyArray1<'_, f64>,
     vx: PyReadonlyArray1<'_, f64>,
@@ -130,11 +140,9 @@ pub fn ivt(
     threshold: f64,
     min_duration: f64,
     include_nan: bool,
-) -> PyResult<(Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>)> {
+) -> PyResult<Events> {
     positive("threshold", threshold)?;
-    if !(min_duration.is_finite() && min_duration >= 0.0) {
-        return Err(PyValueError::new_err(format!("min_duration must be a finite number from 0, got {min_duration}")));
-    }
+    check_min_duration(min_duration)?;
     same_length(&["t", "vx", "vy"], &[t.len()?, vx.len()?, vy.len()?])?;
     Ok(events(signals::ivt(&times(&t)?, &zipped(&vx, &vy)?, threshold, min_duration, include_nan)))
 }
@@ -142,7 +150,6 @@ pub fn ivt(
 /// I-DT fixations: `(first, last, onset, offset)` of each.
 #[pyfunction]
 #[pyo3(signature = (t, x, y, threshold, min_samples, include_nan=false))]
-#[allow(clippy::type_complexity)]
 pub fn idt(
     t: PyReadonlyArray1<'_, f64>,
     x: PyReadonlyArray1<'_, f64>,
@@ -150,7 +157,7 @@ pub fn idt(
     threshold: f64,
     min_samples: usize,
     include_nan: bool,
-) -> PyResult<(Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>)> {
+) -> PyResult<Events> {
     positive("threshold", threshold)?;
     if min_samples < 2 {
         return Err(PyValueError::new_err(format!("min_samples must be at least 2, got {min_samples}")));
@@ -162,7 +169,6 @@ pub fn idt(
 /// Blinks from the pupil signal: `(first, last, onset, offset)` of each.
 #[pyfunction]
 #[pyo3(signature = (t, pupil, delta=None, min_duration=0.05, max_duration=Some(0.5), min_gap=5, around_gap=(2, 2)))]
-#[allow(clippy::type_complexity)]
 pub fn blinks(
     t: PyReadonlyArray1<'_, f64>,
     pupil: PyReadonlyArray1<'_, f64>,
@@ -171,13 +177,11 @@ pub fn blinks(
     max_duration: Option<f64>,
     min_gap: usize,
     around_gap: (usize, usize),
-) -> PyResult<(Vec<usize>, Vec<usize>, Vec<f64>, Vec<f64>)> {
+) -> PyResult<Events> {
     if let Some(d) = delta {
         positive("delta", d)?;
     }
-    if !(min_duration.is_finite() && min_duration >= 0.0) {
-        return Err(PyValueError::new_err(format!("min_duration must be a finite number from 0, got {min_duration}")));
-    }
+    check_min_duration(min_duration)?;
     if let Some(m) = max_duration {
         if !(m.is_finite() && m >= min_duration) {
             return Err(PyValueError::new_err(format!(
