@@ -73,11 +73,14 @@ fn visit(
         let dtype = a.dtype();
         if dtype.is_equiv_to(&kinds.object) {
             if let Ok(members) = a.cast::<numpy::PyArray1<Py<PyAny>>>() {
-                let members = members.readonly();
-                if let Ok(slice) = members.as_slice() {
-                    put(Part::Group(slice.len()), at, parts, same);
-                    for m in slice {
-                        visit(m.bind(x.py()), kinds, at, parts, same)?;
+                // SAFETY: read with the GIL held, each member taken (a new reference) before any
+                // is visited, so no Python code runs while the slice is read. Unchecked: the
+                // borrow tracker's bookkeeping costs more than the comparison.
+                if let Ok(slice) = unsafe { members.as_slice() } {
+                    let members: Vec<Bound<'_, PyAny>> = slice.iter().map(|m| m.bind(x.py()).clone()).collect();
+                    put(Part::Group(members.len()), at, parts, same);
+                    for m in &members {
+                        visit(m, kinds, at, parts, same)?;
                     }
                     return Ok(());
                 }
