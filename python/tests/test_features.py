@@ -351,6 +351,7 @@ def test_bad_recordings_and_configs_say_where(tmp_path):
         ("stream,t\neeg,1\n", "rec.csv:2: unknown stream \"eeg\""),
         ("t,x,y,mood\n", "rec.csv:1: unknown column \"mood\""),
         ("stream,t,x,y\ngaze,1,left,0.5\n", "rec.csv:2: x must be a number"),
+        ("t,x,y,pupil\n1,0.5,0.5,3\n5000000,0.5,0.5,3\n", "rec.csv: the samples run from t = 1 to t = 5000000: more than"),
     ]
     for text, message in cases:
         (tmp_path / "rec.csv").write_text(text)

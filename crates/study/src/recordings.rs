@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use uee_embodiment::signals::features::Extracted;
+use uee_embodiment::signals::features::{ExtractError, Extracted};
 use uee_embodiment::signals::recording::{parse, Builder, Input, Pixels};
 use uee_embodiment::signals::{extract, FeatureOptions, Recording};
 use uee_embodiment::{Object, Scalar};
@@ -43,11 +43,19 @@ pub fn extract_all(recordings: &[Vec<PathBuf>], options: &FeatureOptions) -> Res
         .map(|files| {
             let paths: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
             let recording = read_recording(&paths, &options.input, pixels)?;
-            extract(&recording, options).map_err(|e| DataError { origin: "config".into(), line: 0, why: e.to_string() })
+            extract(&recording, options).map_err(|e| match e {
+                ExtractError::Options(o) => DataError { origin: "config".into(), line: 0, why: o.to_string() },
+                too_long => DataError { origin: origin_of(files), line: 0, why: too_long.to_string() },
+            })
         })
         .collect::<Vec<_>>()
         .into_iter()
         .collect()
+}
+
+/// A recording's name in messages: its files.
+fn origin_of(files: &[PathBuf]) -> String {
+    files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" + ")
 }
 
 fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) -> Result<(), DataError> {

@@ -127,6 +127,21 @@ pub struct OptionsError {
     pub why: String,
 }
 
+/// The most steps of one recording: 11.5 days of seconds.
+pub const MAX_STEPS: usize = 1_000_000;
+
+/// Why a recording's features cannot be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExtractError {
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    #[error(
+        "the samples run from t = {first} to t = {last}: more than {MAX_STEPS} steps of {step} s (a clock that jumped? \
+         each stream's times must be on one clock, in seconds after time_scale)"
+    )]
+    TooLong { first: f64, last: f64, step: f64 },
+}
+
 impl FeatureOptions {
     /// Every setting in its range.
     pub fn check(&self) -> Result<(), OptionsError> {
@@ -322,7 +337,7 @@ fn fixations(gaze: &[GazeSample], options: &FeatureOptions) -> Vec<Fixation> {
 
 /// The features of every step of `recording`, from its first gaze sample to its last sample of
 /// any stream; the options checked first.
-pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extracted, OptionsError> {
+pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extracted, ExtractError> {
     options.check()?;
     let gaze = &recording.gaze;
     let times: Vec<f64> = gaze.iter().map(|g| g.t).collect();
@@ -345,7 +360,11 @@ pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extrac
         .into_iter()
         .flatten()
         .fold(first, |a, &b| a.max(b));
-    let n_steps = (((last - first) / options.step).floor() as usize + 1).min(10_000_000);
+    let span = ((last - first) / options.step).floor();
+    if span >= MAX_STEPS as f64 {
+        return Err(ExtractError::TooLong { first, last, step: options.step });
+    }
+    let n_steps = span as usize + 1;
     let mut steps = Vec::with_capacity(n_steps);
     for k in 0..n_steps {
         let (start, end) = (first + k as f64 * options.step, first + (k + 1) as f64 * options.step);
@@ -435,5 +454,44 @@ fn quality(gaze: &[GazeSample], a: usize, b: usize, start: f64, end: f64, blinks
         effective_rate: samples as f64 / (end - start),
         blinks: blinks.iter().filter(|e| start <= e.onset && e.onset < end).count(),
         longest_gap: longest,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options() -> FeatureOptions {
+        let text =
+            "display = { width_px = 1920, height_px = 1080, width_cm = 53.0, height_cm = 30.0, distance_cm = 65.0 }";
+        toml::from_str(text).unwrap()
+    }
+
+    fn gaze(from: f64, to: f64, rate: f64) -> Vec<GazeSample> {
+        let n = ((to - from) * rate) as usize;
+        (0..n).map(|i| GazeSample { t: from + i as f64 / rate, x: 0.5, y: 0.5, pupil: 3.0 }).collect()
+    }
+
+    /// Minutes without samples are steps without data: no signal, their quality says so.
+    #[test]
+    fn a_gap_of_minutes_is_steps_without_data() {
+        let mut g = gaze(0.0, 10.0, 100.0);
+        g.extend(gaze(400.0, 410.0, 100.0));
+        let out = extract(&Recording { gaze: g, ..Recording::default() }, &options()).unwrap();
+        assert_eq!(out.steps.len(), 410);
+        for s in &out.steps[10..400] {
+            assert_eq!((s.quality.samples, s.quality.valid_share, s.pupil_diameter), (0, 0.0, None), "{}", s.start);
+            assert!(s.quality.longest_gap >= 1.0 - 1e-9);
+        }
+        assert!(out.steps[405].pupil_diameter.is_some() && out.steps[405].quality.samples == 100);
+    }
+
+    /// A clock that jumps a month ahead is refused, not a million empty rows.
+    #[test]
+    fn a_clock_jump_is_refused() {
+        let mut g = gaze(0.0, 2.0, 100.0);
+        g.push(GazeSample { t: 3.0e6, x: 0.5, y: 0.5, pupil: 3.0 });
+        let e = extract(&Recording { gaze: g, ..Recording::default() }, &options()).unwrap_err().to_string();
+        assert!(e.contains("from t = 0 to t = 3000000: more than 1000000 steps of 1 s"), "{e}");
     }
 }
