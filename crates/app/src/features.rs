@@ -132,10 +132,7 @@ pub fn features_to(job: &FeaturesJob, out: &Path, overwrite: bool) -> Result<(Fe
         crate::fit::refuse_existing(&p, overwrite)?;
     }
     let set = features(job)?;
-    let text = match format {
-        FeaturesFormat::Csv => set.csv(),
-        FeaturesFormat::JsonLines => set.json_lines(),
-    };
+    let text = set.text(format);
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = |p: &Path| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     let mut dir = uee_report::OutputDir::create(parent)?;
@@ -262,12 +259,11 @@ impl FeatureSet {
         text
     }
 
-    /// Writes the rows as `out` (its format from its name), whole or not at all.
-    pub fn write(&self, out: &Path, overwrite: bool) -> Result<PathBuf> {
-        let text = match FeaturesFormat::of(out)? {
+    /// The rows as text in `format`.
+    pub fn text(&self, format: FeaturesFormat) -> String {
+        match format {
             FeaturesFormat::Csv => self.csv(),
             FeaturesFormat::JsonLines => self.json_lines(),
-        };
-        crate::fit::write_file_whole(out, &text, overwrite)
+        }
     }
 }

@@ -180,30 +180,23 @@ fn csv_rows(
     let mut bounded = Bounded::new(source, origin, failed.clone());
     bounded.line = first_line;
     let lines_error = |e: DataError| -> DataError { failed.borrow_mut().take().unwrap_or(e) };
-    let mut reader = csv::ReaderBuilder::new().has_headers(false).buffer_capacity(1 << 16).from_reader(bounded);
+    // Flexible: a row's length is checked here, against the header (the reader would check it
+    // against the part's first row).
+    let mut reader =
+        csv::ReaderBuilder::new().has_headers(false).flexible(true).buffer_capacity(1 << 16).from_reader(bounded);
     let mut record = csv::StringRecord::new();
     let mut values: Vec<(&'static str, Option<Scalar>)> = Vec::with_capacity(header.fields.len());
+    let line_of = |p: Option<&csv::Position>| p.map_or(0, |p| p.line() as usize + first_line - 1);
     loop {
-        let more = reader.read_record(&mut record).map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line() as usize + first_line - 1);
-            match e.kind() {
-                csv::ErrorKind::UnequalLengths { len, .. } => {
-                    err(line, format!("a row of {len} cells; the header has {} columns", header.columns))
-                }
-                _ => lines_error(err(line, not_csv(&e))),
-            }
-        })?;
+        let more = reader.read_record(&mut record).map_err(|e| lines_error(err(line_of(e.position()), not_csv(&e))))?;
         if !more {
             return Ok(());
         }
+        let line = line_of(record.position());
         if record.len() != header.columns {
-            let line = record.position().map_or(0, |p| p.line() as usize + first_line - 1);
-            return Err(err(
-                line,
-                format!("a row of {} cells; the header has {} columns", record.len(), header.columns),
-            ));
+            let why = format!("a row of {} cells; the header has {} columns", record.len(), header.columns);
+            return Err(err(line, why));
         }
-        let line = record.position().map_or(0, |p| p.line() as usize + first_line - 1);
         // An empty cell, or `null`, `nan` or `NaN` (as trackers write a lost sample), is no value.
         values.clear();
         for (f, c) in header.fields.iter().zip(record.iter()) {

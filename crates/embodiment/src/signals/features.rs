@@ -251,21 +251,25 @@ pub const EXTRA_COLUMNS: [&str; 12] = [
 ];
 
 impl Features {
+    /// The raw signal of a binned modality (`None`: missing, and always for the task, which is
+    /// an outcome, not a number).
+    pub fn signal(&self, m: Modality) -> Option<f64> {
+        match m {
+            Modality::Pupil => self.pupil_diameter,
+            Modality::Gte => self.gaze_entropy,
+            Modality::Ghlt => self.gaze_hand_lead,
+            Modality::Lat => self.look_ahead_ratio,
+            Modality::Task => None,
+        }
+    }
+
     /// The step's bins through `calibration`, a missing signal missing.
     pub fn reading(&self, calibration: &Calibration) -> Reading {
         let mut out: Reading = [None; 5];
         for m in Modality::ALL {
             out[m.index()] = match m {
                 Modality::Task => self.task_success.map(|ok| usize::from(!ok)),
-                _ => {
-                    let raw = match m {
-                        Modality::Pupil => self.pupil_diameter,
-                        Modality::Gte => self.gaze_entropy,
-                        Modality::Ghlt => self.gaze_hand_lead,
-                        _ => self.look_ahead_ratio,
-                    };
-                    raw.zip(calibration.of(m)).map(|(v, c)| c.bin(v).1)
-                }
+                _ => self.signal(m).zip(calibration.of(m)).map(|(v, c)| c.bin(v).1),
             };
         }
         out

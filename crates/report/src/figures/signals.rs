@@ -149,12 +149,7 @@ pub fn draw_signal_minute(
             let points = steps
                 .iter()
                 .filter_map(|s| {
-                    let raw = match m {
-                        Modality::Pupil => s.pupil_diameter,
-                        Modality::Gte => s.gaze_entropy,
-                        Modality::Ghlt => s.gaze_hand_lead,
-                        _ => s.look_ahead_ratio,
-                    }?;
+                    let raw = s.signal(m)?;
                     let v = calibration.and_then(|c| c.of(m)).map_or(raw, |c| c.bin(raw).0);
                     Some((s.end, v))
                 })
