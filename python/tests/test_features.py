@@ -141,7 +141,13 @@ def fixations(t, gx, gy, rate):
 
 
 def clean_pupil(t, pupil):
-    blinks = pm_detection.blink(pupil, timesteps=t * 1000.0, minimum_duration=50.0, maximum_duration=500.0).frame
+    # The blinks' delta from the baseline period (the first 5 s): five times the 95th percentile
+    # of its sample-to-sample changes, so that a live session need not wait for the end.
+    base = t < t[0] + 5.0
+    changes = np.abs(np.diff(pupil[base]))
+    delta = 5.0 * np.percentile(changes[~np.isnan(changes)], 95)
+    blinks = pm_detection.blink(pupil, timesteps=t * 1000.0, delta=delta, minimum_duration=50.0,
+                                maximum_duration=500.0).frame
     blinks = list(zip(blinks["onset"].to_numpy() / 1000.0, blinks["offset"].to_numpy() / 1000.0))
     p = np.where(np.isfinite(pupil) & (pupil > 0), pupil, np.nan)
     for on, off in blinks:
@@ -171,19 +177,22 @@ def on_target(g, x, y):
 
 
 def targets_of(events, hand):
+    """Each target reached at its `reached` event or its first hand sample on it after its
+    showing, whichever comes first (events before hand samples of the same time)."""
+    merged = sorted([(when, 0, e) for when, e in events] + [(h[0], 1, h) for h in hand], key=lambda r: (r[0], r[1]))
     out = []
-    for when, e in events:
-        if e["kind"] == "target":
+    for when, kind, e in merged:
+        if kind == 1:
+            for g in out:
+                if g["reached"] is None and g["shown"] <= when and on_target(g, e[1], e[2]):
+                    g["reached"] = when
+        elif e["kind"] == "target":
             out.append(dict(e, shown=when, reached=None))
         elif e["kind"] == "reached":
             for g in reversed(out):
                 if g["id"] == e["id"] and g["reached"] is None:
                     g["reached"] = max(when, g["shown"])
                     break
-    said = [g["reached"] is not None for g in out]
-    for g, s in zip(out, said):
-        if not s:
-            g["reached"] = next((h[0] for h in hand if h[0] >= g["shown"] and on_target(g, h[1], h[2])), None)
     return out
 
 
@@ -274,7 +283,8 @@ def reference(t, gx, gy, pupil, hand, events, rate, window=4.0):
             since = tt
         rows.append(dict(
             t=end, setting=setting,
-            pupil_diameter=sized.mean() if n and len(sized) >= 0.5 * n and len(sized) else None,
+            # Missing in the baseline period, before the baseline is known.
+            pupil_diameter=sized.mean() if start >= t[0] + 5.0 and n and len(sized) >= 0.5 * n and len(sized) else None,
             gaze_entropy=entropy(seq, len(AREAS) + 2),
             gaze_hand_lead=np.mean(step_leads) if step_leads else None,
             look_ahead_ratio=look_ahead(targets, [fixes[i] for i in win]),

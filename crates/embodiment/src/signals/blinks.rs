@@ -47,75 +47,161 @@ fn percentile(values: &[f64], q: f64) -> f64 {
     }
 }
 
+/// The default `delta` of a stretch of pupil sizes: five times the 95th percentile of its valid
+/// sample-to-sample changes (`None` without any).
+pub(super) fn default_delta(pupil: &[f64]) -> Option<f64> {
+    let valid: Vec<f64> = pupil.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|c| !c.is_nan()).collect();
+    delta_of(&valid)
+}
+
+/// Five times the 95th percentile of `changes` (valid ones), `None` without any.
+pub(super) fn delta_of(changes: &[f64]) -> Option<f64> {
+    (!changes.is_empty()).then(|| 5.0 * percentile(changes, 95.0))
+}
+
+/// Whether a sample is a blink candidate: its pupil NaN or 0, or more than `delta` from the one
+/// before (`previous`, NaN for a stretch's first).
+pub(super) fn candidate(pupil: f64, previous: f64, delta: Option<f64>) -> bool {
+    pupil.is_nan() || pupil == 0.0 || delta.is_some_and(|d| (pupil - previous).abs() > d)
+}
+
 /// Blinks: a sample is a candidate when its pupil is NaN or 0 (pupil loss), or when it differs
 /// from the sample before by more than `delta`; short unflagged runs between candidates are
 /// absorbed (`min_gap`, `around_gap`); runs of candidates within the duration bounds are blinks.
 pub fn blinks(times: &[f64], pupil: &[f64], options: &BlinkOptions) -> Vec<Event> {
-    let n = pupil.len();
-    let mut flagged: Vec<bool> = pupil.iter().map(|&p| p.is_nan() || p == 0.0).collect();
-    // |p[i] - p[i-1]|, NaN for the first sample.
-    let changes: Vec<f64> = (0..n).map(|i| if i == 0 { f64::NAN } else { (pupil[i] - pupil[i - 1]).abs() }).collect();
-    let valid: Vec<f64> = changes.iter().copied().filter(|c| !c.is_nan()).collect();
-    if !valid.is_empty() {
-        let delta = options.delta.unwrap_or_else(|| 5.0 * percentile(&valid, 95.0));
-        for (f, c) in flagged.iter_mut().zip(&changes) {
-            *f |= *c > delta;
-        }
-    }
-    if options.min_gap > 0 {
-        absorb_gaps(&mut flagged, options.min_gap, options.around_gap);
-    }
+    let delta = options.delta.or_else(|| default_delta(pupil));
+    let mut scan = BlinkScan::new(*options);
     let mut out = Vec::new();
-    let mut i = 0;
-    while i < n {
-        if !flagged[i] {
-            i += 1;
-            continue;
-        }
-        let first = i;
-        while i + 1 < n && flagged[i + 1] {
-            i += 1;
-        }
-        let duration = times[i] - times[first];
-        let long_enough = options.min_duration == 0.0 || options.min_duration <= duration;
-        let short_enough = options.max_duration.is_none_or(|m| m == 0.0 || duration <= m);
-        if long_enough && short_enough {
-            out.push(Event { first, last: i, onset: times[first], offset: times[i] });
-        }
-        i += 1;
+    for (i, (&t, &p)) in times.iter().zip(pupil).enumerate() {
+        scan.push(t, candidate(p, if i == 0 { f64::NAN } else { pupil[i - 1] }, delta));
     }
+    scan.advance(true, &mut out);
     out
 }
 
-/// Flags each run of at most `min_gap` unflagged samples (the runs as the flags stood before)
-/// with at least `around.0` flagged among the samples just before it and `around.1` just after
-/// (counted as the flags stand, earlier runs absorbed), in order.
-fn absorb_gaps(flagged: &mut [bool], min_gap: usize, around: (usize, usize)) {
-    let n = flagged.len();
-    let before = flagged.to_vec();
-    let mut runs = Vec::new();
-    let mut i = 0;
-    while i < n {
-        if before[i] {
-            i += 1;
-            continue;
+/// [`blinks`] as the samples come, over one stretch: each sample's candidate flag as given
+/// (`flags`, from index `base` of the stretch), the flags after absorption decided up to
+/// `decided`, and the blink under way.
+#[derive(Debug, Clone)]
+pub(super) struct BlinkScan {
+    options: BlinkOptions,
+    base: usize,
+    times: std::collections::VecDeque<f64>,
+    /// (as flagged, as it stands after absorption) per sample from `base`.
+    flags: std::collections::VecDeque<(bool, bool)>,
+    decided: usize,
+    /// In a run of unflagged samples already longer than `min_gap`.
+    long_run: bool,
+    open: Option<(usize, usize)>,
+}
+
+impl BlinkScan {
+    pub(super) fn new(options: BlinkOptions) -> Self {
+        Self {
+            options,
+            base: 0,
+            times: Default::default(),
+            flags: Default::default(),
+            decided: 0,
+            long_run: false,
+            open: None,
         }
-        let start = i;
-        while i + 1 < n && !before[i + 1] {
-            i += 1;
-        }
-        runs.push((start, i));
-        i += 1;
     }
-    for (start, end) in runs {
-        if end + 1 - start > min_gap {
-            continue;
+
+    /// The scan of a stretch that begins at sample `first`.
+    pub(super) fn from(mut self, first: usize) -> Self {
+        (self.base, self.decided) = (first, first);
+        self
+    }
+
+    pub(super) fn push(&mut self, t: f64, flagged: bool) {
+        self.times.push_back(t);
+        self.flags.push_back((flagged, flagged));
+    }
+
+    /// The first sample of the stretch whose part in a blink is not settled (the blink under
+    /// way's first, else the first undecided): no blink still to come begins before it.
+    pub(super) fn unsettled(&self) -> Option<usize> {
+        // A run of candidates already longer than a blink lasts is no blink, however it ends.
+        let too_long = |(first, last): (usize, usize)| {
+            let duration = self.times[last - self.base] - self.times[first - self.base];
+            self.options.max_duration.is_some_and(|m| m != 0.0 && duration > m)
+        };
+        let undecided = (self.decided < self.base + self.flags.len()).then_some(self.decided);
+        match self.open {
+            Some(run) if !too_long(run) => Some(run.0),
+            _ => undecided,
         }
-        // Counted on the flags as they are now: a run absorbed before this one counts.
-        let left = flagged[start.saturating_sub(around.0)..start].iter().filter(|&&f| f).count();
-        let right = flagged[end + 1..(end + 1 + around.1).min(n)].iter().filter(|&&f| f).count();
-        if left >= around.0 && right >= around.1 {
-            flagged[start..=end].iter_mut().for_each(|f| *f = true);
+    }
+
+    /// Decides what the samples there are settle (all, with `last`: the stretch ended); the
+    /// blinks ended go to `out`.
+    pub(super) fn advance(&mut self, last: bool, out: &mut Vec<Event>) {
+        let n = self.base + self.flags.len();
+        let (min_gap, (before, after)) = (self.options.min_gap, self.options.around_gap);
+        let orig = |s: &Self, k: usize| s.flags[k - s.base].0;
+        while self.decided < n {
+            let s = self.decided;
+            if orig(self, s) {
+                self.long_run = false;
+                self.settle(s, true, out);
+                continue;
+            }
+            if self.long_run {
+                self.settle(s, false, out);
+                continue;
+            }
+            let mut e = s;
+            while e < n && !orig(self, e) {
+                e += 1;
+            }
+            let absorbed = if e - s > min_gap {
+                self.long_run = e == n;
+                false
+            } else if !last && (e == n || e + after > n) {
+                break;
+            } else {
+                let right = (e..(e + after).min(n)).filter(|&k| orig(self, k)).count();
+                let from = s.saturating_sub(before).max(self.base);
+                let left = (from..s).filter(|&k| self.flags[k - self.base].1).count();
+                left >= before && right >= after
+            };
+            for k in s..e {
+                self.settle(k, absorbed, out);
+            }
+        }
+        if last {
+            self.close_blink(out);
+        }
+        // What a later decision reads: the blink under way and `before` samples back.
+        let keep = self.open.map_or(self.decided, |o| o.0).min(self.decided.saturating_sub(before));
+        while self.base < keep {
+            self.flags.pop_front();
+            self.times.pop_front();
+            self.base += 1;
+        }
+    }
+
+    /// Sample `k`'s flag after absorption is `flagged`; the next is `k + 1`.
+    fn settle(&mut self, k: usize, flagged: bool, out: &mut Vec<Event>) {
+        self.flags[k - self.base].1 = flagged;
+        self.decided = k + 1;
+        if flagged {
+            let first = self.open.map_or(k, |o| o.0);
+            self.open = Some((first, k));
+        } else {
+            self.close_blink(out);
+        }
+    }
+
+    fn close_blink(&mut self, out: &mut Vec<Event>) {
+        let Some((first, last)) = self.open.take() else { return };
+        let (onset, offset) = (self.times[first - self.base], self.times[last - self.base]);
+        let duration = offset - onset;
+        let long_enough = self.options.min_duration == 0.0 || self.options.min_duration <= duration;
+        let short_enough = self.options.max_duration.is_none_or(|m| m == 0.0 || duration <= m);
+        if long_enough && short_enough {
+            out.push(Event { first, last, onset, offset });
         }
     }
 }

@@ -19,10 +19,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::entropy::{area_of, transition_entropy, Area, SelfTransitions};
-use super::recording::{GazeSample, Input, Recording};
-use super::task::{self, Fixation, TaskEvent};
-use super::{blinks, idt, ivt, pupil, velocities, BlinkOptions, Display, Event, VelocityMethod};
+use super::entropy::{Area, SelfTransitions};
+use super::recording::{Input, Recording};
+use super::stream::{merged, Processor, StreamError};
+use super::task::Fixation;
+use super::{BlinkOptions, Display, Event, VelocityMethod};
 use crate::observation::{Calibration, Modality, Reading};
 
 /// How fixations are found.
@@ -82,6 +83,10 @@ pub struct FeatureOptions {
     /// The least share of a step's samples with a pupil size for its pupil signal.
     #[serde(default = "defaults::min_valid_share")]
     pub min_valid_share: f64,
+    /// The longest interval (s) between gaze samples of one stretch of recording: velocities,
+    /// fixations and blinks do not run across a longer one.
+    #[serde(default = "defaults::gaze_timeout")]
+    pub gaze_timeout: f64,
 }
 
 mod defaults {
@@ -116,6 +121,9 @@ mod defaults {
     pub fn min_valid_share() -> f64 {
         0.5
     }
+    pub fn gaze_timeout() -> f64 {
+        1.0
+    }
 }
 
 /// A setting that cannot be: its key under `signals` and why.
@@ -135,6 +143,8 @@ pub const MAX_STEPS: usize = 1_000_000;
 pub enum ExtractError {
     #[error(transparent)]
     Options(#[from] OptionsError),
+    #[error("t = {t} comes after t = {last}: a stream's samples must be in time order")]
+    Backwards { t: f64, last: f64 },
     #[error(
         "the samples run from t = {first} to t = {last}: more than {MAX_STEPS} steps of {step} s (a clock that jumped? \
          each stream's times must be on one clock, in seconds after time_scale)"
@@ -157,6 +167,9 @@ impl FeatureOptions {
             why: format!("must be a finite number above 0, got {}", e.value),
         })?;
         self.input.check().map_err(|(key, why)| OptionsError { key, why })?;
+        if !(self.gaze_timeout.is_finite() && self.gaze_timeout > 0.0 && self.gaze_timeout <= 60.0) {
+            return bad("signals.gaze_timeout", "must be a number of seconds above 0, at most 60");
+        }
         let positive = [("signals.step", self.step), ("signals.window", self.window)];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0 && v <= 3600.0) {
@@ -287,183 +300,25 @@ pub struct Extracted {
     pub steps: Vec<Features>,
 }
 
-/// The nominal rate: the one given, else one over the median interval between samples.
-fn nominal_rate(times: &[f64], given: Option<f64>) -> Option<f64> {
-    if given.is_some() {
-        return given;
-    }
-    let mut dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
-    if dt.is_empty() {
-        return None;
-    }
-    dt.sort_by(f64::total_cmp);
-    Some(1.0 / dt[dt.len() / 2])
-}
-
-/// The fixations of the gaze samples, each with its mean position.
-fn fixations(gaze: &[GazeSample], options: &FeatureOptions) -> Vec<Fixation> {
-    let times: Vec<f64> = gaze.iter().map(|g| g.t).collect();
-    let degrees: Vec<(f64, f64)> = gaze
-        .iter()
-        .map(|g| {
-            if g.valid() {
-                let (px, py) = options.display.pixels(g.x, g.y);
-                options.display.degrees(px, py)
-            } else {
-                (f64::NAN, f64::NAN)
-            }
-        })
-        .collect();
-    let events = match options.fixations {
-        FixationMethod::Ivt { threshold, min_duration } => {
-            let Some(rate) = nominal_rate(&times, options.rate) else { return Vec::new() };
-            match velocities(&degrees, rate, options.velocity) {
-                Some(v) => ivt(&times, &v, threshold, min_duration, false),
-                None => Vec::new(),
-            }
-        }
-        FixationMethod::Idt { threshold, min_samples } => idt(&times, &degrees, threshold, min_samples, false),
-    };
-    events
-        .iter()
-        .map(|e| {
-            let valid: Vec<&GazeSample> = gaze[e.first..=e.last].iter().filter(|g| g.valid()).collect();
-            let n = valid.len().max(1) as f64;
-            Fixation {
-                onset: e.onset,
-                offset: e.offset,
-                x: valid.iter().map(|g| g.x).sum::<f64>() / n,
-                y: valid.iter().map(|g| g.y).sum::<f64>() / n,
-            }
-        })
-        .collect()
-}
-
 /// The features of every step of `recording`, from its first gaze sample to its last sample of
-/// any stream; the options checked first.
+/// any stream: its samples through a [`Processor`], the options checked first.
 pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extracted, ExtractError> {
-    options.check()?;
-    let gaze = &recording.gaze;
-    let times: Vec<f64> = gaze.iter().map(|g| g.t).collect();
-    let sizes: Vec<f64> = gaze.iter().map(|g| g.pupil).collect();
-    let blinks = blinks(&times, &sizes, &options.blinks);
-    let cleaned = pupil::clean(&times, &sizes, &blinks, options.blink_padding, options.pupil_max_gap);
-    let Some(&first) = times.first() else {
-        return Ok(Extracted { fixations: Vec::new(), blinks, pupil: cleaned, baseline: None, steps: Vec::new() });
-    };
-    let baseline = pupil::baseline(&times, &cleaned, first + options.baseline[0], first + options.baseline[1]);
-    let corrected: Vec<f64> = cleaned.iter().map(|p| baseline.map_or(f64::NAN, |b| p - b)).collect();
-    let fixations = fixations(gaze, options);
-    let targets = task::targets(&recording.events, &recording.hand);
-    let spans = task::spans(&targets);
-    let mut leads = task::leads(&targets, &fixations, options.lead_lag);
-    leads.sort_by(|a, b| a.known.total_cmp(&b.known));
-    let labels = labels(&fixations, &targets, &spans, options);
-    let n_areas = options.areas.len() + if options.target_areas { 2 } else { 0 };
-    let last = [times.last(), recording.hand.last().map(|h| &h.0), recording.events.last().map(|e| &e.0)]
-        .into_iter()
-        .flatten()
-        .fold(first, |a, &b| a.max(b));
-    let span = ((last - first) / options.step).floor();
-    if span >= MAX_STEPS as f64 {
-        return Err(ExtractError::TooLong { first, last, step: options.step });
+    let mut processor = Processor::new(options.clone(), true)?;
+    let mut steps = Vec::new();
+    for sample in merged(recording) {
+        processor.push(sample, &mut steps).map_err(|e| match e {
+            StreamError::Backwards { t, last } => ExtractError::Backwards { t, last },
+            StreamError::Extract(e) => e,
+        })?;
     }
-    let n_steps = span as usize + 1;
-    let mut steps = Vec::with_capacity(n_steps);
-    for k in 0..n_steps {
-        let (start, end) = (first + k as f64 * options.step, first + (k + 1) as f64 * options.step);
-        let (a, b) = (times.partition_point(|&t| t < start), times.partition_point(|&t| t < end));
-        let from = fixations.partition_point(|f| f.offset < end - options.window);
-        let to = fixations.partition_point(|f| f.offset < end);
-        let sequence: Vec<usize> = labels[from..to.max(from)].iter().filter_map(|&l| l).collect();
-        let with_size = corrected[a..b].iter().filter(|p| !p.is_nan());
-        let sized = with_size.clone().count();
-        let pupil_diameter = (b > a && sized as f64 >= options.min_valid_share * (b - a) as f64 && sized > 0)
-            .then(|| with_size.sum::<f64>() / sized as f64);
-        let known: Vec<f64> = leads[leads.partition_point(|l| l.known < start)..]
-            .iter()
-            .take_while(|l| l.known < end)
-            .map(|l| l.lead)
-            .collect();
-        steps.push(Features {
-            start,
-            end,
-            pupil_diameter,
-            gaze_entropy: transition_entropy(&sequence, n_areas, options.self_transitions),
-            gaze_hand_lead: (!known.is_empty()).then(|| known.iter().sum::<f64>() / known.len() as f64),
-            look_ahead_ratio: task::look_ahead(&targets, &spans, &fixations[from..to.max(from)]),
-            task_success: outcome(&recording.events, start, end),
-            setting: recording.events[..recording.events.partition_point(|e| e.0 < end)].iter().rev().find_map(|e| {
-                match e.1 {
-                    TaskEvent::Setting { setting } => Some(setting),
-                    _ => None,
-                }
-            }),
-            quality: quality(gaze, a, b, start, end, &blinks),
-        });
-    }
-    Ok(Extracted { fixations, blinks, pupil: corrected, baseline, steps })
-}
-
-/// Each fixation's area of interest at its onset: the current target, the next, then the static
-/// areas in order (see the module).
-fn labels(
-    fixations: &[Fixation],
-    targets: &[task::Target],
-    spans: &[(f64, f64, Vec<usize>)],
-    options: &FeatureOptions,
-) -> Vec<Option<usize>> {
-    let offset = if options.target_areas { 2 } else { 0 };
-    fixations
-        .iter()
-        .map(|f| {
-            if options.target_areas {
-                let (current, next) = task::current_and_next(spans, f.onset);
-                for (k, g) in [current, next].into_iter().enumerate() {
-                    if g.is_some_and(|g| targets[g].area.contains(f.x, f.y)) {
-                        return Some(k);
-                    }
-                }
-            }
-            area_of(&options.areas, f.x, f.y).map(|a| a + offset)
-        })
-        .collect()
-}
-
-/// The last outcome event in `[start, end)`.
-fn outcome(events: &[(f64, TaskEvent)], start: f64, end: f64) -> Option<bool> {
-    events.iter().filter(|(t, _)| start <= *t && *t < end).fold(None, |last, (_, e)| match e {
-        TaskEvent::Success => Some(true),
-        TaskEvent::Error => Some(false),
-        _ => last,
-    })
-}
-
-/// The quality of the samples `a..b` of the step `[start, end)`.
-fn quality(gaze: &[GazeSample], a: usize, b: usize, start: f64, end: f64, blinks: &[Event]) -> Quality {
-    let samples = b - a;
-    let valid = gaze[a..b].iter().filter(|g| g.valid()).count();
-    // The longest stretch without valid gaze: from the last valid sample before (or the step's
-    // start) through each valid sample to the step's end.
-    let mut longest = 0.0f64;
-    let mut since = gaze[..a].iter().rev().find(|g| g.valid()).map_or(start, |g| g.t.max(start));
-    for g in gaze[a..b].iter().filter(|g| g.valid()) {
-        longest = longest.max(g.t - since);
-        since = g.t;
-    }
-    longest = longest.max(end - since);
-    Quality {
-        samples,
-        valid_share: if samples == 0 { 0.0 } else { valid as f64 / samples as f64 },
-        effective_rate: samples as f64 / (end - start),
-        blinks: blinks.iter().filter(|e| start <= e.onset && e.onset < end).count(),
-        longest_gap: longest,
-    }
+    let extracted = processor.finish(&mut steps);
+    Ok(Extracted { steps, ..extracted })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::signals::GazeSample;
 
     fn options() -> FeatureOptions {
         let text =

@@ -16,6 +16,11 @@ impl Event {
     fn of(first: usize, last: usize, times: &[f64]) -> Self {
         Self { first, last, onset: times[first], offset: times[last] }
     }
+
+    /// The same event, its indices `by` samples later.
+    pub(super) fn shifted(self, by: usize) -> Self {
+        Self { first: self.first + by, last: self.last + by, ..self }
+    }
 }
 
 fn is_nan(p: (f64, f64)) -> bool {
@@ -45,26 +50,69 @@ pub fn ivt(
     min_duration: f64,
     include_nan: bool,
 ) -> Vec<Event> {
-    let candidate = |v: (f64, f64)| (v.0 * v.0 + v.1 * v.1).sqrt() < threshold || (include_nan && is_nan(v));
-    let mut out = Vec::new();
-    for (first, last) in runs((0..velocities.len()).filter(|&i| candidate(velocities[i]))) {
-        let (mut first, mut last) = (first, last);
-        if include_nan {
-            while first <= last && is_nan(velocities[first]) {
-                first += 1;
-            }
-            if first > last {
-                continue;
-            }
-            while is_nan(velocities[last]) {
-                last -= 1;
-            }
+    let mut run = IvtRun::new(threshold, min_duration, include_nan);
+    let mut out: Vec<Event> = (0..velocities.len()).filter_map(|i| run.push(i, times[i], velocities[i])).collect();
+    out.extend(run.close());
+    out
+}
+
+/// [`ivt`] one sample at a time: the run of fixation samples under way, its first and last
+/// samples with a velocity (index and time).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct IvtRun {
+    threshold: f64,
+    min_duration: f64,
+    include_nan: bool,
+    open: bool,
+    first: Option<(usize, f64)>,
+    last: Option<(usize, f64)>,
+}
+
+impl IvtRun {
+    pub(super) fn new(threshold: f64, min_duration: f64, include_nan: bool) -> Self {
+        Self { threshold, min_duration, include_nan, open: false, first: None, last: None }
+    }
+
+    /// Takes sample `i` (at time `t`, velocity `v`); the fixation it ends, if any.
+    pub(super) fn push(&mut self, i: usize, t: f64, v: (f64, f64)) -> Option<Event> {
+        let nan = is_nan(v);
+        if !((v.0 * v.0 + v.1 * v.1).sqrt() < self.threshold || (self.include_nan && nan)) {
+            return self.close();
         }
-        if times[last] - times[first] >= min_duration {
-            out.push(Event::of(first, last, times));
+        self.open = true;
+        if !nan {
+            self.first.get_or_insert((i, t));
+            self.last = Some((i, t));
+        }
+        None
+    }
+
+    /// Ends the run under way (the samples ended); the fixation it makes, if any.
+    pub(super) fn close(&mut self) -> Option<Event> {
+        let (first, last) = (self.first.take(), self.last.take());
+        self.open = false;
+        let ((first, onset), (last, offset)) = first.zip(last)?;
+        (offset - onset >= self.min_duration).then_some(Event { first, last, onset, offset })
+    }
+
+    /// The first sample and its time of the run under way.
+    pub(super) fn began(&self) -> Option<f64> {
+        self.first.filter(|_| self.open).map(|f| f.1)
+    }
+
+    pub(super) fn first(&self) -> Option<usize> {
+        self.first.filter(|_| self.open).map(|f| f.0)
+    }
+
+    /// The time of the run's last fixation sample while one is under way: no fixation still to
+    /// come ends before it.
+    pub(super) fn under_way(&self) -> Option<f64> {
+        if self.open {
+            self.last.map(|l| l.1)
+        } else {
+            None
         }
     }
-    out
 }
 
 /// The dispersion of a window: `(max x - min x) + (max y - min y)`, each axis over its valid
@@ -97,42 +145,116 @@ pub fn idt(
     min_samples: usize,
     include_nan: bool,
 ) -> Vec<Event> {
-    let n = positions.len();
-    let min_samples = min_samples.max(2);
+    let mut scan = IdtScan::new(threshold, min_samples, include_nan);
     let mut out = Vec::new();
-    let (mut start, mut end) = (0usize, min_samples);
-    while start < n && end <= n {
-        end = (start + min_samples).max(end).min(n);
-        if end - start < min_samples {
-            break;
+    scan.run(0, times, positions, true, &mut out);
+    out
+}
+
+/// [`idt`] as the samples come: the window under way (`start..end`, absolute indices) and
+/// whether it is growing.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct IdtScan {
+    threshold: f64,
+    min_samples: usize,
+    include_nan: bool,
+    start: usize,
+    end: usize,
+    growing: bool,
+}
+
+impl IdtScan {
+    pub(super) fn new(threshold: f64, min_samples: usize, include_nan: bool) -> Self {
+        let min_samples = min_samples.max(2);
+        Self { threshold, min_samples, include_nan, start: 0, end: min_samples, growing: false }
+    }
+
+    /// The scan of a stretch that begins at sample `first`.
+    pub(super) fn from(mut self, first: usize) -> Self {
+        (self.start, self.end) = (first, first + self.min_samples);
+        self
+    }
+
+    /// The first sample of the window under way: no fixation still to come begins before it.
+    pub(super) fn start(&self) -> usize {
+        self.start
+    }
+
+    /// A sample no fixation still to come ends before: the window's start, or, while a window
+    /// without invalid samples grows, its second-to-last sample (the fixation ends at its last
+    /// sample or later, or, split at an invalid sample to come, just before it).
+    pub(super) fn ends_from(&self, positions: &[(f64, f64)], base: usize) -> usize {
+        if self.growing && self.end >= self.start + 2 {
+            let body = &positions[self.start - base..self.end - 1 - base];
+            if !body.iter().any(|p| is_nan(*p)) {
+                return self.end - 2;
+            }
         }
-        // NaN compares false: a window of invalid samples only moves on.
-        if dispersion(&positions[start..end]) <= threshold {
-            while dispersion(&positions[start..end]) < threshold && end < n {
-                end += 1;
-            }
-            let body = start..end - 1;
-            if positions[body.clone()].iter().any(|p| is_nan(*p)) {
-                let valid = body.clone().filter(|&i| !is_nan(positions[i]));
-                let parts = match (include_nan, runs(valid.clone()).as_slice()) {
-                    (_, []) => Vec::new(),
-                    (true, all) => vec![(all[0].0, all[all.len() - 1].1)],
-                    (false, all) => all.to_vec(),
-                };
-                for (first, last) in parts {
-                    if last + 1 - first >= min_samples {
-                        out.push(Event::of(first, last, times));
+        self.start
+    }
+
+    /// Moves the window over the samples there are, `positions[k]` and `times[k]` being sample
+    /// `base + k` (none before the window's start is read); with `last`, no more samples come.
+    /// The fixations found go to `out`.
+    pub(super) fn run(
+        &mut self,
+        base: usize,
+        times: &[f64],
+        positions: &[(f64, f64)],
+        last: bool,
+        out: &mut Vec<Event>,
+    ) {
+        let n = base + positions.len();
+        let at = |a: usize, b: usize| &positions[a - base..b - base];
+        while self.start < n {
+            if !self.growing {
+                self.end = (self.start + self.min_samples).max(self.end);
+                if self.end > n {
+                    if last {
+                        self.end = n;
                     }
+                    return;
                 }
-            } else {
-                out.push(Event::of(start, end - 1, times));
+                // NaN compares false: a window of invalid samples only moves on.
+                if dispersion(at(self.start, self.end)) <= self.threshold {
+                    self.growing = true;
+                } else {
+                    self.start += 1;
+                    continue;
+                }
             }
-            start = end;
-        } else {
-            start += 1;
+            while dispersion(at(self.start, self.end)) < self.threshold && self.end < n {
+                self.end += 1;
+            }
+            if self.end == n && !last && dispersion(at(self.start, self.end)) < self.threshold {
+                return;
+            }
+            self.emit(base, times, positions, out);
+            self.start = self.end;
+            self.growing = false;
         }
     }
-    out
+
+    /// The fixation of the window `start..end` just ended (see [`idt`]).
+    fn emit(&self, base: usize, times: &[f64], positions: &[(f64, f64)], out: &mut Vec<Event>) {
+        let event = |first: usize, last: usize| Event::of(first - base, last - base, times).shifted(base);
+        let body = self.start..self.end - 1;
+        if positions[body.start - base..body.end - base].iter().any(|p| is_nan(*p)) {
+            let valid = body.clone().filter(|&i| !is_nan(positions[i - base]));
+            let parts = match (self.include_nan, runs(valid.clone()).as_slice()) {
+                (_, []) => Vec::new(),
+                (true, all) => vec![(all[0].0, all[all.len() - 1].1)],
+                (false, all) => all.to_vec(),
+            };
+            for (first, last) in parts {
+                if last + 1 - first >= self.min_samples {
+                    out.push(event(first, last));
+                }
+            }
+        } else {
+            out.push(event(self.start, self.end - 1));
+        }
+    }
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@ mod fixations;
 mod geometry;
 pub mod pupil;
 pub mod recording;
+pub mod stream;
 pub mod task;
 mod velocity;
 
@@ -20,4 +21,5 @@ pub use features::{extract, FeatureOptions, Features, FixationMethod};
 pub use fixations::{idt, ivt, Event};
 pub use geometry::{Display, DisplayError};
 pub use recording::{GazeSample, Recording};
+pub use stream::{Processor, StreamError};
 pub use velocity::{velocities, VelocityMethod};

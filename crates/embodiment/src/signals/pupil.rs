@@ -24,37 +24,115 @@ pub fn both_eyes(left: f64, right: f64) -> f64 {
 /// a blink is NaN, then each run of NaN whose bounding valid samples are at most `max_gap` seconds
 /// apart is filled linearly between them (runs at the ends, or longer, stay NaN).
 pub fn clean(times: &[f64], sizes: &[f64], blinks: &[Event], padding: f64, max_gap: f64) -> Vec<f64> {
-    let mut out: Vec<f64> = sizes.iter().map(|&p| if p.is_finite() && p > 0.0 { p } else { f64::NAN }).collect();
-    for blink in blinks {
-        let (from, to) = (blink.onset - padding, blink.offset + padding);
-        let first = times.partition_point(|&t| t < from);
-        for (value, _) in out[first..].iter_mut().zip(&times[first..]).take_while(|(_, &t)| t <= to) {
-            *value = f64::NAN;
-        }
-    }
-    let mut i = 0;
-    while i < out.len() {
-        if !out[i].is_nan() {
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i < out.len() && out[i].is_nan() {
-            i += 1;
-        }
-        if start == 0 || i == out.len() {
-            continue;
-        }
-        let (a, b) = (start - 1, i);
-        let span = times[b] - times[a];
-        if span <= max_gap && span > 0.0 {
-            for k in start..b {
-                let w = (times[k] - times[a]) / span;
-                out[k] = out[a] + w * (out[b] - out[a]);
-            }
-        }
-    }
+    let mut cleaner = Cleaner::new(padding, max_gap);
+    let mut out = Vec::with_capacity(sizes.len());
+    times.iter().zip(sizes).for_each(|(&t, &p)| cleaner.push(t, p));
+    blinks.iter().for_each(|&b| cleaner.blink(b));
+    cleaner.advance(f64::INFINITY, f64::INFINITY, true, &mut out);
     out
+}
+
+/// [`clean`] as the samples come: the samples not yet cleaned for good (from `base`), the first
+/// whose blink mask is not settled (`masked`), the run of NaN under way after its valid sample
+/// before (`anchor`), and the blinks that may still mask a sample.
+#[derive(Debug, Clone)]
+pub(super) struct Cleaner {
+    padding: f64,
+    max_gap: f64,
+    base: usize,
+    samples: std::collections::VecDeque<(f64, f64)>,
+    masked: usize,
+    anchor: Option<(f64, f64)>,
+    blinks: std::collections::VecDeque<Event>,
+}
+
+impl Cleaner {
+    pub(super) fn new(padding: f64, max_gap: f64) -> Self {
+        Self {
+            padding,
+            max_gap,
+            base: 0,
+            samples: Default::default(),
+            masked: 0,
+            anchor: None,
+            blinks: Default::default(),
+        }
+    }
+
+    /// The next sample's time and size.
+    pub(super) fn push(&mut self, t: f64, size: f64) {
+        self.samples.push_back((t, if size.is_finite() && size > 0.0 { size } else { f64::NAN }));
+    }
+
+    /// A blink found (in onset order).
+    pub(super) fn blink(&mut self, blink: Event) {
+        self.blinks.push_back(blink);
+    }
+
+    /// The samples cleaned so far (the next to clean has this index).
+    pub(super) fn done(&self) -> usize {
+        self.base
+    }
+
+    /// Cleans what is settled: a sample's mask once every blink still to come begins at
+    /// `blinks_from` or later, more than `padding` after it; a run of NaN once its next valid
+    /// sample is there, or nothing before `now` (the time no sample to come precedes) is, and it
+    /// is too late to fill it; with `last`, everything. The cleaned sizes go to `out` in order.
+    pub(super) fn advance(&mut self, blinks_from: f64, now: f64, last: bool, out: &mut Vec<f64>) {
+        let n = self.base + self.samples.len();
+        while self.masked < n {
+            let (t, size) = self.samples[self.masked - self.base];
+            if !last && t >= blinks_from - self.padding {
+                break;
+            }
+            while self.blinks.front().is_some_and(|b| b.offset + self.padding < t) {
+                self.blinks.pop_front();
+            }
+            let covered =
+                self.blinks.iter().take_while(|b| b.onset - self.padding <= t).any(|b| t <= b.offset + self.padding);
+            self.samples[self.masked - self.base].1 = if covered { f64::NAN } else { size };
+            self.masked += 1;
+        }
+        // Fill or leave the runs of NaN among the masked samples.
+        while self.base < self.masked {
+            let run = (self.base..self.masked).take_while(|&k| self.samples[k - self.base].1.is_nan()).count();
+            let end = self.base + run;
+            let Some((ta, pa)) = self.anchor else {
+                self.emit(run, |_, _| f64::NAN, out);
+                if end < self.masked {
+                    self.anchor = Some(self.samples[0]);
+                    self.emit(1, |_, p| p, out);
+                }
+                continue;
+            };
+            if end < self.masked {
+                let (tb, pb) = self.samples[run];
+                let span = tb - ta;
+                let fill = span <= self.max_gap && span > 0.0;
+                self.emit(run, |t, _| if fill { pa + (t - ta) / span * (pb - pa) } else { f64::NAN }, out);
+                self.anchor = Some((tb, pb));
+                self.emit(1, |_, p| p, out);
+                continue;
+            }
+            // The run reaches the masked samples' end: its next valid sample is still to come,
+            // no earlier than the next sample or `now`.
+            let next = self.samples.get(run).map_or(now, |s| s.0);
+            if last || next - ta > self.max_gap {
+                self.anchor = None;
+                self.emit(run, |_, _| f64::NAN, out);
+            }
+            break;
+        }
+    }
+
+    /// Hands out the next `k` samples, cleaned by `value(t, size)`.
+    fn emit(&mut self, k: usize, value: impl Fn(f64, f64) -> f64, out: &mut Vec<f64>) {
+        for _ in 0..k {
+            let (t, p) = self.samples.pop_front().expect("k samples are there");
+            out.push(value(t, p));
+            self.base += 1;
+        }
+    }
 }
 
 /// The baseline: the median of the cleaned sizes at times in `[from, to)`, `None` when none is
@@ -62,6 +140,11 @@ pub fn clean(times: &[f64], sizes: &[f64], blinks: &[Event], padding: f64, max_g
 pub fn baseline(times: &[f64], cleaned: &[f64], from: f64, to: f64) -> Option<f64> {
     let mut values: Vec<f64> =
         times.iter().zip(cleaned).filter(|(&t, p)| from <= t && t < to && !p.is_nan()).map(|(_, &p)| p).collect();
+    median(&mut values)
+}
+
+/// The median of `values` (sorted in place), `None` of none.
+pub(super) fn median(values: &mut [f64]) -> Option<f64> {
     if values.is_empty() {
         return None;
     }

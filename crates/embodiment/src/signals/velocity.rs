@@ -44,28 +44,84 @@ pub fn velocities(positions: &[(f64, f64)], rate: f64, method: VelocityMethod) -
 
 /// One axis' velocities (at least `method.min_samples()` positions).
 fn axis(p: &[f64], rate: f64, method: VelocityMethod) -> Vec<f64> {
-    let n = p.len();
-    let mut v = vec![0.0; n];
+    (0..p.len()).map(|i| at(|k| p[k], i, p.len(), rate, method)).collect()
+}
+
+/// The velocity of sample `i` of `n` (at least `method.min_samples()`) on one axis, `p(k)` the
+/// position of sample `k`: the samples it reads are `i - 2..=i + 2` at most, the end formulas
+/// only at the ends.
+fn at(p: impl Fn(usize) -> f64, i: usize, n: usize, rate: f64, method: VelocityMethod) -> f64 {
     match method {
-        VelocityMethod::Preceding => {
-            for i in 1..n {
-                v[i] = (p[i] - p[i - 1]) * rate;
-            }
-        }
-        VelocityMethod::Neighbors => {
-            for i in 1..n - 1 {
-                v[i] = (p[i + 1] - p[i - 1]) * rate / 2.0;
-            }
-        }
-        VelocityMethod::Smooth => {
-            for i in 2..n - 2 {
-                v[i] = (p[i + 2] + p[i + 1] - p[i - 1] - p[i - 2]) * rate / 6.0;
-            }
-            v[1] = (p[2] - p[0]) * rate / 2.0;
-            v[n - 2] = (p[n - 1] - p[n - 3]) * rate / 2.0;
-            v[0] = (p[1] - p[0]) * rate / 2.0;
-            v[n - 1] = (p[n - 1] - p[n - 2]) * rate / 2.0;
+        VelocityMethod::Preceding if i == 0 => 0.0,
+        VelocityMethod::Preceding => (p(i) - p(i - 1)) * rate,
+        VelocityMethod::Neighbors if i == 0 || i == n - 1 => 0.0,
+        VelocityMethod::Neighbors => (p(i + 1) - p(i - 1)) * rate / 2.0,
+        VelocityMethod::Smooth if i == 0 => (p(1) - p(0)) * rate / 2.0,
+        VelocityMethod::Smooth if i == n - 1 => (p(n - 1) - p(n - 2)) * rate / 2.0,
+        VelocityMethod::Smooth if i == 1 || i == n - 2 => (p(i + 1) - p(i - 1)) * rate / 2.0,
+        VelocityMethod::Smooth => (p(i + 2) + p(i + 1) - p(i - 1) - p(i - 2)) * rate / 6.0,
+    }
+}
+
+/// [`velocities`] as the positions come: one stretch of samples, each velocity given as soon as
+/// the samples it reads are there and the stretch has the method's fewest samples (an end
+/// formula waits for the stretch's end).
+#[derive(Debug, Clone)]
+pub(super) struct VelocityStream {
+    rate: f64,
+    method: VelocityMethod,
+    /// The last eight positions, sample `k` at `k % 8` (a velocity reads back at most six).
+    ring: [(f64, f64); 8],
+    n: usize,
+    given: usize,
+}
+
+impl VelocityStream {
+    pub(super) fn new(rate: f64, method: VelocityMethod) -> Self {
+        Self { rate, method, ring: [(f64::NAN, f64::NAN); 8], n: 0, given: 0 }
+    }
+
+    /// The velocities given so far (the next is of this sample of the stretch).
+    pub(super) fn given(&self) -> usize {
+        self.given
+    }
+
+    fn lookahead(&self) -> usize {
+        match self.method {
+            VelocityMethod::Preceding => 0,
+            VelocityMethod::Neighbors => 1,
+            VelocityMethod::Smooth => 2,
         }
     }
-    v
+
+    fn velocity(&self, i: usize, n: usize) -> (f64, f64) {
+        let p = |k: usize| self.ring[k % 8];
+        (at(|k| p(k).0, i, n, self.rate, self.method), at(|k| p(k).1, i, n, self.rate, self.method))
+    }
+
+    /// Takes the next position; `out` gets each velocity now known, by sample index within the
+    /// stretch.
+    pub(super) fn push(&mut self, position: (f64, f64), out: &mut Vec<(usize, (f64, f64))>) {
+        self.ring[self.n % 8] = position;
+        self.n += 1;
+        if self.n < self.method.min_samples() {
+            return;
+        }
+        // Not an end formula of the stretch's last samples: `i + lookahead < n`, with a stretch
+        // at least this long.
+        while self.given + self.lookahead() < self.n {
+            out.push((self.given, self.velocity(self.given, usize::MAX)));
+            self.given += 1;
+        }
+    }
+
+    /// Ends the stretch: the velocities still owed (none when it was too short).
+    pub(super) fn close(&mut self, out: &mut Vec<(usize, (f64, f64))>) {
+        if self.n >= self.method.min_samples() {
+            while self.given < self.n {
+                out.push((self.given, self.velocity(self.given, self.n)));
+                self.given += 1;
+            }
+        }
+    }
 }
