@@ -161,17 +161,19 @@ pub(super) struct IdtScan {
     start: usize,
     end: usize,
     growing: bool,
+    /// The body's samples before this are in the parts handed out early.
+    emitted: usize,
 }
 
 impl IdtScan {
     pub(super) fn new(threshold: f64, min_samples: usize, include_nan: bool) -> Self {
         let min_samples = min_samples.max(2);
-        Self { threshold, min_samples, include_nan, start: 0, end: min_samples, growing: false }
+        Self { threshold, min_samples, include_nan, start: 0, end: min_samples, growing: false, emitted: 0 }
     }
 
     /// The scan of a stretch that begins at sample `first`.
     pub(super) fn from(mut self, first: usize) -> Self {
-        (self.start, self.end) = (first, first + self.min_samples);
+        (self.start, self.end, self.emitted) = (first, first + self.min_samples, first);
         self
     }
 
@@ -181,16 +183,14 @@ impl IdtScan {
     }
 
     /// A sample no fixation still to come ends before: the window's start, or, while a window
-    /// without invalid samples grows, its second-to-last sample (the fixation ends at its last
-    /// sample or later, or, split at an invalid sample to come, just before it).
-    pub(super) fn ends_from(&self, positions: &[(f64, f64)], base: usize) -> usize {
-        if self.growing && self.end >= self.start + 2 {
-            let body = &positions[self.start - base..self.end - 1 - base];
-            if !body.iter().any(|p| is_nan(*p)) {
-                return self.end - 2;
-            }
+    /// grows (without `include_nan`), its second-to-last sample: the parts an invalid sample
+    /// ended are out already, and the last ends there or later.
+    pub(super) fn ends_from(&self) -> usize {
+        if self.growing && !self.include_nan && self.end >= self.start + 2 {
+            self.end - 2
+        } else {
+            self.start
         }
-        self.start
     }
 
     /// Moves the window over the samples there are, `positions[k]` and `times[k]` being sample
@@ -218,6 +218,7 @@ impl IdtScan {
                 // NaN compares false: a window of invalid samples only moves on.
                 if dispersion(at(self.start, self.end)) <= self.threshold {
                     self.growing = true;
+                    self.emitted = self.start;
                 } else {
                     self.start += 1;
                     continue;
@@ -227,6 +228,7 @@ impl IdtScan {
                 self.end += 1;
             }
             if self.end == n && !last && dispersion(at(self.start, self.end)) < self.threshold {
+                self.early_parts(base, times, positions, out);
                 return;
             }
             self.emit(base, times, positions, out);
@@ -235,12 +237,34 @@ impl IdtScan {
         }
     }
 
-    /// The fixation of the window `start..end` just ended (see [`idt`]).
+    /// While a window grows: the parts of its body (without `include_nan`) that an invalid
+    /// sample has ended, which the window's end cannot change.
+    fn early_parts(&mut self, base: usize, times: &[f64], positions: &[(f64, f64)], out: &mut Vec<Event>) {
+        if self.include_nan {
+            return;
+        }
+        let mut run: Option<usize> = None;
+        for k in self.emitted..self.end - 1 {
+            if is_nan(positions[k - base]) {
+                if let Some(a) = run.take() {
+                    if k - a >= self.min_samples {
+                        out.push(Event::of(a - base, k - 1 - base, times).shifted(base));
+                    }
+                }
+                self.emitted = k + 1;
+            } else if run.is_none() {
+                run = Some(k);
+            }
+        }
+    }
+
+    /// The fixation of the window `start..end` just ended (see [`idt`]): its parts from
+    /// `emitted` when it is split.
     fn emit(&self, base: usize, times: &[f64], positions: &[(f64, f64)], out: &mut Vec<Event>) {
         let event = |first: usize, last: usize| Event::of(first - base, last - base, times).shifted(base);
         let body = self.start..self.end - 1;
-        if positions[body.start - base..body.end - base].iter().any(|p| is_nan(*p)) {
-            let valid = body.clone().filter(|&i| !is_nan(positions[i - base]));
+        if self.emitted > self.start || positions[body.start - base..body.end - base].iter().any(|p| is_nan(*p)) {
+            let valid = (self.emitted..body.end).filter(|&i| !is_nan(positions[i - base]));
             let parts = match (self.include_nan, runs(valid.clone()).as_slice()) {
                 (_, []) => Vec::new(),
                 (true, all) => vec![(all[0].0, all[all.len() - 1].1)],

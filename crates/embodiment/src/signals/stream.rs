@@ -355,7 +355,7 @@ impl Processor {
         self.stretch = None;
     }
 
-    /// A fixation found: its mean position, area of interest and pieces; the leads it settles.
+    /// A fixation found, as samples `e.first..=e.last`.
     fn fixation(&mut self, e: Event) {
         let samples = &self.store.gaze[e.first - self.store.base..=e.last - self.store.base];
         let valid: Vec<&GazeSample> = samples.iter().filter(|g| g.valid()).collect();
@@ -366,6 +366,11 @@ impl Processor {
             x: valid.iter().map(|g| g.x).sum::<f64>() / n,
             y: valid.iter().map(|g| g.y).sum::<f64>() / n,
         };
+        self.found(f);
+    }
+
+    /// A fixation with its mean position: its area of interest and pieces, the leads it settles.
+    fn found(&mut self, f: Fixation) {
         for s in self.targets.iter_mut().filter(|s| s.landing.is_none()) {
             if f.offset >= s.target.shown && s.target.area.contains(f.x, f.y) {
                 s.landing = Some(f);
@@ -382,12 +387,7 @@ impl Processor {
 
     /// The targets pending at `t`, in showing order (the current one first).
     fn pending(&self, t: f64) -> Vec<usize> {
-        let mut out: Vec<usize> = (0..self.targets.len())
-            .filter(|&k| {
-                let g = &self.targets[k].target;
-                g.shown <= t && g.reached.is_none_or(|r| t < r)
-            })
-            .collect();
+        let mut out: Vec<usize> = (0..self.targets.len()).filter(|&k| self.targets[k].target.pending_at(t)).collect();
         out.sort_by(|&a, &b| self.targets[a].target.shown.total_cmp(&self.targets[b].target.shown).then(a.cmp(&b)));
         out
     }
@@ -494,7 +494,7 @@ impl Processor {
         match (&stretch.ivt, &stretch.idt, &stretch.velocity) {
             (Some(_), _, None) => self.now,
             (Some(ivt), _, Some(v)) => ivt.under_way().unwrap_or_else(|| unclassified(stretch.first + v.given())),
-            (_, Some(idt), _) => unclassified(idt.ends_from(&self.store.degrees, self.store.base)),
+            (_, Some(idt), _) => unclassified(idt.ends_from()),
             _ => self.now,
         }
     }
@@ -844,6 +844,79 @@ mod tests {
         fn a_prefix_closes_the_steps_of_the_whole_idt(seed in 0u64..1_000_000, rate in prop::sample::select(vec![60.0, 250.0])) {
             prefixes_close_the_recordings_steps(seed, rate, "{ method = \"idt\", threshold = 1.0, min_samples = 8 }");
         }
+    }
+
+    /// Two targets, A at (0.2, 0.5) shown at 0 and B at (0.8, 0.5) shown at 0.5; the hand
+    /// reaches A at 1.0 (event) and B at 1.9 (its samples). The gaze lands on A at 0.3 and on B
+    /// at 0.7 (a fixation on B from 0.7 to 0.9 looks ahead, before A is reached). The fixations
+    /// go in as found, between the task's samples in time order.
+    fn scene() -> Processor {
+        let o = options("{ method = \"ivt\", threshold = 30.0, min_duration = 0.08 }");
+        let mut p = Processor::new(FeatureOptions { areas: Vec::new(), ..o }, false).unwrap();
+        let at = |x: f64, y: f64, onset: f64, offset: f64| Fixation { onset, offset, x, y };
+        let fixations = [
+            at(0.5, 0.5, 0.0, 0.25),
+            at(0.2, 0.5, 0.3, 0.6),
+            at(0.8, 0.51, 0.7, 0.9),
+            at(0.2, 0.5, 0.95, 1.1),
+            at(0.8, 0.5, 1.2, 1.6),
+        ];
+        let mut samples: Vec<(f64, Option<Sample>, Option<Fixation>)> = vec![
+            (0.0, Some(Sample::Task(0.0, TaskEvent::Target { id: 1, x: 0.2, y: 0.5, radius: 0.05 })), None),
+            (0.5, Some(Sample::Task(0.5, TaskEvent::Target { id: 2, x: 0.8, y: 0.5, radius: 0.05 })), None),
+            (1.0, Some(Sample::Task(1.0, TaskEvent::Reached { id: 1 })), None),
+        ];
+        samples.extend((0..=25).map(|i| {
+            let t = i as f64 * 0.1;
+            // Off the targets' line until A is reached.
+            let y = if i <= 10 { 0.7 } else { 0.5 };
+            (t + 1e-9, Some(Sample::Hand(t, 0.2 + 0.6 * (i as f64 / 20.0).min(1.0), y)), None)
+        }));
+        samples.extend(fixations.iter().map(|f| (f.offset + 0.01, None, Some(*f))));
+        samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (t, sample, fixation) in samples {
+            match (sample, fixation) {
+                (Some(Sample::Task(t, e)), _) => p.event(t, e),
+                (Some(Sample::Hand(t, x, y)), _) => p.hand(t, x, y),
+                (_, Some(f)) => {
+                    p.now = t;
+                    p.found(f)
+                }
+                _ => {}
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn lead_times_from_known_arrivals() {
+        let p = scene();
+        assert_eq!(p.targets[0].target.reached, Some(1.0));
+        // B reached by the hand's samples: x = 0.2 + 0.6 i / 20 reaches 0.75 at i = 19 (x = 0.77).
+        assert_eq!(p.targets[1].target.reached, Some(1.9000000000000001));
+        assert_eq!(p.leads.len(), 2);
+        // A: reached 1.0, landed 0.3: 0.7, known at the reach. B: landed 0.7 (the look-ahead
+        // fixation is its first), reached 1.9: 1.2, known at the reach.
+        assert!((p.leads[0].1 - 0.7).abs() < 1e-12 && p.leads[0].0 == 1.0, "{:?}", p.leads);
+        assert!((p.leads[1].1 - 1.2).abs() < 1e-12 && p.leads[1].0 == 1.9000000000000001, "{:?}", p.leads);
+    }
+
+    #[test]
+    fn look_ahead_is_the_share_on_upcoming_targets() {
+        let p = scene();
+        // Pending: from 0, A; from 0.5, A then B; from 1.0, B; from 1.9, none. Fixation time
+        // while one is pending: 0.25 + 0.3 + 0.2 + 0.15 + 0.4 = 1.3; ahead: the fixation on B
+        // from 0.7 to 0.9 (0.2): 0.2 / 1.3.
+        let pieces: Vec<(f64, bool)> = p.found.iter().flat_map(|f| f.pieces.clone()).collect();
+        let travel: f64 = pieces.iter().map(|x| x.0).sum();
+        let ahead: f64 = pieces.iter().filter(|x| x.1).map(|x| x.0).sum();
+        assert!((travel - 1.3).abs() < 1e-12 && (ahead - 0.2).abs() < 1e-12, "{pieces:?}");
+        // The areas at onset: A current (0), B next (1) while A is pending, B current after.
+        let labels: Vec<Option<usize>> = p.found.iter().map(|f| f.label).collect();
+        assert_eq!(labels, [None, Some(0), Some(1), Some(0), Some(0)]);
+        assert_eq!(p.pending(0.8), [0, 1]);
+        assert_eq!(p.pending(1.5), [1]);
+        assert!(p.pending(5.0).is_empty());
     }
 
     /// The clock advanced without samples settles what it can: a tracker that stopped ends its
