@@ -9,6 +9,14 @@
 The same decisions, bad-input handling and session log as `uee control` (docs/live.md): a bad
 observation is not an exception, it is a decision that holds the setting, with its reason in
 `decision["error"]`, logged like any other line.
+
+With `[signals]` in its configuration the session takes the raw samples instead, one at a time,
+and decides on each step (second) they close, through the same pipeline as `uee.features`:
+
+    with uee.LiveController("lab.toml", log="session.jsonl") as live:
+        for sample in tracker_and_task():            # {"stream": "gaze", "t": ..., "x": ..., ...}
+            for decision in live.push(sample):       # most samples close no step
+                device.apply(decision["setting"])
 """
 import json
 import os
@@ -46,24 +54,49 @@ class LiveController:
                                config_is_path=config_is_path)
         self.last_error = None
 
+    @property
+    def takes_samples(self):
+        """Whether the session takes raw samples (`push`) rather than per-second observations (`step`)."""
+        return self._live.takes_samples
+
+    def _line(self, line, samples):
+        if samples != self._live.takes_samples:
+            raise ValueError("this session takes raw samples ([signals] in its config): use push()" if not samples
+                             else "this session takes per-second observations (no [signals] in its config): use step()")
+        decisions, self.last_error = self._live.step(line)
+        return [json.loads(d) for d in decisions]
+
+    @staticmethod
+    def _json(record, what):
+        if not isinstance(record, dict):
+            raise TypeError(f"{what} is a dict, got {type(record).__name__}")
+        try:
+            return json.dumps(record, allow_nan=True)
+        except (TypeError, ValueError) as e:
+            raise TypeError(f"{what} cannot be written as JSON: {e}") from None
+
     def step(self, observation):
         """One observation (a dict of the fields `uee control` reads) -> the decision as a dict."""
-        if not isinstance(observation, dict):
-            raise TypeError(f"an observation is a dict of signals, got {type(observation).__name__}")
-        try:
-            line = json.dumps(observation, allow_nan=True)
-        except (TypeError, ValueError) as e:
-            raise TypeError(f"the observation cannot be written as JSON: {e}") from None
-        decision, self.last_error = self._live.step(line)
-        return json.loads(decision)
+        return self._line(self._json(observation, "an observation"), samples=False)[0]
 
     def step_line(self, line):
         """One input line as `uee control` reads it from stdin: the whole string is the line (one
         trailing newline aside), so two objects in one string, or a lone surrogate, are a rejected line."""
         if not isinstance(line, str):
             raise TypeError(f"a line is a str, got {type(line).__name__}")
-        decision, self.last_error = self._live.step(line)
-        return json.loads(decision)
+        return self._line(line, samples=False)[0]
+
+    def push(self, sample):
+        """One raw sample (a dict: `stream` gaze, hand or task, `t`, and the stream's fields, as a
+        recording's JSON line) -> the decisions on the steps it closes (a list, most often empty;
+        one decision holding the setting, with its `error`, when the sample is refused)."""
+        return self._line(self._json(sample, "a sample"), samples=True)
+
+    def push_line(self, line):
+        """One raw sample as a line of text (a recording's JSON line) -> the decisions it gives."""
+        if not isinstance(line, str):
+            raise TypeError(f"a line is a str, got {type(line).__name__}")
+        return self._line(line, samples=True)
 
     def close(self):
         """Ends the session (writes the log's summary); returns the summary."""

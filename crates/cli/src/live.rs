@@ -130,14 +130,16 @@ pub fn control(args: ControlArgs) -> Result<()> {
                 }
             }
         };
-        let mut text = serde_json::to_vec(&step.output)?;
-        text.push(b'\n');
-        if let Err(e) = stdout.write_all(&text) {
-            let why = format!("writing the decision for input line {n} to stdout: {e}; it was not delivered");
-            end(&mut lock(&session), Ending::OutputClosed, why.clone());
-            return Err(Exit::new(1, why).into());
+        for output in &step.outputs {
+            let mut text = serde_json::to_vec(output)?;
+            text.push(b'\n');
+            if let Err(e) = stdout.write_all(&text) {
+                let why = format!("writing a decision for input line {n} to stdout: {e}; it was not delivered");
+                end(&mut lock(&session), Ending::OutputClosed, why.clone());
+                return Err(Exit::new(1, why).into());
+            }
+            lock(&session).delivered();
         }
-        lock(&session).delivered();
         if let Some(bad) = step.rejected {
             eprintln!("uee control: input line {n}: {bad}");
             if args.on_bad_input == OnBadInput::Stop {

@@ -91,7 +91,7 @@ proptest! {
             let line = Line::Bytes(timed(bytes, &mut clock));
             let (steps_before, belief_before) = (live.steps(), live.belief());
             let step = live.handle(&line);
-            let out = &step.output;
+            let out = &step.outputs[0];
             prop_assert!(Setting::from_index(out.setting).is_some_and(Setting::admitted_by_floor), "setting {} below the floor", out.setting);
             prop_assert!(out.t >= last_t || last_t == f64::NEG_INFINITY, "the clock went back: {} after {}", out.t, last_t);
             prop_assert!(out.t.is_finite());
@@ -210,10 +210,10 @@ proptest! {
         let Ok(mut live) = LiveController::new(config) else { return Ok(()) };
         for k in 0..12 {
             let step = live.handle(&Line::Bytes(format!("{{\"pupil\": {}, \"gte\": 1, \"ghlt\": 2, \"lat\": 0, \"task\": {}}}", k % 3, k % 2).into_bytes()));
-            let s = Setting::from_index(step.output.setting);
+            let s = Setting::from_index(step.outputs[0].setting);
             prop_assert!(s.is_some());
             if floor {
-                prop_assert!(s.is_some_and(Setting::admitted_by_floor), "{text}: setting {}", step.output.setting);
+                prop_assert!(s.is_some_and(Setting::admitted_by_floor), "{text}: setting {}", step.outputs[0].setting);
             }
         }
     }

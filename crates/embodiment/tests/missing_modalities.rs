@@ -18,7 +18,7 @@ fn a_null_modality_carries_no_evidence_and_an_absent_one_is_refused() {
     // The same second, the pupil missing: accepted, its bin reported as null.
     let step = live.handle(&line(r#"{"pupil": null, "gte": 0, "ghlt": 1, "lat": 2, "task": 0}"#));
     assert!(step.rejected.is_none(), "{:?}", step.rejected);
-    assert_eq!(step.output.bins, Some([None, Some(0), Some(1), Some(2), Some(0)]));
+    assert_eq!(step.outputs[0].bins, Some([None, Some(0), Some(1), Some(2), Some(0)]));
     // Absent is not null: refused, naming the field and how to say it has no data.
     let refused = live.handle(&line(r#"{"gte": 0, "ghlt": 1, "lat": 2, "task": 0}"#));
     let why = refused.rejected.unwrap().0;
@@ -43,11 +43,11 @@ fn the_update_on_a_partial_second_is_the_distributional_update_with_a_uniform_mo
         })
         .collect();
     let q: Beliefs = agent.infer_states_distributional(&obs, &agent.initial_beliefs()).unwrap();
-    let belief = step.output.belief.unwrap();
+    let belief = step.outputs[0].belief.clone().unwrap();
     assert_eq!(belief["E"], q.factors[0]);
     assert_eq!(belief["W"], q.factors[1]);
     // A second with no data at all: the prior alone.
     let none = live.handle(&line(r#"{"pupil": null, "gte": null, "ghlt": null, "lat": null, "task": null}"#));
     assert!(none.rejected.is_none());
-    assert_eq!(none.output.bins, Some([None; 5]));
+    assert_eq!(none.outputs[0].bins, Some([None; 5]));
 }

@@ -209,11 +209,12 @@ impl Live {
         Ok(Self { session: Mutex::new((session, 0)) })
     }
 
-    /// One input line (a JSON object, as `uee control` reads): the decision as JSON, and the
-    /// reason when the line was rejected (the setting then held). The whole string is the line
+    /// One input line (a JSON object, as `uee control` reads): the decisions as JSON (one for a
+    /// per-second line, one for each step a raw sample closes), and the reason when the line was
+    /// rejected (the setting then held, one decision saying so). The whole string is the line
     /// (one trailing newline aside): text that is not one object, or that Python holds but UTF-8
     /// cannot (a lone surrogate), is a rejected line like any other, logged as its bytes.
-    fn step(&self, py: Python<'_>, line: &Bound<'_, pyo3::types::PyString>) -> PyResult<(String, Option<String>)> {
+    fn step(&self, py: Python<'_>, line: &Bound<'_, pyo3::types::PyString>) -> PyResult<(Vec<String>, Option<String>)> {
         let mut bytes: Vec<u8> = match line.to_cow() {
             Ok(text) => text.as_bytes().to_vec(),
             Err(_) => line.call_method1("encode", ("utf-8", "surrogatepass"))?.extract()?,
@@ -240,11 +241,20 @@ impl Live {
             }
             *lines += 1;
             let step = session.step(*lines, &parsed).map_err(|e| e.to_string())?;
-            session.delivered();
-            let text = serde_json::to_string(&step.output).map_err(|e| e.to_string())?;
-            Ok((text, step.rejected.map(|b| b.to_string())))
+            let mut texts = Vec::with_capacity(step.outputs.len());
+            for output in &step.outputs {
+                texts.push(serde_json::to_string(output).map_err(|e| e.to_string())?);
+                session.delivered();
+            }
+            Ok((texts, step.rejected.map(|b| b.to_string())))
         })
         .map_err(PyValueError::new_err)
+    }
+
+    /// Whether the session takes raw samples (its configuration has `[signals]`).
+    #[getter]
+    fn takes_samples(&self) -> bool {
+        self.session().0.controller().takes_samples()
     }
 
     /// Ends the session (the log's summary record); returns the summary as JSON.

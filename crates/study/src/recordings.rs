@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use uee_embodiment::signals::features::{ExtractError, Extracted};
-use uee_embodiment::signals::recording::{parse, Builder, Input, Pixels};
+use uee_embodiment::signals::recording::{parse, sample_of, Builder, Input, Pixels};
 use uee_embodiment::signals::{extract, FeatureOptions, Recording};
 use uee_embodiment::{Object, Scalar};
 
@@ -84,20 +84,6 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
     }
 }
 
-/// A file's column (or key) as the field it gives: `Ok(None)` for one skipped, an error for one
-/// that is no field.
-fn field(input: &Input, column: &str) -> Result<Option<&'static str>, String> {
-    match input.field_of(column) {
-        Some(f) => Ok(Some(f)),
-        None if input.ignore_other_columns => Ok(None),
-        None => Err(format!(
-            "unknown column {column:?}: fields are {} (name the file's own under [signals.input.columns], or set \
-             signals.input.ignore_other_columns = true)",
-            uee_embodiment::signals::recording::known_fields().join(", ")
-        )),
-    }
-}
-
 fn json_into(
     lines: impl Iterator<Item = Result<SourceLine, DataError>>,
     origin: &str,
@@ -114,16 +100,7 @@ fn json_into(
         }
         let at = |why: String| err(line.number, why);
         let object = Object::parse(text).map_err(at)?;
-        let mut fields = Vec::with_capacity(object.0.len());
-        for (key, value) in object.0 {
-            if let Some(f) = field(input, &key).map_err(at)? {
-                if fields.iter().any(|(g, _)| *g == f) {
-                    return Err(at(format!("{key:?} gives the field {f} twice")));
-                }
-                fields.push((f, value));
-            }
-        }
-        let sample = parse(&fields, None, input, pixels).map_err(at)?;
+        let sample = sample_of(object, input, pixels).map_err(at)?;
         builder.push(sample).map_err(at)?;
     }
     Ok(())
@@ -145,7 +122,7 @@ fn csv_header(
     let mut fields: Vec<Option<&'static str>> = Vec::with_capacity(record.len());
     for (k, h) in record.iter().enumerate() {
         let h = if k == 0 { h.strip_prefix('\u{feff}').unwrap_or(h) } else { h }.trim();
-        let f = field(input, h).map_err(|why| err(1, why))?;
+        let f = input.field(h).map_err(|why| err(1, why))?;
         if f.is_some() && fields.contains(&f) {
             return Err(err(1, format!("column {h:?} gives the field {} twice", f.unwrap_or_default())));
         }

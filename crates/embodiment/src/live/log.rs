@@ -1,7 +1,7 @@
 //! The session log of a live session, and its verification by replay.
 //!
 //! A log is JSON lines: a [`LogRecord::Header`] (version and configuration), one
-//! [`LogRecord::Step`] per input line (the input, whether it was accepted, the decision), and a
+//! [`LogRecord::Step`] per input line (the input, whether it was accepted, the decisions), and a
 //! closing [`LogRecord::Summary`] that says how the session ended. Records are written whole: a
 //! write that fails half-way is cut back to the last whole record, so a log never ends in a torn
 //! line. [`verify_log`] re-runs a log and checks every record, the summary's counts included.
@@ -39,7 +39,9 @@ pub struct StepRecord {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub too_long: Option<usize>,
     pub accepted: bool,
-    pub output: LiveOutput,
+    /// The decisions the line gave (one for a per-second line or a rejected one; one for each
+    /// step a raw sample closed).
+    pub outputs: Vec<LiveOutput>,
 }
 
 impl StepRecord {
@@ -57,7 +59,7 @@ impl StepRecord {
             input_hex: hex,
             too_long,
             accepted: step.rejected.is_none(),
-            output: step.output.clone(),
+            outputs: step.outputs.clone(),
         }
     }
 
@@ -107,7 +109,9 @@ pub struct Summary {
     pub rejected: usize,
     pub changes: usize,
     pub final_setting: usize,
-    /// Decisions written to the reader; `lines - delivered` were decided but not delivered.
+    /// Decisions made (one a line, or one for each step raw samples closed).
+    pub decisions: usize,
+    /// Decisions written to the reader; `decisions - delivered` were made but not delivered.
     pub delivered: usize,
 }
 
@@ -115,7 +119,7 @@ pub struct Summary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum LogRecord {
-    Header(Header),
+    Header(Box<Header>),
     Step(StepRecord),
     Summary(Summary),
 }
@@ -166,6 +170,7 @@ pub struct LiveSession {
     accepted: usize,
     rejected: usize,
     changes: usize,
+    decisions: usize,
     delivered: usize,
     summary: Option<Summary>,
 }
@@ -180,13 +185,14 @@ impl LiveSession {
             accepted: 0,
             rejected: 0,
             changes: 0,
+            decisions: 0,
             delivered: 0,
             summary: None,
         };
-        let header = LogRecord::Header(Header {
+        let header = LogRecord::Header(Box::new(Header {
             uee_version: env!("CARGO_PKG_VERSION").to_string(),
             config: session.controller.config().clone(),
-        });
+        }));
         session.record(&header)?;
         Ok(session)
     }
@@ -218,16 +224,17 @@ impl LiveSession {
             return Err(e);
         }
         self.lines += 1;
+        self.decisions += step.outputs.len();
         if step.rejected.is_none() {
             self.accepted += 1;
-            self.changes += usize::from(step.output.changed);
+            self.changes += step.outputs.iter().filter(|o| o.changed).count();
         } else {
             self.rejected += 1;
         }
         Ok(step)
     }
 
-    /// Notes that the last decision reached its reader.
+    /// Notes that a decision reached its reader.
     pub fn delivered(&mut self) {
         self.delivered += 1;
     }
@@ -251,6 +258,7 @@ impl LiveSession {
             rejected: self.rejected,
             changes: self.changes,
             final_setting: self.controller.setting().index(),
+            decisions: self.decisions,
             delivered: self.delivered,
         };
         self.summary = Some(summary.clone());
@@ -330,7 +338,7 @@ pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
             });
         }
         match record {
-            LogRecord::Header(h) => replay.header(n, h)?,
+            LogRecord::Header(h) => replay.header(n, *h)?,
             LogRecord::Step(step) => replay.step(n, step)?,
             LogRecord::Summary(s) => replay.summary(n, s)?,
         }
@@ -359,6 +367,7 @@ struct Replay {
     accepted: usize,
     rejected: usize,
     changes: usize,
+    decisions: usize,
     last_line: usize,
     summary: Option<Summary>,
 }
@@ -399,20 +408,21 @@ impl Replay {
                 replayed: got.rejected.is_none().to_string(),
             });
         }
-        if got.output != step.output {
-            let json = |o: &LiveOutput| serde_json::to_string(o).unwrap_or_default();
+        if got.outputs != step.outputs {
+            let json = |o: &[LiveOutput]| serde_json::to_string(o).unwrap_or_default();
             return Err(ReplayError::NotReproduced {
                 line: n,
                 input_line: step.line,
                 what: "decision",
-                logged: json(&step.output),
-                replayed: json(&got.output),
+                logged: json(&step.outputs),
+                replayed: json(&got.outputs),
             });
         }
         self.replayed += 1;
+        self.decisions += step.outputs.len();
         if step.accepted {
             self.accepted += 1;
-            self.changes += usize::from(step.output.changed);
+            self.changes += step.outputs.iter().filter(|o| o.changed).count();
         } else {
             self.rejected += 1;
         }
@@ -424,9 +434,9 @@ impl Replay {
             .controller
             .as_ref()
             .ok_or_else(|| ReplayError::Inconsistent { line: n, why: "a summary before the header".into() })?;
-        let expected = [self.replayed, self.accepted, self.rejected, self.changes, c.setting().index()];
-        let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting];
-        let names = ["lines", "accepted", "rejected", "changes", "final_setting"];
+        let expected = [self.replayed, self.accepted, self.rejected, self.changes, c.setting().index(), self.decisions];
+        let got = [s.lines, s.accepted, s.rejected, s.changes, s.final_setting, s.decisions];
+        let names = ["lines", "accepted", "rejected", "changes", "final_setting", "decisions"];
         for k in 0..names.len() {
             if expected[k] != got[k] {
                 return Err(ReplayError::NotReproduced {
@@ -438,10 +448,10 @@ impl Replay {
                 });
             }
         }
-        if s.delivered > s.lines {
+        if s.delivered > s.decisions {
             return Err(ReplayError::Inconsistent {
                 line: n,
-                why: format!("the summary says {} decisions were delivered of {} lines", s.delivered, s.lines),
+                why: format!("the summary says {} decisions were delivered of {} made", s.delivered, s.decisions),
             });
         }
         self.summary = Some(s);

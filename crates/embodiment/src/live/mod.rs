@@ -1,4 +1,7 @@
-//! The live controller: one observation per second from a real session, one decision back.
+//! The live controller: one observation per second from a real session, one decision back; or,
+//! with `[signals]` in its configuration, the eye tracker's, hand's and task's raw samples, one
+//! a line, turned into the signals by the same pipeline as `uee features`
+//! ([`crate::signals::Processor`]), one decision for each step they close.
 //!
 //! Input is one JSON object per line, either the five bins (`pupil`, `gte`, `ghlt`, `lat` in 0..3,
 //! `task` 0 success or 1 error) or raw signals (`pupil_diameter`, `gaze_entropy`, `gaze_hand_lead`,
@@ -30,6 +33,9 @@ use crate::controller::{Controller, ControllerError, UeeConfig, UeeController, U
 use crate::observation::{self, Given, Object, Reading};
 pub use crate::observation::{Calibration, SignalCalibration};
 use crate::setting::Setting;
+use crate::signals::features::Features;
+use crate::signals::recording::sample_of;
+use crate::signals::Processor;
 
 /// Everything the live controller is configured with (the paper's UEE by default).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -44,6 +50,12 @@ pub struct LiveConfig {
 impl LiveConfig {
     /// Checks what [`UeeConfig::build`] does not: the calibration, and keys that mean nothing live.
     pub fn check(&self) -> Result<(), ControllerError> {
+        if self.signals.is_some() && self.calibration.is_none() {
+            return Err(ControllerError::Config {
+                field: "calibration",
+                why: "raw samples ([signals]) need a [calibration] to bin the signals they give".into(),
+            });
+        }
         if self.controller.calibration_prior.is_some() {
             return Err(ControllerError::Config {
                 field: "calibration_prior",
@@ -83,6 +95,9 @@ pub struct LiveOutput {
     pub g: Option<BTreeMap<String, f64>>,
     /// Bins used, after calibration; `null` for a modality given as null (no valid data).
     pub bins: Option<Reading>,
+    /// From raw samples: the step's signals and data quality, as `uee features` writes them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub features: Option<Features>,
     /// Set when the line was rejected and the setting held.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -93,11 +108,12 @@ pub struct LiveOutput {
 #[error("{0}")]
 pub struct BadInput(pub String);
 
-/// What one input line produced: always a decision to report, and the reason if the line was
-/// rejected (the setting then held and nothing else changed).
+/// What one input line produced: the decisions to report, and the reason if the line was
+/// rejected (the setting then held and nothing else changed). A per-second line, or a rejected
+/// line, gives one decision; a raw sample one for each step it closes (most give none).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LiveStep {
-    pub output: LiveOutput,
+    pub outputs: Vec<LiveOutput>,
     pub rejected: Option<BadInput>,
 }
 
@@ -124,6 +140,8 @@ pub struct LiveController {
     uee: UeeController,
     accepted: usize,
     clock: Clock,
+    /// The signals pipeline of a session of raw samples.
+    signals: Option<Box<Processor>>,
 }
 
 impl LiveController {
@@ -131,7 +149,19 @@ impl LiveController {
         config.check()?;
         let design = config.controller.build()?;
         let uee = UeeController::new(&design);
-        Ok(Self { config, design, uee, accepted: 0, clock: Clock::Unset })
+        let signals = match config.signals.as_deref() {
+            Some(o) => Some(Box::new(
+                Processor::new(o.clone(), false)
+                    .map_err(|e| ControllerError::Config { field: "signals", why: e.to_string() })?,
+            )),
+            None => None,
+        };
+        Ok(Self { config, design, uee, accepted: 0, clock: Clock::Unset, signals })
+    }
+
+    /// Whether the session takes raw samples (its configuration has `[signals]`).
+    pub fn takes_samples(&self) -> bool {
+        self.signals.is_some()
     }
 
     pub fn config(&self) -> &LiveConfig {
@@ -143,15 +173,17 @@ impl LiveController {
         self.uee.setting()
     }
 
-    /// Accepted inputs so far.
+    /// Observations taken so far (accepted lines, or the steps raw samples closed).
     pub fn steps(&self) -> usize {
         self.accepted
     }
 
-    /// The session's time now: the last accepted `t`, or the count of accepted lines.
+    /// The session's time now: the last accepted `t` (of raw samples, the latest), or the count
+    /// of accepted lines.
     fn now(&self) -> f64 {
-        match self.clock {
-            Clock::Timed { last_t, .. } => last_t,
+        match (self.clock, self.signals.as_deref()) {
+            (_, Some(p)) if p.now().is_finite() => p.now(),
+            (Clock::Timed { last_t, .. }, _) => last_t,
             _ => self.accepted as f64,
         }
     }
@@ -171,15 +203,20 @@ impl LiveController {
         }
     }
 
-    /// Parses a line's bytes, or refuses a line of `Err(length)` bytes, over the limit: its time
-    /// and its observation, through the observation schema's one conversion.
-    fn parse(&self, line: Result<&[u8], usize>) -> Result<(Option<f64>, Reading), BadInput> {
+    /// A line's object, or why it is none: `Err(length)` is a line over the limit.
+    fn object(line: Result<&[u8], usize>) -> Result<Object, BadInput> {
         let bytes =
             line.map_err(|n| BadInput(format!("line of {n} bytes; at most {MAX_LINE_BYTES} bytes are taken")))?;
         let line = input::text(bytes).map_err(BadInput)?;
         // A byte-order mark (some tools start a stream with one) is not part of the object.
         let line = line.strip_prefix('\u{feff}').unwrap_or(line);
-        let obj = Object::parse(line).map_err(BadInput)?;
+        Object::parse(line).map_err(BadInput)
+    }
+
+    /// Parses a line's bytes: its time and its observation, through the observation schema's
+    /// one conversion.
+    fn parse(&self, line: Result<&[u8], usize>) -> Result<(Option<f64>, Reading), BadInput> {
+        let obj = Self::object(line)?;
         let mut t = None;
         let mut given = Given::default();
         for (key, value) in obj.0 {
@@ -223,6 +260,7 @@ impl LiveController {
             belief: self.belief(),
             g,
             bins,
+            features: None,
             error,
         }
     }
@@ -242,10 +280,53 @@ impl LiveController {
     }
 
     fn step(&mut self, line: Result<&[u8], usize>) -> LiveStep {
-        match self.try_line(line) {
-            Ok(output) => LiveStep { output, rejected: None },
-            Err((bad, output)) => LiveStep { output: *output, rejected: Some(bad) },
+        if self.signals.is_some() {
+            return match self.try_sample(line) {
+                Ok(outputs) => LiveStep { outputs, rejected: None },
+                Err(bad) => self.held(bad),
+            };
         }
+        match self.try_line(line) {
+            Ok(output) => LiveStep { outputs: vec![output], rejected: None },
+            Err((bad, output)) => LiveStep { outputs: vec![*output], rejected: Some(bad) },
+        }
+    }
+
+    /// A rejected line's one decision: the setting held, the reason said.
+    fn held(&self, bad: BadInput) -> LiveStep {
+        let output = self.output(self.now(), false, false, None, None, Some(bad.0.clone()));
+        LiveStep { outputs: vec![output], rejected: Some(bad) }
+    }
+
+    /// A raw sample through the signals pipeline, and a decision on each step it closes. A
+    /// sample refused changes nothing.
+    fn try_sample(&mut self, line: Result<&[u8], usize>) -> Result<Vec<LiveOutput>, BadInput> {
+        let o = self.config.signals.as_deref().expect("a session of samples has [signals]");
+        let pixels = Some((o.display.width_px, o.display.height_px));
+        let object = Self::object(line)?;
+        let per_second = |k: &str| observation::MODALITY_NAMES.contains(&k) || observation::SIGNAL_NAMES.contains(&k);
+        if let Some((k, _)) = object.0.iter().find(|(k, _)| o.input.field_of(k).is_none() && per_second(k)) {
+            return Err(BadInput(format!(
+                "{k:?} is a per-second signal: this session takes raw samples ([signals] in its config), each line \
+                 a gaze, hand or task sample"
+            )));
+        }
+        let sample = sample_of(object, &o.input, pixels).map_err(BadInput)?;
+        let mut closed = Vec::new();
+        self.signals
+            .as_mut()
+            .expect("there is a pipeline")
+            .push(sample, &mut closed)
+            .map_err(|e| BadInput(e.to_string()))?;
+        let calibration = self.config.calibration.expect("checked: samples come with a calibration");
+        let mut outputs = Vec::with_capacity(closed.len());
+        for f in closed {
+            let reading = f.reading(&calibration);
+            let mut output = self.decide(Some(f.end), reading).map_err(|(bad, _)| bad)?;
+            output.features = Some(f);
+            outputs.push(output);
+        }
+        Ok(outputs)
     }
 
     /// Whether the line just parsed is a choice step, and the clock after it. Timed: the first
@@ -274,6 +355,11 @@ impl LiveController {
                 return Err((bad, Box::new(held)));
             }
         };
+        self.decide(t, obs)
+    }
+
+    /// The decision on one observation at `t` (`None`: untimed).
+    fn decide(&mut self, t: Option<f64>, obs: Reading) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
         let step = self.accepted;
         let (choice_step, clock) = self.schedule(t);
         let decision = match self.uee.observe_reading(step, &obs, choice_step) {

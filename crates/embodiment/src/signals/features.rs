@@ -220,7 +220,8 @@ impl FeatureOptions {
 }
 
 /// The data quality of a step.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Quality {
     pub samples: usize,
     pub valid_share: f64,
@@ -230,7 +231,8 @@ pub struct Quality {
 }
 
 /// One step's signals (`None`: missing) and quality.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Features {
     pub start: f64,
     pub end: f64,

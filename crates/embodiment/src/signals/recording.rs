@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::task::TaskEvent;
-use crate::observation::{Scalar, MAX_T};
+use crate::observation::{Object, Scalar, MAX_T};
 
 /// A recording: gaze samples (time, normalized x and y, pupil size in mm; NaN where invalid),
 /// hand samples (time, x, y) and task events (time, event), each in time order.
@@ -129,6 +129,20 @@ impl Input {
         let name = self.columns.iter().find(|(_, c)| c.as_str() == column).map_or(column, |(field, _)| field.as_str());
         known_fields().into_iter().find(|f| *f == name)
     }
+
+    /// A file's column (or a line's key) as the field it gives: `Ok(None)` for one skipped, an
+    /// error for one that is no field.
+    pub fn field(&self, column: &str) -> Result<Option<&'static str>, String> {
+        match self.field_of(column) {
+            Some(f) => Ok(Some(f)),
+            None if self.ignore_other_columns => Ok(None),
+            None => Err(format!(
+                "unknown column {column:?}: fields are {} (name the file's own under [signals.input.columns], or set \
+                 signals.input.ignore_other_columns = true)",
+                known_fields().join(", ")
+            )),
+        }
+    }
 }
 
 /// One record, parsed.
@@ -221,6 +235,20 @@ pub fn parse(
         }
         _ => task_event(&record, &point).map(|e| Sample::Task(t, e)),
     }
+}
+
+/// A JSON line's object (its members by the line's own names) as a sample, through `input`.
+pub fn sample_of(object: Object, input: &Input, pixels: Pixels) -> Result<Sample, String> {
+    let mut fields = Vec::with_capacity(object.0.len());
+    for (key, value) in object.0 {
+        if let Some(f) = input.field(&key)? {
+            if fields.iter().any(|(g, _)| *g == f) {
+                return Err(format!("{key:?} gives the field {f} twice"));
+            }
+            fields.push((f, value));
+        }
+    }
+    parse(&fields, None, input, pixels)
 }
 
 /// Every field, in the order of [`Fields`]' slots.

@@ -13,6 +13,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use uee_embodiment::{Calibration, Given, LiveConfig, LogRecord, Object, Reading, Scalar, Setting};
+use uee_embodiment::{BINS, MODALITY_NAMES};
 
 use super::{PilotSession, PilotStep};
 use crate::lines::{reader_lines, text_lines, LinesRead, SourceLine};
@@ -266,11 +267,23 @@ fn log_of_lines(lines: impl Iterator<Item = Result<SourceLine, DataError>>, orig
             (LogRecord::Header(_), Some(_)) => return Err(err(i + 1, "a second session header".into())),
             (_, None) => return Err(err(i + 1, "a session log starts with its header".into())),
             (LogRecord::Step(step), Some(_)) => {
-                if step.accepted {
-                    let bins = step.output.bins.ok_or_else(|| err(i + 1, "an accepted step without bins".into()))?;
-                    steps.push(PilotStep { setting, bins });
+                // Each decision observed the step's bins under the setting in force before it.
+                for output in &step.outputs {
+                    if step.accepted {
+                        let bins = output.bins.ok_or_else(|| err(i + 1, "an accepted step without bins".into()))?;
+                        if let Some((m, b)) = bins
+                            .iter()
+                            .zip(BINS)
+                            .enumerate()
+                            .find_map(|(m, (b, n))| b.filter(|&b| b >= n).map(|b| (m, b)))
+                        {
+                            let why = format!("bins: {} = {b} is out of range 0..{}", MODALITY_NAMES[m], BINS[m]);
+                            return Err(err(i + 1, why));
+                        }
+                        steps.push(PilotStep { setting, bins });
+                    }
+                    setting = Setting::try_from(output.setting).map_err(|e| err(i + 1, format!("setting: {e}")))?;
                 }
-                setting = Setting::try_from(step.output.setting).map_err(|e| err(i + 1, format!("setting: {e}")))?;
             }
             (LogRecord::Summary(_), Some(_)) => {}
         }
@@ -422,7 +435,9 @@ mod tests {
                 Some(&calibration),
             );
             match (&step.rejected, row) {
-                (None, Ok(loaded)) => assert_eq!(step.output.bins, Some(loaded.sessions[0].steps[0].bins), "{fields}"),
+                (None, Ok(loaded)) => {
+                    assert_eq!(step.outputs[0].bins, Some(loaded.sessions[0].steps[0].bins), "{fields}")
+                }
                 (Some(why), Err(e)) => {
                     // The same message, the position in the line aside.
                     let unplaced = |m: &str| m.split(" at line ").next().unwrap_or_default().to_string();
@@ -475,7 +490,7 @@ mod tests {
             };
             let step = session.step(k + 1, &Line::Bytes(text.clone().into_bytes())).unwrap();
             lines.push((text, step.rejected.is_none()));
-            decisions.push(step.output.setting);
+            decisions.push(step.outputs[0].setting);
         }
         let _ = session.close(uee_embodiment::Ending::EndOfInput, "end");
         let text = std::fs::read_to_string(&path).unwrap();
