@@ -124,3 +124,13 @@ def test_bad_samples_are_refused_and_hold_the_setting(session):
     # Lost gaze (null coordinates) is an invalid sample, taken, counted in the step's quality.
     with uee.LiveController(tmp / "config.toml") as live:
         assert live.push(dict(stream="gaze", t=0.0, x=None, y=None, pupil=0.0)) == [] and live.last_error is None
+
+
+def test_a_session_of_samples_needs_a_calibration(tmp_path):
+    text = config_text(250.0)
+    bare = text[: text.index("[calibration]")]
+    with pytest.raises(ValueError, match=r"calibration: a session of raw samples \(\[signals\]\) needs a \[calibration\]"):
+        uee.LiveController(bare)
+    # uee features needs none: it writes the signals without their bins.
+    (tmp_path / "rec.jsonl").write_text(json.dumps(dict(stream="gaze", t=0.0, x=0.5, y=0.5, pupil=3.0)) + "\n")
+    assert len(uee.features(tmp_path / "rec.jsonl", bare)) == 1

@@ -21,6 +21,15 @@ pub enum ConfigSource {
 }
 
 impl ConfigSource {
+    /// Where the configuration comes from, as messages name it.
+    pub fn origin(&self) -> String {
+        match self {
+            Self::Default => "the default configuration".into(),
+            Self::File(path) => path.display().to_string(),
+            Self::Text { origin, .. } => origin.clone(),
+        }
+    }
+
     /// A file when `path` is given, else the default.
     pub fn file_or_default(path: Option<&Path>) -> Self {
         path.map_or(Self::Default, |p| Self::File(p.to_path_buf()))
@@ -34,8 +43,8 @@ pub fn live_controller(source: &ConfigSource) -> Result<LiveController> {
             return LiveController::new(LiveConfig::default())
                 .map_err(|e| Error::failed(format!("the default configuration: {e}")))
         }
-        ConfigSource::File(path) => (inputs::read_text(path)?, path.display().to_string()),
-        ConfigSource::Text { text, origin } => (text.clone(), origin.clone()),
+        ConfigSource::File(path) => (inputs::read_text(path)?, source.origin()),
+        ConfigSource::Text { text, .. } => (text.clone(), source.origin()),
     };
     let config: LiveConfig = toml::from_str(&text).map_err(|e| Error::usage(format!("{origin}: {e}")))?;
     LiveController::new(config).map_err(|e| located(&e, &text, &origin))

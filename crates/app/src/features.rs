@@ -197,7 +197,7 @@ impl Cell {
 
 fn row(operator: &str, f: &Features, calibration: Option<&Calibration>) -> Vec<Cell> {
     let number = |x: Option<f64>| x.map_or(Cell::Missing, Cell::Number);
-    let bins = calibration.map(|c| f.reading(c));
+    let bins = calibration.map(|c| f.reading(Some(c)));
     let mut out = vec![
         Cell::Text(operator.to_string()),
         Cell::Number(f.end),

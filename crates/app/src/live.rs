@@ -31,6 +31,12 @@ pub struct LogTarget {
 /// Opens a session: the controller of `config`, logging to `log` (its header written now).
 pub fn open(config: &ConfigSource, log: Option<&LogTarget>) -> Result<LiveSession> {
     let controller = config::live_controller(config)?;
+    if controller.takes_samples() && controller.config().calibration.is_none() {
+        return Err(Error::usage(format!(
+            "{}: calibration: a session of raw samples ([signals]) needs a [calibration] to bin the signals they give",
+            config.origin()
+        )));
+    }
     let file = log.map(|l| open_log(&l.path, l.overwrite)).transpose()?;
     let log = file.zip(log.map(|l| l.path.as_path()));
     LiveSession::new(controller, log).map_err(|e| Error::failed(e.to_string()))

@@ -50,12 +50,6 @@ pub struct LiveConfig {
 impl LiveConfig {
     /// Checks what [`UeeConfig::build`] does not: the calibration, and keys that mean nothing live.
     pub fn check(&self) -> Result<(), ControllerError> {
-        if self.signals.is_some() && self.calibration.is_none() {
-            return Err(ControllerError::Config {
-                field: "calibration",
-                why: "raw samples ([signals]) need a [calibration] to bin the signals they give".into(),
-            });
-        }
         if self.controller.calibration_prior.is_some() {
             return Err(ControllerError::Config {
                 field: "calibration_prior",
@@ -318,10 +312,11 @@ impl LiveController {
             .expect("there is a pipeline")
             .push(sample, &mut closed)
             .map_err(|e| BadInput(e.to_string()))?;
-        let calibration = self.config.calibration.expect("checked: samples come with a calibration");
+        // Without a calibration only the task's outcome is binned (a session refuses to open so).
+        let calibration = self.config.calibration;
         let mut outputs = Vec::with_capacity(closed.len());
         for f in closed {
-            let reading = f.reading(&calibration);
+            let reading = f.reading(calibration.as_ref());
             let mut output = self.decide(Some(f.end), reading).map_err(|(bad, _)| bad)?;
             output.features = Some(f);
             outputs.push(output);

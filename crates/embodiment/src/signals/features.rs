@@ -278,13 +278,14 @@ impl Features {
         }
     }
 
-    /// The step's bins through `calibration`, a missing signal missing.
-    pub fn reading(&self, calibration: &Calibration) -> Reading {
+    /// The step's bins through `calibration`, a missing signal missing (and without a
+    /// calibration every signal but the task's).
+    pub fn reading(&self, calibration: Option<&Calibration>) -> Reading {
         let mut out: Reading = [None; 5];
         for m in Modality::ALL {
             out[m.index()] = match m {
                 Modality::Task => self.task_success.map(|ok| usize::from(!ok)),
-                _ => self.signal(m).zip(calibration.of(m)).map(|(v, c)| c.bin(v).1),
+                _ => self.signal(m).zip(calibration.and_then(|c| c.of(m))).map(|(v, c)| c.bin(v).1),
             };
         }
         out

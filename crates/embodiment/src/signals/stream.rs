@@ -150,6 +150,9 @@ pub struct Processor {
     trace: Option<Trace>,
     /// Close steps only at the end (the tests' reference: every step from the whole run).
     lazy: bool,
+    /// The time the next step is due at (its end), and the last gaze sample's.
+    due: f64,
+    last_gaze: f64,
 }
 
 impl Processor {
@@ -185,6 +188,8 @@ impl Processor {
             step: 0,
             trace: trace.then(Trace::default),
             lazy: false,
+            due: f64::NEG_INFINITY,
+            last_gaze: f64::NEG_INFINITY,
         })
     }
 
@@ -284,6 +289,7 @@ impl Processor {
         } else {
             (f64::NAN, f64::NAN)
         };
+        self.last_gaze = g.t;
         self.store.gaze.push(g);
         self.store.degrees.push(degrees);
         self.store.times.push(g.t);
@@ -529,6 +535,11 @@ impl Processor {
     /// baseline, and the steps that close (all of them, with `last`).
     fn settle(&mut self, last: bool, out: &mut Vec<Features>) {
         let Some(first) = self.first else { return };
+        // Most samples settle nothing: no step due, the stretch under way, the detectors tuned.
+        let stretch_on = self.stretch.is_some() && self.now - self.last_gaze <= self.o.gaze_timeout;
+        if !last && self.tuned.is_some() && (self.stretch.is_none() || stretch_on) && self.now < self.due {
+            return;
+        }
         let baseline_end = first + self.o.baseline[1];
         if self.tuned.is_none() && (last || self.now >= baseline_end) {
             self.tune();
@@ -536,6 +547,11 @@ impl Processor {
         let timed_out = |s: &Self| s.store.len() > 0 && s.now - s.store.time(s.store.len() - 1) > s.o.gaze_timeout;
         if self.stretch.is_some() && (last || timed_out(self)) {
             self.end_stretch();
+        }
+        // The rest waits for a step to be due (what it settles does not depend on when).
+        self.due = first + (self.step + 1) as f64 * self.o.step;
+        if !(last || self.now >= self.due) {
+            return;
         }
         if self.tuned.is_some() {
             self.clean(last);
@@ -558,6 +574,7 @@ impl Processor {
             }
             out.push(self.close_step(start, end, start >= baseline_end));
             self.step += 1;
+            self.due = first + (self.step + 1) as f64 * self.o.step;
         }
         let keep = self.keep_from(first);
         self.store.trim(keep);
@@ -706,16 +723,20 @@ impl Processor {
 pub fn merged(recording: &super::Recording) -> impl Iterator<Item = Sample> + '_ {
     let (mut g, mut h, mut e) = (0, 0, 0);
     std::iter::from_fn(move || {
-        let next = [
-            recording.events.get(e).map(|x| x.0),
-            recording.hand.get(h).map(|x| x.0),
-            recording.gaze.get(g).map(|x| x.t),
-        ];
-        let (k, _) = next
-            .iter()
-            .enumerate()
-            .filter_map(|(k, t)| t.map(|t| (k, t)))
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))?;
+        let inf = f64::INFINITY;
+        let te = recording.events.get(e).map_or(inf, |x| x.0);
+        let th = recording.hand.get(h).map_or(inf, |x| x.0);
+        let tg = recording.gaze.get(g).map_or(inf, |x| x.t);
+        let k = if te <= th && te <= tg {
+            0
+        } else if th <= tg {
+            1
+        } else {
+            2
+        };
+        if te.min(th).min(tg) == inf {
+            return None; // no sample is at infinity: every stream is done
+        }
         Some(match k {
             0 => {
                 e += 1;
