@@ -24,22 +24,13 @@ pub struct FeaturesJob {
     pub figure_minute: Option<usize>,
 }
 
-/// How a features file is written.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FeaturesFormat {
-    Csv,
-    JsonLines,
-}
+/// How a features file is written: as the recordings' files are, by its name.
+pub use uee_study::recordings::FileKind as FeaturesFormat;
 
-impl FeaturesFormat {
-    /// The format a file name asks for: `.csv`, or `.jsonl` / `.ndjson` / `.json`.
-    pub fn of(path: &Path) -> Result<Self> {
-        match path.extension().and_then(|e| e.to_str()) {
-            Some("csv") => Ok(Self::Csv),
-            Some("jsonl" | "ndjson" | "json") => Ok(Self::JsonLines),
-            _ => Err(Error::argument("out", format!("{}: give a .csv or .jsonl file", path.display()))),
-        }
-    }
+/// The format `--out`'s name asks for.
+fn format_of(path: &Path) -> Result<FeaturesFormat> {
+    FeaturesFormat::of(path)
+        .ok_or_else(|| Error::argument("out", format!("{}: give a .csv or .jsonl file", path.display())))
 }
 
 /// What the pipeline found in each recording.
@@ -63,7 +54,7 @@ fn recording_files(path: &Path) -> Result<(String, Vec<PathBuf>)> {
         return Ok((name, vec![path.to_path_buf()]));
     }
     let discovery = crate::inputs::Discovery {
-        takes: |n| [".csv", ".jsonl", ".ndjson", ".json"].iter().any(|e| n.ends_with(e)),
+        takes: |n| FeaturesFormat::of(Path::new(n)).is_some(),
         own: &[],
         none_found: "no .csv or .jsonl files in this folder",
     };
@@ -126,7 +117,7 @@ fn minute_figure(
 /// asked for) beside it as `STEM_minute_M.svg` and `.png`, all whole or none; a bad name or an
 /// existing file (unless `overwrite`) is refused before any work.
 pub fn features_to(job: &FeaturesJob, out: &Path, overwrite: bool) -> Result<(FeatureSet, Vec<PathBuf>)> {
-    let format = FeaturesFormat::of(out)?;
+    let format = format_of(out)?;
     let figure_paths = figure_paths(out, job.figure_minute);
     for p in std::iter::once(out.to_path_buf()).chain(figure_paths.iter().cloned()) {
         crate::fit::refuse_existing(&p, overwrite)?;

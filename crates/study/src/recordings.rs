@@ -53,6 +53,25 @@ pub fn extract_all(recordings: &[Vec<PathBuf>], options: &FeatureOptions) -> Res
         .collect()
 }
 
+/// The kinds of file a recording is read from, and a features file written as, by the name's
+/// extension: `.csv`, or JSON lines as `.jsonl`, `.ndjson` or `.json`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    Csv,
+    JsonLines,
+}
+
+impl FileKind {
+    /// The kind of `path`, if it is one.
+    pub fn of(path: &Path) -> Option<Self> {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("csv") => Some(Self::Csv),
+            Some("jsonl" | "ndjson" | "json") => Some(Self::JsonLines),
+            _ => None,
+        }
+    }
+}
+
 /// A recording's name in messages: its files.
 fn origin_of(files: &[PathBuf]) -> String {
     files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(" + ")
@@ -61,13 +80,12 @@ fn origin_of(files: &[PathBuf]) -> String {
 fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) -> Result<(), DataError> {
     let origin = path.display().to_string();
     let err = |line: usize, why: String| DataError { origin: origin.clone(), line, why };
-    let kind = path.extension().and_then(|e| e.to_str());
-    if !matches!(kind, Some("csv" | "jsonl" | "ndjson" | "json")) {
+    let Some(kind) = FileKind::of(path) else {
         return Err(err(0, "unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json".into()));
-    }
+    };
     let file = std::fs::File::open(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
     let size = file.metadata().ok().filter(|m| m.is_file()).map_or(0, |m| m.len());
-    if kind == Some("csv") && (PARALLEL_FROM_BYTES..=PARALLEL_TO_BYTES).contains(&size) {
+    if kind == FileKind::Csv && (PARALLEL_FROM_BYTES..=PARALLEL_TO_BYTES).contains(&size) {
         use std::io::Read;
         let mut bytes = Vec::with_capacity(size as usize);
         file.take(PARALLEL_TO_BYTES).read_to_end(&mut bytes).map_err(|e| err(0, format!("cannot read: {e}")))?;
@@ -79,8 +97,8 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
         return builder.append(alone).map_err(|why| err(0, why));
     }
     match kind {
-        Some("csv") => csv_into(file, &origin, input, pixels, builder),
-        _ => json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder),
+        FileKind::Csv => csv_into(file, &origin, input, pixels, builder),
+        FileKind::JsonLines => json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder),
     }
 }
 
