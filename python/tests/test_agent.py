@@ -411,3 +411,34 @@ def test_an_edit_in_place_is_seen_and_nothing_else_rebuilds():
     agent.gamma = float(agent.gamma)
     agent.infer_policies()
     assert agent._core is core
+
+
+def test_sample_action_sees_the_policies_and_options_it_reads():
+    """sample_action checks only what it reads of the model (the policies and the options): a
+    policy edited in place, or the action selection changed, reaches it, as in pymdp; an edit of
+    C before it reaches the engine at the next infer_policies, which reads C."""
+    M, _ = random_model(np.random.default_rng(21))
+    kw = dict(A=M["A"], B=M["B"], C=M["C"], A_factor_list=M["A_factor_list"], B_factor_list=M["B_factor_list"],
+              action_selection="deterministic", sampling_mode="full")
+    agent, theirs = uee.Agent(**kw), PymdpAgent(**kw)
+    obs = [0 for _ in M["A"]]
+    same("qs", agent.infer_states(obs), theirs.infer_states(obs))
+    same("q_pi", agent.infer_policies()[0], theirs.infer_policies()[0])
+    best = int(np.argmax(theirs.q_pi))
+    core = agent._core
+    np.testing.assert_array_equal(agent.sample_action(), theirs.sample_action())
+    assert agent._core is core, "nothing changed: no push"
+    # The most probable policy's actions edited in place: the next action follows them.
+    for p in (agent.policies, theirs.policies):
+        p[best][0, :] = [n - 1 for n in theirs.num_controls]
+    np.testing.assert_array_equal(agent.sample_action(), theirs.sample_action())
+    np.testing.assert_array_equal(agent.sample_action(), [n - 1 for n in theirs.num_controls])
+    assert agent._core is not core
+    # C edited before sample_action: pushed at the next call that reads it.
+    core = agent._core
+    agent.C[0][0] += 2.0
+    theirs.C[0][0] += 2.0
+    agent.sample_action()
+    assert agent._core is core
+    same("q_pi", agent.infer_policies()[0], theirs.infer_policies()[0])
+    assert agent._core is not core

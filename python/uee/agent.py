@@ -279,6 +279,21 @@ class Agent:
         """The engine, given the arrays and options as they stand now (its state kept)."""
         if self._changed():
             self._core = _uee.StatefulAgent(**self._arguments(), state_from=self._core)
+            self.__dict__.pop("_policies_snapshot", None)
+        if "_policies_snapshot" not in self.__dict__:
+            snapshot = _uee.Snapshot()
+            snapshot.changed(self.policies)
+            self._policies_snapshot = snapshot
+        return self._core
+
+    def _engine_for_actions(self):
+        """The engine for `sample_action`, which reads of the model only the policies and the
+        options: an edit of another array reaches the engine at the next call that reads it."""
+        snapshot = self.__dict__.get("_policies_snapshot")
+        if (snapshot is None or self._options() != self.__dict__.get("_synced_options")
+                or snapshot.changed(self.policies)):
+            self.__dict__.pop("_policies_snapshot", None)
+            return self._engine()
         return self._core
 
     def _pull(self, A=False, B=False, D=False):
@@ -295,7 +310,8 @@ class Agent:
     # A copy (copy.deepcopy, pickle, multiprocessing) carries the arrays and the engine's state.
 
     def __getstate__(self):
-        state = {k: v for k, v in self.__dict__.items() if k not in ("_core", "_snapshot", "_synced_options")}
+        state = {k: v for k, v in self.__dict__.items()
+                 if k not in ("_core", "_snapshot", "_synced_options", "_policies_snapshot")}
         state["_engine_state"] = self._engine().state()
         return state
 
@@ -385,7 +401,7 @@ class Agent:
 
     def sample_action(self):
         """As pymdp: from the action marginals or the most probable policy, deterministic or stochastic."""
-        return self._engine().sample_action(_sample, _choose)
+        return self._engine_for_actions().sample_action(_sample, _choose)
 
     def _sample_action_test(self):
         """`sample_action` that also returns what the action was chosen from (pymdp's test

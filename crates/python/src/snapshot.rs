@@ -22,12 +22,13 @@ pub struct Snapshot {
     parts: Vec<Part>,
 }
 
-/// A C-contiguous array's bytes, borrowed; `None` for another layout.
-fn contiguous_bytes<'a>(a: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [u8]> {
+/// A C-contiguous array's bytes (its items of `itemsize` bytes), borrowed; `None` for another
+/// layout.
+fn contiguous_bytes<'a>(a: &'a Bound<'_, PyUntypedArray>, itemsize: usize) -> Option<&'a [u8]> {
     if !a.is_c_contiguous() {
         return None;
     }
-    let n = a.len() * a.dtype().itemsize();
+    let n = a.len() * itemsize;
     if n == 0 {
         return Some(&[]);
     }
@@ -52,26 +53,20 @@ fn put(part: Part, at: &mut usize, parts: &mut Vec<Part>, same: &mut bool) {
     *at += 1;
 }
 
-/// What [`visit`] needs of NumPy, looked up once per call.
-struct Kinds<'py> {
-    object: Bound<'py, numpy::PyArrayDescr>,
+/// What [`visit`] needs of NumPy: the object dtype's number.
+struct Kinds {
+    object: std::ffi::c_int,
 }
 
 /// Visits `x`: None, an array (an object array's members each), or a list or tuple of members.
-fn visit(
-    x: &Bound<'_, PyAny>,
-    kinds: &Kinds<'_>,
-    at: &mut usize,
-    parts: &mut Vec<Part>,
-    same: &mut bool,
-) -> PyResult<()> {
+fn visit(x: &Bound<'_, PyAny>, kinds: &Kinds, at: &mut usize, parts: &mut Vec<Part>, same: &mut bool) -> PyResult<()> {
     if x.is_none() {
         put(Part::Nothing, at, parts, same);
         return Ok(());
     }
     if let Ok(a) = x.cast::<PyUntypedArray>() {
         let dtype = a.dtype();
-        if dtype.is_equiv_to(&kinds.object) {
+        if dtype.num() == kinds.object {
             if let Ok(members) = a.cast::<numpy::PyArray1<Py<PyAny>>>() {
                 // SAFETY: read with the GIL held, each member taken (a new reference) before any
                 // is visited, so no Python code runs while the slice is read. Unchecked: the
@@ -95,13 +90,15 @@ fn visit(
         }
         let key = (dtype.char(), dtype.itemsize());
         // Compared in place while it matches; copied only when it changed.
-        if let (Some(Part::Array { dtype: d, shape: s, bytes: b }), Some(now)) = (parts.get(*at), contiguous_bytes(a)) {
+        if let (Some(Part::Array { dtype: d, shape: s, bytes: b }), Some(now)) =
+            (parts.get(*at), contiguous_bytes(a, key.1))
+        {
             if *d == key && s.as_slice() == a.shape() && b.as_slice() == now {
                 *at += 1;
                 return Ok(());
             }
         }
-        let bytes = match contiguous_bytes(a) {
+        let bytes = match contiguous_bytes(a, key.1) {
             Some(b) => b.to_vec(),
             None => a.call_method0("tobytes")?.extract::<Vec<u8>>()?,
         };
@@ -139,7 +136,7 @@ impl Snapshot {
     #[pyo3(signature = (*groups))]
     fn changed(&mut self, groups: &Bound<'_, PyTuple>) -> PyResult<bool> {
         let (mut at, mut same) = (0usize, true);
-        let kinds = Kinds { object: numpy::dtype::<Py<PyAny>>(groups.py()) };
+        let kinds = Kinds { object: numpy::npyffi::NPY_TYPES::NPY_OBJECT as std::ffi::c_int };
         for g in groups.iter() {
             visit(&g, &kinds, &mut at, &mut self.parts, &mut same)?;
         }

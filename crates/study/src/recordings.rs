@@ -98,7 +98,9 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
     }
     match kind {
         FileKind::Csv => csv_into(file, &origin, input, pixels, builder),
-        FileKind::JsonLines => json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder),
+        FileKind::JsonLines => {
+            json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder)
+        }
     }
 }
 
