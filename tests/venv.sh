@@ -16,6 +16,10 @@ if ! "$venv/bin/python" -c "import pymovements" >/dev/null 2>&1; then
   # The field's tool for fixations (python/tests/test_signals.py checks uee.signals against it).
   "$venv/bin/pip" install -q pymovements==0.28.0
 fi
+if ! "$venv/bin/python" -c "import pyxdf" >/dev/null 2>&1; then
+  # The field's reader of XDF recordings (python/tests/test_xdf.py reads with it what uee reads).
+  "$venv/bin/pip" install -q pyxdf==1.17.5
+fi
 if [ ! -f target/pymdp-sdist/inferactively_pymdp-1.0.4.tar.gz ]; then
   echo "== downloading pymdp 1.0.4's source distribution (its own tests) from PyPI"
   "$venv/bin/pip" download -q --no-deps --no-binary :all: inferactively-pymdp==1.0.4 -d target/pymdp-sdist

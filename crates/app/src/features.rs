@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use uee_embodiment::signals::features::{Extracted, Features};
 use uee_embodiment::signals::FeatureOptions;
 use uee_embodiment::{Calibration, Modality};
+use uee_study::recordings::FileKind;
 
 use crate::config::{self, ConfigSource};
 use crate::{Error, Result};
@@ -24,13 +25,20 @@ pub struct FeaturesJob {
     pub figure_minute: Option<usize>,
 }
 
-/// How a features file is written: as the recordings' files are, by its name.
-pub use uee_study::recordings::FileKind as FeaturesFormat;
+/// How a features file is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FeaturesFormat {
+    Csv,
+    JsonLines,
+}
 
-/// The format `--out`'s name asks for.
+/// The format `--out`'s name asks for (by the extensions a recording's files have).
 fn format_of(path: &Path) -> Result<FeaturesFormat> {
-    FeaturesFormat::of(path)
-        .ok_or_else(|| Error::argument("out", format!("{}: give a .csv or .jsonl file", path.display())))
+    match FileKind::of(path) {
+        Some(FileKind::Csv) => Ok(FeaturesFormat::Csv),
+        Some(FileKind::JsonLines) => Ok(FeaturesFormat::JsonLines),
+        _ => Err(Error::argument("out", format!("{}: give a .csv or .jsonl file", path.display()))),
+    }
 }
 
 /// What the pipeline found in each recording.
@@ -54,9 +62,9 @@ fn recording_files(path: &Path) -> Result<(String, Vec<PathBuf>)> {
         return Ok((name, vec![path.to_path_buf()]));
     }
     let discovery = crate::inputs::Discovery {
-        takes: |n| FeaturesFormat::of(Path::new(n)).is_some(),
+        takes: |n| FileKind::of(Path::new(n)).is_some(),
         own: &[],
-        none_found: "no .csv or .jsonl files in this folder",
+        none_found: "no .csv, .jsonl or .xdf files in this folder",
     };
     let found = crate::inputs::discover(&[path.to_path_buf()], &discovery)?;
     Ok((name, found.files))

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use uee_embodiment::signals::features::{ExtractError, Extracted};
 use uee_embodiment::signals::recording::{parse, sample_of, Builder, Input, Pixels};
+use uee_embodiment::signals::xdf;
 use uee_embodiment::signals::{extract, FeatureOptions, Recording};
 use uee_embodiment::{Object, Scalar};
 
@@ -54,11 +55,13 @@ pub fn extract_all(recordings: &[Vec<PathBuf>], options: &FeatureOptions) -> Res
 }
 
 /// The kinds of file a recording is read from, and a features file written as, by the name's
-/// extension: `.csv`, or JSON lines as `.jsonl`, `.ndjson` or `.json`.
+/// extension: `.csv`, JSON lines as `.jsonl`, `.ndjson` or `.json`, and (recordings) `.xdf`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FileKind {
     Csv,
     JsonLines,
+    /// A Lab Streaming Layer recording (LabRecorder's); a recording only, not a features file.
+    Xdf,
 }
 
 impl FileKind {
@@ -67,6 +70,7 @@ impl FileKind {
         match path.extension().and_then(|e| e.to_str()) {
             Some("csv") => Some(Self::Csv),
             Some("jsonl" | "ndjson" | "json") => Some(Self::JsonLines),
+            Some("xdf") => Some(Self::Xdf),
             _ => None,
         }
     }
@@ -81,8 +85,12 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
     let origin = path.display().to_string();
     let err = |line: usize, why: String| DataError { origin: origin.clone(), line, why };
     let Some(kind) = FileKind::of(path) else {
-        return Err(err(0, "unknown kind of file: give .csv, or JSON lines as .jsonl / .ndjson / .json".into()));
+        return Err(err(0, "unknown kind of file: give .csv, JSON lines as .jsonl / .ndjson / .json, or .xdf".into()));
     };
+    if kind == FileKind::Xdf {
+        let bytes = std::fs::read(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
+        return xdf_into(&bytes, input, pixels, builder).map_err(|why| err(0, why));
+    }
     let file = std::fs::File::open(path).map_err(|e| err(0, format!("cannot read: {e}")))?;
     let size = file.metadata().ok().filter(|m| m.is_file()).map_or(0, |m| m.len());
     if kind == FileKind::Csv && (PARALLEL_FROM_BYTES..=PARALLEL_TO_BYTES).contains(&size) {
@@ -98,10 +106,48 @@ fn read_into(path: &Path, input: &Input, pixels: Pixels, builder: &mut Builder) 
     }
     match kind {
         FileKind::Csv => csv_into(file, &origin, input, pixels, builder),
+        FileKind::Xdf => unreachable!("read above"),
         FileKind::JsonLines => {
             json_into(reader_lines(std::io::BufReader::new(file), &origin, |_| {}), &origin, input, pixels, builder)
         }
     }
+}
+
+/// An XDF recording's gaze, hand and task streams (see `uee_embodiment::signals::xdf`).
+fn xdf_into(bytes: &[u8], input: &Input, pixels: Pixels, builder: &mut Builder) -> Result<(), String> {
+    let streams = xdf::read(bytes).map_err(|e| e.to_string())?;
+    let mut seen: Vec<(&'static str, &str)> = Vec::new();
+    for s in &streams {
+        if let Some(stream) = input.streams.of(s) {
+            if let Some((_, other)) = seen.iter().find(|(k, _)| *k == stream) {
+                return Err(format!(
+                    "two streams are the {stream} stream: {other:?} and {:?}; name one under [signals.input.streams]",
+                    s.name
+                ));
+            }
+            seen.push((stream, &s.name));
+        }
+    }
+    if seen.is_empty() {
+        let all: Vec<String> = streams.iter().map(|s| format!("{:?} (type {:?})", s.name, s.kind)).collect();
+        return Err(format!(
+            "no gaze, hand or task stream among {}; name them under [signals.input.streams]",
+            if all.is_empty() { "none".to_string() } else { all.join(", ") }
+        ));
+    }
+    xdf::records(&streams, &input.streams, |stream, k, fields| {
+        let at = |why: String| format!("the {stream} stream's sample {}: {why}", k + 1);
+        let mut named = Vec::new();
+        for (key, value) in fields.map_err(at)? {
+            if let Some(f) = input.field(&key).map_err(at)? {
+                if named.iter().any(|(g, _)| *g == f) {
+                    return Err(at(format!("{key:?} gives the field {f} twice")));
+                }
+                named.push((f, value));
+            }
+        }
+        builder.push(parse(&named, Some(stream), input, pixels).map_err(at)?).map_err(at)
+    })
 }
 
 fn json_into(

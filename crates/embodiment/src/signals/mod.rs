@@ -14,6 +14,7 @@ pub mod recording;
 pub mod stream;
 pub mod task;
 mod velocity;
+pub mod xdf;
 
 pub use blinks::{blinks, BlinkOptions};
 pub use entropy::{transition_entropy, Area, SelfTransitions};

@@ -87,6 +87,8 @@ pub struct Input {
     pub min_confidence: f64,
     /// Whether a CSV column that is no field is skipped (else refused).
     pub ignore_other_columns: bool,
+    /// An XDF recording's streams: which is the gaze, the hand, the task.
+    pub streams: super::xdf::StreamNames,
 }
 
 impl Default for Input {
@@ -97,6 +99,7 @@ impl Default for Input {
             coordinates: Coordinates::Normalized,
             min_confidence: 0.6,
             ignore_other_columns: false,
+            streams: Default::default(),
         }
     }
 }
