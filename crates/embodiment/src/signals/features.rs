@@ -20,8 +20,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::entropy::{Area, SelfTransitions};
-use super::recording::{Input, Recording};
-use super::stream::{merged, Processor, StreamError};
+use super::recording::Input;
 use super::task::Fixation;
 use super::{BlinkOptions, Display, Event, VelocityMethod};
 use crate::observation::{Calibration, Modality, Reading};
@@ -303,25 +302,10 @@ pub struct Extracted {
     pub steps: Vec<Features>,
 }
 
-/// The features of every step of `recording`, from its first gaze sample to its last sample of
-/// any stream: its samples through a [`Processor`], the options checked first.
-pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extracted, ExtractError> {
-    let mut processor = Processor::new(options.clone(), true)?;
-    let mut steps = Vec::new();
-    for sample in merged(recording) {
-        processor.push(sample, &mut steps).map_err(|e| match e {
-            StreamError::Backwards { t, last } => ExtractError::Backwards { t, last },
-            StreamError::Extract(e) => e,
-        })?;
-    }
-    let extracted = processor.finish(&mut steps);
-    Ok(Extracted { steps, ..extracted })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::signals::GazeSample;
+    use crate::signals::{extract, GazeSample, Recording};
 
     fn options() -> FeatureOptions {
         let text =

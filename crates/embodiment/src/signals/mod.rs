@@ -18,9 +18,9 @@ pub mod xdf;
 
 pub use blinks::{blinks, BlinkOptions};
 pub use entropy::{transition_entropy, Area, SelfTransitions};
-pub use features::{extract, FeatureOptions, Features, FixationMethod};
+pub use features::{FeatureOptions, Features, FixationMethod};
 pub use fixations::{idt, ivt, Event};
 pub use geometry::{Display, DisplayError};
 pub use recording::{GazeSample, Recording};
-pub use stream::{Processor, StreamError};
+pub use stream::{extract, Processor, StreamError};
 pub use velocity::{velocities, VelocityMethod};

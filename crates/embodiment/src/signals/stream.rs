@@ -33,6 +33,7 @@ use super::pupil::Cleaner;
 use super::recording::{GazeSample, Sample};
 use super::task::{Fixation, Target, TaskEvent};
 use super::velocity::VelocityStream;
+use super::Recording;
 use super::{entropy::Area, Event};
 
 /// Why a sample is refused (nothing changed).
@@ -718,6 +719,21 @@ impl Processor {
     }
 }
 
+/// The features of every step of `recording`, from its first gaze sample to its last sample of
+/// any stream: its samples through a [`Processor`], the options checked first.
+pub fn extract(recording: &Recording, options: &FeatureOptions) -> Result<Extracted, ExtractError> {
+    let mut processor = Processor::new(options.clone(), true)?;
+    let mut steps = Vec::new();
+    for sample in merged(recording) {
+        processor.push(sample, &mut steps).map_err(|e| match e {
+            StreamError::Backwards { t, last } => ExtractError::Backwards { t, last },
+            StreamError::Extract(e) => e,
+        })?;
+    }
+    let extracted = processor.finish(&mut steps);
+    Ok(Extracted { steps, ..extracted })
+}
+
 /// A recording's samples in time order: task events first, then hand, then gaze samples among
 /// those of one time.
 pub fn merged(recording: &super::Recording) -> impl Iterator<Item = Sample> + '_ {
@@ -758,7 +774,7 @@ pub fn merged(recording: &super::Recording) -> impl Iterator<Item = Sample> + '_
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::signals::{extract, Recording};
+    use crate::signals::extract;
     use proptest::prelude::*;
 
     fn options(fixations: &str) -> FeatureOptions {
