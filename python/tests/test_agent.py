@@ -428,11 +428,14 @@ def test_sample_action_sees_the_policies_and_options_it_reads():
     core = agent._core
     np.testing.assert_array_equal(agent.sample_action(), theirs.sample_action())
     assert agent._core is core, "nothing changed: no push"
-    # The most probable policy's actions edited in place: the next action follows them.
+    # The most probable policy's first actions edited in place (each to another control where
+    # the factor has more than one): the next action follows them.
+    edited = [(int(a) + 1) % n for a, n in zip(theirs.policies[best][0], theirs.num_controls)]
+    assert edited != [int(a) for a in theirs.policies[best][0]]
     for p in (agent.policies, theirs.policies):
-        p[best][0, :] = [n - 1 for n in theirs.num_controls]
+        p[best][0, :] = edited
     np.testing.assert_array_equal(agent.sample_action(), theirs.sample_action())
-    np.testing.assert_array_equal(agent.sample_action(), [n - 1 for n in theirs.num_controls])
+    np.testing.assert_array_equal(agent.sample_action(), edited)
     assert agent._core is not core
     # C edited before sample_action: pushed at the next call that reads it.
     core = agent._core
