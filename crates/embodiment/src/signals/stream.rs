@@ -493,30 +493,26 @@ impl Processor {
 
     /// No fixation still to come ends before this.
     fn offsets_from(&self) -> f64 {
-        if !self.held.is_empty() {
-            return self.held[0].t;
-        }
-        let Some(stretch) = &self.stretch else { return self.now };
-        let unclassified = |i: usize| if i < self.store.len() { self.store.time(i) } else { self.now };
-        match (&stretch.ivt, &stretch.idt, &stretch.velocity) {
-            (Some(_), _, None) => self.now,
-            (Some(ivt), _, Some(v)) => ivt.under_way().unwrap_or_else(|| unclassified(stretch.first + v.given())),
-            (_, Some(idt), _) => unclassified(idt.ends_from()),
-            _ => self.now,
-        }
+        self.fixations_from(IvtRun::under_way, IdtScan::ends_from)
     }
 
     /// No fixation still to come begins before this.
     fn onsets_from(&self) -> f64 {
+        self.fixations_from(IvtRun::began, IdtScan::start)
+    }
+
+    /// The time no fixation still to come reaches back before, as the detector under way bounds
+    /// it: I-VT's run under way (`ivt`), else its first sample not yet classified; I-DT's sample
+    /// `idt` names; without samples held, a stretch or a detector, the clock.
+    fn fixations_from(&self, ivt: fn(&IvtRun) -> Option<f64>, idt: fn(&IdtScan) -> usize) -> f64 {
         if !self.held.is_empty() {
             return self.held[0].t;
         }
         let Some(stretch) = &self.stretch else { return self.now };
         let unclassified = |i: usize| if i < self.store.len() { self.store.time(i) } else { self.now };
         match (&stretch.ivt, &stretch.idt, &stretch.velocity) {
-            (Some(_), _, None) => self.now,
-            (Some(ivt), _, Some(v)) => ivt.began().unwrap_or_else(|| unclassified(stretch.first + v.given())),
-            (_, Some(idt), _) => unclassified(idt.start()),
+            (Some(run), _, Some(v)) => ivt(run).unwrap_or_else(|| unclassified(stretch.first + v.given())),
+            (None, Some(scan), _) => unclassified(idt(scan)),
             _ => self.now,
         }
     }
