@@ -830,8 +830,11 @@ mod tests {
     }
 
     /// Every step the samples before `cut` close is the step of the whole recording, and every
-    /// step that ended a second before the cut (after the baseline period) is closed: closing a step early never uses less than
-    /// the recording would give it.
+    /// step that ended a second before the cut (after the baseline period) is closed: closing a
+    /// step early never uses less than the recording would give it. One wait is by design: when
+    /// the tracker stops (a gap in the gaze of more than `gaze_timeout`), the fixation under way
+    /// at the stop ends only when a sample shows the timeout passed, so until then the steps
+    /// that end less than a second before the last gaze sample stay open.
     fn prefixes_close_the_recordings_steps(seed: u64, rate: f64, method: &str) {
         let o = options(method);
         let r = recording(seed, rate, 40.0);
@@ -861,9 +864,22 @@ mod tests {
                 assert_eq!(s, &whole.steps[k], "seed {seed}, cut {cut}, step {k}");
             }
             // Until the baseline period's end the samples wait for the blinks' delta.
-            let due = whole.steps.iter().filter(|s| s.end <= cut - 1.0 && cut >= 6.0).count();
+            let before = |t: f64| t < cut;
+            let last_gaze = r.gaze.iter().map(|g| g.t).filter(|&t| before(t)).fold(f64::NEG_INFINITY, f64::max);
+            let now = merged(&r).map(|s| s.t()).filter(|&t| before(t)).fold(f64::NEG_INFINITY, f64::max);
+            let next_gaze = r.gaze.iter().map(|g| g.t).find(|&t| !before(t)).unwrap_or(f64::INFINITY);
+            let waiting = next_gaze - last_gaze > o.gaze_timeout && now - last_gaze <= o.gaze_timeout;
+            let due = |end: f64| end <= cut - 1.0 && cut >= 6.0 && !(waiting && end > last_gaze - 1.0);
+            let due = whole.steps.iter().filter(|s| due(s.end)).count();
             assert!(steps.len() >= due, "seed {seed}, cut {cut}: {} steps closed, {due} due", steps.len());
         }
+    }
+
+    /// The recording that showed the wait: its tracker stops at 19.03 s, so at a cut at 20.05 s
+    /// (the last sample a hand's at 20.0) the step [18, 19) waits for the timeout.
+    #[test]
+    fn a_prefix_waits_for_the_timeout_of_a_tracker_stop() {
+        prefixes_close_the_recordings_steps(98156, 60.0, "{ method = \"ivt\", threshold = 30.0, min_duration = 0.08 }");
     }
 
     proptest! {
