@@ -54,6 +54,7 @@ pub use population::{
     TYPE_NAMES, TYPE_POSITIONS,
 };
 pub use session::{
-    outcome_window, run_session, SessionError, SessionOptions, SessionOutcome, SessionRecord, SESSION_STEPS,
+    outcome_window, run_raw_session, run_session, SessionError, SessionOptions, SessionOutcome, SessionRecord,
+    SESSION_STEPS,
 };
 pub use setting::{Gain, Mapping, NotASetting, Setting, FEEDBACK_FLOOR, MECHANICAL_TRANSPARENCY, NUM_SETTINGS};

@@ -1,9 +1,10 @@
 //! Sessions and their outcomes (SPEC section 5).
 
 use crate::controller::{Controller, ControllerError};
-use crate::observation::{Observation, TASK};
+use crate::observation::{Observation, Reading, TASK};
 use crate::operator::{OperatorError, SyntheticOperator};
 use crate::setting::{Gain, Setting};
+use crate::signals::{Agreement, RawLoop, RawSignals, RawSignalsError, StreamError};
 
 /// The paper's session length, in one-second steps.
 pub const SESSION_STEPS: usize = 120;
@@ -32,6 +33,10 @@ pub enum SessionError {
     Operator(#[from] OperatorError),
     #[error(transparent)]
     Controller(#[from] ControllerError),
+    #[error(transparent)]
+    Raw(#[from] RawSignalsError),
+    #[error("raw samples: {0}")]
+    Stream(#[from] StreamError),
 }
 
 /// Everything one session produced, step by step.
@@ -121,6 +126,90 @@ pub fn run_session(
         }
     }
     Ok(rec)
+}
+
+/// [`run_session`] from raw samples: each second the operator's bins are acted out as gaze,
+/// hand and task samples ([`crate::signals::RawOperator`]), the signals pipeline takes them, and
+/// the controller observes each step's features as the samples settle them (missing modalities
+/// left out), so a decision lands in the second after the one it observed, and the setting it
+/// chose holds from the second after that. The last steps are closed when the samples end.
+/// Outcomes are the operator's (its embodiment, its task outcomes); `agreement` counts how the
+/// features found compare with the bins acted out. `signals` draws the samples' randomness.
+pub fn run_raw_session(
+    operator: &mut SyntheticOperator,
+    controller: &mut dyn Controller,
+    steps: usize,
+    raw: &RawSignals,
+    signals: uee_rng::Generator,
+    options: &SessionOptions,
+    agreement: Option<&mut Agreement>,
+) -> Result<SessionRecord, SessionError> {
+    let mut pipeline = RawLoop::new(*raw, signals)?;
+    let mut run = RawRun {
+        rec: SessionRecord::default(),
+        acted: Vec::new(),
+        positions: Vec::new(),
+        tally: Agreement::default(),
+        steps,
+        options,
+    };
+    for t in 0..steps {
+        let s = controller.setting();
+        let obs = operator.step(s)?;
+        let rec = &mut run.rec;
+        rec.settings.push(s.index() as u8);
+        rec.embodiment.push(operator.embodiment() as u8);
+        rec.success.push(obs[TASK] == 0);
+        rec.matched.push(s.mapping() == operator.oracle().mapping());
+        rec.true_type.push(operator.true_type() as u8);
+        if options.record_trace {
+            rec.observations.push(obs);
+        }
+        run.positions.push(operator.position().value());
+        run.acted.push(obs);
+        let closed = pipeline.second(t, s.index(), &obs)?;
+        run.observe(controller, closed)?;
+    }
+    run.observe(controller, pipeline.finish())?;
+    if let Some(a) = agreement {
+        *a = run.tally;
+    }
+    Ok(run.rec)
+}
+
+/// A raw session under way: what it recorded, and what the operator acted out.
+struct RawRun<'a> {
+    rec: SessionRecord,
+    acted: Vec<Observation>,
+    positions: Vec<f64>,
+    tally: Agreement,
+    steps: usize,
+    options: &'a SessionOptions,
+}
+
+impl RawRun<'_> {
+    /// The controller observes the steps the samples closed.
+    fn observe(&mut self, controller: &mut dyn Controller, closed: Vec<(usize, Reading)>) -> Result<(), SessionError> {
+        for (k, reading) in closed.into_iter().filter(|(k, _)| *k < self.steps) {
+            self.tally.add(&self.acted[k], &reading);
+            let decision = controller.observe_partial(k, &reading)?;
+            let rec = &mut self.rec;
+            if self.options.record_trace {
+                rec.choice_steps.push(decision.choice_step);
+                if let Some(q) = controller.beliefs() {
+                    rec.posteriors.push(q.factors.clone());
+                }
+            }
+            if let Some(q) = controller.type_belief().filter(|_| self.options.record_beliefs) {
+                let w =
+                    nearest(controller.type_positions(), self.positions[k]).unwrap_or(usize::from(rec.true_type[k]));
+                rec.belief_type.push(w as u8);
+                rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));
+                rec.map_type.push(uee_aif::first_max(q) as u8);
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The index of the position nearest to `x`, the first on ties.

@@ -15,6 +15,10 @@ impl Controller for FixedSetting {
     fn observe(&mut self, _t: usize, _obs: &Observation) -> Result<Decision, ControllerError> {
         Ok(Decision { setting: self.0, changed: false, choice_step: false })
     }
+
+    fn observe_partial(&mut self, _t: usize, _reading: &Reading) -> Result<Decision, ControllerError> {
+        Ok(Decision { setting: self.0, changed: false, choice_step: false })
+    }
 }
 
 /// Replays a recorded schedule of settings (the Yoked control).
@@ -47,6 +51,10 @@ impl Controller for Yoked {
     }
 
     fn observe(&mut self, t: usize, _obs: &Observation) -> Result<Decision, ControllerError> {
+        self.observe_partial(t, &[None; 5])
+    }
+
+    fn observe_partial(&mut self, t: usize, _reading: &Reading) -> Result<Decision, ControllerError> {
         let before = self.setting();
         self.next = t + 1;
         if self.next > self.schedule.len() {
@@ -174,7 +182,13 @@ impl Controller for Bandit {
     }
 
     fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError> {
-        let hits = u8::from(obs[TASK] == 0) + u8::from(obs[GTE] == 0) + u8::from(obs[LAT] == 2);
+        self.observe_partial(t, &obs.map(Some))
+    }
+
+    /// A missing modality is no hit: the reward counts what was seen to go well.
+    fn observe_partial(&mut self, t: usize, reading: &Reading) -> Result<Decision, ControllerError> {
+        let hits =
+            u8::from(reading[TASK] == Some(0)) + u8::from(reading[GTE] == Some(0)) + u8::from(reading[LAT] == Some(2));
         let r = f64::from(hits) / 3.0;
         let k = self.current;
         self.a[k] += r;

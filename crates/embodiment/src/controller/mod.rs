@@ -80,6 +80,9 @@ pub trait Controller {
     fn setting(&self) -> Setting;
     /// Takes the bins observed at step `t` (0-based) under [`Controller::setting`].
     fn observe(&mut self, t: usize, obs: &Observation) -> Result<Decision, ControllerError>;
+    /// Takes a step whose modalities may be missing (`None`: no valid data for it, as the
+    /// signals pipeline reports raw samples). A complete reading is [`Controller::observe`].
+    fn observe_partial(&mut self, t: usize, reading: &Reading) -> Result<Decision, ControllerError>;
     /// The posterior over the cue-weighting types after the last observation, if it has one.
     fn type_belief(&self) -> Option<&[f64]> {
         None

@@ -258,6 +258,11 @@ impl Controller for UeeController {
         self.observe_choosing(t, obs, choice_step)
     }
 
+    fn observe_partial(&mut self, t: usize, reading: &Reading) -> Result<Decision, ControllerError> {
+        let choice_step = t % self.design.dwell == self.design.dwell - 1;
+        self.observe_reading(t, reading, choice_step)
+    }
+
     fn type_belief(&self) -> Option<&[f64]> {
         self.posterior.as_ref().map(|q| &q[factor::W])
     }
