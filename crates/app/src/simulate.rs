@@ -1,6 +1,9 @@
 //! `simulate`: one operator of the main experiment in one condition, traced step by step, for
 //! `uee simulate` (CSV or JSON lines) and `uee.simulate` (NumPy arrays).
 
+use std::path::{Path, PathBuf};
+
+use uee_embodiment::signals::RawSignals;
 use uee_embodiment::{factor, CueWeighting, SessionRecord, Setting, MODALITY_NAMES};
 use uee_study::{paper, OperatorDraw};
 
@@ -21,6 +24,8 @@ pub struct SimulateJob {
     /// The operator index (its streams are rng(seed, i), rng(seed, i, 0), rng(seed, i, 7)).
     pub operator: usize,
     pub steps: usize,
+    /// Raw samples with these knobs through the signals pipeline (None: the bins).
+    pub signals: Option<RawSignals>,
 }
 
 /// A traced session.
@@ -47,7 +52,11 @@ pub fn simulate(job: &SimulateJob) -> Result<Trace> {
         }
         _ => {}
     }
+    if let Some(Err(e)) = job.signals.map(|k| k.check()) {
+        return Err(Error::argument(e.key, format!("{}; allowed: {}", e.value, e.allowed)));
+    }
     let mut scenario = paper::main_scenario();
+    scenario.signals = job.signals;
     scenario.seed = job.seed;
     scenario.steps = job.steps;
     scenario.operators = scenario.operators.max(job.operator.saturating_add(1));
@@ -58,6 +67,42 @@ pub fn simulate(job: &SimulateJob) -> Result<Trace> {
     let (draw, record) = uee_study::simulate_operator(&scenario, &job.condition, job.operator, job.position)
         .map_err(|e| Error::failed(e.to_string()))?;
     Ok(Trace { condition: job.condition.clone(), draw, record })
+}
+
+/// The files a raw recording folder of `uee simulate --raw` holds.
+pub const RECORDING_FILES: [&str; 4] = ["gaze.csv", "hand.csv", "task.csv", "config.toml"];
+
+/// Runs the session of `job` from raw samples and writes them into the folder `dir` as a
+/// recording that `uee features` reads (`gaze.csv`, `hand.csv`, `task.csv`) with the
+/// `config.toml` it reads them with (the `[signals]` and `[calibration]` the session's pipeline
+/// ran), all whole or none. Existing files are refused before any work unless `overwrite`.
+pub fn simulate_recording(job: &SimulateJob, dir: &Path, overwrite: bool) -> Result<(Trace, Vec<PathBuf>)> {
+    let knobs = job.signals.ok_or_else(|| Error::argument("signals", "a recording needs raw samples"))?;
+    for name in RECORDING_FILES {
+        crate::fit::refuse_existing(&dir.join(name), overwrite)?;
+    }
+    let trace = simulate(job)?;
+    let samples = trace.record.samples.as_ref().ok_or_else(|| Error::failed("the session kept no raw samples"))?;
+    #[derive(serde::Serialize)]
+    struct Calibrated {
+        calibration: uee_embodiment::Calibration,
+    }
+    let calibration = toml::to_string(&Calibrated { calibration: RawSignals::calibration() })
+        .map_err(|e| Error::failed(format!("calibration: {e}")))?;
+    let config = format!(
+        "# The pipeline of `uee simulate --raw` (operator {}, {}): `uee features DIR --config DIR/config.toml`.\n[signals]\n{}\n{calibration}",
+        trace.draw.index,
+        trace.condition,
+        knobs.options_toml(),
+    );
+    std::fs::create_dir_all(dir).map_err(|e| Error::failed(format!("{}: {e}", dir.display())))?;
+    let mut out = uee_report::OutputDir::create(dir)?;
+    for (name, text) in samples.to_csv() {
+        out.write(name, text.as_bytes())?;
+    }
+    out.write("config.toml", config.as_bytes())?;
+    let written = out.commit()?;
+    Ok((trace, written))
 }
 
 /// One step of a trace (a CSV row or a JSON line of `uee simulate`).
@@ -74,6 +119,19 @@ pub struct SimulatedStep<'a> {
     pub true_type: u8,
     pub choice_step: bool,
     pub belief: Option<StepBelief<'a>>,
+    /// From raw samples: the bins the pipeline found (`null`: missing); `bins` are acted out.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub found: Option<Found>,
+}
+
+/// The bins found in a raw session's samples, by modality.
+#[derive(serde::Serialize)]
+pub struct Found {
+    pub pupil: Option<usize>,
+    pub gte: Option<usize>,
+    pub ghlt: Option<usize>,
+    pub lat: Option<usize>,
+    pub task: Option<usize>,
 }
 
 /// The observed bins, by modality.
@@ -121,6 +179,7 @@ impl Trace {
             true_type: rec.true_type[t],
             choice_step: rec.choice_steps[t],
             belief: rec.posteriors.get(t).map(|q| StepBelief { embodiment: &q[factor::E], weighting: &q[factor::W] }),
+            found: rec.readings.get(t).map(|&[pupil, gte, ghlt, lat, task]| Found { pupil, gte, ghlt, lat, task }),
         })
     }
 
@@ -138,7 +197,11 @@ impl Trace {
         let (e, w) = self.belief_widths();
         let q_e: String = ["low", "mid", "high"].iter().take(e).map(|l| format!(",q_E_{l}")).collect();
         let q_w: String = (0..w).map(|k| format!(",q_W{k}")).collect();
-        format!("t,setting,gain,mapping,E,{},success,true_type,choice_step{q_e}{q_w}", MODALITY_NAMES.join(","))
+        let found: String = match self.record.readings.is_empty() {
+            true => String::new(),
+            false => MODALITY_NAMES.iter().map(|m| format!(",{m}_found")).collect(),
+        };
+        format!("t,setting,gain,mapping,E,{},success,true_type,choice_step{q_e}{q_w}{found}", MODALITY_NAMES.join(","))
     }
 }
 
@@ -150,8 +213,12 @@ impl SimulatedStep<'_> {
             None => ",".repeat(n),
         };
         let b = &self.bins;
+        let bin = |v: Option<usize>| v.map_or(String::from(","), |b| format!(",{b}"));
+        let found = self.found.as_ref().map_or(String::new(), |f| {
+            [f.pupil, f.gte, f.ghlt, f.lat, f.task].into_iter().map(bin).collect::<String>()
+        });
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}{}{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}{}{}{found}",
             self.t,
             self.setting,
             self.gain,

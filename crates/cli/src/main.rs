@@ -16,6 +16,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use uee_app::config::ConfigSource;
 use uee_app::simulate::SimulateJob;
 use uee_app::slurm::SlurmJob;
+use uee_embodiment::signals::RawSignals;
 use uee_embodiment::CueWeighting;
 
 #[derive(Parser)]
@@ -103,29 +104,7 @@ enum Command {
         out: PathBuf,
     },
     /// Run one session of the main experiment and print its per-step trace.
-    Simulate {
-        /// Condition: MT, Yoked, UEE, Oracle, NaivePE, UEE_nodwell, UEE_utility, TS, UCB.
-        #[arg(long, default_value = "UEE")]
-        condition: String,
-        /// The operator's cue-weighting type, 0 (vision-dominant) to 4 (proprioception-dominant);
-        /// default: drawn as in the main experiment.
-        #[arg(long, value_parser = clap::value_parser!(u8).range(0..5), conflicts_with = "position")]
-        r#type: Option<u8>,
-        /// A continuous cue-weighting position in [-1, 1] instead of a type.
-        #[arg(long, allow_hyphen_values = true)]
-        position: Option<f64>,
-        /// The main experiment's seed.
-        #[arg(long, default_value_t = 2026)]
-        seed: u64,
-        /// The operator index (its streams are rng(seed, i), rng(seed, i, 0), rng(seed, i, 7)).
-        #[arg(long, default_value_t = 0)]
-        operator: usize,
-        /// Session length in steps.
-        #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u32).range(1..=100_000))]
-        steps: u32,
-        #[arg(long, value_enum, default_value_t = Format::Csv)]
-        format: Format,
-    },
+    Simulate(SimulateArgs),
     /// The live controller: one JSON observation per line on stdin, one decision per line on stdout.
     Control {
         /// Controller and calibration (TOML); default: the paper's UEE, bins as input.
@@ -230,6 +209,75 @@ fn fail(e: uee_app::Error) -> anyhow::Error {
     }
 }
 
+/// `uee simulate`'s arguments.
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Condition: MT, Yoked, UEE, Oracle, NaivePE, UEE_nodwell, UEE_utility, TS, UCB.
+    #[arg(long, default_value = "UEE")]
+    condition: String,
+    /// The operator's cue-weighting type, 0 (vision-dominant) to 4 (proprioception-dominant);
+    /// default: drawn as in the main experiment.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(0..5), conflicts_with = "position")]
+    r#type: Option<u8>,
+    /// A continuous cue-weighting position in [-1, 1] instead of a type.
+    #[arg(long, allow_hyphen_values = true)]
+    position: Option<f64>,
+    /// The main experiment's seed.
+    #[arg(long, default_value_t = 2026)]
+    seed: u64,
+    /// The operator index (its streams are rng(seed, i), rng(seed, i, 0), rng(seed, i, 7)).
+    #[arg(long, default_value_t = 0)]
+    operator: usize,
+    /// Session length in steps.
+    #[arg(long, default_value_t = 120, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    steps: u32,
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    format: Format,
+    /// Run the session from raw samples (the raw-signal operator through the signals
+    /// pipeline) and write them into this folder as a recording with its config.toml.
+    #[arg(long, value_name = "DIR")]
+    raw: Option<PathBuf>,
+    /// With --raw: the eye tracker's rate (Hz), default 250.
+    #[arg(long, requires = "raw")]
+    rate: Option<f64>,
+    /// With --raw: the tracker's noise (degrees), default 0.03.
+    #[arg(long, requires = "raw")]
+    noise: Option<f64>,
+    /// With --raw: blinks a minute, default 15.
+    #[arg(long, requires = "raw")]
+    blinks: Option<f64>,
+    /// With --raw: dropouts a minute, default 6.
+    #[arg(long, requires = "raw")]
+    dropouts: Option<f64>,
+    /// With --raw: the entropy's and look-ahead ratio's window (s), default 3.
+    #[arg(long, requires = "raw")]
+    window: Option<f64>,
+    /// With --raw: replace the folder's recording files if they exist.
+    #[arg(long, requires = "raw")]
+    overwrite: bool,
+}
+
+impl SimulateArgs {
+    /// The job, with the raw knobs given over their defaults when `--raw` is.
+    fn job(&self) -> SimulateJob {
+        let position = match (self.r#type, self.position) {
+            (Some(w), _) => Some(CueWeighting::Type(usize::from(w))),
+            (None, p) => p.map(CueWeighting::Continuous),
+        };
+        let d = RawSignals::default();
+        let signals = self.raw.as_ref().map(|_| RawSignals {
+            rate: self.rate.unwrap_or(d.rate),
+            noise: self.noise.unwrap_or(d.noise),
+            blinks: self.blinks.unwrap_or(d.blinks),
+            dropouts: self.dropouts.unwrap_or(d.dropouts),
+            window: self.window.unwrap_or(d.window),
+        });
+        let (condition, seed, operator, steps) =
+            (self.condition.clone(), self.seed, self.operator, self.steps as usize);
+        SimulateJob { condition, position, seed, operator, steps, signals }
+    }
+}
+
 /// An error reported with its own exit code (2 for usage, `uee replay`'s 3 for an incomplete log).
 #[derive(Debug)]
 struct Exit {
@@ -265,14 +313,7 @@ fn main() -> ExitCode {
             slurm::slurm(&SlurmJob { file, tasks: tasks as usize, out, partition, time, mem_mib: mem, cpus, submit })
         }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
-        Command::Simulate { condition, r#type, position, seed, operator, steps, format } => {
-            let position = match (r#type, position) {
-                (Some(w), _) => Some(CueWeighting::Type(usize::from(w))),
-                (None, p) => p.map(CueWeighting::Continuous),
-            };
-            let job = SimulateJob { condition, position, seed, operator, steps: steps as usize };
-            simulate(&job, format)
-        }
+        Command::Simulate(args) => simulate(&args.job(), args.format, args.raw.as_deref(), args.overwrite),
         Command::Control { config, log, overwrite, on_bad_input } => {
             live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
         }
@@ -323,8 +364,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn simulate(job: &SimulateJob, format: Format) -> Result<()> {
-    let trace = uee_app::simulate::simulate(job).map_err(fail)?;
+fn simulate(job: &SimulateJob, format: Format, raw: Option<&std::path::Path>, overwrite: bool) -> Result<()> {
+    let trace = match raw {
+        Some(dir) => {
+            let (trace, written) = uee_app::simulate::simulate_recording(job, dir, overwrite).map_err(fail)?;
+            for path in written {
+                eprintln!("wrote {}", path.display());
+            }
+            trace
+        }
+        None => uee_app::simulate::simulate(job).map_err(fail)?,
+    };
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let widths = trace.belief_widths();
     if let Format::Csv = format {

@@ -72,6 +72,51 @@ fn simulate_prints_one_line_per_step() {
     assert_eq!(first["setting"], 7);
 }
 
+/// `uee simulate --raw DIR` runs the session from raw samples and writes them as a recording;
+/// `uee features` on it, with the config written beside it, finds the bins the controller
+/// observed at every step, exactly (one pipeline, offline and in the loop).
+#[test]
+fn simulate_raw_writes_a_recording_whose_features_are_what_the_controller_saw() {
+    let dir = temp("simulate-raw");
+    let d = dir.to_str().unwrap();
+    let args = ["simulate", "--raw", d, "--steps", "40", "--format", "jsonl", "--rate", "120", "--blinks", "30"];
+    let o = uee(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let steps: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(steps.len(), 40);
+    let features = dir.join("features.jsonl");
+    let config = dir.join("config.toml");
+    let f = uee(&["features", d, "--config", config.to_str().unwrap(), "--out", features.to_str().unwrap()]);
+    assert!(f.status.success(), "{}", stderr(&f));
+    let rows: Vec<serde_json::Value> =
+        std::fs::read_to_string(&features).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    // The 5 s rest before the session, then a row per session step.
+    assert_eq!(rows.len(), 45);
+    let mut missing = 0;
+    for (k, step) in steps.iter().enumerate() {
+        for m in ["pupil", "gte", "ghlt", "lat", "task"] {
+            let found = &step["found"][m];
+            assert_eq!(&rows[5 + k][format!("{m}_bin")], found, "step {k}, {m}");
+            missing += usize::from(found.is_null());
+        }
+        // The session's setting, from the task's events.
+        assert_eq!(rows[5 + k]["setting"], step["setting"], "step {k}");
+    }
+    assert!(missing < 40, "{missing} modalities missing");
+    // Asked again, the files are refused before any work; --overwrite replaces them.
+    let again = uee(&args);
+    assert_eq!(again.status.code(), Some(2), "{}", stderr(&again));
+    assert!(stderr(&again).contains("exists"), "{}", stderr(&again));
+    let o = uee(&[&args[..], &["--overwrite"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A knob out of range is named.
+    let bad = uee(&["simulate", "--raw", d, "--rate", "5", "--overwrite"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("rate") && stderr(&bad).contains("30 to 2000"), "{}", stderr(&bad));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn simulate_rejects_bad_arguments_by_name() {
     let o = uee(&["simulate", "--condition", "Best"]);

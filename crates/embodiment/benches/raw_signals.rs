@@ -36,7 +36,7 @@ fn main() {
     let d = RawSignals::default();
     let rows: Vec<(String, RawSignals)> = std::iter::once(("defaults".to_string(), d))
         .chain([60.0, 120.0, 1000.0].map(|rate| (format!("rate {rate} Hz"), RawSignals { rate, ..d })))
-        .chain([0.0, 0.1, 0.3].map(|noise| (format!("noise {noise} deg"), RawSignals { noise, ..d })))
+        .chain([0.0, 0.1, 0.2, 0.3].map(|noise| (format!("noise {noise} deg"), RawSignals { noise, ..d })))
         .chain([0.0, 40.0].map(|blinks| (format!("blinks {blinks}/min"), RawSignals { blinks, ..d })))
         .chain([0.0, 30.0].map(|dropouts| (format!("dropouts {dropouts}/min"), RawSignals { dropouts, ..d })))
         .chain([1.0, 5.0, 8.0].map(|window| (format!("window {window} s"), RawSignals { window, ..d })))
@@ -46,15 +46,12 @@ fn main() {
         let (mut uee, mut fixed, mut a) = (0.0, 0.0, Agreement::default());
         for i in 0..n {
             let signals = || Generator::from_entropy(&[2026, i, 0, 5]);
-            let mut one = Agreement::default();
             let mut c = UeeController::new(&design);
-            uee += e60(run_raw_session(&mut operator(i), &mut c, 120, &raw, signals(), &o, Some(&mut one)).expect("raw"));
-            fixed += e60(run_raw_session(&mut operator(i), &mut FixedSetting(mt), 120, &raw, signals(), &o, None).expect("raw"));
-            for m in 0..5 {
-                a.same[m] += one.same[m];
-                a.other[m] += one.other[m];
-                a.missing[m] += one.missing[m];
-            }
+            let r = run_raw_session(&mut operator(i), &mut c, 120, &raw, signals(), &o).expect("raw");
+            a += r.found.expect("a raw session's agreement");
+            uee += e60(r);
+            fixed +=
+                e60(run_raw_session(&mut operator(i), &mut FixedSetting(mt), 120, &raw, signals(), &o).expect("raw"));
         }
         let kept = (uee - fixed) / n as f64;
         let steps = (n * 120) as f64;

@@ -65,6 +65,16 @@ pub struct SessionRecord {
     pub posteriors: Vec<Vec<Vec<f64>>>,
     /// Whether each step was a choice step (empty unless traced).
     pub choice_steps: Vec<bool>,
+    /// A raw session's samples (traced raw sessions only; not serialized).
+    #[serde(skip)]
+    pub samples: Option<crate::signals::Recording>,
+    /// The bins a traced raw session's controller observed, each step's found in its samples
+    /// (`None`: missing); the acted-out bins are `observations`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub readings: Vec<Reading>,
+    /// How a raw session's features compare with the bins acted out (raw sessions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub found: Option<Agreement>,
 }
 
 /// The outcome metrics of one session.
@@ -133,8 +143,9 @@ pub fn run_session(
 /// the controller observes each step's features as the samples settle them (missing modalities
 /// left out), so a decision lands in the second after the one it observed, and the setting it
 /// chose holds from the second after that. The last steps are closed when the samples end.
-/// Outcomes are the operator's (its embodiment, its task outcomes); `agreement` counts how the
-/// features found compare with the bins acted out. `signals` draws the samples' randomness.
+/// Outcomes are the operator's (its embodiment, its task outcomes); the record's `found` counts
+/// how the features found compare with the bins acted out, and a traced session keeps its
+/// samples. `signals` draws the samples' randomness.
 pub fn run_raw_session(
     operator: &mut SyntheticOperator,
     controller: &mut dyn Controller,
@@ -142,9 +153,8 @@ pub fn run_raw_session(
     raw: &RawSignals,
     signals: uee_rng::Generator,
     options: &SessionOptions,
-    agreement: Option<&mut Agreement>,
 ) -> Result<SessionRecord, SessionError> {
-    let mut pipeline = RawLoop::new(*raw, signals)?;
+    let mut pipeline = RawLoop::new(*raw, signals, options.record_trace)?;
     let mut run = RawRun {
         rec: SessionRecord::default(),
         acted: Vec::new(),
@@ -170,10 +180,10 @@ pub fn run_raw_session(
         let closed = pipeline.second(t, s.index(), &obs)?;
         run.observe(controller, closed)?;
     }
-    run.observe(controller, pipeline.finish())?;
-    if let Some(a) = agreement {
-        *a = run.tally;
-    }
+    let (closed, samples) = pipeline.finish();
+    run.observe(controller, closed)?;
+    run.rec.found = Some(run.tally);
+    run.rec.samples = samples;
     Ok(run.rec)
 }
 
@@ -195,6 +205,7 @@ impl RawRun<'_> {
             let decision = controller.observe_partial(k, &reading)?;
             let rec = &mut self.rec;
             if self.options.record_trace {
+                rec.readings.push(reading);
                 rec.choice_steps.push(decision.choice_step);
                 if let Some(q) = controller.beliefs() {
                     rec.posteriors.push(q.factors.clone());

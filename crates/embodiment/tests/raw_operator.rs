@@ -31,21 +31,14 @@ fn benefit(n: u64, raw: &RawSignals) -> ([f64; 2], [f64; 2], Agreement) {
             run_session(&mut operator(i), &mut UeeController::new(&design), 120, &o).unwrap().outcome().e_last60;
         per_second[1] += run_session(&mut operator(i), &mut FixedSetting(mt), 120, &o).unwrap().outcome().e_last60;
         let signals = || Generator::from_entropy(&[2026, i, 0, 5]);
-        let mut a = Agreement::default();
         let mut uee = UeeController::new(&design);
-        from_raw[0] += run_raw_session(&mut operator(i), &mut uee, 120, raw, signals(), &o, Some(&mut a))
+        let r = run_raw_session(&mut operator(i), &mut uee, 120, raw, signals(), &o).unwrap();
+        total += r.found.unwrap();
+        from_raw[0] += r.outcome().e_last60;
+        from_raw[1] += run_raw_session(&mut operator(i), &mut FixedSetting(mt), 120, raw, signals(), &o)
             .unwrap()
             .outcome()
             .e_last60;
-        from_raw[1] += run_raw_session(&mut operator(i), &mut FixedSetting(mt), 120, raw, signals(), &o, None)
-            .unwrap()
-            .outcome()
-            .e_last60;
-        for m in 0..5 {
-            total.same[m] += a.same[m];
-            total.other[m] += a.other[m];
-            total.missing[m] += a.missing[m];
-        }
     }
     let n = n as f64;
     (per_second.map(|x| x / n), from_raw.map(|x| x / n), total)

@@ -294,7 +294,7 @@ pub fn simulate<'py>(
         (Some(w), None) => Some(CueWeighting::Type(w)),
         (None, p) => p.map(CueWeighting::Continuous),
     };
-    let job = SimulateJob { condition: condition.into(), position, seed, operator, steps };
+    let job = SimulateJob { condition: condition.into(), position, seed, operator, steps, signals: None };
     let trace = py.detach(|| uee_app::simulate::simulate(&job)).map_err(app_error)?;
     let (widths, rec) = (trace.belief_widths(), &trace.record);
     let n = rec.settings.len();

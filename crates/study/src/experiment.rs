@@ -20,7 +20,7 @@ pub use sweep::SweptValue;
 
 pub use crate::condition::ReportKind;
 use crate::scenario::{
-    ChangeSpec, Condition, ControllerSpec, PilotSpec, PopulationDraw, Recording, Scenario, StreamLayout,
+    ChangeSpec, Condition, ControllerSpec, PilotSpec, PopulationDraw, Recording, Scenario, SignalSource, StreamLayout,
 };
 
 /// A loaded experiment.
@@ -255,6 +255,8 @@ struct ScenarioFields {
     record: Recording,
     #[serde(default)]
     pilot: Option<PilotSpec>,
+    #[serde(default)]
+    signals: SignalSource,
 }
 
 fn default_steps() -> usize {
@@ -662,6 +664,7 @@ fn scenario_at_point(
         conditions,
         recording: f.record,
         pilot: f.pilot,
+        signals: f.signals.0,
     };
     if let Err(ScenarioProblem { path, why }) = scenario.check() {
         let p: Vec<&str> = path.iter().map(String::as_str).collect();

@@ -9,6 +9,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
+use uee_embodiment::signals::RawSignals;
 use uee_embodiment::{BanditRule, CueWeighting, OperatorSpec, SessionOutcome, Setting, TypeSwitch, UeeConfig};
 
 /// The controller of a session, as what decides its every choice.
@@ -30,6 +31,8 @@ pub(crate) struct SessionKey {
     pub(crate) position: CueWeighting,
     pub(crate) switch: Option<TypeSwitch>,
     pub(crate) steps: usize,
+    /// Raw samples with these knobs, or the bins.
+    pub(crate) signals: Option<RawSignals>,
 }
 
 /// The sessions run with one operator stream: each key and its outcome.

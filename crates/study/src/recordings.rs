@@ -28,7 +28,8 @@ fn not_csv(e: &csv::Error) -> String {
 pub fn read_recording(paths: &[&Path], input: &Input, pixels: Pixels) -> Result<Recording, DataError> {
     let mut builder = Builder::default();
     for path in paths {
-        read_into(path, input, pixels, &mut builder)?;
+        let name = path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+        read_into(path, &input.for_file(&name), pixels, &mut builder)?;
     }
     Ok(builder.finish())
 }
@@ -374,6 +375,40 @@ mod tests {
         assert!(r.gaze[1].x.is_nan() && r.gaze[1].pupil.is_nan());
         assert_eq!(r.hand, vec![(1.0, 0.1, 0.2)]);
         assert_eq!(r.events.len(), 1);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// A folder of files from two tools: the tracker's in milliseconds with its own names, the
+    /// hand's in seconds with others; each file read through its own layout.
+    #[test]
+    fn each_file_may_have_its_own_layout() {
+        let dir = folder("layouts");
+        let gaze = file(&dir, "gaze.csv", "timestamp,norm_x,norm_y,diameter\n1000,0.5,0.5,3.1\n1004,0.5,0.5,3.2\n");
+        let hand = file(&dir, "hand.csv", "time,px,py,button\n1.002,960,540,0\n");
+        let text = r#"
+            columns = { t = "timestamp", x = "norm_x", y = "norm_y", pupil = "diameter" }
+            time_scale = 0.001
+            [files."hand.csv"]
+            columns = { t = "time", x = "px", y = "py" }
+            time_scale = 1.0
+            coordinates = "pixels"
+            ignore_other_columns = true
+        "#;
+        let input: Input = toml::from_str(text).unwrap();
+        input.check().unwrap();
+        let r = read_recording(&[&gaze, &hand], &input, Some((1920.0, 1080.0))).unwrap();
+        assert_eq!(r.gaze.iter().map(|g| (g.t, g.pupil)).collect::<Vec<_>>(), [(1.0, 3.1), (1.004, 3.2)]);
+        assert_eq!(r.hand, vec![(1.002, 0.5, 0.5)]);
+        // Without its own layout the hand file is refused, naming its column.
+        let e = read_recording(&[&hand], &Input { files: Default::default(), ..input.clone() }, None).unwrap_err();
+        assert!(e.to_string().contains("hand.csv:1: unknown column \"time\""), "{e}");
+        // A file's bad key is named with the file.
+        let bad: Input = toml::from_str("[files.\"hand.csv\"]\ntime_scale = -1.0\n").unwrap();
+        let (key, why) = bad.check().unwrap_err();
+        assert_eq!(key, "signals.input.files");
+        assert!(why.contains("\"hand.csv\": time_scale"), "{why}");
+        let unknown = toml::from_str::<Input>("[files.\"hand.csv\"]\nstreams = 1\n").unwrap_err();
+        assert!(unknown.to_string().contains("streams"), "{unknown}");
         std::fs::remove_dir_all(dir).unwrap();
     }
 

@@ -2,6 +2,7 @@
 //! controllers they meet (SPEC section 6). One [`Scenario`] is one population run under a list of
 //! conditions; an analysis is a list of scenarios.
 
+use uee_embodiment::signals::RawSignals;
 use uee_embodiment::{
     mechanical_transparency, CueWeighting, MatchFunction, OperatorSpec, PopulationModel, Rates, UeeConfig,
     TYPE_POSITIONS,
@@ -333,6 +334,42 @@ pub struct Scenario {
     /// before the conditions run.
     #[serde(default)]
     pub pilot: Option<PilotSpec>,
+    /// The operators' signals: `None` the five bins a second (the paper), `Some` raw samples
+    /// with these knobs, through the signals pipeline (`signals = "raw"` or `{ rate, ... }`).
+    #[serde(default)]
+    pub signals: Option<RawSignals>,
+}
+
+/// A scenario's `signals`: `"bins"` (the paper's per-second bins), `"raw"` (raw samples at the
+/// default knobs) or a table of the raw samples' knobs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SignalSource(pub Option<RawSignals>);
+
+impl<'de> serde::Deserialize<'de> for SignalSource {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = SignalSource;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(
+                    "\"bins\", \"raw\" or a table of raw-signal knobs { rate, noise, blinks, dropouts, window }",
+                )
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<SignalSource, E> {
+                match v {
+                    "bins" => Ok(SignalSource(None)),
+                    "raw" => Ok(SignalSource(Some(RawSignals::default()))),
+                    other => Err(E::invalid_value(serde::de::Unexpected::Str(other), &self)),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<SignalSource, A::Error> {
+                let knobs =
+                    <RawSignals as serde::Deserialize>::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Ok(SignalSource(Some(knobs)))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 impl Scenario {
@@ -387,6 +424,9 @@ impl Scenario {
             if let Err((key, why)) = pilot.check() {
                 return at(&["pilot", key], why);
             }
+        }
+        if let Some(Err(e)) = s.signals.map(|k| k.check()) {
+            return at(&["signals", e.key], format!("{} (got {})", e.allowed, e.value));
         }
         if let Some(ChangeSpec::Mirror { at: t }) = s.change {
             if t >= s.steps {

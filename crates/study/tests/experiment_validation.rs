@@ -292,3 +292,16 @@ mod sweeps {
         assert!(e.contains("at most 100000"), "{e}");
     }
 }
+
+#[test]
+fn signals_are_the_bins_raw_samples_or_their_knobs_and_a_bad_knob_is_named() {
+    use uee_embodiment::signals::RawSignals;
+    let signals = |extra: &str| load(&format!("{BASE}{extra}"), "t.toml").unwrap().scenarios[0].signals;
+    assert_eq!(signals(""), None);
+    assert_eq!(signals("signals = \"bins\"\n"), None);
+    assert_eq!(signals("signals = \"raw\"\n"), Some(RawSignals::default()));
+    assert_eq!(signals("signals = { rate = 60.0 }\n"), Some(RawSignals { rate: 60.0, ..RawSignals::default() }));
+    expect(&format!("{BASE}signals = {{ rate = 5.0 }}\n"), "rate = 5.0", &["signals.rate", "30 to 2000", "5"]);
+    expect(&format!("{BASE}signals = {{ rat = 60.0 }}\n"), "rat = 60.0", &["rat", "rate"]);
+    expect(&format!("{BASE}signals = \"cooked\"\n"), "cooked", &["cooked", "\"bins\", \"raw\""]);
+}

@@ -29,6 +29,45 @@ pub struct Recording {
     pub events: Vec<(f64, TaskEvent)>,
 }
 
+impl Recording {
+    /// Adds a sample to its stream.
+    pub fn push(&mut self, sample: Sample) {
+        match sample {
+            Sample::Gaze(g) => self.gaze.push(g),
+            Sample::Hand(t, x, y) => self.hand.push((t, x, y)),
+            Sample::Task(t, e) => self.events.push((t, e)),
+        }
+    }
+
+    /// The recording as the CSV files of a recording folder, as read back (`gaze.csv`,
+    /// `hand.csv`, `task.csv`): numbers in Rust's shortest round-trip form, a lost gaze sample's
+    /// coordinates empty, a lost pupil `nan`.
+    pub fn to_csv(&self) -> [(&'static str, String); 3] {
+        use std::fmt::Write;
+        let cell = |v: f64| if v.is_nan() { String::new() } else { format!("{v:?}") };
+        let mut gaze = String::from("t,x,y,pupil\n");
+        for g in &self.gaze {
+            let pupil = if g.pupil.is_nan() { "nan".to_string() } else { format!("{:?}", g.pupil) };
+            let _ = writeln!(gaze, "{:?},{},{},{pupil}", g.t, cell(g.x), cell(g.y));
+        }
+        let mut hand = String::from("t,x,y\n");
+        for (t, x, y) in &self.hand {
+            let _ = writeln!(hand, "{t:?},{x:?},{y:?}");
+        }
+        let mut task = String::from("t,kind,id,x,y,radius,setting\n");
+        for (t, e) in &self.events {
+            let _ = match *e {
+                TaskEvent::Target { id, x, y, radius } => writeln!(task, "{t:?},target,{id},{x:?},{y:?},{radius:?},"),
+                TaskEvent::Reached { id } => writeln!(task, "{t:?},reached,{id},,,,"),
+                TaskEvent::Success => writeln!(task, "{t:?},success,,,,,"),
+                TaskEvent::Error => writeln!(task, "{t:?},error,,,,,"),
+                TaskEvent::Setting { setting } => writeln!(task, "{t:?},setting,,,,,{setting}"),
+            };
+        }
+        [("gaze.csv", gaze), ("hand.csv", hand), ("task.csv", task)]
+    }
+}
+
 /// One gaze sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GazeSample {
@@ -78,7 +117,8 @@ pub enum Coordinates {
 #[serde(default, deny_unknown_fields)]
 pub struct Input {
     /// The files' names for fields they name differently (`t = "timestamp"`); the fields' own
-    /// names work as well. One layout holds for every file of a recording.
+    /// names work as well. One layout holds for every file of a recording but those `files`
+    /// lays out otherwise.
     pub columns: BTreeMap<String, String>,
     /// Seconds per unit of the file's times (0.001 for milliseconds).
     pub time_scale: f64,
@@ -89,6 +129,21 @@ pub struct Input {
     pub ignore_other_columns: bool,
     /// An XDF recording's streams: which is the gaze, the hand, the task.
     pub streams: super::xdf::StreamNames,
+    /// Files laid out otherwise, by file name (`"hand.csv"`): each key given replaces the
+    /// layout's for that file (`[signals.input.files."hand.csv"]`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub files: BTreeMap<String, FileLayout>,
+}
+
+/// A file's own layout over `[signals.input]`: the keys given replace the input's.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FileLayout {
+    pub columns: Option<BTreeMap<String, String>>,
+    pub time_scale: Option<f64>,
+    pub coordinates: Option<Coordinates>,
+    pub min_confidence: Option<f64>,
+    pub ignore_other_columns: Option<bool>,
 }
 
 impl Default for Input {
@@ -100,13 +155,40 @@ impl Default for Input {
             min_confidence: 0.6,
             ignore_other_columns: false,
             streams: Default::default(),
+            files: BTreeMap::new(),
         }
     }
 }
 
 impl Input {
-    /// The layout's own checks: the key at fault and why.
+    /// The layout of the file named `name` (its file name): the input's, with the file's own
+    /// keys over it if `[signals.input.files]` names it.
+    pub fn for_file(&self, name: &str) -> std::borrow::Cow<'_, Input> {
+        let Some(own) = self.files.get(name) else { return std::borrow::Cow::Borrowed(self) };
+        let mut input = Input { files: BTreeMap::new(), ..self.clone() };
+        if let Some(columns) = &own.columns {
+            input.columns = columns.clone();
+        }
+        input.time_scale = own.time_scale.unwrap_or(input.time_scale);
+        input.coordinates = own.coordinates.unwrap_or(input.coordinates);
+        input.min_confidence = own.min_confidence.unwrap_or(input.min_confidence);
+        input.ignore_other_columns = own.ignore_other_columns.unwrap_or(input.ignore_other_columns);
+        std::borrow::Cow::Owned(input)
+    }
+
+    /// The layout's own checks, and each file's: the key at fault and why.
     pub fn check(&self) -> Result<(), (&'static str, String)> {
+        self.check_one()?;
+        for name in self.files.keys() {
+            if let Err((key, why)) = self.for_file(name).check_one() {
+                let sub = key.trim_start_matches("signals.input.");
+                return Err(("signals.input.files", format!("{name:?}: {sub}: {why}")));
+            }
+        }
+        Ok(())
+    }
+
+    fn check_one(&self) -> Result<(), (&'static str, String)> {
         let known = known_fields();
         for (field, column) in &self.columns {
             if !known.contains(&field.as_str()) {

@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use uee_rng::Generator;
 
 use super::features::{FeatureOptions, Features};
-use super::recording::{GazeSample, Sample};
+use super::recording::{GazeSample, Recording, Sample};
 use super::stream::{Processor, StreamError};
 use super::task::TaskEvent;
 use crate::observation::{Calibration, Observation, Reading, SignalCalibration, GHLT, GTE, LAT, PUPIL, TASK};
@@ -110,8 +110,7 @@ impl RawSignals {
         let (w, h, wc, hc, d) = DISPLAY;
         let panels: Vec<String> = PANELS
             .iter()
-            .map(|&(x, y)| {
-                let (l, t, r, b) = (x - PANEL_HALF, y - PANEL_HALF, x + PANEL_HALF, y + PANEL_HALF);
+            .map(|&(l, t, r, b)| {
                 format!("{{ shape = \"rectangle\", left = {l}, top = {t}, right = {r}, bottom = {b} }}")
             })
             .collect();
@@ -145,9 +144,15 @@ impl RawSignals {
     }
 }
 
-/// The panels' centres (normalized) and half-size.
-const PANELS: [(f64, f64); 4] = [(0.1, 0.1), (0.9, 0.1), (0.9, 0.9), (0.1, 0.9)];
-const PANEL_HALF: f64 = 0.08;
+/// The panels (normalized: left, top, right, bottom), clockwise from the top left.
+const PANELS: [(f64, f64, f64, f64); 4] =
+    [(0.02, 0.02, 0.18, 0.18), (0.82, 0.02, 0.98, 0.18), (0.82, 0.82, 0.98, 0.98), (0.02, 0.82, 0.18, 0.98)];
+
+/// A panel's centre.
+fn centre(panel: usize) -> (f64, f64) {
+    let (l, t, r, b) = PANELS[panel];
+    ((l + r) / 2.0, (t + b) / 2.0)
+}
 /// The targets' four places (a target is shown at the next, each jittered by up to 0.03).
 const SLOTS: [(f64, f64); 4] = [(0.35, 0.35), (0.65, 0.4), (0.35, 0.65), (0.65, 0.6)];
 
@@ -203,7 +208,7 @@ impl RawOperator {
         knobs.check()?;
         let (_, _, wc, hc, d) = DISPLAY;
         let scale = ((wc / d).atan().to_degrees(), (hc / d).atan().to_degrees());
-        let first = PANELS[0];
+        let first = centre(0);
         let blink_at = next_event(&mut rng, 0.0, knobs.blinks);
         let dropout_at = next_event(&mut rng, 0.0, knobs.dropouts);
         Ok(Self {
@@ -319,7 +324,7 @@ impl RawOperator {
         while t < end {
             let back = self.rng.random() < mixing;
             self.panel = (self.panel + if back { PANELS.len() - 1 } else { 1 }) % PANELS.len();
-            let to = self.offset(PANELS[self.panel]);
+            let to = self.offset(centre(self.panel));
             t = self.saccade(t, to) + self.rng.uniform(0.15, 0.25);
         }
     }
@@ -480,7 +485,18 @@ pub struct Agreement {
     pub missing: [usize; 5],
 }
 
+impl std::ops::AddAssign for Agreement {
+    fn add_assign(&mut self, other: Self) {
+        for m in 0..5 {
+            self.same[m] += other.same[m];
+            self.other[m] += other.other[m];
+            self.missing[m] += other.missing[m];
+        }
+    }
+}
+
 impl Agreement {
+    /// Counts one step: the bins acted out and the reading found.
     pub fn add(&mut self, acted: &Observation, found: &Reading) {
         for m in 0..5 {
             match found[m] {
@@ -499,11 +515,14 @@ pub struct RawLoop {
     calibration: Calibration,
     samples: Vec<Sample>,
     closed: Vec<Features>,
+    /// Every sample pushed, when kept.
+    kept: Option<Recording>,
 }
 
 impl RawLoop {
-    /// The operator's rest already pushed (its steps are not the session's).
-    pub fn new(knobs: RawSignals, rng: Generator) -> Result<Self, RawSignalsError> {
+    /// The operator's rest already acted out (its steps are not the session's); with `keep`,
+    /// every sample is kept for [`RawLoop::finish`].
+    pub fn new(knobs: RawSignals, rng: Generator, keep: bool) -> Result<Self, RawSignalsError> {
         let operator = RawOperator::new(knobs, rng)?;
         let processor = Processor::new(knobs.options(), false).expect("the raw operator's options are valid");
         let mut me = Self {
@@ -512,6 +531,7 @@ impl RawLoop {
             calibration: RawSignals::calibration(),
             samples: Vec::new(),
             closed: Vec::new(),
+            kept: keep.then(Recording::default),
         };
         me.operator.rest(&mut me.samples);
         Ok(me)
@@ -527,6 +547,9 @@ impl RawLoop {
     ) -> Result<Vec<(usize, Reading)>, StreamError> {
         self.operator.second(k, setting, bins, &mut self.samples);
         for sample in self.samples.drain(..) {
+            if let Some(r) = self.kept.as_mut() {
+                r.push(sample);
+            }
             self.processor.push(sample, &mut self.closed)?;
         }
         let out = self
@@ -540,18 +563,20 @@ impl RawLoop {
         Ok(out)
     }
 
-    /// The steps still open when the samples end, closed with everything known.
-    pub fn finish(self) -> Vec<(usize, Reading)> {
+    /// The steps still open when the samples end, closed with everything known, and the
+    /// samples if kept.
+    pub fn finish(self) -> (Vec<(usize, Reading)>, Option<Recording>) {
         let mut closed = self.closed;
         self.processor.finish(&mut closed);
         let calibration = self.calibration;
-        closed
+        let steps = closed
             .into_iter()
             .filter_map(|f| {
                 let step = (f.start.round() as usize).checked_sub(BASELINE_SECONDS)?;
                 Some((step, f.reading(Some(&calibration))))
             })
-            .collect()
+            .collect();
+        (steps, self.kept)
     }
 }
 
@@ -563,7 +588,7 @@ mod tests {
     /// drawn anew per block) and returns the agreement over the steps at least `settle` seconds
     /// into a block.
     fn act(knobs: RawSignals, seconds: usize, block: usize, settle: usize, seed: u64) -> Agreement {
-        let mut lp = RawLoop::new(knobs, Generator::from_entropy(&[seed, 5])).unwrap();
+        let mut lp = RawLoop::new(knobs, Generator::from_entropy(&[seed, 5]), false).unwrap();
         let mut rng = Generator::from_entropy(&[seed, 6]);
         let mut bins = Vec::new();
         let mut found = Vec::new();
@@ -575,7 +600,7 @@ mod tests {
             bins.push(now);
             found.extend(lp.second(k, 4, &now).unwrap());
         }
-        found.extend(lp.finish());
+        found.extend(lp.finish().0);
         assert_eq!(found.iter().map(|f| f.0).collect::<Vec<_>>(), (0..seconds).collect::<Vec<_>>());
         let mut a = Agreement::default();
         for (k, r) in &found {

@@ -22,8 +22,19 @@ use super::{get, key_str, merge, Ctx, ExperimentError, MAX_SCENARIOS};
 pub use crate::scenario::SweptValue;
 
 /// The keys a sweep may start with (besides `controllers`).
-const SCENARIO_KEYS: [&str; 10] =
-    ["group", "seed", "operators", "steps", "streams", "population", "operator", "change", "conditions", "record"];
+const SCENARIO_KEYS: [&str; 11] = [
+    "group",
+    "seed",
+    "operators",
+    "steps",
+    "streams",
+    "population",
+    "operator",
+    "change",
+    "conditions",
+    "record",
+    "signals",
+];
 
 /// The most values one swept key may take.
 const MAX_VALUES: usize = 10_000;

@@ -6,9 +6,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use uee_embodiment::{
-    run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError, SessionError,
-    SessionOptions, SessionOutcome, SessionRecord, Setting, SyntheticOperator, TypeSwitch, UeeConfig, UeeController,
-    UeeDesign, Yoked,
+    run_raw_session, run_session, Bandit, BanditRule, Controller, CueWeighting, FixedSetting, OperatorError,
+    SessionError, SessionOptions, SessionOutcome, SessionRecord, Setting, SyntheticOperator, TypeSwitch, UeeConfig,
+    UeeController, UeeDesign, Yoked,
 };
 use uee_rng::{Generator, RandomError};
 
@@ -277,7 +277,8 @@ impl<'a> Runner<'a> {
             Prepared::Yoked(_) => return None,
         };
         let (operator, steps) = (self.scenario.operator, self.scenario.steps);
-        Some(SessionKey { controller, operator, position: draw.position, switch: draw.switch, steps })
+        let signals = self.scenario.signals;
+        Some(SessionKey { controller, operator, position: draw.position, switch: draw.switch, steps, signals })
     }
 
     /// The synthetic operator of `draw`, on a fresh copy of its stream: the same for every
@@ -322,13 +323,22 @@ impl<'a> Runner<'a> {
                 Box::new(Yoked::new(schedule).map_err(|e| self.controller_error(k, e))?)
             }
         };
-        run_session(&mut op, controller.as_mut(), scenario.steps, &self.session_options).map_err(|source| {
-            StudyError::Session {
-                scenario: scenario.label.clone(),
-                operator: i,
-                condition: scenario.conditions[k].name.clone(),
-                source: Box::new(source),
+        let session = match &scenario.signals {
+            None => run_session(&mut op, controller.as_mut(), scenario.steps, &self.session_options),
+            Some(raw) => {
+                // The samples' randomness: the operator's stream's entropy and 5, so that every
+                // condition meets the same samples for the same bins.
+                let mut keys = self.stream(&scenario.streams.operator, i);
+                keys.push(5);
+                let signals = Generator::from_entropy(&keys);
+                run_raw_session(&mut op, controller.as_mut(), scenario.steps, raw, signals, &self.session_options)
             }
+        };
+        session.map_err(|source| StudyError::Session {
+            scenario: scenario.label.clone(),
+            operator: i,
+            condition: scenario.conditions[k].name.clone(),
+            source: Box::new(source),
         })
     }
 
