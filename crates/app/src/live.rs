@@ -14,7 +14,10 @@ use std::os::unix::fs::MetadataExt;
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 
-use uee_embodiment::{verify_log, Ending, LiveSession, ReplayError, Summary, Verified};
+use std::io::{BufRead, Write};
+use std::sync::{Mutex, MutexGuard};
+
+use uee_embodiment::{read_line, verify_log, Ending, LiveSession, ReplayError, Summary, Verified};
 
 use crate::config::{self, ConfigSource};
 use crate::{Error, Result};
@@ -112,6 +115,93 @@ pub fn open_log(path: &Path, overwrite: bool) -> Result<File> {
     // Truncated only now, under the lock.
     file.set_len(0).map_err(|e| bad(format!("{shown}: {e}")))?;
     Ok(file)
+}
+
+/// What to do with a line that cannot be used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnBadInput {
+    /// Keep the setting, do not update beliefs, log it, go on.
+    Hold,
+    /// Log it, write the summary and stop.
+    Stop,
+}
+
+/// The session behind its lock (a poisoned lock still holds a session that can be closed).
+pub fn lock(session: &Mutex<LiveSession>) -> MutexGuard<'_, LiveSession> {
+    session.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Ends the session: the summary in the log (where it can still be written) and returned, with
+/// why it is not in the log if it is not.
+pub fn end(session: &mut LiveSession, ended: Ending, detail: String) -> (Summary, Option<String>) {
+    let (summary, written) = session.close(ended, detail);
+    (summary, written.err().map(|e| e.to_string()))
+}
+
+/// How a session over lines ended: its summary, why it is not in the log if it is not, and
+/// why the session stopped when it did before its input's end (the front end's failure).
+#[derive(Debug)]
+pub struct LinesEnded {
+    pub summary: Summary,
+    pub unlogged: Option<String>,
+    pub stopped: Option<String>,
+}
+
+/// A session over lines: each line of `input` stepped (its record written under the session's
+/// lock), each decision written to `output` outside the lock, one write a line, and counted as
+/// delivered once written; a rejected line is told to `rejected` (and with `Stop` ends the
+/// session). Every ending but a signal (the caller's, through [`end`]) closes the session with
+/// its summary: end of input, an input read error, a log write failure, `output` closed.
+pub fn run_lines(
+    session: &Mutex<LiveSession>,
+    input: &mut impl BufRead,
+    output: &mut impl Write,
+    on_bad_input: OnBadInput,
+    mut rejected: impl FnMut(usize, &str),
+) -> LinesEnded {
+    let stop = |ended: Ending, why: String| {
+        let (summary, unlogged) = end(&mut lock(session), ended, why.clone());
+        LinesEnded { summary, unlogged, stopped: Some(why) }
+    };
+    let mut n = 0usize;
+    loop {
+        let line = match read_line(input) {
+            Ok(Some(line)) => line,
+            Ok(None) => break,
+            Err(e) => return stop(Ending::InputFailed, format!("reading input line {}: {e}", n + 1)),
+        };
+        n += 1;
+        if line.is_blank() {
+            continue;
+        }
+        // The guard ends with this statement: the match below may need the lock again.
+        let stepped = lock(session).step(n, &line);
+        let step = match stepped {
+            Ok(step) => step,
+            Err(e) => {
+                let why = format!("{e}; the session stopped at input line {n}, whose decision was not delivered");
+                return stop(Ending::LogFailed, why);
+            }
+        };
+        for decision in &step.outputs {
+            let mut text = serde_json::to_vec(decision).unwrap_or_default();
+            text.push(b'\n');
+            if let Err(e) = output.write_all(&text) {
+                let why = format!("writing a decision for input line {n} to the output: {e}; it was not delivered");
+                return stop(Ending::OutputClosed, why);
+            }
+            lock(session).delivered();
+        }
+        if let Some(bad) = step.rejected {
+            let bad = bad.to_string();
+            rejected(n, &bad);
+            if on_bad_input == OnBadInput::Stop {
+                return stop(Ending::StoppedOnBadInput, format!("stopped on bad input at line {n}: {bad}"));
+            }
+        }
+    }
+    let (summary, unlogged) = end(&mut lock(session), Ending::EndOfInput, "end of input".into());
+    LinesEnded { summary, unlogged, stopped: None }
 }
 
 /// The name of an ending as the log writes it (`end_of_input`, `interrupted`, ...).

@@ -8,16 +8,15 @@
 //! its decision is written to stdout (outside it). See docs/live.md.
 
 use std::fs::File;
-use std::io::Write;
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 use uee_app::config::ConfigSource;
 use uee_app::live::{self, LogTarget};
-use uee_embodiment::{read_line, Ending, LiveSession, Summary};
+use uee_embodiment::{Ending, LiveSession, Summary};
 
 use crate::{fail, Exit};
 
@@ -30,18 +29,17 @@ pub enum OnBadInput {
     Stop,
 }
 
-fn lock(session: &Mutex<LiveSession>) -> MutexGuard<'_, LiveSession> {
-    session.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
 fn report(summary: &Summary) {
     eprintln!("uee control: {}", live::summary_line(summary));
 }
 
 /// Ends the session with a summary in the log (where it can be written) and on stderr.
 fn end(session: &mut LiveSession, ended: Ending, detail: String) {
-    let (summary, written) = session.close(ended, detail);
-    if let Err(e) = written {
+    report_end(live::end(session, ended, detail));
+}
+
+fn report_end((summary, unlogged): (Summary, Option<String>)) {
+    if let Some(e) = unlogged {
         eprintln!("uee control: the closing summary is not in the log: {e}");
     }
     report(&summary);
@@ -59,7 +57,7 @@ fn handle_signals(session: Arc<Mutex<LiveSession>>) -> Result<()> {
                 _ => (Ending::Hangup, "SIGHUP"),
             };
             // The lock is held to the exit: no record can follow the summary.
-            let mut s = lock(&session);
+            let mut s = live::lock(&session);
             end(&mut s, ended, format!("{name} received"));
             std::process::exit(128 + signal);
         }
@@ -103,54 +101,19 @@ pub fn control(args: ControlArgs) -> Result<()> {
     handle_signals(Arc::clone(&session))?;
     // Decisions go to fd 1 unbuffered, one write per line, outside the session's lock.
     let mut stdout = File::from(std::io::stdout().as_fd().try_clone_to_owned().context("opening stdout")?);
-    let mut stdin = std::io::stdin().lock();
-    let mut n = 0usize;
-    loop {
-        let line = match read_line(&mut stdin) {
-            Ok(Some(line)) => line,
-            Ok(None) => break,
-            Err(e) => {
-                let why = format!("reading input line {}: {e}", n + 1);
-                end(&mut lock(&session), Ending::InputFailed, why.clone());
-                return Err(Exit::new(1, why).into());
-            }
-        };
-        n += 1;
-        if line.is_blank() {
-            continue;
-        }
-        let step = {
-            let mut s = lock(&session);
-            match s.step(n, &line) {
-                Ok(step) => step,
-                Err(e) => {
-                    let why = format!("{e}; the session stopped at input line {n}, whose decision was not delivered");
-                    end(&mut s, Ending::LogFailed, why.clone());
-                    return Err(Exit::new(1, why).into());
-                }
-            }
-        };
-        for output in &step.outputs {
-            let mut text = serde_json::to_vec(output)?;
-            text.push(b'\n');
-            if let Err(e) = stdout.write_all(&text) {
-                let why = format!("writing a decision for input line {n} to stdout: {e}; it was not delivered");
-                end(&mut lock(&session), Ending::OutputClosed, why.clone());
-                return Err(Exit::new(1, why).into());
-            }
-            lock(&session).delivered();
-        }
-        if let Some(bad) = step.rejected {
-            eprintln!("uee control: input line {n}: {bad}");
-            if args.on_bad_input == OnBadInput::Stop {
-                let why = format!("stopped on bad input at line {n}: {bad}");
-                end(&mut lock(&session), Ending::StoppedOnBadInput, why.clone());
-                return Err(Exit::new(1, why).into());
-            }
-        }
+    let on_bad_input = match args.on_bad_input {
+        OnBadInput::Hold => live::OnBadInput::Hold,
+        OnBadInput::Stop => live::OnBadInput::Stop,
+    };
+    let ended = live::run_lines(&session, &mut std::io::stdin().lock(), &mut stdout, on_bad_input, |n, bad| {
+        eprintln!("uee control: input line {n}: {bad}")
+    });
+    let stopped = ended.stopped.clone();
+    report_end((ended.summary, ended.unlogged));
+    match stopped {
+        Some(why) => Err(Exit::new(1, why).into()),
+        None => Ok(()),
     }
-    end(&mut lock(&session), Ending::EndOfInput, "end of input".into());
-    Ok(())
 }
 
 /// Re-runs a session log and checks everything it holds. Exit 1 on the first difference, 3 when
