@@ -11,7 +11,7 @@ import os
 import re
 import sys
 
-LAYERS = {"rng": 1, "aif": 2, "embodiment": 3, "study": 4, "report": 5, "app": 6, "cli": 7, "python": 7}
+LAYERS = {"rng": 1, "lsl": 1, "aif": 2, "embodiment": 3, "study": 4, "report": 5, "app": 6, "cli": 7, "python": 7}
 CRATE_OF = {"uee-rng": "rng", "uee-aif": "aif", "uee-embodiment": "embodiment", "uee-study": "study",
             "uee-report": "report", "uee-app": "app", "uee": "cli", "uee-python": "python"}
 root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")

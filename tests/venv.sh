@@ -20,6 +20,11 @@ if ! "$venv/bin/python" -c "import pyxdf" >/dev/null 2>&1; then
   # The field's reader of XDF recordings (python/tests/test_xdf.py reads with it what uee reads).
   "$venv/bin/pip" install -q pyxdf==1.17.5
 fi
+if ! "$venv/bin/python" -c "import pylsl" >/dev/null 2>&1; then
+  # The Lab Streaming Layer's Python end, whose wheel carries liblsl 1.18: the other end of
+  # python/tests/test_lsl.py, and the liblsl uee loads there.
+  "$venv/bin/pip" install -q pylsl==1.18.6
+fi
 if [ ! -f target/pymdp-sdist/inferactively_pymdp-1.0.4.tar.gz ]; then
   echo "== downloading pymdp 1.0.4's source distribution (its own tests) from PyPI"
   "$venv/bin/pip" download -q --no-deps --no-binary :all: inferactively-pymdp==1.0.4 -d target/pymdp-sdist

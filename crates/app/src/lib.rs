@@ -21,6 +21,7 @@ pub mod features;
 pub mod fit;
 pub mod inputs;
 pub mod live;
+pub mod lsl;
 pub mod simulate;
 pub mod slurm;
 

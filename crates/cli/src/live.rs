@@ -10,6 +10,7 @@
 use std::fs::File;
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
@@ -45,8 +46,15 @@ fn report_end((summary, unlogged): (Summary, Option<String>)) {
     report(&summary);
 }
 
+/// What a signal does: end the session and exit at once (stdin sessions: the main thread may be
+/// blocked on a read or a write), or tell the LSL loop to end it (it never blocks).
+enum OnSignal {
+    Exit,
+    Tell(Arc<AtomicBool>, Arc<Mutex<Option<(Ending, String)>>>),
+}
+
 /// Ends the session on SIGINT, SIGTERM or SIGHUP, whatever the main thread is blocked on.
-fn handle_signals(session: Arc<Mutex<LiveSession>>) -> Result<()> {
+fn handle_signals(session: Arc<Mutex<LiveSession>>, on: OnSignal) -> Result<()> {
     let mut signals =
         signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]).context("installing the signal handlers")?;
     std::thread::spawn(move || {
@@ -56,10 +64,18 @@ fn handle_signals(session: Arc<Mutex<LiveSession>>) -> Result<()> {
                 SIGTERM => (Ending::Terminated, "SIGTERM"),
                 _ => (Ending::Hangup, "SIGHUP"),
             };
-            // The lock is held to the exit: no record can follow the summary.
-            let mut s = live::lock(&session);
-            end(&mut s, ended, format!("{name} received"));
-            std::process::exit(128 + signal);
+            match on {
+                OnSignal::Tell(stop, how) => {
+                    *how.lock().unwrap_or_else(|p| p.into_inner()) = Some((ended, format!("{name} received")));
+                    stop.store(true, Ordering::SeqCst);
+                }
+                OnSignal::Exit => {
+                    // The lock is held to the exit: no record can follow the summary.
+                    let mut s = live::lock(&session);
+                    end(&mut s, ended, format!("{name} received"));
+                    std::process::exit(128 + signal);
+                }
+            }
         }
     });
     Ok(())
@@ -70,6 +86,8 @@ pub struct ControlArgs {
     pub log: Option<PathBuf>,
     pub overwrite: bool,
     pub on_bad_input: OnBadInput,
+    /// A session on LSL, with its `--lsl-config`.
+    pub lsl: Option<Option<PathBuf>>,
 }
 
 /// Whether this process was started with its standard output closed (`uee control >&-`): the
@@ -85,7 +103,34 @@ fn stdout_was_closed() -> bool {
     is_null && flags.is_some_and(|f| f & 0o3 == 0o2)
 }
 
+/// `uee control --lsl`: the session on LSL streams until a signal.
+fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
+    let lsl = uee_app::lsl::LslConfig::load(lsl_config.as_deref()).map_err(fail)?;
+    let config = ConfigSource::file_or_default(args.config.as_deref());
+    let log = args.log.map(|path| LogTarget { path, overwrite: args.overwrite });
+    let session = Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?));
+    let (stop, how) = (Arc::new(AtomicBool::new(false)), Arc::new(Mutex::new(None)));
+    handle_signals(Arc::clone(&session), OnSignal::Tell(Arc::clone(&stop), Arc::clone(&how)))?;
+    let ended = uee_app::lsl::run(&session, &lsl, &stop, &how, |n, bad| eprintln!("uee control: input {n}: {bad}"));
+    let ended = match ended {
+        Ok(ended) => ended,
+        Err(e) => {
+            end(&mut live::lock(&session), Ending::InputFailed, e.to_string());
+            return Err(fail(e));
+        }
+    };
+    let stopped = ended.stopped.clone();
+    report_end((ended.summary, ended.unlogged));
+    match stopped {
+        Some(why) => Err(Exit::new(1, why).into()),
+        None => Ok(()),
+    }
+}
+
 pub fn control(args: ControlArgs) -> Result<()> {
+    if let Some(lsl_config) = args.lsl.clone() {
+        return control_lsl(args, lsl_config);
+    }
     if stdout_was_closed() {
         return Err(Exit::new(
             2,
@@ -98,7 +143,7 @@ pub fn control(args: ControlArgs) -> Result<()> {
     let config = ConfigSource::file_or_default(args.config.as_deref());
     let log = args.log.map(|path| LogTarget { path, overwrite: args.overwrite });
     let session = Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?));
-    handle_signals(Arc::clone(&session))?;
+    handle_signals(Arc::clone(&session), OnSignal::Exit)?;
     // Decisions go to fd 1 unbuffered, one write per line, outside the session's lock.
     let mut stdout = File::from(std::io::stdout().as_fd().try_clone_to_owned().context("opening stdout")?);
     let on_bad_input = match args.on_bad_input {

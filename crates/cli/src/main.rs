@@ -119,6 +119,14 @@ enum Command {
         /// What to do with a line that cannot be used.
         #[arg(long, value_enum, default_value_t = live::OnBadInput::Hold)]
         on_bad_input: live::OnBadInput,
+        /// Take the samples from Lab Streaming Layer streams and publish the decisions and
+        /// markers on LSL outlets (liblsl: UEE_LIBLSL), until SIGINT or SIGTERM.
+        #[arg(long)]
+        lsl: bool,
+        /// With --lsl: which streams, the clock, the outlets' names (TOML); default: gaze of
+        /// type Gaze, hand of type MoCap and task of type Markers.
+        #[arg(long, requires = "lsl")]
+        lsl_config: Option<PathBuf>,
     },
     /// Fit the controller's operator model to recorded sessions (maximum likelihood): estimates
     /// with 95% CIs, AIC/BIC, a fitted [controller] section and a report. See docs/fit.md.
@@ -314,8 +322,9 @@ fn main() -> ExitCode {
         }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate(args) => simulate(&args.job(), args.format, args.raw.as_deref(), args.overwrite),
-        Command::Control { config, log, overwrite, on_bad_input } => {
-            live::control(live::ControlArgs { config, log, overwrite, on_bad_input })
+        Command::Control { config, log, overwrite, on_bad_input, lsl, lsl_config } => {
+            let lsl = lsl.then_some(lsl_config);
+            live::control(live::ControlArgs { config, log, overwrite, on_bad_input, lsl })
         }
         Command::Fit(args) => fit::fit(args),
         Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out, overwrite } => {

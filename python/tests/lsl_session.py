@@ -1,0 +1,103 @@
+"""The other end of `uee control --lsl`, run by test_lsl.py inside a network namespace of its own
+(only loopback up): pylsl publishes a recording's gaze (250 Hz), hand (100 Hz) and task markers
+at their real rates, on LSL's clock, and listens to uee's decisions and markers.
+
+    python lsl_session.py UEE_BIN WORKDIR     (writes WORKDIR/result.json)
+"""
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pylsl
+
+uee_bin, work = Path(sys.argv[1]), Path(sys.argv[2])
+rec = work / "rec"
+subprocess.run([uee_bin, "simulate", "--raw", rec, "--steps", "12", "--rate", "250", "--format", "jsonl"],
+               check=True, capture_output=True)
+
+
+def rows(name):
+    with open(rec / name) as f:
+        return list(csv.DictReader(f))
+
+
+num = lambda v: float(v) if v not in ("", "nan") else math.nan
+gaze = [(float(r["t"]), [num(r["x"]), num(r["y"]), num(r["pupil"])]) for r in rows("gaze.csv")]
+hand = [(float(r["t"]), [float(r["x"]), float(r["y"])]) for r in rows("hand.csv")]
+task = []
+for r in rows("task.csv"):
+    e = {"kind": r["kind"]}
+    for k in ("id", "setting"):
+        if r[k] != "":
+            e[k] = int(r[k])
+    for k in ("x", "y", "radius"):
+        if r[k] != "":
+            e[k] = float(r[k])
+    task.append((float(r["t"]), json.dumps(e)))
+
+
+def outlet(name, kind, labels, rate, fmt):
+    info = pylsl.StreamInfo(name, kind, len(labels), rate, fmt, name + "-id")
+    chans = info.desc().append_child("channels")
+    for label in labels:
+        chans.append_child("channel").append_child_value("label", label)
+    return pylsl.StreamOutlet(info)
+
+
+out_gaze = outlet("tracker", "Gaze", ["x", "y", "pupil"], 250.0, "double64")
+out_hand = outlet("hand", "MoCap", ["x", "y"], 100.0, "double64")
+out_task = outlet("task", "Markers", ["event"], 0.0, "string")
+
+log = work / "log.jsonl"
+control = subprocess.Popen([uee_bin, "control", "--lsl", "--lsl-config", work / "lsl.toml", "--config",
+                            rec / "config.toml", "--log", log], stderr=subprocess.PIPE, text=True)
+decisions_info = pylsl.resolve_byprop("name", "uee-decisions", 1, 20.0)
+markers_info = pylsl.resolve_byprop("name", "uee-markers", 1, 20.0)
+assert decisions_info and markers_info, "uee's outlets were not found"
+decisions = pylsl.StreamInlet(decisions_info[0])
+markers = pylsl.StreamInlet(markers_info[0])
+decisions.open_stream(10.0)
+markers.open_stream(10.0)
+labels = []
+ch = decisions.info().desc().child("channels").child("channel")
+while not ch.empty():
+    labels.append(ch.child_value("label"))
+    ch = ch.next_sibling()
+
+# Every sample at its time on LSL's clock, from a start a little ahead.
+t0 = pylsl.local_clock() + 0.5
+streams = [(gaze, out_gaze), (hand, out_hand), (task, out_task)]
+index = [0, 0, 0]
+got, marks = [], []
+end = max(s[-1][0] for s, _ in streams)
+while True:
+    now = pylsl.local_clock() - t0
+    for k, (samples, out) in enumerate(streams):
+        while index[k] < len(samples) and samples[index[k]][0] <= now:
+            t, v = samples[index[k]]
+            out.push_sample(v if isinstance(v, list) else [v], t0 + t)
+            index[k] += 1
+    chunk, _ = decisions.pull_chunk(timeout=0.0)
+    got.extend(chunk)
+    chunk, _ = markers.pull_chunk(timeout=0.0)
+    marks.extend(m[0] for m in chunk)
+    if now > end + 2.0:
+        break
+    time.sleep(0.002)
+control.send_signal(signal.SIGINT)
+_, err = control.communicate(timeout=30)
+for _ in range(50):
+    chunk, _ = decisions.pull_chunk(timeout=0.05)
+    got.extend(chunk)
+    chunk, _ = markers.pull_chunk(timeout=0.0)
+    marks.extend(m[0] for m in chunk)
+(work / "result.json").write_text(json.dumps({
+    "returncode": control.returncode, "stderr": err, "labels": labels,
+    "decisions": [[None if math.isnan(x) else x for x in d] for d in got], "markers": marks, "t0": t0,
+}))

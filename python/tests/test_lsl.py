@@ -1,0 +1,60 @@
+"""`uee control --lsl` with pylsl 1.18 (its wheel's liblsl) as the other end, in a network
+namespace the test makes with only loopback up (`unshare --net`, as root) and liblsl told to
+resolve on this machine only: the decisions pylsl receives are the session log's, and they are
+what the same samples, fed one by one to `uee.LiveController`, decide."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pylsl
+
+import uee
+
+from test_live_samples import uee_bin
+
+HERE = Path(__file__).parent
+
+
+def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
+    liblsl = Path(pylsl.__file__).parent / "lib" / "liblsl.so"
+    assert liblsl.exists(), liblsl
+    (tmp_path / "lsl_api.cfg").write_text("[multicast]\nResolveScope = machine\n")
+    # No clock correction: the streams are on this machine's clock, and the time stamps pass
+    # through exactly, so the offline run below sees the same times.
+    (tmp_path / "lsl.toml").write_text("clock_sync = false\nresolve_timeout = 20.0\n")
+    env = dict(os.environ, UEE_LIBLSL=str(liblsl), LSLAPICFG=str(tmp_path / "lsl_api.cfg"))
+    script = f"ip link set lo up && exec {sys.executable} {HERE / 'lsl_session.py'} {uee_bin()} {tmp_path}"
+    run = subprocess.run(["unshare", "--net", "sh", "-c", script], env=env, capture_output=True, text=True,
+                         timeout=180)
+    assert run.returncode == 0, run.stderr
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert result["returncode"] == 0, result["stderr"]
+    labels = result["labels"]
+    assert labels[:4] == ["t", "setting", "gain", "mapping"], labels
+    received = [dict(zip(labels, d)) for d in result["decisions"]]
+    # The log: every input line, each decision; replay re-runs it exactly.
+    replay = subprocess.run([uee_bin(), "replay", tmp_path / "log.jsonl"], capture_output=True, text=True)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    records = [json.loads(l) for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    logged = [o for r in records for o in r.get("outputs", [])]
+    summary = records[-1]
+    assert summary["ended"] == "interrupted", summary
+    assert summary["rejected"] == 0, summary
+    # 5 s of rest and 12 session seconds: every step but the last one or two is decided, and
+    # pylsl received every decision, in order.
+    assert 15 <= len(logged) <= 17, len(logged)
+    assert [d["setting"] for d in received] == [o["setting"] for o in logged]
+    assert [d["t"] for d in received] == [o["t"] for o in logged]
+    assert result["markers"][0] == "start" and result["markers"][-1] == "end", result["markers"]
+    assert result["markers"].count("choice") == sum(o["choice_step"] for o in logged)
+    # The same samples, one by one, offline.
+    lines = [r["input"] for r in records if "input" in r]
+    offline = uee.LiveController(str(tmp_path / "rec" / "config.toml"))
+    decided = [d for line in lines for d in offline.push_line(line)]
+    assert [d["setting"] for d in decided] == [o["setting"] for o in logged]
+    assert [d["features"] for d in decided] == [o["features"] for o in logged]
+    # Every sample went in: the recording's gaze, hand and task samples.
+    gaze = (tmp_path / "rec" / "gaze.csv").read_text().count("\n") - 1
+    assert sum('"stream":"gaze"' in l for l in lines) == gaze
