@@ -56,7 +56,8 @@ out_task = outlet("task", "Markers", ["event"], 0.0, "string")
 
 log = work / "log.jsonl"
 control = subprocess.Popen([uee_bin, "control", "--lsl", "--lsl-config", work / "lsl.toml", "--config",
-                            rec / "config.toml", "--log", log], stderr=subprocess.PIPE, text=True)
+                            rec / "config.toml", "--log", log, "--xdf", work / "session.xdf"],
+                           stderr=subprocess.PIPE, text=True)
 decisions_info = pylsl.resolve_byprop("name", "uee-decisions", 1, 20.0)
 markers_info = pylsl.resolve_byprop("name", "uee-markers", 1, 20.0)
 assert decisions_info and markers_info, "uee's outlets were not found"
@@ -100,4 +101,6 @@ for _ in range(50):
 (work / "result.json").write_text(json.dumps({
     "returncode": control.returncode, "stderr": err, "labels": labels,
     "decisions": [[None if math.isnan(x) else x for x in d] for d in got], "markers": marks, "t0": t0,
+    "gaze": [[t0 + t] + [None if math.isnan(x) else x for x in v] for t, v in gaze],
+    "task": [[t0 + t, e] for t, e in task],
 }))

@@ -1,7 +1,8 @@
 """`uee control --lsl` with pylsl 1.18 (its wheel's liblsl) as the other end, in a network
 namespace the test makes with only loopback up (`unshare --net`, as root) and liblsl told to
 resolve on this machine only: the decisions pylsl receives are the session log's, and they are
-what the same samples, fed one by one to `uee.LiveController`, decide."""
+what the same samples, fed one by one to `uee.LiveController`, decide; pyxdf reads the session's
+XDF recording with every sample as pushed, and `uee features` on it finds the decisions' features."""
 import json
 import os
 import subprocess
@@ -9,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pylsl
+import pyxdf
 
 import uee
 
@@ -58,3 +60,30 @@ def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
     # Every sample went in: the recording's gaze, hand and task samples.
     gaze = (tmp_path / "rec" / "gaze.csv").read_text().count("\n") - 1
     assert sum('"stream":"gaze"' in l for l in lines) == gaze
+
+    # The XDF recording, as pyxdf reads it: every input sample with its time stamp as pushed,
+    # the decisions and markers as pylsl received them.
+    streams, header = pyxdf.load_xdf(str(tmp_path / "session.xdf"), synchronize_clocks=False,
+                                     dejitter_timestamps=False)
+    by_name = {s["info"]["name"][0]: s for s in streams}
+    assert set(by_name) == {"tracker", "hand", "task", "uee-decisions", "uee-markers"}, set(by_name)
+    assert "uee" in header["info"] and "signals" in header["info"]["uee"][0]["config"][0]
+    tracker = by_name["tracker"]
+    pushed = result["gaze"]
+    assert list(tracker["time_stamps"]) == [g[0] for g in pushed]
+    for row, g in zip(tracker["time_series"].tolist(), pushed):
+        assert [None if v != v else v for v in row] == g[1:]
+    assert [list(x) for x in zip(by_name["task"]["time_stamps"], (e[0] for e in by_name["task"]["time_series"]))] \
+        == result["task"]
+    recorded = by_name["uee-decisions"]["time_series"].tolist()
+    assert [r[:2] for r in recorded] == [[d["t"], d["setting"]] for d in received]
+    assert [m[0] for m in by_name["uee-markers"]["time_series"]] == result["markers"]
+    # uee features on the XDF recording: the rows of the decided steps hold their features.
+    out = tmp_path / "features.jsonl"
+    f = subprocess.run([uee_bin(), "features", tmp_path / "session.xdf", "--config", tmp_path / "rec" / "config.toml",
+                        "--out", out], capture_output=True, text=True)
+    assert f.returncode == 0, f.stderr
+    rows = {round(r["t"], 6): r for r in map(json.loads, out.read_text().splitlines())}
+    for o in logged:
+        row = rows[round(o["t"], 6)]
+        assert [row[k] for k in ("pupil_bin", "gte_bin", "ghlt_bin", "lat_bin", "task_bin")] == o["bins"], o["t"]

@@ -15,6 +15,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use serde::Deserialize;
+use uee_embodiment::signals::xdf::{xml_escape, StreamHeader, XdfWriter};
 use uee_embodiment::{Ending, Line, LiveOutput, LiveSession};
 use uee_lsl::{Format, Inlet, Lsl, Outlet, Processing, StreamInfo};
 
@@ -121,6 +122,46 @@ struct Input {
     inlet: Inlet,
     labels: Vec<String>,
     order: u8,
+    name: String,
+    kind: String,
+    rate: f64,
+}
+
+/// The session's XDF recording: the writer, and per stream (inputs, then the decisions and the
+/// markers) its first and last time stamps and count, for its footer.
+struct Recorder {
+    xdf: XdfWriter<std::fs::File>,
+    seen: Vec<(f64, f64, u64)>,
+}
+
+impl Recorder {
+    fn saw(&mut self, id: u32, times: impl Iterator<Item = f64>) {
+        let s = &mut self.seen[id as usize - 1];
+        for t in times {
+            if s.2 == 0 {
+                s.0 = t;
+            }
+            s.1 = t;
+            s.2 += 1;
+        }
+    }
+
+    fn numbers(&mut self, id: u32, samples: &[(f64, Vec<f64>)]) -> std::io::Result<()> {
+        self.saw(id, samples.iter().map(|s| s.0));
+        self.xdf.numbers(id, samples)
+    }
+
+    fn strings(&mut self, id: u32, samples: &[(f64, String)]) -> std::io::Result<()> {
+        self.saw(id, samples.iter().map(|s| s.0));
+        self.xdf.strings(id, samples)
+    }
+
+    fn footers(&mut self) -> std::io::Result<()> {
+        for (k, (first, last, count)) in self.seen.clone().into_iter().enumerate() {
+            self.xdf.footer(k as u32 + 1, first, last, count)?;
+        }
+        Ok(())
+    }
 }
 
 /// The channel labels of a stream's description (`desc/channels/channel/label`), else `ch1..`.
@@ -173,7 +214,8 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig) -> Result<Vec<Input>> {
             Inlet::open(&info, 30, processing, c.resolve_timeout).map_err(|e| Error::failed(e.to_string()))?;
         // A resolved stream's info has no description; the inlet's has (the channel labels).
         let full = inlet.full_info(c.resolve_timeout).map_err(|e| Error::failed(format!("{stream} stream: {e}")))?;
-        out.push(Input { stream, labels: labels(&full), inlet, order });
+        let (name, kind, rate) = (info.name(), info.kind(), info.nominal_rate());
+        out.push(Input { stream, labels: labels(&full), inlet, order, name, kind, rate });
     }
     Ok(out)
 }
@@ -188,11 +230,21 @@ fn line(stream: &str, t: f64, fields: serde_json::Map<String, serde_json::Value>
 }
 
 /// The samples that have come on every inlet, as lines with their time and order.
-fn pull(inputs: &mut [Input], held: &mut Vec<(f64, u8, Line)>) -> std::result::Result<(), String> {
-    for input in inputs {
+fn pull(
+    inputs: &mut [Input],
+    held: &mut Vec<(f64, u8, Line)>,
+    mut recorder: Option<&mut Recorder>,
+) -> std::result::Result<(), (Ending, String)> {
+    let lost = |stream: &str, e: uee_lsl::LslError| (Ending::InputFailed, format!("{stream} stream: {e}"));
+    let unrecorded = |e: std::io::Error| (Ending::LogFailed, format!("writing the XDF recording: {e}"));
+    for (k, input) in inputs.iter_mut().enumerate() {
+        let id = k as u32 + 1;
         if input.inlet.is_numeric() {
             let mut chunk = Vec::new();
-            input.inlet.pull_numbers(4096, &mut chunk).map_err(|e| format!("{} stream: {e}", input.stream))?;
+            input.inlet.pull_numbers(4096, &mut chunk).map_err(|e| lost(input.stream, e))?;
+            if let Some(r) = recorder.as_deref_mut() {
+                r.numbers(id, &chunk).map_err(unrecorded)?;
+            }
             for (t, values) in chunk {
                 let fields = input
                     .labels
@@ -206,7 +258,10 @@ fn pull(inputs: &mut [Input], held: &mut Vec<(f64, u8, Line)>) -> std::result::R
             }
         } else {
             let mut chunk = Vec::new();
-            input.inlet.pull_strings(4096, &mut chunk).map_err(|e| format!("{} stream: {e}", input.stream))?;
+            input.inlet.pull_strings(4096, &mut chunk).map_err(|e| lost(input.stream, e))?;
+            if let Some(r) = recorder.as_deref_mut() {
+                r.strings(id, &chunk).map_err(unrecorded)?;
+            }
             for (t, text) in chunk {
                 let fields = match serde_json::from_str::<serde_json::Value>(&text) {
                     Ok(serde_json::Value::Object(m)) => m,
@@ -247,33 +302,28 @@ fn decision_values(d: &LiveOutput, types: usize) -> Vec<f64> {
 
 /// Runs the session on LSL until `stop` is set (the caller's signal handler) or a stream
 /// fails; then closes it with `stopped_as` (or the failure's ending) and its summary.
+/// With `xdf`, the session is recorded there as XDF: every input stream as pulled, the
+/// decisions and the markers as pushed, the configuration in the file header; a footer for each
+/// stream when it ends.
 pub fn run(
     session: &Mutex<LiveSession>,
     config: &LslConfig,
+    xdf: Option<std::fs::File>,
     stop: &AtomicBool,
     stopped_as: &Mutex<Option<(Ending, String)>>,
     mut rejected: impl FnMut(usize, &str),
 ) -> Result<LinesEnded> {
     let lsl = Lsl::load().map_err(|e| Error::failed(e.to_string()))?;
     let mut inputs = open_inputs(&lsl, config)?;
-    let types = lock(session).controller().config().controller.types.len();
-    let channels = decision_channels(types);
-    let labels: Vec<&str> = channels.iter().map(String::as_str).collect();
-    let fail = |e: uee_lsl::LslError| Error::failed(e.to_string());
-    let info =
-        lsl.stream_info(&config.decisions, "Control", &labels, 0.0, Format::Double64, "uee-decisions").map_err(fail)?;
-    let mut decisions = Outlet::new(&info).map_err(fail)?;
-    let info =
-        lsl.stream_info(&config.markers, "Markers", &["marker"], 0.0, Format::String, "uee-markers").map_err(fail)?;
-    let mut markers = Outlet::new(&info).map_err(fail)?;
+    let mut out = Outputs::open(&lsl, config, session, &inputs, xdf)?;
     let mut held: Vec<(f64, u8, Line)> = Vec::new();
     let mut n = 0usize;
-    let failure = loop {
+    let failure = 'session: loop {
         if stop.load(Ordering::SeqCst) {
             break None;
         }
-        if let Err(why) = pull(&mut inputs, &mut held) {
-            break Some((Ending::InputFailed, why));
+        if let Err(failed) = pull(&mut inputs, &mut held, out.recorder.as_mut()) {
+            break Some(failed);
         }
         let due = lsl.local_clock() - config.latency;
         held.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -281,35 +331,19 @@ pub fn run(
         for (_, _, line) in held.drain(..ready).collect::<Vec<_>>() {
             if n == 0 {
                 // With the first sample (a recorder connects once the streams are up).
-                let _ = markers.push_string("start", lsl.local_clock());
+                out.mark("start", &lsl);
             }
             n += 1;
             let stepped = lock(session).step(n, &line);
             let step = match stepped {
                 Ok(step) => step,
-                Err(e) => {
-                    return Ok(close(
-                        session,
-                        Ending::LogFailed,
-                        format!("{e}; the session stopped at input {n}"),
-                        &mut markers,
-                        &lsl,
-                    ))
-                }
+                Err(e) => break 'session Some((Ending::LogFailed, format!("{e}; the session stopped at input {n}"))),
             };
             for d in &step.outputs {
-                if decisions.push_numbers(&decision_values(d, types), lsl.local_clock()).is_ok() {
-                    lock(session).delivered();
-                }
-                let marker = if d.error.is_some() {
-                    Some("hold")
-                } else if d.choice_step {
-                    Some("choice")
-                } else {
-                    None
-                };
-                if let Some(m) = marker {
-                    let _ = markers.push_string(m, lsl.local_clock());
+                match out.decision(d, &lsl) {
+                    Ok(true) => lock(session).delivered(),
+                    Ok(false) => {}
+                    Err(why) => break 'session Some((Ending::LogFailed, why)),
                 }
             }
             if let Some(bad) = step.rejected {
@@ -321,14 +355,117 @@ pub fn run(
     let (ended, why) = failure
         .or_else(|| stopped_as.lock().unwrap_or_else(|p| p.into_inner()).take())
         .unwrap_or((Ending::Interrupted, "stopped".into()));
-    Ok(close(session, ended, why, &mut markers, &lsl))
+    Ok(out.close(session, ended, why, &lsl))
 }
 
-/// Ends the session: the `end` marker, the summary.
-fn close(session: &Mutex<LiveSession>, ended: Ending, why: String, markers: &mut Outlet, lsl: &Lsl) -> LinesEnded {
-    let _ = markers.push_string("end", lsl.local_clock());
-    let stopped =
-        (ended != Ending::Interrupted && ended != Ending::Terminated && ended != Ending::Hangup).then(|| why.clone());
-    let (summary, unlogged) = end(&mut lock(session), ended, why);
-    LinesEnded { summary, unlogged, stopped }
+/// What the session publishes and records.
+struct Outputs {
+    decisions: Outlet,
+    markers: Outlet,
+    recorder: Option<Recorder>,
+    /// The recording's stream ids of the decisions and the markers.
+    ids: (u32, u32),
+    types: usize,
+}
+
+impl Outputs {
+    fn open(
+        lsl: &Lsl,
+        config: &LslConfig,
+        session: &Mutex<LiveSession>,
+        inputs: &[Input],
+        xdf: Option<std::fs::File>,
+    ) -> Result<Self> {
+        let types = lock(session).controller().config().controller.types.len();
+        let channels = decision_channels(types);
+        let labels: Vec<&str> = channels.iter().map(String::as_str).collect();
+        let fail = |e: uee_lsl::LslError| Error::failed(e.to_string());
+        let info = lsl
+            .stream_info(&config.decisions, "Control", &labels, 0.0, Format::Double64, "uee-decisions")
+            .map_err(fail)?;
+        let decisions = Outlet::new(&info).map_err(fail)?;
+        let info = lsl
+            .stream_info(&config.markers, "Markers", &["marker"], 0.0, Format::String, "uee-markers")
+            .map_err(fail)?;
+        let markers = Outlet::new(&info).map_err(fail)?;
+        let recorder = match xdf {
+            Some(file) => Some(
+                recorder(file, session, inputs, &labels)
+                    .map_err(|e| Error::failed(format!("the XDF recording: {e}")))?,
+            ),
+            None => None,
+        };
+        let ids = (inputs.len() as u32 + 1, inputs.len() as u32 + 2);
+        Ok(Self { decisions, markers, recorder, ids, types })
+    }
+
+    /// Publishes and records a decision: whether it was delivered, or why the recording failed.
+    fn decision(&mut self, d: &LiveOutput, lsl: &Lsl) -> std::result::Result<bool, String> {
+        let (values, at) = (decision_values(d, self.types), lsl.local_clock());
+        let delivered = self.decisions.push_numbers(&values, at).is_ok();
+        if let Some(r) = self.recorder.as_mut() {
+            r.numbers(self.ids.0, &[(at, values)]).map_err(|e| format!("writing the XDF recording: {e}"))?;
+        }
+        let marker = if d.error.is_some() {
+            Some("hold")
+        } else if d.choice_step {
+            Some("choice")
+        } else {
+            None
+        };
+        if let Some(m) = marker {
+            self.mark(m, lsl);
+        }
+        Ok(delivered)
+    }
+
+    /// Pushes a marker, and records it.
+    fn mark(&mut self, marker: &str, lsl: &Lsl) {
+        let at = lsl.local_clock();
+        let _ = self.markers.push_string(marker, at);
+        if let Some(r) = self.recorder.as_mut() {
+            // A failed write shows at the next samples' write, which ends the session.
+            let _ = r.strings(self.ids.1, &[(at, marker.to_string())]);
+        }
+    }
+
+    /// Ends the session: the `end` marker, the recording's footers, the summary.
+    fn close(mut self, session: &Mutex<LiveSession>, ended: Ending, why: String, lsl: &Lsl) -> LinesEnded {
+        self.mark("end", lsl);
+        let mut why = why;
+        if let Some(Err(e)) = self.recorder.as_mut().map(Recorder::footers) {
+            why = format!("{why}; the XDF recording's footers were not written: {e}");
+        }
+        let signalled = matches!(ended, Ending::Interrupted | Ending::Terminated | Ending::Hangup);
+        let stopped = (!signalled).then(|| why.clone());
+        let (summary, unlogged) = end(&mut lock(session), ended, why);
+        LinesEnded { summary, unlogged, stopped }
+    }
+}
+
+/// The recording's file header (uee's version, the session's configuration as JSON) and its
+/// streams' headers: the inputs, the decisions, the markers.
+fn recorder(
+    file: std::fs::File,
+    session: &Mutex<LiveSession>,
+    inputs: &[Input],
+    decisions: &[&str],
+) -> std::io::Result<Recorder> {
+    let config = serde_json::to_string(lock(session).controller().config()).unwrap_or_default();
+    let version = env!("CARGO_PKG_VERSION");
+    let extra = format!("<uee><version>{version}</version><config>{}</config></uee>", xml_escape(&config));
+    let mut xdf = XdfWriter::new(file, &extra)?;
+    for (k, input) in inputs.iter().enumerate() {
+        let labels: Vec<&str> = input.labels.iter().map(String::as_str).collect();
+        let (name, kind, rate, strings) = (&input.name, &input.kind, input.rate, !input.inlet.is_numeric());
+        xdf.stream(
+            k as u32 + 1,
+            &StreamHeader { name, kind, labels: &labels, rate, strings, source_id: input.stream },
+        )?;
+    }
+    let n = inputs.len() as u32;
+    let ours = |name, kind, labels, strings| StreamHeader { name, kind, labels, rate: 0.0, strings, source_id: name };
+    xdf.stream(n + 1, &ours("uee-decisions", "Control", decisions, false))?;
+    xdf.stream(n + 2, &ours("uee-markers", "Markers", &["marker"], true))?;
+    Ok(Recorder { xdf, seen: vec![(0.0, 0.0, 0); inputs.len() + 2] })
 }

@@ -88,6 +88,8 @@ pub struct ControlArgs {
     pub on_bad_input: OnBadInput,
     /// A session on LSL, with its `--lsl-config`.
     pub lsl: Option<Option<PathBuf>>,
+    /// With LSL: record the session as XDF here.
+    pub xdf: Option<PathBuf>,
 }
 
 /// Whether this process was started with its standard output closed (`uee control >&-`): the
@@ -106,12 +108,20 @@ fn stdout_was_closed() -> bool {
 /// `uee control --lsl`: the session on LSL streams until a signal.
 fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
     let lsl = uee_app::lsl::LslConfig::load(lsl_config.as_deref()).map_err(fail)?;
+    let xdf =
+        match &args.xdf {
+            Some(path) => Some(std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| {
+                Exit::new(2, format!("--xdf {}: {e} (give a file that does not exist)", path.display()))
+            })?),
+            None => None,
+        };
     let config = ConfigSource::file_or_default(args.config.as_deref());
     let log = args.log.map(|path| LogTarget { path, overwrite: args.overwrite });
     let session = Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?));
     let (stop, how) = (Arc::new(AtomicBool::new(false)), Arc::new(Mutex::new(None)));
     handle_signals(Arc::clone(&session), OnSignal::Tell(Arc::clone(&stop), Arc::clone(&how)))?;
-    let ended = uee_app::lsl::run(&session, &lsl, &stop, &how, |n, bad| eprintln!("uee control: input {n}: {bad}"));
+    let ended =
+        uee_app::lsl::run(&session, &lsl, xdf, &stop, &how, |n, bad| eprintln!("uee control: input {n}: {bad}"));
     let ended = match ended {
         Ok(ended) => ended,
         Err(e) => {

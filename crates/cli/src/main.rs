@@ -127,6 +127,10 @@ enum Command {
         /// type Gaze, hand of type MoCap and task of type Markers.
         #[arg(long, requires = "lsl")]
         lsl_config: Option<PathBuf>,
+        /// With --lsl: record the session as XDF (every input stream, the decisions, the
+        /// markers, the configuration), readable by pyxdf and `uee features`.
+        #[arg(long, requires = "lsl")]
+        xdf: Option<PathBuf>,
     },
     /// Fit the controller's operator model to recorded sessions (maximum likelihood): estimates
     /// with 95% CIs, AIC/BIC, a fitted [controller] section and a report. See docs/fit.md.
@@ -322,9 +326,9 @@ fn main() -> ExitCode {
         }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate(args) => simulate(&args.job(), args.format, args.raw.as_deref(), args.overwrite),
-        Command::Control { config, log, overwrite, on_bad_input, lsl, lsl_config } => {
+        Command::Control { config, log, overwrite, on_bad_input, lsl, lsl_config, xdf } => {
             let lsl = lsl.then_some(lsl_config);
-            live::control(live::ControlArgs { config, log, overwrite, on_bad_input, lsl })
+            live::control(live::ControlArgs { config, log, overwrite, on_bad_input, lsl, xdf })
         }
         Command::Fit(args) => fit::fit(args),
         Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out, overwrite } => {

@@ -325,6 +325,143 @@ pub fn records(
     Ok(())
 }
 
+/// A stream as an XDF header describes it: its name, type, channels (labelled), rate (0:
+/// irregular), whether its samples are strings, and its source id.
+#[derive(Debug, Clone, Copy)]
+pub struct StreamHeader<'a> {
+    pub name: &'a str,
+    pub kind: &'a str,
+    pub labels: &'a [&'a str],
+    pub rate: f64,
+    pub strings: bool,
+    pub source_id: &'a str,
+}
+
+/// Writes an XDF file as [`read`] and pyxdf read it: the magic and the file header when made,
+/// then a chunk at a time, each written whole with one write (so a process killed mid-file
+/// leaves its chunks up to the last whole one). Numeric streams are written as `double64`.
+pub struct XdfWriter<W: std::io::Write> {
+    out: W,
+}
+
+/// `text` with XML's five special characters escaped.
+pub fn xml_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A variable-length integer as XDF writes it: 1, 4 or 8 bytes after their count.
+fn varlen(n: u64, out: &mut Vec<u8>) {
+    if n <= u64::from(u8::MAX) {
+        out.extend([1, n as u8]);
+    } else if n <= u64::from(u32::MAX) {
+        out.push(4);
+        out.extend((n as u32).to_le_bytes());
+    } else {
+        out.push(8);
+        out.extend(n.to_le_bytes());
+    }
+}
+
+impl<W: std::io::Write> XdfWriter<W> {
+    /// The magic and the file header, `extra` (XML elements) inside its `<info>`.
+    pub fn new(mut out: W, extra: &str) -> std::io::Result<Self> {
+        out.write_all(b"XDF:")?;
+        let mut me = Self { out };
+        me.chunk(1, format!("<?xml version=\"1.0\"?><info><version>1.0</version>{extra}</info>").as_bytes())?;
+        Ok(me)
+    }
+
+    fn chunk(&mut self, tag: u16, content: &[u8]) -> std::io::Result<()> {
+        let mut bytes = Vec::with_capacity(content.len() + 11);
+        varlen(content.len() as u64 + 2, &mut bytes);
+        bytes.extend(tag.to_le_bytes());
+        bytes.extend_from_slice(content);
+        self.out.write_all(&bytes)?;
+        self.out.flush()
+    }
+
+    /// A stream's header.
+    pub fn stream(&mut self, id: u32, h: &StreamHeader<'_>) -> std::io::Result<()> {
+        let channels: String =
+            h.labels.iter().map(|l| format!("<channel><label>{}</label></channel>", xml_escape(l))).collect();
+        let xml = format!(
+            "<?xml version=\"1.0\"?><info><name>{}</name><type>{}</type><channel_count>{}</channel_count>\
+             <nominal_srate>{}</nominal_srate><channel_format>{}</channel_format><source_id>{}</source_id>\
+             <desc><channels>{channels}</channels></desc></info>",
+            xml_escape(h.name),
+            xml_escape(h.kind),
+            h.labels.len().max(1),
+            h.rate,
+            if h.strings { "string" } else { "double64" },
+            xml_escape(h.source_id),
+        );
+        let mut c = id.to_le_bytes().to_vec();
+        c.extend_from_slice(xml.as_bytes());
+        self.chunk(2, &c)
+    }
+
+    /// Numeric samples, each with its time stamp.
+    pub fn numbers(&mut self, id: u32, samples: &[(f64, Vec<f64>)]) -> std::io::Result<()> {
+        if samples.is_empty() {
+            return Ok(());
+        }
+        let mut c = id.to_le_bytes().to_vec();
+        varlen(samples.len() as u64, &mut c);
+        for (t, values) in samples {
+            c.push(8);
+            c.extend(t.to_le_bytes());
+            values.iter().for_each(|v| c.extend(v.to_le_bytes()));
+        }
+        self.chunk(3, &c)
+    }
+
+    /// String samples (one channel), each with its time stamp.
+    pub fn strings(&mut self, id: u32, samples: &[(f64, String)]) -> std::io::Result<()> {
+        if samples.is_empty() {
+            return Ok(());
+        }
+        let mut c = id.to_le_bytes().to_vec();
+        varlen(samples.len() as u64, &mut c);
+        for (t, text) in samples {
+            c.push(8);
+            c.extend(t.to_le_bytes());
+            varlen(text.len() as u64, &mut c);
+            c.extend_from_slice(text.as_bytes());
+        }
+        self.chunk(3, &c)
+    }
+
+    /// A clock offset of a stream's sender, measured at `collected` (this machine's clock).
+    pub fn clock_offset(&mut self, id: u32, collected: f64, offset: f64) -> std::io::Result<()> {
+        let mut c = id.to_le_bytes().to_vec();
+        c.extend(collected.to_le_bytes());
+        c.extend(offset.to_le_bytes());
+        self.chunk(4, &c)
+    }
+
+    /// A stream's footer: its first and last time stamps and sample count.
+    pub fn footer(&mut self, id: u32, first: f64, last: f64, count: u64) -> std::io::Result<()> {
+        let xml = format!(
+            "<?xml version=\"1.0\"?><info><first_timestamp>{first}</first_timestamp><last_timestamp>{last}</last_timestamp>\
+             <sample_count>{count}</sample_count></info>"
+        );
+        let mut c = id.to_le_bytes().to_vec();
+        c.extend_from_slice(xml.as_bytes());
+        self.chunk(6, &c)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -403,5 +540,44 @@ mod tests {
         let mut wide = file(&[header(3, "float32")]);
         wide.extend_from_slice(&[3, 0, 0, 0]);
         assert!(read(&wide).unwrap_err().to_string().contains("a length of 3 bytes"));
+    }
+
+    #[test]
+    fn what_the_writer_writes_the_reader_reads() {
+        let mut bytes = Vec::new();
+        let mut w = XdfWriter::new(&mut bytes, "<uee>a &amp; b</uee>").unwrap();
+        let h = |name, kind, labels, rate, strings, source_id| StreamHeader {
+            name,
+            kind,
+            labels,
+            rate,
+            strings,
+            source_id,
+        };
+        w.stream(1, &h("tracker <1>", "Gaze", &["x", "y"], 250.0, false, "id-1")).unwrap();
+        w.stream(2, &h("task", "Markers", &["event"], 0.0, true, "id-2")).unwrap();
+        let numbers: Vec<(f64, Vec<f64>)> = (0..300).map(|k| (k as f64 / 250.0, vec![k as f64, f64::NAN])).collect();
+        w.numbers(1, &numbers).unwrap();
+        w.strings(2, &[(0.5, "{\"kind\": \"success\"}".into()), (0.9, "x".repeat(300))]).unwrap();
+        w.clock_offset(1, 1.0, -0.25).unwrap();
+        w.footer(1, 0.0, 299.0 / 250.0, 300).unwrap();
+        let streams = read(&bytes).unwrap();
+        assert_eq!(streams.len(), 2);
+        let (g, t) = (&streams[0], &streams[1]);
+        assert_eq!(
+            (g.name.as_str(), g.kind.as_str(), g.channel_count, g.nominal_srate),
+            ("tracker <1>", "Gaze", 2, 250.0)
+        );
+        assert_eq!(g.labels, ["x", "y"]);
+        assert_eq!(g.times, numbers.iter().map(|n| n.0).collect::<Vec<_>>());
+        let XdfValues::Numbers(v) = &g.values else { panic!("numbers") };
+        assert_eq!(v.len(), 600);
+        assert!(v.chunks(2).enumerate().all(|(k, s)| s[0] == k as f64 && s[1].is_nan()));
+        assert_eq!(g.clock_offsets, [(1.0, -0.25)]);
+        assert_eq!(t.times, [0.5, 0.9]);
+        assert_eq!(t.values, XdfValues::Strings(vec!["{\"kind\": \"success\"}".into(), "x".repeat(300)]));
+        // Cut anywhere, the file reads up to its last whole chunk.
+        let cut = read(&bytes[..bytes.len() - 30]).unwrap();
+        assert_eq!(cut[0].times.len(), 300);
     }
 }
