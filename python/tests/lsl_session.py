@@ -2,7 +2,10 @@
 (only loopback up): pylsl publishes a recording's gaze (250 Hz), hand (100 Hz) and task markers
 at their real rates, on LSL's clock, and listens to uee's decisions and markers.
 
-    python lsl_session.py UEE_BIN WORKDIR     (writes WORKDIR/result.json)
+    python lsl_session.py UEE_BIN WORKDIR [unplug]     (writes WORKDIR/result.json)
+
+With `unplug` (16 s of session), the tracker's outlet goes away from 9 s to 15 s of the recording (its samples
+then are lost) and comes back with the same source id, as an unplugged tracker would.
 """
 import csv
 import json
@@ -17,8 +20,10 @@ from pathlib import Path
 import pylsl
 
 uee_bin, work = Path(sys.argv[1]), Path(sys.argv[2])
+unplug = sys.argv[3:] == ["unplug"]
 rec = work / "rec"
-subprocess.run([uee_bin, "simulate", "--raw", rec, "--steps", "12", "--rate", "250", "--format", "jsonl"],
+subprocess.run([uee_bin, "simulate", "--raw", rec, "--steps", "16" if unplug else "12", "--rate", "250", "--format",
+                "jsonl"],
                check=True, capture_output=True)
 
 
@@ -77,12 +82,21 @@ streams = [(gaze, out_gaze), (hand, out_hand), (task, out_task)]
 index = [0, 0, 0]
 got, marks = [], []
 end = max(s[-1][0] for s, _ in streams)
+lost = []
 while True:
     now = pylsl.local_clock() - t0
+    if unplug and streams[0][1] is not None and 9.0 <= now < 15.0:
+        streams[0] = (gaze, None)
+        out_gaze = None  # the last reference: the outlet goes away
+    if unplug and streams[0][1] is None and now >= 15.0:
+        streams[0] = (gaze, outlet("tracker", "Gaze", ["x", "y", "pupil"], 250.0, "double64"))
     for k, (samples, out) in enumerate(streams):
         while index[k] < len(samples) and samples[index[k]][0] <= now:
             t, v = samples[index[k]]
-            out.push_sample(v if isinstance(v, list) else [v], t0 + t)
+            if out is None:
+                lost.append(t)
+            else:
+                out.push_sample(v if isinstance(v, list) else [v], t0 + t)
             index[k] += 1
     chunk, _ = decisions.pull_chunk(timeout=0.0)
     got.extend(chunk)
@@ -103,4 +117,5 @@ for _ in range(50):
     "decisions": [[None if math.isnan(x) else x for x in d] for d in got], "markers": marks, "t0": t0,
     "gaze": [[t0 + t] + [None if math.isnan(x) else x for x in v] for t, v in gaze],
     "task": [[t0 + t, e] for t, e in task],
+    "lost": lost,
 }))

@@ -19,19 +19,25 @@ from test_live_samples import uee_bin
 HERE = Path(__file__).parent
 
 
-def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
+def session(tmp_path, *mode):
+    """Runs lsl_session.py in a network namespace of its own, only loopback up, liblsl resolving
+    on this machine only; its result."""
     liblsl = Path(pylsl.__file__).parent / "lib" / "liblsl.so"
     assert liblsl.exists(), liblsl
     (tmp_path / "lsl_api.cfg").write_text("[multicast]\nResolveScope = machine\n")
     # No clock correction: the streams are on this machine's clock, and the time stamps pass
     # through exactly, so the offline run below sees the same times.
-    (tmp_path / "lsl.toml").write_text("clock_sync = false\nresolve_timeout = 20.0\n")
+    (tmp_path / "lsl.toml").write_text("clock_sync = false\nresolve_timeout = 20.0\nstale_after = 1.0\n")
     env = dict(os.environ, UEE_LIBLSL=str(liblsl), LSLAPICFG=str(tmp_path / "lsl_api.cfg"))
-    script = f"ip link set lo up && exec {sys.executable} {HERE / 'lsl_session.py'} {uee_bin()} {tmp_path}"
-    run = subprocess.run(["unshare", "--net", "sh", "-c", script], env=env, capture_output=True, text=True,
-                         timeout=180)
+    args = " ".join([sys.executable, str(HERE / "lsl_session.py"), str(uee_bin()), str(tmp_path), *mode])
+    run = subprocess.run(["unshare", "--net", "sh", "-c", f"ip link set lo up && exec {args}"], env=env,
+                         capture_output=True, text=True, timeout=180)
     assert run.returncode == 0, run.stderr
-    result = json.loads((tmp_path / "result.json").read_text())
+    return json.loads((tmp_path / "result.json").read_text())
+
+
+def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
+    result = session(tmp_path)
     assert result["returncode"] == 0, result["stderr"]
     labels = result["labels"]
     assert labels[:4] == ["t", "setting", "gain", "mapping"], labels
@@ -87,3 +93,36 @@ def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
     for o in logged:
         row = rows[round(o["t"], 6)]
         assert [row[k] for k in ("pupil_bin", "gte_bin", "ghlt_bin", "lat_bin", "task_bin")] == o["bins"], o["t"]
+
+
+def test_an_unplugged_tracker_holds_is_flagged_and_the_session_resumes_when_it_returns(tmp_path):
+    result = session(tmp_path, "unplug")
+    assert result["returncode"] == 0, result["stderr"]
+    assert len(result["lost"]) > 1200, len(result["lost"])
+    marks = result["markers"]
+    assert "stale gaze" in marks and "resumed gaze" in marks, marks
+    assert marks.index("stale gaze") < marks.index("resumed gaze")
+    assert "clock_jump gaze" not in marks, marks
+    records = [json.loads(l) for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    # The streams' events while they sent (after the recording's end every stream is quiet).
+    t0, last = result["t0"], result["gaze"][-1][0]
+    events = [r for r in records if r["kind"] == "event" and r["at"] < last + 0.5]
+    assert [(e["event"], e["about"]) for e in events] == [("stale", "gaze"), ("resumed", "gaze")], events
+    replay = subprocess.run([uee_bin(), "replay", tmp_path / "log.jsonl"], capture_output=True, text=True)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    logged = [o for r in records for o in r.get("outputs", [])]
+    # While the tracker was away the setting held: the steps that closed then (on the other
+    # streams' samples, the gaze's signals missing) were decided without a choice.
+    stale, resumed = records.index(events[0]), records.index(events[1])
+    held = [o for r in records[stale:resumed] for o in r.get("outputs", [])]
+    assert held and not any(o["choice_step"] or o["changed"] for o in held), held
+    # A choice was due among them (every 5th decision), and was not made.
+    due = [k for k, o in enumerate(logged) if k % 5 == 4]
+    assert any(logged[k] in held for k in due), [logged.index(o) for o in held]
+    assert any(o["choice_step"] for r in records[resumed:] for o in r.get("outputs", []))
+    assert max(o["t"] for o in logged) - t0 > 19.0
+    assert summary_of(records)["rejected"] == 0
+
+
+def summary_of(records):
+    return records[-1]

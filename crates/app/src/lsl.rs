@@ -16,7 +16,7 @@ use std::time::Duration;
 
 use serde::Deserialize;
 use uee_embodiment::signals::xdf::{xml_escape, StreamHeader, XdfWriter};
-use uee_embodiment::{Ending, Line, LiveOutput, LiveSession};
+use uee_embodiment::{Ending, Line, LiveOutput, LiveSession, SessionEvent};
 use uee_lsl::{Format, Inlet, Lsl, Outlet, Processing, StreamInfo};
 
 use crate::live::{end, lock, LinesEnded};
@@ -66,6 +66,13 @@ pub struct LslConfig {
     pub dejitter: bool,
     /// How long a sample is held for the other streams' samples of its time (s).
     pub latency: f64,
+    /// A regular stream with no sample for this long (s) since its last is stale (a tracker
+    /// unplugged, a sender stopped): flagged on the markers and in the log, and again when it
+    /// resumes. A stream that has sent nothing yet is waited for.
+    pub stale_after: f64,
+    /// A stream whose time stamps move more than this (s) beyond the time between their
+    /// arrivals has had its clock jump: flagged likewise.
+    pub jump_after: f64,
     /// The names of the outlets uee publishes.
     pub decisions: String,
     pub markers: String,
@@ -82,6 +89,8 @@ impl Default for LslConfig {
             clock_sync: true,
             dejitter: false,
             latency: 0.1,
+            stale_after: 2.0,
+            jump_after: 1.0,
             decisions: "uee-decisions".into(),
             markers: "uee-markers".into(),
         }
@@ -109,6 +118,11 @@ impl LslConfig {
         if !(c.latency.is_finite() && (0.0..=10.0).contains(&c.latency)) {
             return bad("latency", "must be from 0 to 10 s");
         }
+        for (key, v) in [("stale_after", c.stale_after), ("jump_after", c.jump_after)] {
+            if !(v.is_finite() && (0.01..=3600.0).contains(&v)) {
+                return bad(key, "must be from 0.01 to 3600 s");
+            }
+        }
         if c.decisions.is_empty() || c.markers.is_empty() || c.decisions == c.markers {
             return bad("decisions", "the outlets need two different, non-empty names");
         }
@@ -125,6 +139,44 @@ struct Input {
     name: String,
     kind: String,
     rate: f64,
+    /// The last sample's time stamp and when it came (LSL's clock), and whether the stream is
+    /// stale now.
+    last: Option<(f64, f64)>,
+    stale: bool,
+}
+
+/// What happened to an input stream: (event, stream, detail).
+type StreamEvent = (&'static str, &'static str, String);
+
+impl Input {
+    /// What the chunk just pulled (of these time stamps, at `now`) says of the stream's health.
+    fn health(&mut self, stamps: &[f64], now: f64, c: &LslConfig, events: &mut Vec<StreamEvent>) {
+        let (Some(&first), Some(&last)) = (stamps.first(), stamps.last()) else {
+            // A stream that has sent nothing yet is waited for.
+            let Some((_, at)) = self.last else { return };
+            let quiet = now - at;
+            if self.rate > 0.0 && !self.stale && quiet > c.stale_after {
+                self.stale = true;
+                events.push(("stale", self.stream, format!("no sample for {quiet:.3} s")));
+            }
+            return;
+        };
+        if self.stale {
+            self.stale = false;
+            events.push(("resumed", self.stream, format!("samples again from t = {first}")));
+        }
+        if let Some((t, at)) = self.last {
+            let moved = (first - t) - (now - at);
+            if moved.abs() > c.jump_after {
+                events.push((
+                    "clock_jump",
+                    self.stream,
+                    format!("its time stamps moved {moved:+.3} s beyond their arrival"),
+                ));
+            }
+        }
+        self.last = Some((last, now));
+    }
 }
 
 /// The session's XDF recording: the writer, and per stream (inputs, then the decisions and the
@@ -215,7 +267,7 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig) -> Result<Vec<Input>> {
         // A resolved stream's info has no description; the inlet's has (the channel labels).
         let full = inlet.full_info(c.resolve_timeout).map_err(|e| Error::failed(format!("{stream} stream: {e}")))?;
         let (name, kind, rate) = (info.name(), info.kind(), info.nominal_rate());
-        out.push(Input { stream, labels: labels(&full), inlet, order, name, kind, rate });
+        out.push(Input { stream, labels: labels(&full), inlet, order, name, kind, rate, last: None, stale: false });
     }
     Ok(out)
 }
@@ -234,7 +286,9 @@ fn pull(
     inputs: &mut [Input],
     held: &mut Vec<(f64, u8, Line)>,
     mut recorder: Option<&mut Recorder>,
+    health: (f64, &LslConfig, &mut Vec<StreamEvent>),
 ) -> std::result::Result<(), (Ending, String)> {
+    let (now, config, events) = health;
     let lost = |stream: &str, e: uee_lsl::LslError| (Ending::InputFailed, format!("{stream} stream: {e}"));
     let unrecorded = |e: std::io::Error| (Ending::LogFailed, format!("writing the XDF recording: {e}"));
     for (k, input) in inputs.iter_mut().enumerate() {
@@ -245,6 +299,8 @@ fn pull(
             if let Some(r) = recorder.as_deref_mut() {
                 r.numbers(id, &chunk).map_err(unrecorded)?;
             }
+            let stamps: Vec<f64> = chunk.iter().map(|c| c.0).collect();
+            input.health(&stamps, now, config, events);
             for (t, values) in chunk {
                 let fields = input
                     .labels
@@ -262,6 +318,8 @@ fn pull(
             if let Some(r) = recorder.as_deref_mut() {
                 r.strings(id, &chunk).map_err(unrecorded)?;
             }
+            let stamps: Vec<f64> = chunk.iter().map(|c| c.0).collect();
+            input.health(&stamps, now, config, events);
             for (t, text) in chunk {
                 let fields = match serde_json::from_str::<serde_json::Value>(&text) {
                     Ok(serde_json::Value::Object(m)) => m,
@@ -322,8 +380,20 @@ pub fn run(
         if stop.load(Ordering::SeqCst) {
             break None;
         }
-        if let Err(failed) = pull(&mut inputs, &mut held, out.recorder.as_mut()) {
+        let mut events = Vec::new();
+        if let Err(failed) =
+            pull(&mut inputs, &mut held, out.recorder.as_mut(), (lsl.local_clock(), config, &mut events))
+        {
             break Some(failed);
+        }
+        let hold = inputs.iter().any(|i| i.stale);
+        for (event, about, detail) in events {
+            out.mark(&format!("{event} {about}"), &lsl);
+            let (event, about) = (event.into(), about.into());
+            let note = SessionEvent { at: lsl.local_clock(), event, about, detail, hold };
+            if let Err(e) = lock(session).note(note) {
+                break 'session Some((Ending::LogFailed, e.to_string()));
+            }
         }
         let due = lsl.local_clock() - config.latency;
         held.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));

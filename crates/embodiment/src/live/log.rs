@@ -115,12 +115,31 @@ pub struct Summary {
     pub delivered: usize,
 }
 
+/// Something that happened to a session beside its inputs (a stream that went stale or came
+/// back, a clock that jumped, an experimenter's note). Its `hold` is the controller's from it on:
+/// while held, the beliefs move on what comes but no setting is chosen; replay applies it where
+/// the log has it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionEvent {
+    /// When, on the session's clock (LSL's for an LSL session).
+    pub at: f64,
+    /// What (`stale`, `resumed`, `clock_jump`, ...).
+    pub event: String,
+    /// Of what (`gaze`, ...), and the rest in words.
+    pub about: String,
+    pub detail: String,
+    /// Whether the controller holds its setting from this event on.
+    pub hold: bool,
+}
+
 /// A record of a session log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum LogRecord {
     Header(Box<Header>),
     Step(StepRecord),
+    Event(SessionEvent),
     Summary(Summary),
 }
 
@@ -234,6 +253,16 @@ impl LiveSession {
         Ok(step)
     }
 
+    /// Logs an event of the session (after the records so far, before the next).
+    pub fn note(&mut self, event: SessionEvent) -> Result<(), LogError> {
+        if self.summary.is_some() {
+            return Err(LogError::Closed);
+        }
+        self.record(&LogRecord::Event(event.clone()))?;
+        self.controller.set_hold(event.hold);
+        Ok(())
+    }
+
     /// Notes that a decision reached its reader.
     pub fn delivered(&mut self) {
         self.delivered += 1;
@@ -340,6 +369,14 @@ pub fn verify_log(mut reader: impl BufRead) -> Result<Verified, ReplayError> {
         match record {
             LogRecord::Header(h) => replay.header(n, *h)?,
             LogRecord::Step(step) => replay.step(n, step)?,
+            LogRecord::Event(e) if replay.controller.is_some() => {
+                if let Some((c, _)) = replay.controller.as_mut() {
+                    c.set_hold(e.hold);
+                }
+            }
+            LogRecord::Event(_) => {
+                return Err(ReplayError::NotARecord { line: n, why: "an event before the header".into() })
+            }
             LogRecord::Summary(s) => replay.summary(n, s)?,
         }
     }

@@ -21,7 +21,8 @@ mod log;
 
 pub use input::{from_hex, read_line, to_hex, Line, MAX_LINE_BYTES};
 pub use log::{
-    verify_log, Ending, LiveSession, LogError, LogRecord, ReplayError, StepRecord, Summary, Verified, MAX_RECORD_BYTES,
+    verify_log, Ending, LiveSession, LogError, LogRecord, ReplayError, SessionEvent, StepRecord, Summary, Verified,
+    MAX_RECORD_BYTES,
 };
 
 use std::collections::BTreeMap;
@@ -136,6 +137,8 @@ pub struct LiveController {
     clock: Clock,
     /// The signals pipeline of a session of raw samples.
     signals: Option<Box<Processor>>,
+    /// Whether the setting is held: no choice is made (beliefs still move).
+    hold: bool,
 }
 
 impl LiveController {
@@ -150,7 +153,18 @@ impl LiveController {
             )),
             None => None,
         };
-        Ok(Self { config, design, uee, accepted: 0, clock: Clock::Unset, signals })
+        Ok(Self { config, design, uee, accepted: 0, clock: Clock::Unset, signals, hold: false })
+    }
+
+    /// Holds the setting (no choice is made until released) or releases it. Holding only narrows
+    /// what the controller may do: the floor and the dwell hold as ever.
+    pub fn set_hold(&mut self, hold: bool) {
+        self.hold = hold;
+    }
+
+    /// Whether the setting is held.
+    pub fn is_held(&self) -> bool {
+        self.hold
     }
 
     /// Whether the session takes raw samples (its configuration has `[signals]`).
@@ -357,7 +371,7 @@ impl LiveController {
     fn decide(&mut self, t: Option<f64>, obs: Reading) -> Result<LiveOutput, (BadInput, Box<LiveOutput>)> {
         let step = self.accepted;
         let (choice_step, clock) = self.schedule(t);
-        let decision = match self.uee.observe_reading(step, &obs, choice_step) {
+        let decision = match self.uee.observe_reading(step, &obs, choice_step && !self.hold) {
             Ok(d) => d,
             Err(e) => {
                 let held = self.output(self.now(), false, false, None, Some(obs), Some(e.to_string()));

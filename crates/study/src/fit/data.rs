@@ -285,7 +285,7 @@ fn log_of_lines(lines: impl Iterator<Item = Result<SourceLine, DataError>>, orig
                     setting = Setting::try_from(output.setting).map_err(|e| err(i + 1, format!("setting: {e}")))?;
                 }
             }
-            (LogRecord::Summary(_), Some(_)) => {}
+            (LogRecord::Summary(_) | LogRecord::Event(_), Some(_)) => {}
         }
     }
     if config.is_none() {
