@@ -19,20 +19,26 @@ from test_live_samples import uee_bin
 HERE = Path(__file__).parent
 
 
-def session(tmp_path, *mode):
-    """Runs lsl_session.py in a network namespace of its own, only loopback up, liblsl resolving
-    on this machine only; its result."""
+def private(script, *args):
+    """Runs a script in a network namespace of its own, only loopback up, liblsl resolving on this
+    machine only."""
     liblsl = Path(pylsl.__file__).parent / "lib" / "liblsl.so"
     assert liblsl.exists(), liblsl
-    (tmp_path / "lsl_api.cfg").write_text("[multicast]\nResolveScope = machine\n")
+    cfg = Path(args[1]) / "lsl_api.cfg"
+    cfg.write_text("[multicast]\nResolveScope = machine\n")
+    env = dict(os.environ, UEE_LIBLSL=str(liblsl), LSLAPICFG=str(cfg))
+    line = " ".join([sys.executable, str(HERE / script), *map(str, args)])
+    run = subprocess.run(["unshare", "--net", "sh", "-c", f"ip link set lo up && exec {line}"], env=env,
+                         capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+
+
+def session(tmp_path, *mode):
+    """Runs lsl_session.py privately; its result."""
     # No clock correction: the streams are on this machine's clock, and the time stamps pass
     # through exactly, so the offline run below sees the same times.
     (tmp_path / "lsl.toml").write_text("clock_sync = false\nresolve_timeout = 20.0\nstale_after = 1.0\n")
-    env = dict(os.environ, UEE_LIBLSL=str(liblsl), LSLAPICFG=str(tmp_path / "lsl_api.cfg"))
-    args = " ".join([sys.executable, str(HERE / "lsl_session.py"), str(uee_bin()), str(tmp_path), *mode])
-    run = subprocess.run(["unshare", "--net", "sh", "-c", f"ip link set lo up && exec {args}"], env=env,
-                         capture_output=True, text=True, timeout=180)
-    assert run.returncode == 0, run.stderr
+    private("lsl_session.py", uee_bin(), tmp_path, *mode)
     return json.loads((tmp_path / "result.json").read_text())
 
 
@@ -126,3 +132,19 @@ def test_an_unplugged_tracker_holds_is_flagged_and_the_session_resumes_when_it_r
 
 def summary_of(records):
     return records[-1]
+
+
+def test_streams_that_cannot_be_read_are_refused_at_the_start_by_name(tmp_path):
+    subprocess.run([uee_bin(), "simulate", "--raw", tmp_path / "rec", "--steps", "1"], check=True, capture_output=True)
+    private("lsl_bad_streams.py", uee_bin(), tmp_path, tmp_path / "rec" / "config.toml")
+    bad = json.loads((tmp_path / "bad.json").read_text())
+    expect = {
+        "strings": "the gaze stream \"tracker\" has String samples; it needs numbers",
+        "no y": "the gaze stream \"tracker\" has no channel for y",
+        "unknown channel": "channel \"mood\" is no field",
+        "two trackers": "two gaze streams have type \"Gaze\"",
+        "none": "no gaze stream with type \"Gaze\" on the network within 3 s",
+    }
+    for case, words in expect.items():
+        code, err = bad[case]
+        assert code == 1 and words in err, (case, code, err)

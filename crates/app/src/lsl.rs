@@ -237,17 +237,65 @@ fn labels(info: &StreamInfo) -> Vec<String> {
     }
 }
 
-/// Resolves and opens the input streams.
-fn open_inputs(lsl: &Lsl, c: &LslConfig) -> Result<Vec<Input>> {
+/// The one stream that `find` names: none (waited for up to the timeout), or an error when two
+/// answer it (a second is looked for a second longer, so that the session never reads the
+/// wrong one of two trackers).
+fn resolve_one(lsl: &Lsl, stream: &str, find: &Find, c: &LslConfig) -> Result<Option<StreamInfo>> {
+    let (prop, value) = find.property().expect("checked when loaded");
+    let failed = |e: uee_lsl::LslError| Error::failed(e.to_string());
+    if lsl.resolve(prop, value, 1, c.resolve_timeout).map_err(failed)?.is_empty() {
+        return Ok(None);
+    }
+    let mut found = lsl.resolve(prop, value, 2, 1.0).map_err(failed)?;
+    if found.len() > 1 {
+        let ids: Vec<String> =
+            found.iter().map(|i| format!("{:?} (source id {:?})", i.name(), i.source_id())).collect();
+        return Err(Error::failed(format!(
+            "two {stream} streams have {prop} {value:?}: {}; name one by its source_id in --lsl-config",
+            ids.join(" and ")
+        )));
+    }
+    Ok(found.pop())
+}
+
+/// A numeric stream's labels, each a field of its stream (through `[signals.input]`), and the
+/// fields it must give (the gaze's and the hand's x and y).
+fn check_fields(
+    stream: &str,
+    name: &str,
+    labels: &[String],
+    input: &uee_embodiment::signals::recording::Input,
+) -> Result<()> {
+    let fields: Vec<Option<&str>> = labels.iter().map(|l| input.field_of(l)).collect();
+    if let Some(k) = fields.iter().position(Option::is_none).filter(|_| !input.ignore_other_columns) {
+        return Err(Error::failed(format!(
+            "the {stream} stream {name:?}: channel {:?} is no field (label its channels x, y, pupil, ..., map them \
+             under [signals.input.columns], or set signals.input.ignore_other_columns = true)",
+            labels[k]
+        )));
+    }
+    for need in ["x", "y"] {
+        if !fields.contains(&Some(need)) {
+            return Err(Error::failed(format!(
+                "the {stream} stream {name:?} has no channel for {need} (its channels: {})",
+                labels.join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Resolves and opens the input streams, each checked: one stream for each, numbers for the
+/// gaze and the hand (with their x and y), strings for the task.
+fn open_inputs(lsl: &Lsl, c: &LslConfig, input: &uee_embodiment::signals::recording::Input) -> Result<Vec<Input>> {
     let processing = Processing { clocksync: c.clock_sync, dejitter: c.dejitter, monotonize: false };
     let mut out = Vec::new();
     for (stream, find, order) in [("task", &c.task, 0u8), ("hand", &c.hand, 1), ("gaze", &c.gaze, 2)] {
-        let (prop, value) = find.property().expect("checked when loaded");
-        let found = lsl.resolve(prop, value, 1, c.resolve_timeout).map_err(|e| Error::failed(e.to_string()))?;
-        let Some(info) = found.into_iter().next() else {
+        let Some(info) = resolve_one(lsl, stream, find, c)? else {
             if c.optional.iter().any(|o| o == stream) {
                 continue;
             }
+            let (prop, value) = find.property().expect("checked when loaded");
             return Err(Error::failed(format!(
                 "no {stream} stream with {prop} {value:?} on the network within {} s",
                 c.resolve_timeout
@@ -267,7 +315,11 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig) -> Result<Vec<Input>> {
         // A resolved stream's info has no description; the inlet's has (the channel labels).
         let full = inlet.full_info(c.resolve_timeout).map_err(|e| Error::failed(format!("{stream} stream: {e}")))?;
         let (name, kind, rate) = (info.name(), info.kind(), info.nominal_rate());
-        out.push(Input { stream, labels: labels(&full), inlet, order, name, kind, rate, last: None, stale: false });
+        let labels = labels(&full);
+        if numeric {
+            check_fields(stream, &name, &labels, input)?;
+        }
+        out.push(Input { stream, labels, inlet, order, name, kind, rate, last: None, stale: false });
     }
     Ok(out)
 }
@@ -371,8 +423,14 @@ pub fn run(
     stopped_as: &Mutex<Option<(Ending, String)>>,
     mut rejected: impl FnMut(usize, &str),
 ) -> Result<LinesEnded> {
+    if !lock(session).controller().takes_samples() {
+        return Err(Error::usage(
+            "uee control --lsl takes raw samples: its --config needs [signals] (and [calibration])".to_string(),
+        ));
+    }
     let lsl = Lsl::load().map_err(|e| Error::failed(e.to_string()))?;
-    let mut inputs = open_inputs(&lsl, config)?;
+    let input = lock(session).controller().config().signals.as_ref().map(|o| o.input.clone()).unwrap_or_default();
+    let mut inputs = open_inputs(&lsl, config, &input)?;
     let mut out = Outputs::open(&lsl, config, session, &inputs, xdf)?;
     let mut held: Vec<(f64, u8, Line)> = Vec::new();
     let mut n = 0usize;
