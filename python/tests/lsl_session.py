@@ -2,8 +2,9 @@
 (only loopback up): pylsl publishes a recording's gaze (250 Hz), hand (100 Hz) and task markers
 at their real rates, on LSL's clock, and listens to uee's decisions and markers.
 
-    python lsl_session.py UEE_BIN WORKDIR [unplug]     (writes WORKDIR/result.json)
+    python lsl_session.py UEE_BIN WORKDIR [unplug | jump]     (writes WORKDIR/result.json)
 
+With `jump`, the tracker's clock jumps 5 s ahead at 9 s (its later samples are stamped 5 s late).
 With `unplug` (16 s of session), the tracker's outlet goes away from 9 s to 15 s of the recording (its samples
 then are lost) and comes back with the same source id, as an unplugged tracker would.
 """
@@ -21,6 +22,7 @@ import pylsl
 
 uee_bin, work = Path(sys.argv[1]), Path(sys.argv[2])
 unplug = sys.argv[3:] == ["unplug"]
+jump = sys.argv[3:] == ["jump"]
 rec = work / "rec"
 subprocess.run([uee_bin, "simulate", "--raw", rec, "--steps", "16" if unplug else "12", "--rate", "250", "--format",
                 "jsonl"],
@@ -96,7 +98,8 @@ while True:
             if out is None:
                 lost.append(t)
             else:
-                out.push_sample(v if isinstance(v, list) else [v], t0 + t)
+                ahead = 5.0 if jump and k == 0 and t >= 9.0 else 0.0
+                out.push_sample(v if isinstance(v, list) else [v], t0 + t + ahead)
             index[k] += 1
     chunk, _ = decisions.pull_chunk(timeout=0.0)
     got.extend(chunk)

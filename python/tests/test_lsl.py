@@ -148,3 +148,15 @@ def test_streams_that_cannot_be_read_are_refused_at_the_start_by_name(tmp_path):
     for case, words in expect.items():
         code, err = bad[case]
         assert code == 1 and words in err, (case, code, err)
+
+
+def test_a_clock_that_jumps_is_flagged(tmp_path):
+    result = session(tmp_path, "jump")
+    assert result["returncode"] == 0, result["stderr"]
+    assert "clock_jump gaze" in result["markers"], result["markers"]
+    records = [json.loads(l) for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    jumps = [r for r in records if r["kind"] == "event" and r["event"] == "clock_jump"]
+    assert [j["about"] for j in jumps] == ["gaze"], jumps
+    assert "+5.0" in jumps[0]["detail"] or "+4.9" in jumps[0]["detail"], jumps[0]
+    replay = subprocess.run([uee_bin(), "replay", tmp_path / "log.jsonl"], capture_output=True, text=True)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
