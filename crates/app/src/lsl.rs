@@ -149,9 +149,10 @@ struct Input {
 type StreamEvent = (&'static str, &'static str, String);
 
 impl Input {
-    /// What the chunk just pulled (of these time stamps, at `now`) says of the stream's health.
-    fn health(&mut self, stamps: &[f64], now: f64, c: &LslConfig, events: &mut Vec<StreamEvent>) {
-        let (Some(&first), Some(&last)) = (stamps.first(), stamps.last()) else {
+    /// What the chunk just pulled (the first and last of its time stamps; none: nothing came),
+    /// at `now`, says of the stream's health.
+    fn health(&mut self, chunk: Option<(f64, f64)>, now: f64, c: &LslConfig, events: &mut Vec<StreamEvent>) {
+        let Some((first, last)) = chunk else {
             // A stream that has sent nothing yet is waited for.
             let Some((_, at)) = self.last else { return };
             let quiet = now - at;
@@ -345,41 +346,33 @@ fn pull(
     let unrecorded = |e: std::io::Error| (Ending::LogFailed, format!("writing the XDF recording: {e}"));
     for (k, input) in inputs.iter_mut().enumerate() {
         let id = k as u32 + 1;
-        if input.inlet.is_numeric() {
+        // Each sample's time stamp and fields, recorded as pulled.
+        let samples: Vec<(f64, serde_json::Map<String, serde_json::Value>)> = if input.inlet.is_numeric() {
             let mut chunk = Vec::new();
             input.inlet.pull_numbers(4096, &mut chunk).map_err(|e| lost(input.stream, e))?;
             if let Some(r) = recorder.as_deref_mut() {
                 r.numbers(id, &chunk).map_err(unrecorded)?;
             }
-            let stamps: Vec<f64> = chunk.iter().map(|c| c.0).collect();
-            input.health(&stamps, now, config, events);
-            for (t, values) in chunk {
-                let fields = input
-                    .labels
-                    .iter()
-                    .zip(values)
-                    .map(|(l, v)| {
-                        (l.clone(), serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into))
-                    })
-                    .collect();
-                held.push((t, input.order, line(input.stream, t, fields)));
-            }
+            let number = |v: f64| serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into);
+            let labels = &input.labels;
+            chunk
+                .into_iter()
+                .map(|(t, values)| (t, labels.iter().cloned().zip(values.into_iter().map(number)).collect()))
+                .collect()
         } else {
             let mut chunk = Vec::new();
             input.inlet.pull_strings(4096, &mut chunk).map_err(|e| lost(input.stream, e))?;
             if let Some(r) = recorder.as_deref_mut() {
                 r.strings(id, &chunk).map_err(unrecorded)?;
             }
-            let stamps: Vec<f64> = chunk.iter().map(|c| c.0).collect();
-            input.health(&stamps, now, config, events);
-            for (t, text) in chunk {
-                let fields = match serde_json::from_str::<serde_json::Value>(&text) {
-                    Ok(serde_json::Value::Object(m)) => m,
-                    _ => [("marker".to_string(), serde_json::Value::String(text))].into_iter().collect(),
-                };
-                held.push((t, input.order, line(input.stream, t, fields)));
-            }
-        }
+            let fields = |text: String| match serde_json::from_str::<serde_json::Value>(&text) {
+                Ok(serde_json::Value::Object(m)) => m,
+                _ => [("marker".to_string(), serde_json::Value::String(text))].into_iter().collect(),
+            };
+            chunk.into_iter().map(|(t, text)| (t, fields(text))).collect()
+        };
+        input.health(samples.first().zip(samples.last()).map(|(a, b)| (a.0, b.0)), now, config, events);
+        held.extend(samples.into_iter().map(|(t, fields)| (t, input.order, line(input.stream, t, fields))));
     }
     Ok(())
 }

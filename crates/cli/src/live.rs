@@ -105,6 +105,23 @@ fn stdout_was_closed() -> bool {
     is_null && flags.is_some_and(|f| f & 0o3 == 0o2)
 }
 
+/// The session of `--config`, logging to `--log`.
+fn open_session(args: &ControlArgs) -> Result<Arc<Mutex<LiveSession>>> {
+    let config = ConfigSource::file_or_default(args.config.as_deref());
+    let log = args.log.clone().map(|path| LogTarget { path, overwrite: args.overwrite });
+    Ok(Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?)))
+}
+
+/// Reports how the session ended; exit 1 when it stopped before its input's end.
+fn finish(ended: live::LinesEnded) -> Result<()> {
+    let stopped = ended.stopped.clone();
+    report_end((ended.summary, ended.unlogged));
+    match stopped {
+        Some(why) => Err(Exit::new(1, why).into()),
+        None => Ok(()),
+    }
+}
+
 /// `uee control --lsl`: the session on LSL streams until a signal.
 fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
     let lsl = uee_app::lsl::LslConfig::load(lsl_config.as_deref()).map_err(fail)?;
@@ -115,9 +132,7 @@ fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
             })?),
             None => None,
         };
-    let config = ConfigSource::file_or_default(args.config.as_deref());
-    let log = args.log.map(|path| LogTarget { path, overwrite: args.overwrite });
-    let session = Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?));
+    let session = open_session(&args)?;
     let (stop, how) = (Arc::new(AtomicBool::new(false)), Arc::new(Mutex::new(None)));
     handle_signals(Arc::clone(&session), OnSignal::Tell(Arc::clone(&stop), Arc::clone(&how)))?;
     let ended =
@@ -129,12 +144,7 @@ fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
             return Err(fail(e));
         }
     };
-    let stopped = ended.stopped.clone();
-    report_end((ended.summary, ended.unlogged));
-    match stopped {
-        Some(why) => Err(Exit::new(1, why).into()),
-        None => Ok(()),
-    }
+    finish(ended)
 }
 
 pub fn control(args: ControlArgs) -> Result<()> {
@@ -150,9 +160,7 @@ pub fn control(args: ControlArgs) -> Result<()> {
         )
         .into());
     }
-    let config = ConfigSource::file_or_default(args.config.as_deref());
-    let log = args.log.map(|path| LogTarget { path, overwrite: args.overwrite });
-    let session = Arc::new(Mutex::new(live::open(&config, log.as_ref()).map_err(fail)?));
+    let session = open_session(&args)?;
     handle_signals(Arc::clone(&session), OnSignal::Exit)?;
     // Decisions go to fd 1 unbuffered, one write per line, outside the session's lock.
     let mut stdout = File::from(std::io::stdout().as_fd().try_clone_to_owned().context("opening stdout")?);
@@ -163,12 +171,7 @@ pub fn control(args: ControlArgs) -> Result<()> {
     let ended = live::run_lines(&session, &mut std::io::stdin().lock(), &mut stdout, on_bad_input, |n, bad| {
         eprintln!("uee control: input line {n}: {bad}")
     });
-    let stopped = ended.stopped.clone();
-    report_end((ended.summary, ended.unlogged));
-    match stopped {
-        Some(why) => Err(Exit::new(1, why).into()),
-        None => Ok(()),
-    }
+    finish(ended)
 }
 
 /// Re-runs a session log and checks everything it holds. Exit 1 on the first difference, 3 when

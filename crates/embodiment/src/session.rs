@@ -1,6 +1,6 @@
 //! Sessions and their outcomes (SPEC section 5).
 
-use crate::controller::{Controller, ControllerError};
+use crate::controller::{Controller, ControllerError, Decision};
 use crate::observation::{Observation, Reading, TASK};
 use crate::operator::{OperatorError, SyntheticOperator};
 use crate::setting::{Gain, Setting};
@@ -111,29 +111,9 @@ pub fn run_session(
     for t in 0..steps {
         let s = controller.setting();
         let obs = operator.step(s)?;
-        rec.settings.push(s.index() as u8);
-        rec.embodiment.push(operator.embodiment() as u8);
-        rec.success.push(obs[TASK] == 0);
-        rec.matched.push(s.mapping() == operator.oracle().mapping());
-        let w = operator.true_type();
-        rec.true_type.push(w as u8);
+        rec.push_step(s, operator, &obs, options);
         let decision = controller.observe(t, &obs)?;
-        if options.record_trace {
-            rec.observations.push(obs);
-            rec.choice_steps.push(decision.choice_step);
-            if let Some(q) = controller.beliefs() {
-                rec.posteriors.push(q.factors.clone());
-            }
-        }
-        if options.record_beliefs {
-            if let Some(q) = controller.type_belief() {
-                // The truth among the controller's own types: the nearest (first on ties).
-                let w = nearest(controller.type_positions(), operator.position().value()).unwrap_or(w);
-                rec.belief_type.push(w as u8);
-                rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));
-                rec.map_type.push(uee_aif::first_max(q) as u8);
-            }
-        }
+        rec.push_observed(controller, &decision, operator.position().value(), t, options);
     }
     Ok(rec)
 }
@@ -166,15 +146,7 @@ pub fn run_raw_session(
     for t in 0..steps {
         let s = controller.setting();
         let obs = operator.step(s)?;
-        let rec = &mut run.rec;
-        rec.settings.push(s.index() as u8);
-        rec.embodiment.push(operator.embodiment() as u8);
-        rec.success.push(obs[TASK] == 0);
-        rec.matched.push(s.mapping() == operator.oracle().mapping());
-        rec.true_type.push(operator.true_type() as u8);
-        if options.record_trace {
-            rec.observations.push(obs);
-        }
+        run.rec.push_step(s, operator, &obs, options);
         run.positions.push(operator.position().value());
         run.acted.push(obs);
         let closed = pipeline.second(t, s.index(), &obs)?;
@@ -203,23 +175,51 @@ impl RawRun<'_> {
         for (k, reading) in closed.into_iter().filter(|(k, _)| *k < self.steps) {
             self.tally.add(&self.acted[k], &reading);
             let decision = controller.observe_partial(k, &reading)?;
-            let rec = &mut self.rec;
             if self.options.record_trace {
-                rec.readings.push(reading);
-                rec.choice_steps.push(decision.choice_step);
-                if let Some(q) = controller.beliefs() {
-                    rec.posteriors.push(q.factors.clone());
-                }
+                self.rec.readings.push(reading);
             }
-            if let Some(q) = controller.type_belief().filter(|_| self.options.record_beliefs) {
-                let w =
-                    nearest(controller.type_positions(), self.positions[k]).unwrap_or(usize::from(rec.true_type[k]));
-                rec.belief_type.push(w as u8);
-                rec.belief_true.push(q.get(w).copied().unwrap_or(0.0));
-                rec.map_type.push(uee_aif::first_max(q) as u8);
-            }
+            self.rec.push_observed(controller, &decision, self.positions[k], k, self.options);
         }
         Ok(())
+    }
+}
+
+impl SessionRecord {
+    /// Records step's setting `s` and what the operator did under it.
+    fn push_step(&mut self, s: Setting, operator: &SyntheticOperator, obs: &Observation, options: &SessionOptions) {
+        self.settings.push(s.index() as u8);
+        self.embodiment.push(operator.embodiment() as u8);
+        self.success.push(obs[TASK] == 0);
+        self.matched.push(s.mapping() == operator.oracle().mapping());
+        self.true_type.push(operator.true_type() as u8);
+        if options.record_trace {
+            self.observations.push(*obs);
+        }
+    }
+
+    /// Records what the controller holds after observing step `t` (of an operator at
+    /// `position`), as `options` ask.
+    fn push_observed(
+        &mut self,
+        controller: &dyn Controller,
+        decision: &Decision,
+        position: f64,
+        t: usize,
+        options: &SessionOptions,
+    ) {
+        if options.record_trace {
+            self.choice_steps.push(decision.choice_step);
+            if let Some(q) = controller.beliefs() {
+                self.posteriors.push(q.factors.clone());
+            }
+        }
+        if let Some(q) = controller.type_belief().filter(|_| options.record_beliefs) {
+            // The truth among the controller's own types: the nearest (first on ties).
+            let w = nearest(controller.type_positions(), position).unwrap_or(usize::from(self.true_type[t]));
+            self.belief_type.push(w as u8);
+            self.belief_true.push(q.get(w).copied().unwrap_or(0.0));
+            self.map_type.push(uee_aif::first_max(q) as u8);
+        }
     }
 }
 

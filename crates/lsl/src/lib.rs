@@ -340,6 +340,10 @@ pub struct Inlet {
     ptr: *mut c_void,
     channels: usize,
     numeric: bool,
+    /// The buffers chunks are pulled into, kept from one pull to the next.
+    data: Vec<f64>,
+    text: Vec<*mut c_char>,
+    stamps: Vec<f64>,
 }
 
 // SAFETY: liblsl inlets are used from one thread at a time here (`&mut self`), and with
@@ -368,7 +372,8 @@ impl Inlet {
         if ptr.is_null() {
             return Err(LslError::Call { call: "lsl_create_inlet", why: "no inlet".into() });
         }
-        let inlet = Self { lsl, ptr, channels: info.channel_count(), numeric: info.format().is_numeric() };
+        let (channels, numeric) = (info.channel_count(), info.format().is_numeric());
+        let inlet = Self { lsl, ptr, channels, numeric, data: Vec::new(), text: Vec::new(), stamps: Vec::new() };
         let mut ec = 0;
         // SAFETY: a live inlet; ec is written.
         unsafe {
@@ -382,16 +387,16 @@ impl Inlet {
     /// The numeric samples that have come, up to `max` of them: (time stamp, channels).
     pub fn pull_numbers(&mut self, max: usize, out: &mut Vec<(f64, Vec<f64>)>) -> Result<(), LslError> {
         let c = self.channels.max(1);
-        let mut data = vec![0.0f64; max * c];
-        let mut stamps = vec![0.0f64; max];
+        self.data.resize(max * c, 0.0);
+        self.stamps.resize(max, 0.0);
         let mut ec = 0;
         // SAFETY: the buffers hold max * c values and max stamps, as told.
         let n = unsafe {
             (self.lsl.0.pull_chunk_d)(
                 self.ptr,
-                data.as_mut_ptr(),
-                stamps.as_mut_ptr(),
-                data.len() as c_ulong,
+                self.data.as_mut_ptr(),
+                self.stamps.as_mut_ptr(),
+                self.data.len() as c_ulong,
                 max as c_ulong,
                 0.0,
                 &mut ec,
@@ -399,7 +404,7 @@ impl Inlet {
         } as usize;
         check("lsl_pull_chunk_d", ec)?;
         for k in 0..n / c {
-            out.push((stamps[k], data[k * c..(k + 1) * c].to_vec()));
+            out.push((self.stamps[k], self.data[k * c..(k + 1) * c].to_vec()));
         }
         Ok(())
     }
@@ -407,26 +412,28 @@ impl Inlet {
     /// The string samples (markers) that have come, their first channel each.
     pub fn pull_strings(&mut self, max: usize, out: &mut Vec<(f64, String)>) -> Result<(), LslError> {
         let c = self.channels.max(1);
-        let mut data: Vec<*mut c_char> = vec![std::ptr::null_mut(); max * c];
-        let mut stamps = vec![0.0f64; max];
+        self.text.resize(max * c, std::ptr::null_mut());
+        self.stamps.resize(max, 0.0);
         let mut ec = 0;
         // SAFETY: the buffers are as large as told; liblsl allocates each string, freed below.
         let n = unsafe {
             (self.lsl.0.pull_chunk_str)(
                 self.ptr,
-                data.as_mut_ptr(),
-                stamps.as_mut_ptr(),
-                data.len() as c_ulong,
+                self.text.as_mut_ptr(),
+                self.stamps.as_mut_ptr(),
+                self.text.len() as c_ulong,
                 max as c_ulong,
                 0.0,
                 &mut ec,
             )
         } as usize;
-        for (k, p) in data.iter().take(n).enumerate() {
+        let (text, stamps) = (&mut self.text, &self.stamps);
+        for (k, p) in text.iter_mut().take(n).enumerate() {
             // SAFETY: liblsl's strings, each freed once.
             let s = unsafe { owned(*p) };
             if !p.is_null() {
                 unsafe { (self.lsl.0.destroy_string)(*p) };
+                *p = std::ptr::null_mut();
             }
             if k % c == 0 {
                 out.push((stamps[k / c], s));

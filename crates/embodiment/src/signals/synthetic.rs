@@ -512,7 +512,6 @@ impl Agreement {
 pub struct RawLoop {
     pub operator: RawOperator,
     processor: Processor,
-    calibration: Calibration,
     samples: Vec<Sample>,
     closed: Vec<Features>,
     /// Every sample pushed, when kept.
@@ -525,14 +524,8 @@ impl RawLoop {
     pub fn new(knobs: RawSignals, rng: Generator, keep: bool) -> Result<Self, RawSignalsError> {
         let operator = RawOperator::new(knobs, rng)?;
         let processor = Processor::new(knobs.options(), false).expect("the raw operator's options are valid");
-        let mut me = Self {
-            operator,
-            processor,
-            calibration: RawSignals::calibration(),
-            samples: Vec::new(),
-            closed: Vec::new(),
-            kept: keep.then(Recording::default),
-        };
+        let mut me =
+            Self { operator, processor, samples: Vec::new(), closed: Vec::new(), kept: keep.then(Recording::default) };
         me.operator.rest(&mut me.samples);
         Ok(me)
     }
@@ -552,15 +545,7 @@ impl RawLoop {
             }
             self.processor.push(sample, &mut self.closed)?;
         }
-        let out = self
-            .closed
-            .drain(..)
-            .filter_map(|f| {
-                let step = (f.start.round() as usize).checked_sub(BASELINE_SECONDS)?;
-                Some((step, f.reading(Some(&self.calibration))))
-            })
-            .collect();
-        Ok(out)
+        Ok(session_steps(self.closed.drain(..), &self.operator.calibration))
     }
 
     /// The steps still open when the samples end, closed with everything known, and the
@@ -568,16 +553,18 @@ impl RawLoop {
     pub fn finish(self) -> (Vec<(usize, Reading)>, Option<Recording>) {
         let mut closed = self.closed;
         self.processor.finish(&mut closed);
-        let calibration = self.calibration;
-        let steps = closed
-            .into_iter()
-            .filter_map(|f| {
-                let step = (f.start.round() as usize).checked_sub(BASELINE_SECONDS)?;
-                Some((step, f.reading(Some(&calibration))))
-            })
-            .collect();
-        (steps, self.kept)
+        (session_steps(closed.into_iter(), &self.operator.calibration), self.kept)
     }
+}
+
+/// The closed steps that are the session's (after the rest), each `(session step, reading)`.
+fn session_steps(closed: impl Iterator<Item = Features>, calibration: &Calibration) -> Vec<(usize, Reading)> {
+    closed
+        .filter_map(|f| {
+            let step = (f.start.round() as usize).checked_sub(BASELINE_SECONDS)?;
+            Some((step, f.reading(Some(calibration))))
+        })
+        .collect()
 }
 
 #[cfg(test)]
