@@ -2,9 +2,10 @@
 (only loopback up): pylsl publishes a recording's gaze (250 Hz), hand (100 Hz) and task markers
 at their real rates, on LSL's clock, and listens to uee's decisions and markers.
 
-    python lsl_session.py UEE_BIN WORKDIR [unplug | jump]     (writes WORKDIR/result.json)
+    python lsl_session.py UEE_BIN WORKDIR [unplug | jump | kill]     (writes WORKDIR/result.json)
 
 With `jump`, the tracker's clock jumps 5 s ahead at 9 s (its later samples are stamped 5 s late).
+With `kill`, uee is killed (SIGKILL) at 10 s, in the middle of its session.
 With `unplug` (16 s of session), the tracker's outlet goes away from 9 s to 15 s of the recording (its samples
 then are lost) and comes back with the same source id, as an unplugged tracker would.
 """
@@ -23,6 +24,7 @@ import pylsl
 uee_bin, work = Path(sys.argv[1]), Path(sys.argv[2])
 unplug = sys.argv[3:] == ["unplug"]
 jump = sys.argv[3:] == ["jump"]
+kill = sys.argv[3:] == ["kill"]
 rec = work / "rec"
 subprocess.run([uee_bin, "simulate", "--raw", rec, "--steps", "16" if unplug else "12", "--rate", "250", "--format",
                 "jsonl"],
@@ -105,10 +107,10 @@ while True:
     got.extend(chunk)
     chunk, _ = markers.pull_chunk(timeout=0.0)
     marks.extend(m[0] for m in chunk)
-    if now > end + 2.0:
+    if now > end + 2.0 or (kill and now > 10.0):
         break
     time.sleep(0.002)
-control.send_signal(signal.SIGINT)
+control.send_signal(signal.SIGKILL if kill else signal.SIGINT)
 _, err = control.communicate(timeout=30)
 for _ in range(50):
     chunk, _ = decisions.pull_chunk(timeout=0.05)

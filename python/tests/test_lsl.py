@@ -33,11 +33,12 @@ def private(script, *args):
     assert run.returncode == 0, run.stderr
 
 
-def session(tmp_path, *mode):
+def session(tmp_path, *mode, clock_sync=False):
     """Runs lsl_session.py privately; its result."""
-    # No clock correction: the streams are on this machine's clock, and the time stamps pass
-    # through exactly, so the offline run below sees the same times.
-    (tmp_path / "lsl.toml").write_text("clock_sync = false\nresolve_timeout = 20.0\nstale_after = 1.0\n")
+    # No clock correction by default: the streams are on this machine's clock, and the time
+    # stamps pass through exactly, so the offline run below sees the same times.
+    sync = "true" if clock_sync else "false"
+    (tmp_path / "lsl.toml").write_text(f"clock_sync = {sync}\nresolve_timeout = 20.0\nstale_after = 1.0\n")
     private("lsl_session.py", uee_bin(), tmp_path, *mode)
     return json.loads((tmp_path / "result.json").read_text())
 
@@ -78,7 +79,7 @@ def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
     streams, header = pyxdf.load_xdf(str(tmp_path / "session.xdf"), synchronize_clocks=False,
                                      dejitter_timestamps=False)
     by_name = {s["info"]["name"][0]: s for s in streams}
-    assert set(by_name) == {"tracker", "hand", "task", "uee-decisions", "uee-markers"}, set(by_name)
+    assert set(by_name) == {"tracker", "hand", "task", "uee-decisions", "uee-markers", "uee-log"}, set(by_name)
     assert "uee" in header["info"] and "signals" in header["info"]["uee"][0]["config"][0]
     tracker = by_name["tracker"]
     pushed = result["gaze"]
@@ -90,6 +91,21 @@ def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
     recorded = by_name["uee-decisions"]["time_series"].tolist()
     assert [r[:2] for r in recorded] == [[d["t"], d["setting"]] for d in received]
     assert [m[0] for m in by_name["uee-markers"]["time_series"]] == result["markers"]
+    # The log, record for record, in the recording: it replays from there, the recording's samples
+    # and decisions checked against it; and it is fitted as the log is.
+    assert [r[0] for r in by_name["uee-log"]["time_series"]] == (tmp_path / "log.jsonl").read_text().splitlines()
+    replay = subprocess.run([uee_bin(), "replay", tmp_path / "session.xdf"], capture_output=True, text=True)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    fits = []
+    for source in ("log.jsonl", "session.xdf"):
+        fit = subprocess.run([uee_bin(), "fit", tmp_path / source, "--config", tmp_path / "rec" / "config.toml",
+                              "--out", tmp_path / f"fit-{source}", "--starts", "1"], capture_output=True, text=True)
+        assert fit.returncode == 0, fit.stderr
+        fitted = json.loads((tmp_path / f"fit-{source}" / "fit.json").read_text())["fit"]
+        for o in fitted["operators"]:
+            o.pop("operator")  # named by the file
+        fits.append(fitted)
+    assert fits[0] == fits[1]
     # uee features on the XDF recording: the rows of the decided steps hold their features.
     out = tmp_path / "features.jsonl"
     f = subprocess.run([uee_bin(), "features", tmp_path / "session.xdf", "--config", tmp_path / "rec" / "config.toml",
@@ -160,3 +176,24 @@ def test_a_clock_that_jumps_is_flagged(tmp_path):
     assert "+5.0" in jumps[0]["detail"] or "+4.9" in jumps[0]["detail"], jumps[0]
     replay = subprocess.run([uee_bin(), "replay", tmp_path / "log.jsonl"], capture_output=True, text=True)
     assert replay.returncode == 0, replay.stdout + replay.stderr
+
+
+def test_a_killed_session_leaves_a_recording_that_reads_and_replays_as_far_as_it_goes(tmp_path):
+    # With the clock offsets measured and recorded, as LabRecorder records them.
+    result = session(tmp_path, "kill", clock_sync=True)
+    assert result["returncode"] == -9, result["stderr"]
+    streams, _ = pyxdf.load_xdf(str(tmp_path / "session.xdf"))
+    by_name = {s["info"]["name"][0]: s for s in streams}
+    tracker = by_name["tracker"]
+    assert len(tracker["clock_times"]) >= 2 and max(map(abs, tracker["clock_values"])) < 0.01, tracker["clock_values"]
+    # The samples up to the kill, each as pushed (the offsets on one machine are microseconds).
+    pushed = result["gaze"][:len(tracker["time_stamps"])]
+    assert len(pushed) > 250 * 9, len(pushed)
+    assert max(abs(a - g[0]) for a, g in zip(tracker["time_stamps"], pushed)) < 0.01
+    # Its log has no summary: the recording replays as incomplete (exit 3), every decision it
+    # holds reproduced and its samples and decisions those of the log.
+    replay = subprocess.run([uee_bin(), "replay", tmp_path / "session.xdf"], capture_output=True, text=True)
+    assert replay.returncode == 3 and "incomplete" in replay.stderr, replay.stdout + replay.stderr
+    assert "every decision reproduced" in replay.stderr, replay.stderr
+    decided = by_name["uee-decisions"]["time_series"]
+    assert len(decided) >= 8, len(decided)

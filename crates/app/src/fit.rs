@@ -134,6 +134,11 @@ fn read_kind(
     match kind {
         SessionFileKind::Csv => data::read_csv(text, origin, calibration),
         SessionFileKind::JsonLines => data::read_json_lines(text, origin, calibration),
+        SessionFileKind::Xdf => Err(uee_study::fit::data::DataError {
+            origin: origin.to_string(),
+            line: 0,
+            why: "an XDF recording is read from its file".into(),
+        }),
     }
     .map_err(|e| Error::usage(e.to_string()))
 }
@@ -154,6 +159,11 @@ fn read_inputs(
                 notes.extend(found.notes);
                 for file in found.files {
                     let name = file.display().to_string();
+                    if SessionFileKind::of(&file) == Some(SessionFileKind::Xdf) {
+                        let text = crate::recording::log_text(&crate::recording::streams(&file)?, &name)?;
+                        loaded.push((name.clone(), read_kind(SessionFileKind::JsonLines, &text, &name, calibration)?));
+                        continue;
+                    }
                     let l = data::read_file_with(&file, calibration, |read, size| {
                         if let Some(tell) = reading {
                             tell(&name, read, size)

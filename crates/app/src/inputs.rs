@@ -87,24 +87,27 @@ impl Discovery {
 pub enum SessionFileKind {
     Csv,
     JsonLines,
+    /// A session's XDF recording (its log stream; see [`crate::recording`]).
+    Xdf,
 }
 
 impl SessionFileKind {
-    /// The kind of a file by its extension (`.csv`; `.jsonl`, `.ndjson`, `.json`, `.log`).
+    /// The kind of a file by its extension (`.csv`; `.jsonl`, `.ndjson`, `.json`, `.log`; `.xdf`).
     pub fn of(path: &Path) -> Option<Self> {
         match path.extension()?.to_str()? {
             "csv" => Some(Self::Csv),
             "jsonl" | "ndjson" | "json" | "log" => Some(Self::JsonLines),
+            "xdf" => Some(Self::Xdf),
             _ => None,
         }
     }
 }
 
-/// Recorded-session files in folders: `.csv`, `.jsonl`, `.ndjson`, `.json`, `.log`.
+/// Recorded-session files in folders: `.csv`, `.jsonl`, `.ndjson`, `.json`, `.log`, `.xdf`.
 pub const SESSION_FILES: Discovery = Discovery {
     takes: |name| SessionFileKind::of(Path::new(name)).is_some(),
     own: &["fit.json"],
-    none_found: "no .csv, .jsonl, .ndjson, .json or .log files in it",
+    none_found: "no .csv, .jsonl, .ndjson, .json, .log or .xdf files in it",
 };
 
 /// Shard files in folders: `shard-*.json`.

@@ -22,6 +22,7 @@ pub mod fit;
 pub mod inputs;
 pub mod live;
 pub mod lsl;
+pub mod recording;
 pub mod simulate;
 pub mod slurm;
 

@@ -224,9 +224,13 @@ pub fn summary_line(summary: &Summary) -> String {
     )
 }
 
-/// Re-runs a session log and checks everything it holds: a difference is `Failed`, a log that
-/// verifies but is incomplete (no summary, or a torn last record) `Incomplete`.
+/// Re-runs a session log, or the log in a session's XDF recording ([`crate::recording`]), and
+/// checks everything it holds: a difference is `Failed`, a log that verifies but is incomplete
+/// (no summary, or a torn last record) `Incomplete`.
 pub fn replay(path: &Path) -> Result<Verified> {
+    if crate::recording::is_xdf(path) {
+        return crate::recording::replay(path);
+    }
     let shown = path.display();
     let file = File::open(path).map_err(|e| Error::usage(format!("{shown}: {e}")))?;
     verify_log(std::io::BufReader::new(file)).map_err(|e| match e {

@@ -6,9 +6,15 @@
 //! A numeric stream's channels are fields by their labels (`desc/channels/channel/label`,
 //! through `[signals.input.columns]` as a CSV header is; a non-finite value is a missing one),
 //! a marker stream's samples are JSON objects (`{"kind": "target", "id": 3, ...}`), as in an XDF
-//! recording. Samples are held `latency` seconds after their time stamps, so that those of the
-//! three streams are taken in time order; one later still than that is refused as time going
-//! back (a held decision, in the log).
+//! recording. Samples are taken in time order across the streams: a regular stream's samples
+//! come in order, so every sample up to the time that each regular stream has reached is taken
+//! at once; a marker stream (irregular) is waited for `latency` seconds after a sample's time.
+//! A sample later still than that is refused as time going back (a held decision, in the log).
+//!
+//! The session's log goes out as it is written, record for record, on a string stream of its
+//! own (`uee-log`) and into the XDF recording: a recording of the session (ours, or
+//! LabRecorder's from its start) replays as its log does (`uee replay`) and is fitted as one
+//! (`uee fit`).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -60,11 +66,14 @@ pub struct LslConfig {
     pub optional: Vec<String>,
     /// How long to look for each stream (s).
     pub resolve_timeout: f64,
-    /// Put the senders' time stamps on this machine's clock (LSL's clock offset), and smooth
-    /// the time stamps of regular streams.
+    /// Put the senders' time stamps on this machine's clock (LSL's clock offset, measured at
+    /// the start and every `offset_every` s, recorded in the XDF file as LabRecorder does), and
+    /// smooth the time stamps of regular streams.
     pub clock_sync: bool,
     pub dejitter: bool,
-    /// How long a sample is held for the other streams' samples of its time (s).
+    /// How late after its time stamp a marker (a sample of an irregular stream) may come and
+    /// still be taken in time order (s): samples of every stream are held that long when a
+    /// marker stream is open. Regular streams are waited for only until their samples reach.
     pub latency: f64,
     /// A regular stream with no sample for this long (s) since its last is stale (a tracker
     /// unplugged, a sender stopped): flagged on the markers and in the log, and again when it
@@ -73,9 +82,12 @@ pub struct LslConfig {
     /// A stream whose time stamps move more than this (s) beyond the time between their
     /// arrivals has had its clock jump: flagged likewise.
     pub jump_after: f64,
+    /// How often each input stream's clock offset is measured (s).
+    pub offset_every: f64,
     /// The names of the outlets uee publishes.
     pub decisions: String,
     pub markers: String,
+    pub log: String,
 }
 
 impl Default for LslConfig {
@@ -88,11 +100,13 @@ impl Default for LslConfig {
             resolve_timeout: 10.0,
             clock_sync: true,
             dejitter: false,
-            latency: 0.1,
+            latency: 0.02,
             stale_after: 2.0,
             jump_after: 1.0,
+            offset_every: 5.0,
             decisions: "uee-decisions".into(),
             markers: "uee-markers".into(),
+            log: "uee-log".into(),
         }
     }
 }
@@ -118,13 +132,16 @@ impl LslConfig {
         if !(c.latency.is_finite() && (0.0..=10.0).contains(&c.latency)) {
             return bad("latency", "must be from 0 to 10 s");
         }
-        for (key, v) in [("stale_after", c.stale_after), ("jump_after", c.jump_after)] {
+        for (key, v) in [("stale_after", c.stale_after), ("jump_after", c.jump_after), ("offset_every", c.offset_every)]
+        {
             if !(v.is_finite() && (0.01..=3600.0).contains(&v)) {
                 return bad(key, "must be from 0.01 to 3600 s");
             }
         }
-        if c.decisions.is_empty() || c.markers.is_empty() || c.decisions == c.markers {
-            return bad("decisions", "the outlets need two different, non-empty names");
+        let names = [&c.decisions, &c.markers, &c.log];
+        if names.iter().any(|n| n.is_empty()) || c.decisions == c.markers || c.log == c.decisions || c.log == c.markers
+        {
+            return bad("decisions", "the outlets (decisions, markers, log) need three different, non-empty names");
         }
         Ok(c)
     }
@@ -139,10 +156,13 @@ struct Input {
     name: String,
     kind: String,
     rate: f64,
-    /// The last sample's time stamp and when it came (LSL's clock), and whether the stream is
-    /// stale now.
+    /// The last sample's time (on this machine's clock) and when it came, and whether the
+    /// stream is stale now.
     last: Option<(f64, f64)>,
     stale: bool,
+    /// The clock offset added to the sender's time stamps, and when it was measured.
+    offset: f64,
+    offset_at: f64,
 }
 
 /// What happened to an input stream: (event, stream, detail).
@@ -289,7 +309,9 @@ fn check_fields(
 /// Resolves and opens the input streams, each checked: one stream for each, numbers for the
 /// gaze and the hand (with their x and y), strings for the task.
 fn open_inputs(lsl: &Lsl, c: &LslConfig, input: &uee_embodiment::signals::recording::Input) -> Result<Vec<Input>> {
-    let processing = Processing { clocksync: c.clock_sync, dejitter: c.dejitter, monotonize: false };
+    // The clock offset is added here, not by liblsl, so that the recording holds the senders'
+    // own time stamps and the offsets apart.
+    let processing = Processing { clocksync: false, dejitter: c.dejitter, monotonize: false };
     let mut out = Vec::new();
     for (stream, find, order) in [("task", &c.task, 0u8), ("hand", &c.hand, 1), ("gaze", &c.gaze, 2)] {
         let Some(info) = resolve_one(lsl, stream, find, c)? else {
@@ -320,18 +342,40 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig, input: &uee_embodiment::signals::record
         if numeric {
             check_fields(stream, &name, &labels, input)?;
         }
-        out.push(Input { stream, labels, inlet, order, name, kind, rate, last: None, stale: false });
+        let offset = if c.clock_sync {
+            let measured = inlet.time_correction(c.resolve_timeout.max(1.0));
+            measured.map_err(|e| Error::failed(format!("{stream} stream {name:?}: its clock offset: {e}")))?
+        } else {
+            0.0
+        };
+        let offset_at = lsl.local_clock();
+        out.push(Input { stream, labels, inlet, order, name, kind, rate, last: None, stale: false, offset, offset_at });
     }
     Ok(out)
 }
 
-/// A pulled sample as the session's input line.
-fn line(stream: &str, t: f64, fields: serde_json::Map<String, serde_json::Value>) -> Line {
-    let mut object = serde_json::Map::new();
+/// A pulled sample as the session's input line: a numeric stream's values by their labels (a
+/// non-finite one is missing), or a marker's JSON object (any other text is `{"marker": text}`);
+/// its `stream` and `t` (the time stamp on this machine's clock) are the sample's own.
+pub(crate) fn sample_line(
+    stream: &str,
+    t: f64,
+    labels: &[String],
+    sample: std::result::Result<&[f64], &str>,
+) -> Vec<u8> {
+    let mut object = match sample {
+        Ok(values) => {
+            let number = |v: f64| serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into);
+            labels.iter().cloned().zip(values.iter().map(|&v| number(v))).collect()
+        }
+        Err(text) => match serde_json::from_str::<serde_json::Value>(text) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => [("marker".to_string(), serde_json::Value::String(text.to_string()))].into_iter().collect(),
+        },
+    };
     object.insert("stream".into(), stream.into());
     object.insert("t".into(), t.into());
-    object.extend(fields);
-    Line::Bytes(serde_json::to_vec(&object).unwrap_or_default())
+    serde_json::to_vec(&object).unwrap_or_default()
 }
 
 /// The samples that have come on every inlet, as lines with their time and order.
@@ -346,42 +390,60 @@ fn pull(
     let unrecorded = |e: std::io::Error| (Ending::LogFailed, format!("writing the XDF recording: {e}"));
     for (k, input) in inputs.iter_mut().enumerate() {
         let id = k as u32 + 1;
-        // Each sample's time stamp and fields, recorded as pulled.
-        let samples: Vec<(f64, serde_json::Map<String, serde_json::Value>)> = if input.inlet.is_numeric() {
+        if config.clock_sync && now - input.offset_at >= config.offset_every {
+            // A measurement not ready yet keeps the last one.
+            if let Ok(offset) = input.inlet.time_correction(0.0) {
+                (input.offset, input.offset_at) = (offset, now);
+                if let Some(r) = recorder.as_deref_mut() {
+                    r.xdf.clock_offset(id, now, offset).map_err(unrecorded)?;
+                }
+            }
+        }
+        let offset = input.offset;
+        // Each sample's time stamp and fields, recorded as pulled; the session's time is the
+        // stamp on this machine's clock.
+        let (stream, labels) = (input.stream, &input.labels);
+        let samples: Vec<(f64, Vec<u8>)> = if input.inlet.is_numeric() {
             let mut chunk = Vec::new();
-            input.inlet.pull_numbers(4096, &mut chunk).map_err(|e| lost(input.stream, e))?;
+            input.inlet.pull_numbers(4096, &mut chunk).map_err(|e| lost(stream, e))?;
             if let Some(r) = recorder.as_deref_mut() {
                 r.numbers(id, &chunk).map_err(unrecorded)?;
             }
-            let number = |v: f64| serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into);
-            let labels = &input.labels;
-            chunk
-                .into_iter()
-                .map(|(t, values)| (t, labels.iter().cloned().zip(values.into_iter().map(number)).collect()))
-                .collect()
+            let at = |t: f64| t + offset;
+            chunk.iter().map(|(t, v)| (at(*t), sample_line(stream, at(*t), labels, Ok(v)))).collect()
         } else {
             let mut chunk = Vec::new();
-            input.inlet.pull_strings(4096, &mut chunk).map_err(|e| lost(input.stream, e))?;
+            input.inlet.pull_strings(4096, &mut chunk).map_err(|e| lost(stream, e))?;
             if let Some(r) = recorder.as_deref_mut() {
                 r.strings(id, &chunk).map_err(unrecorded)?;
             }
-            let fields = |text: String| match serde_json::from_str::<serde_json::Value>(&text) {
-                Ok(serde_json::Value::Object(m)) => m,
-                _ => [("marker".to_string(), serde_json::Value::String(text))].into_iter().collect(),
-            };
-            chunk.into_iter().map(|(t, text)| (t, fields(text))).collect()
+            let at = |t: f64| t + offset;
+            chunk.iter().map(|(t, text)| (at(*t), sample_line(stream, at(*t), labels, Err(text)))).collect()
         };
         input.health(samples.first().zip(samples.last()).map(|(a, b)| (a.0, b.0)), now, config, events);
-        held.extend(samples.into_iter().map(|(t, fields)| (t, input.order, line(input.stream, t, fields))));
+        held.extend(samples.into_iter().map(|(t, bytes)| (t, input.order, Line::Bytes(bytes))));
     }
     Ok(())
+}
+
+/// The time up to which every sample has come, at `now`: a regular stream's samples come in
+/// order, so it has given all of its samples up to its last one's time; a marker stream may
+/// still give samples up to `latency` ago. A stale regular stream, or one that has sent
+/// nothing yet, is not waited for (its samples, when they come, are taken if they are not late).
+fn settled(inputs: &[Input], now: f64, config: &LslConfig) -> f64 {
+    let reached = |i: &Input| match i.last {
+        Some((t, _)) if i.rate > 0.0 && !i.stale => Some(t),
+        _ if i.rate > 0.0 => None,
+        _ => Some(now - config.latency),
+    };
+    inputs.iter().filter_map(reached).reduce(f64::min).unwrap_or(now - config.latency)
 }
 
 /// The decisions' channels: the step's time, the setting, its gain and mapping (0-2), whether
 /// it changed, whether it was a choice step, whether it was held on bad input, the posterior
 /// over embodiment (3) and over the types, and G of each of the 9 settings at choice steps
 /// (NaN elsewhere, and for settings not admissible).
-fn decision_channels(types: usize) -> Vec<String> {
+pub(crate) fn decision_channels(types: usize) -> Vec<String> {
     let mut c: Vec<String> =
         ["t", "setting", "gain", "mapping", "changed", "choice_step", "held", "q_E_low", "q_E_mid", "q_E_high"]
             .map(String::from)
@@ -391,7 +453,7 @@ fn decision_channels(types: usize) -> Vec<String> {
     c
 }
 
-fn decision_values(d: &LiveOutput, types: usize) -> Vec<f64> {
+pub(crate) fn decision_values(d: &LiveOutput, types: usize) -> Vec<f64> {
     let flag = |b: bool| f64::from(u8::from(b));
     let mut v = vec![d.t, d.setting as f64, (d.setting / 3) as f64, (d.setting % 3) as f64];
     v.extend([flag(d.changed), flag(d.choice_step), flag(d.error.is_some())]);
@@ -446,7 +508,7 @@ pub fn run(
                 break 'session Some((Ending::LogFailed, e.to_string()));
             }
         }
-        let due = lsl.local_clock() - config.latency;
+        let due = settled(&inputs, lsl.local_clock(), config);
         held.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let ready = held.partition_point(|s| s.0 <= due);
         for (_, _, line) in held.drain(..ready).collect::<Vec<_>>() {
@@ -471,6 +533,9 @@ pub fn run(
                 rejected(n, &bad.to_string());
             }
         }
+        if let Err(why) = out.records(session, &lsl) {
+            break Some((Ending::LogFailed, why));
+        }
         std::thread::sleep(Duration::from_millis(1));
     };
     let (ended, why) = failure
@@ -483,9 +548,10 @@ pub fn run(
 struct Outputs {
     decisions: Outlet,
     markers: Outlet,
+    log: Outlet,
     recorder: Option<Recorder>,
-    /// The recording's stream ids of the decisions and the markers.
-    ids: (u32, u32),
+    /// The recording's stream ids of the decisions, the markers and the log.
+    ids: (u32, u32, u32),
     types: usize,
 }
 
@@ -509,15 +575,18 @@ impl Outputs {
             .stream_info(&config.markers, "Markers", &["marker"], 0.0, Format::String, "uee-markers")
             .map_err(fail)?;
         let markers = Outlet::new(&info).map_err(fail)?;
+        let info = lsl.stream_info(&config.log, "Log", &["record"], 0.0, Format::String, "uee-log").map_err(fail)?;
+        let log = Outlet::new(&info).map_err(fail)?;
+        lock(session).mirror();
         let recorder = match xdf {
             Some(file) => Some(
-                recorder(file, session, inputs, &labels)
+                recorder(file, session, inputs, (config, &labels))
                     .map_err(|e| Error::failed(format!("the XDF recording: {e}")))?,
             ),
             None => None,
         };
-        let ids = (inputs.len() as u32 + 1, inputs.len() as u32 + 2);
-        Ok(Self { decisions, markers, recorder, ids, types })
+        let n = inputs.len() as u32;
+        Ok(Self { decisions, markers, log, recorder, ids: (n + 1, n + 2, n + 3), types })
     }
 
     /// Publishes and records a decision: whether it was delivered, or why the recording failed.
@@ -540,6 +609,23 @@ impl Outputs {
         Ok(delivered)
     }
 
+    /// Publishes and records the log's records written since the last call.
+    fn records(&mut self, session: &Mutex<LiveSession>, lsl: &Lsl) -> std::result::Result<(), String> {
+        let records = lock(session).take_records();
+        if records.is_empty() {
+            return Ok(());
+        }
+        let at = lsl.local_clock();
+        for r in &records {
+            let _ = self.log.push_string(r, at);
+        }
+        if let Some(rec) = self.recorder.as_mut() {
+            let samples: Vec<(f64, String)> = records.into_iter().map(|r| (at, r)).collect();
+            rec.strings(self.ids.2, &samples).map_err(|e| format!("writing the XDF recording: {e}"))?;
+        }
+        Ok(())
+    }
+
     /// Pushes a marker, and records it.
     fn mark(&mut self, marker: &str, lsl: &Lsl) {
         let at = lsl.local_clock();
@@ -553,13 +639,17 @@ impl Outputs {
     /// Ends the session: the `end` marker, the recording's footers, the summary.
     fn close(mut self, session: &Mutex<LiveSession>, ended: Ending, why: String, lsl: &Lsl) -> LinesEnded {
         self.mark("end", lsl);
-        let mut why = why;
-        if let Some(Err(e)) = self.recorder.as_mut().map(Recorder::footers) {
-            why = format!("{why}; the XDF recording's footers were not written: {e}");
-        }
         let signalled = matches!(ended, Ending::Interrupted | Ending::Terminated | Ending::Hangup);
         let stopped = (!signalled).then(|| why.clone());
-        let (summary, unlogged) = end(&mut lock(session), ended, why);
+        let (summary, mut unlogged) = end(&mut lock(session), ended, why);
+        // The summary goes out as the log's last record, and into the recording before its
+        // footers.
+        let recorded = self.records(session, lsl);
+        let footers = self.recorder.as_mut().map_or(Ok(()), Recorder::footers).map_err(|e| e.to_string());
+        if let Err(e) = recorded.and(footers) {
+            let note = format!("the XDF recording's end was not written: {e}");
+            unlogged = Some(unlogged.map_or(note.clone(), |u| format!("{u}; {note}")));
+        }
         LinesEnded { summary, unlogged, stopped }
     }
 }
@@ -570,7 +660,7 @@ fn recorder(
     file: std::fs::File,
     session: &Mutex<LiveSession>,
     inputs: &[Input],
-    decisions: &[&str],
+    (lsl_config, decisions): (&LslConfig, &[&str]),
 ) -> std::io::Result<Recorder> {
     let config = serde_json::to_string(lock(session).controller().config()).unwrap_or_default();
     let version = env!("CARGO_PKG_VERSION");
@@ -586,7 +676,14 @@ fn recorder(
     }
     let n = inputs.len() as u32;
     let ours = |name, kind, labels, strings| StreamHeader { name, kind, labels, rate: 0.0, strings, source_id: name };
-    xdf.stream(n + 1, &ours("uee-decisions", "Control", decisions, false))?;
-    xdf.stream(n + 2, &ours("uee-markers", "Markers", &["marker"], true))?;
-    Ok(Recorder { xdf, seen: vec![(0.0, 0.0, 0); inputs.len() + 2] })
+    xdf.stream(n + 1, &ours(&lsl_config.decisions, "Control", decisions, false))?;
+    xdf.stream(n + 2, &ours(&lsl_config.markers, "Markers", &["marker"], true))?;
+    xdf.stream(n + 3, &ours(&lsl_config.log, "Log", &["record"], true))?;
+    // The offsets measured at the start, before any sample.
+    if lsl_config.clock_sync {
+        for (k, input) in inputs.iter().enumerate() {
+            xdf.clock_offset(k as u32 + 1, input.offset_at, input.offset)?;
+        }
+    }
+    Ok(Recorder { xdf, seen: vec![(0.0, 0.0, 0); inputs.len() + 3] })
 }

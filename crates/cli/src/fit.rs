@@ -23,7 +23,8 @@ pub enum MatchKind {
 
 #[derive(clap::Args)]
 pub struct FitArgs {
-    /// Session logs of `uee control --log`, CSV or JSON-lines files of rows, or folders of them.
+    /// Session logs of `uee control --log` or XDF recordings of `uee control --lsl --xdf`, CSV or
+    /// JSON-lines files of rows, or folders of them.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
     /// The controller to calibrate (TOML, as `uee control --config`): its model is where the

@@ -189,7 +189,8 @@ enum Command {
     },
     /// Re-run a `uee control` session log and check every decision is reproduced.
     Replay {
-        /// The log written by `uee control --log`.
+        /// The log written by `uee control --log`, or the XDF recording of `uee control --lsl --xdf`
+        /// (its log stream, checked against the samples and decisions beside it).
         log: PathBuf,
     },
 }

@@ -161,10 +161,9 @@ struct LogFile {
 }
 
 impl LogFile {
-    fn append(&mut self, record: &LogRecord) -> Result<(), LogError> {
-        let mut bytes = serde_json::to_vec(record).map_err(|e| self.error(e.into()))?;
-        bytes.push(b'\n');
-        if let Err(e) = self.file.write_all(&bytes) {
+    /// Appends one record's line (its JSON and a newline).
+    fn append(&mut self, bytes: &[u8]) -> Result<(), LogError> {
+        if let Err(e) = self.file.write_all(bytes) {
             // Cut a half-written record back off, so that the log holds whole records only.
             let _ = self.file.set_len(self.len);
             let _ = self.file.seek(SeekFrom::Start(self.len));
@@ -185,6 +184,9 @@ impl LogFile {
 pub struct LiveSession {
     controller: LiveController,
     log: Option<LogFile>,
+    /// With [`LiveSession::mirror`]: the records written since they were last taken, each a
+    /// log line without its newline.
+    mirror: Option<Vec<String>>,
     lines: usize,
     accepted: usize,
     rejected: usize,
@@ -200,6 +202,7 @@ impl LiveSession {
         let mut session = Self {
             log: log.map(|(file, path)| LogFile { file, path: path.to_path_buf(), len: 0 }),
             controller,
+            mirror: None,
             lines: 0,
             accepted: 0,
             rejected: 0,
@@ -208,23 +211,55 @@ impl LiveSession {
             delivered: 0,
             summary: None,
         };
-        let header = LogRecord::Header(Box::new(Header {
-            uee_version: env!("CARGO_PKG_VERSION").to_string(),
-            config: session.controller.config().clone(),
-        }));
-        session.record(&header)?;
+        session.record(&session.header())?;
         Ok(session)
+    }
+
+    fn header(&self) -> LogRecord {
+        LogRecord::Header(Box::new(Header {
+            uee_version: env!("CARGO_PKG_VERSION").to_string(),
+            config: self.controller.config().clone(),
+        }))
+    }
+
+    /// From now on, keeps a copy of each record written (the header first) for
+    /// [`LiveSession::take_records`]: the log of a session that also goes elsewhere (an XDF
+    /// recording, an LSL stream), record for record the file's.
+    pub fn mirror(&mut self) {
+        if self.mirror.is_none() {
+            let header = serde_json::to_string(&self.header()).unwrap_or_default();
+            self.mirror = Some(vec![header]);
+        }
+    }
+
+    /// The records written since the last call (none without [`LiveSession::mirror`]).
+    pub fn take_records(&mut self) -> Vec<String> {
+        self.mirror.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     pub fn controller(&self) -> &LiveController {
         &self.controller
     }
 
+    /// Writes a record: to the log, and to the mirror once the log has it.
     fn record(&mut self, record: &LogRecord) -> Result<(), LogError> {
-        match self.log.as_mut() {
-            Some(log) => log.append(record),
-            None => Ok(()),
+        if self.log.is_none() && self.mirror.is_none() {
+            return Ok(());
         }
+        let text = serde_json::to_string(record).map_err(|e| LogError::Write {
+            path: self.log.as_ref().map(|l| l.path.clone()).unwrap_or_default(),
+            why: e.into(),
+        })?;
+        if let Some(log) = self.log.as_mut() {
+            let mut line = Vec::with_capacity(text.len() + 1);
+            line.extend_from_slice(text.as_bytes());
+            line.push(b'\n');
+            log.append(&line)?;
+        }
+        if let Some(m) = self.mirror.as_mut() {
+            m.push(text);
+        }
+        Ok(())
     }
 
     /// Takes input line number `n`: decides, logs, counts. On a log failure the decision must

@@ -18,6 +18,7 @@
 pub struct XdfStream {
     pub id: u32,
     pub name: String,
+    pub source_id: String,
     /// The stream's `type` (`Gaze`, `Markers`, ...).
     pub kind: String,
     pub channel_format: String,
@@ -27,8 +28,31 @@ pub struct XdfStream {
     pub labels: Vec<String>,
     pub times: Vec<f64>,
     pub values: XdfValues,
-    /// (collection time, offset) pairs.
+    /// (collection time, offset) pairs, and for each the number of the stream's samples read
+    /// before it.
     pub clock_offsets: Vec<(f64, f64)>,
+    pub offsets_after: Vec<usize>,
+}
+
+impl XdfStream {
+    /// Each sample's time on the recording machine's clock: its time stamp plus the clock offset
+    /// in effect when it was recorded, the last one written before its chunk (the first one
+    /// for samples before any), as a live session on LSL adds them (see `uee control --lsl`);
+    /// without offsets, the time stamps. pyxdf's `synchronize_clocks` fits a line through the
+    /// offsets instead; on one machine the two differ by microseconds.
+    pub fn local_times(&self) -> Vec<f64> {
+        let mut next = 0;
+        let mut offset = self.clock_offsets.first().map_or(0.0, |o| o.1);
+        let mut out = Vec::with_capacity(self.times.len());
+        for (k, t) in self.times.iter().enumerate() {
+            while next < self.offsets_after.len() && self.offsets_after[next] <= k {
+                offset = self.clock_offsets[next].1;
+                next += 1;
+            }
+            out.push(t + offset);
+        }
+        out
+    }
 }
 
 /// A stream's values, sample after sample, `channel_count` a sample.
@@ -142,6 +166,7 @@ fn header(id: u32, xml: &str) -> Result<XdfStream, String> {
     Ok(XdfStream {
         id,
         name: text("name"),
+        source_id: text("source_id"),
         kind: text("type"),
         channel_format,
         channel_count,
@@ -150,6 +175,7 @@ fn header(id: u32, xml: &str) -> Result<XdfStream, String> {
         times: Vec::new(),
         values,
         clock_offsets: Vec::new(),
+        offsets_after: Vec::new(),
     })
 }
 
@@ -241,6 +267,8 @@ pub fn read(bytes: &[u8]) -> Result<Vec<XdfStream>, XdfError> {
                     (_, Some(k)) => {
                         let pair = (chunk.f64()?, chunk.f64()?);
                         streams[k].clock_offsets.push(pair);
+                        let read = streams[k].times.len();
+                        streams[k].offsets_after.push(read);
                     }
                 }
             }
@@ -278,7 +306,7 @@ impl StreamNames {
 /// The samples of an XDF recording's gaze, hand and task streams, each a record of named fields
 /// for [`super::recording::parse`]: a numeric stream's channels by their labels (a non-finite
 /// value is no value), a task stream's string samples each a JSON object of the event's fields;
-/// `t` the time stamp. `each` gets the stream, the sample's index and its fields, or the
+/// `t` the sample's time on the recording machine's clock ([`XdfStream::local_times`]). `each` gets the stream, the sample's index and its fields, or the
 /// sample's error.
 pub fn records(
     streams: &[XdfStream],
@@ -293,6 +321,7 @@ pub fn records(
     let number = |x: f64| serde_json::Number::from_f64(x).map(Scalar::Number);
     for s in streams {
         let Some(stream) = names.of(s) else { continue };
+        let times = s.local_times();
         match &s.values {
             XdfValues::Numbers(v) => {
                 if s.labels.len() != s.channel_count {
@@ -303,7 +332,7 @@ pub fn records(
                         s.channel_count
                     ));
                 }
-                for (k, t) in s.times.iter().enumerate() {
+                for (k, t) in times.iter().enumerate() {
                     let row = &v[k * s.channel_count..(k + 1) * s.channel_count];
                     let mut fields: Vec<(String, Option<Scalar>)> = vec![("t".into(), number(*t))];
                     fields.extend(s.labels.iter().zip(row).map(|(l, x)| (l.clone(), number(*x))));
@@ -311,7 +340,7 @@ pub fn records(
                 }
             }
             XdfValues::Strings(v) => {
-                for (k, t) in s.times.iter().enumerate() {
+                for (k, t) in times.iter().enumerate() {
                     let fields = Object::parse(&v[k * s.channel_count]).map(|o| {
                         let mut f: Vec<(String, Option<Scalar>)> = vec![("t".into(), number(*t))];
                         f.extend(o.0.into_iter().filter(|(key, _)| key != "t"));
@@ -522,6 +551,23 @@ mod tests {
         assert_eq!(s.clock_offsets, [(1.5, -0.01)]);
         // Cut inside its last chunk: read up to it.
         assert_eq!(read(&f[..f.len() - 5]).unwrap()[0].times, [5.0, 5.01]);
+    }
+
+    #[test]
+    fn each_sample_takes_the_offset_written_before_it() {
+        let mut bytes = Vec::new();
+        let mut w = XdfWriter::new(&mut bytes, "").unwrap();
+        let h = StreamHeader { name: "g", kind: "Gaze", labels: &["x"], rate: 10.0, strings: false, source_id: "g" };
+        w.stream(1, &h).unwrap();
+        w.numbers(1, &[(0.0, vec![1.0])]).unwrap();
+        w.clock_offset(1, 0.0, 2.0).unwrap();
+        w.numbers(1, &[(0.1, vec![1.0]), (0.2, vec![1.0])]).unwrap();
+        w.clock_offset(1, 0.3, 3.0).unwrap();
+        w.numbers(1, &[(0.3, vec![1.0])]).unwrap();
+        let g = &read(&bytes).unwrap()[0];
+        assert_eq!(g.offsets_after, [1, 3]);
+        // Before any offset, the first one.
+        assert_eq!(g.local_times(), [2.0, 2.1, 2.2, 3.3]);
     }
 
     #[test]
