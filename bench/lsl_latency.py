@@ -3,7 +3,10 @@
 pylsl (1.18, its wheel's liblsl) publishes a simulated recording's gaze (1,000 Hz: x, y, pupil),
 hand (250 Hz) and task markers at their real rates on LSL's clock, and receives uee's decisions
 on a thread of its own. For each decision, the latency is from pylsl pushing the last gaze sample
-of the decided second to pylsl receiving the decision; the controller's CPU is its process's user
+of the decided second to pylsl receiving the decision (which holds what the field's definitions
+wait for after the second: the blink padding, 0.1 s after a sample, before its pupil is clean),
+and from pylsl pushing the sample that settled the step (the log says which) to pylsl receiving
+the decision: the loop's own latency. The controller's CPU is its process's user
 and system time over the session's wall time (/proc/PID/stat), with all three streams.
 
     python bench/lsl_latency.py [--seconds 60] [--latency S]      (as root: a private network)
@@ -85,7 +88,8 @@ def main():
     outs = [outlet("tracker", "Gaze", ["x", "y", "pupil"], 1000.0, "double64"),
             outlet("hand", "MoCap", ["x", "y"], 250.0, "double64"),
             outlet("task", "Markers", ["event"], 0.0, "string")]
-    control = subprocess.Popen([UEE, "control", "--lsl", "--lsl-config", work / "lsl.toml", "--config",
+    wrap = os.environ.get("UEE_BENCH_WRAP", "").split()  # e.g. a profiler: "perf record -o FILE"
+    control = subprocess.Popen([*wrap, UEE, "control", "--lsl", "--lsl-config", work / "lsl.toml", "--config",
                                 rec / "config.toml", "--log", work / "log.jsonl"], stderr=subprocess.PIPE, text=True)
     found = pylsl.resolve_byprop("name", "uee-decisions", 1, 20.0)
     assert found, "uee's decisions outlet was not found"
@@ -106,7 +110,7 @@ def main():
     t0 = pylsl.local_clock() + 0.2
     streams = [gaze, hand, task]
     index = [0, 0, 0]
-    pushed_at = np.full(len(gaze), np.nan)
+    pushed = [np.full(len(s), np.nan) for s in streams]
     cpu0, wall0 = cpu_seconds(control.pid), time.monotonic()
     end = max(s[-1][0] for s in streams)
     while True:
@@ -115,8 +119,7 @@ def main():
             while index[k] < len(samples) and samples[index[k]][0] <= now:
                 t, v = samples[index[k]]
                 outs[k].push_sample(v if isinstance(v, list) else [v], t0 + t)
-                if k == 0:
-                    pushed_at[index[k]] = pylsl.local_clock()
+                pushed[k][index[k]] = pylsl.local_clock()
                 index[k] += 1
         if now > end + 1.5:
             break
@@ -127,18 +130,39 @@ def main():
     done.set()
     reader.join()
 
+    pushed_at = pushed[0]
     times = np.array([g[0] for g in gaze])
     lat = []
+    # A decision's t is its step's end. The steps of the baseline period (the first 5 s) wait for
+    # the baseline and come together at its end: they are left out.
     for received, d in got:
-        end_of_step = d[0] - t0 + 1.0
+        end_of_step = d[0] - t0
         last = np.searchsorted(times, end_of_step) - 1  # the second's last gaze sample
-        if 0 <= last < len(times) and not math.isnan(pushed_at[last]):
+        if end_of_step > times[0] + 5.5 and 0 <= last < len(times) and not math.isnan(pushed_at[last]):
             lat.append(received - pushed_at[last])
+    # The sample whose line closed each step, from the log.
+    received_at = {round(d[0], 6): r for r, d in got}
+    kinds = {"gaze": 0, "hand": 1, "task": 2}
+    loop = []
+    for line in open(work / "log.jsonl"):
+        r = json.loads(line)
+        if r.get("kind") != "step" or not r["outputs"] or "input" not in r:
+            continue
+        sample = json.loads(r["input"])
+        k = kinds[sample["stream"]]
+        at = np.array([x[0] for x in streams[k]]) + t0
+        i = int(np.argmin(np.abs(at - sample["t"])))
+        for o in r["outputs"]:
+            got_at = received_at.get(round(o["t"], 6))
+            if got_at is not None and o["t"] - t0 > times[0] + 5.5:
+                loop.append(got_at - pushed[k][i])
+    pct = lambda a: {"p50": float(np.percentile(a, 50)), "p95": float(np.percentile(a, 95)),
+                     "p99": float(np.percentile(a, 99)), "max": float(np.max(a))}
     lat = np.array(lat) * 1000.0
     print(json.dumps({
         "decisions": len(lat),
-        "latency_ms": {"p50": float(np.percentile(lat, 50)), "p95": float(np.percentile(lat, 95)),
-                       "p99": float(np.percentile(lat, 99)), "max": float(lat.max())},
+        "latency_ms_from_the_seconds_last_gaze_sample": pct(lat),
+        "latency_ms_from_the_settling_sample": pct(np.array(loop) * 1000.0),
         "cpu_share_of_one_core": cpu / wall,
         "config_latency": args.latency,
         "seconds": args.seconds,

@@ -100,7 +100,7 @@ impl Default for LslConfig {
             resolve_timeout: 10.0,
             clock_sync: true,
             dejitter: false,
-            latency: 0.02,
+            latency: 0.005,
             stale_after: 2.0,
             jump_after: 1.0,
             offset_every: 5.0,
@@ -412,8 +412,15 @@ fn pull(
             let at = |t: f64| t + offset;
             chunk.iter().map(|(t, v)| (at(*t), sample_line(stream, at(*t), labels, Ok(v)))).collect()
         } else {
+            // In chunks of 64: liblsl makes a string for each place of a chunk, used or not.
             let mut chunk = Vec::new();
-            input.inlet.pull_strings(4096, &mut chunk).map_err(|e| lost(stream, e))?;
+            loop {
+                let before = chunk.len();
+                input.inlet.pull_strings(64, &mut chunk).map_err(|e| lost(stream, e))?;
+                if chunk.len() - before < 64 {
+                    break;
+                }
+            }
             if let Some(r) = recorder.as_deref_mut() {
                 r.strings(id, &chunk).map_err(unrecorded)?;
             }

@@ -218,3 +218,45 @@ proptest! {
         }
     }
 }
+
+/// A record that cannot be written (here: the log's file opened read-only, as a full disk or a
+/// lost mount would refuse it) hands out no decision, and the session takes no step after it; it
+/// can still be closed.
+#[test]
+fn after_a_failed_log_write_the_session_takes_no_more_steps() {
+    use uee_embodiment::{Ending, LiveSession, LogError};
+    let dir = std::env::temp_dir().join(format!("uee-failed-log-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("log.jsonl");
+    std::fs::write(&path, "").unwrap();
+    let read_only = std::fs::File::open(&path).unwrap();
+    let live = LiveController::new(LiveConfig::default()).unwrap();
+    // The header cannot be written either: a session on such a log does not start.
+    assert!(matches!(LiveSession::new(live.clone(), Some((read_only, &path))), Err(LogError::Write { .. })));
+    // Writable for the header, then made read-only underneath the session.
+    use std::os::fd::AsRawFd;
+    let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+    let fd = file.as_raw_fd();
+    let mut session = LiveSession::new(live, Some((file, &path))).unwrap();
+    let line = |t: usize| {
+        Line::Bytes(format!(r#"{{"t": {t}, "pupil": 1, "gte": 1, "ghlt": 1, "lat": 1, "task": 1}}"#).into_bytes())
+    };
+    assert_eq!(session.step(1, &line(0)).unwrap().outputs.len(), 1);
+    // The session's file now writes to /dev/full (no space left on the device).
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    // SAFETY: both descriptors are open; the session's now names /dev/full.
+    assert!(unsafe { libc_dup2(full.as_raw_fd(), fd) } >= 0);
+    assert!(matches!(session.step(2, &line(1)), Err(LogError::Write { .. })));
+    match session.step(3, &line(2)) {
+        Err(LogError::Failed { line, .. }) => assert_eq!(line, 2),
+        other => panic!("{other:?}"),
+    }
+    let (summary, _) = session.close(Ending::LogFailed, "the log failed");
+    assert_eq!((summary.lines, summary.accepted), (1, 1));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+extern "C" {
+    #[link_name = "dup2"]
+    fn libc_dup2(old: i32, new: i32) -> i32;
+}

@@ -149,6 +149,10 @@ pub enum LogError {
     Write { path: PathBuf, why: std::io::Error },
     #[error("the session has ended")]
     Closed,
+    /// A record could not be written earlier: no step is taken after it, so that no decision is
+    /// ever made that the log does not hold; the session can only be closed.
+    #[error("the session log failed at input line {line} ({why}); the session can only be closed")]
+    Failed { line: usize, why: String },
 }
 
 /// A log file written in whole records.
@@ -194,6 +198,8 @@ pub struct LiveSession {
     decisions: usize,
     delivered: usize,
     summary: Option<Summary>,
+    /// The input line whose record could not be written, and why.
+    failed: Option<(usize, String)>,
 }
 
 impl LiveSession {
@@ -210,6 +216,7 @@ impl LiveSession {
             decisions: 0,
             delivered: 0,
             summary: None,
+            failed: None,
         };
         session.record(&session.header())?;
         Ok(session)
@@ -263,18 +270,14 @@ impl LiveSession {
     }
 
     /// Takes input line number `n`: decides, logs, counts. On a log failure the decision must
-    /// not be delivered (it is in no record), and the session should end.
+    /// not be delivered (it is in no record), and the session takes no more steps: it can only
+    /// be closed (its summary then written if the log has recovered).
     pub fn step(&mut self, n: usize, line: &Line) -> Result<LiveStep, LogError> {
-        if self.summary.is_some() {
-            return Err(LogError::Closed);
-        }
-        // A step that cannot be logged did not happen: the controller goes back to its state before.
-        let before = self.log.is_some().then(|| self.controller.clone());
+        self.usable()?;
         let step = self.controller.handle(line);
         if let Err(e) = self.record(&LogRecord::Step(StepRecord::new(n, line, &step))) {
-            if let Some(before) = before {
-                self.controller = before;
-            }
+            // The decision is not handed out, and the session takes no more steps.
+            self.failed = Some((n, e.to_string()));
             return Err(e);
         }
         self.lines += 1;
@@ -290,12 +293,24 @@ impl LiveSession {
 
     /// Logs an event of the session (after the records so far, before the next).
     pub fn note(&mut self, event: SessionEvent) -> Result<(), LogError> {
+        self.usable()?;
+        if let Err(e) = self.record(&LogRecord::Event(event.clone())) {
+            self.failed = Some((self.lines, e.to_string()));
+            return Err(e);
+        }
+        self.controller.set_hold(event.hold);
+        Ok(())
+    }
+
+    /// Whether the session can take a step: not closed, its log not failed.
+    fn usable(&self) -> Result<(), LogError> {
         if self.summary.is_some() {
             return Err(LogError::Closed);
         }
-        self.record(&LogRecord::Event(event.clone()))?;
-        self.controller.set_hold(event.hold);
-        Ok(())
+        match &self.failed {
+            Some((line, why)) => Err(LogError::Failed { line: *line, why: why.clone() }),
+            None => Ok(()),
+        }
     }
 
     /// Notes that a decision reached its reader.
