@@ -26,6 +26,7 @@ use uee_embodiment::{Ending, Line, LiveOutput, LiveSession, SessionEvent};
 use uee_lsl::{Format, Inlet, Lsl, Outlet, Processing, StreamInfo};
 
 use crate::live::{end, lock, LinesEnded};
+use crate::recording::{decision_channels, decision_values, sample_line};
 use crate::{inputs, Error, Result};
 
 /// How a stream is found: by one of its properties.
@@ -354,30 +355,6 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig, input: &uee_embodiment::signals::record
     Ok(out)
 }
 
-/// A pulled sample as the session's input line: a numeric stream's values by their labels (a
-/// non-finite one is missing), or a marker's JSON object (any other text is `{"marker": text}`);
-/// its `stream` and `t` (the time stamp on this machine's clock) are the sample's own.
-pub(crate) fn sample_line(
-    stream: &str,
-    t: f64,
-    labels: &[String],
-    sample: std::result::Result<&[f64], &str>,
-) -> Vec<u8> {
-    let mut object = match sample {
-        Ok(values) => {
-            let number = |v: f64| serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into);
-            labels.iter().cloned().zip(values.iter().map(|&v| number(v))).collect()
-        }
-        Err(text) => match serde_json::from_str::<serde_json::Value>(text) {
-            Ok(serde_json::Value::Object(m)) => m,
-            _ => [("marker".to_string(), serde_json::Value::String(text.to_string()))].into_iter().collect(),
-        },
-    };
-    object.insert("stream".into(), stream.into());
-    object.insert("t".into(), t.into());
-    serde_json::to_vec(&object).unwrap_or_default()
-}
-
 /// The samples that have come on every inlet, as lines with their time and order.
 fn pull(
     inputs: &mut [Input],
@@ -444,32 +421,6 @@ fn settled(inputs: &[Input], now: f64, config: &LslConfig) -> f64 {
         _ => Some(now - config.latency),
     };
     inputs.iter().filter_map(reached).reduce(f64::min).unwrap_or(now - config.latency)
-}
-
-/// The decisions' channels: the step's time, the setting, its gain and mapping (0-2), whether
-/// it changed, whether it was a choice step, whether it was held on bad input, the posterior
-/// over embodiment (3) and over the types, and G of each of the 9 settings at choice steps
-/// (NaN elsewhere, and for settings not admissible).
-pub(crate) fn decision_channels(types: usize) -> Vec<String> {
-    let mut c: Vec<String> =
-        ["t", "setting", "gain", "mapping", "changed", "choice_step", "held", "q_E_low", "q_E_mid", "q_E_high"]
-            .map(String::from)
-            .to_vec();
-    c.extend((0..types).map(|k| format!("q_W{k}")));
-    c.extend((0..9).map(|s| format!("G{s}")));
-    c
-}
-
-pub(crate) fn decision_values(d: &LiveOutput, types: usize) -> Vec<f64> {
-    let flag = |b: bool| f64::from(u8::from(b));
-    let mut v = vec![d.t, d.setting as f64, (d.setting / 3) as f64, (d.setting % 3) as f64];
-    v.extend([flag(d.changed), flag(d.choice_step), flag(d.error.is_some())]);
-    let belief =
-        |k: &str, n: usize| d.belief.as_ref().and_then(|b| b.get(k)).cloned().unwrap_or_else(|| vec![f64::NAN; n]);
-    v.extend(belief("E", 3).into_iter().chain(std::iter::repeat(f64::NAN)).take(3));
-    v.extend(belief("W", types).into_iter().chain(std::iter::repeat(f64::NAN)).take(types));
-    v.extend((0..9).map(|s| d.g.as_ref().and_then(|g| g.get(&s.to_string())).copied().unwrap_or(f64::NAN)));
-    v
 }
 
 /// Runs the session on LSL until `stop` is set (the caller's signal handler) or a stream

@@ -9,8 +9,8 @@ use std::path::Path;
 use uee_embodiment::signals::xdf::{self, XdfStream, XdfValues};
 use uee_embodiment::{verify_log, LogRecord, ReplayError, Verified};
 
-use crate::lsl::{decision_values, sample_line};
 use crate::{Error, Result};
+use uee_embodiment::LiveOutput;
 
 /// Whether the file begins as an XDF file does.
 pub fn is_xdf(path: &Path) -> bool {
@@ -129,8 +129,7 @@ fn agrees(streams: &[XdfStream], text: &str) -> std::result::Result<(), String> 
             ));
         }
     }
-    let decisions =
-        streams.iter().find(|s| s.kind == "Control" && s.labels == crate::lsl::decision_channels(log.types));
+    let decisions = streams.iter().find(|s| s.kind == "Control" && s.labels == decision_channels(log.types));
     if let Some(d) = decisions {
         let XdfValues::Numbers(v) = &d.values else { return Ok(()) };
         let rows: Vec<&[f64]> = v.chunks(d.channel_count.max(1)).collect();
@@ -159,4 +158,54 @@ fn recorded_lines(s: &XdfStream, stream: &str) -> Vec<(f64, Vec<u8>)> {
             (t, line)
         })
         .collect()
+}
+
+/// A pulled sample as the session's input line: a numeric stream's values by their labels (a
+/// non-finite one is missing), or a marker's JSON object (any other text is `{"marker": text}`);
+/// its `stream` and `t` (the time stamp on this machine's clock) are the sample's own.
+pub(crate) fn sample_line(
+    stream: &str,
+    t: f64,
+    labels: &[String],
+    sample: std::result::Result<&[f64], &str>,
+) -> Vec<u8> {
+    let mut object = match sample {
+        Ok(values) => {
+            let number = |v: f64| serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into);
+            labels.iter().cloned().zip(values.iter().map(|&v| number(v))).collect()
+        }
+        Err(text) => match serde_json::from_str::<serde_json::Value>(text) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => [("marker".to_string(), serde_json::Value::String(text.to_string()))].into_iter().collect(),
+        },
+    };
+    object.insert("stream".into(), stream.into());
+    object.insert("t".into(), t.into());
+    serde_json::to_vec(&object).unwrap_or_default()
+}
+
+/// The decisions' channels: the step's time, the setting, its gain and mapping (0-2), whether
+/// it changed, whether it was a choice step, whether it was held on bad input, the posterior
+/// over embodiment (3) and over the types, and G of each of the 9 settings at choice steps
+/// (NaN elsewhere, and for settings not admissible).
+pub(crate) fn decision_channels(types: usize) -> Vec<String> {
+    let mut c: Vec<String> =
+        ["t", "setting", "gain", "mapping", "changed", "choice_step", "held", "q_E_low", "q_E_mid", "q_E_high"]
+            .map(String::from)
+            .to_vec();
+    c.extend((0..types).map(|k| format!("q_W{k}")));
+    c.extend((0..9).map(|s| format!("G{s}")));
+    c
+}
+
+pub(crate) fn decision_values(d: &LiveOutput, types: usize) -> Vec<f64> {
+    let flag = |b: bool| f64::from(u8::from(b));
+    let mut v = vec![d.t, d.setting as f64, (d.setting / 3) as f64, (d.setting % 3) as f64];
+    v.extend([flag(d.changed), flag(d.choice_step), flag(d.error.is_some())]);
+    let belief =
+        |k: &str, n: usize| d.belief.as_ref().and_then(|b| b.get(k)).cloned().unwrap_or_else(|| vec![f64::NAN; n]);
+    v.extend(belief("E", 3).into_iter().chain(std::iter::repeat(f64::NAN)).take(3));
+    v.extend(belief("W", types).into_iter().chain(std::iter::repeat(f64::NAN)).take(types));
+    v.extend((0..9).map(|s| d.g.as_ref().and_then(|g| g.get(&s.to_string())).copied().unwrap_or(f64::NAN)));
+    v
 }
