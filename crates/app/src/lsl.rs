@@ -424,7 +424,9 @@ fn settled(inputs: &[Input], now: f64, config: &LslConfig) -> f64 {
 }
 
 /// Runs the session on LSL until `stop` is set (the caller's signal handler) or a stream
-/// fails; then closes it with `stopped_as` (or the failure's ending) and its summary.
+/// fails; then closes it with `stopped_as` (or the failure's ending) and its summary. A
+/// session that cannot start (a stream refused, none found) is closed as `input_failed`, and
+/// the error returned.
 /// With `xdf`, the session is recorded there as XDF: every input stream as pulled, the
 /// decisions and the markers as pushed, the configuration in the file header; a footer for each
 /// stream when it ends.
@@ -436,15 +438,14 @@ pub fn run(
     stopped_as: &Mutex<Option<(Ending, String)>>,
     mut rejected: impl FnMut(usize, &str),
 ) -> Result<LinesEnded> {
-    if !lock(session).controller().takes_samples() {
-        return Err(Error::usage(
-            "uee control --lsl takes raw samples: its --config needs [signals] (and [calibration])".to_string(),
-        ));
-    }
-    let lsl = Lsl::load().map_err(|e| Error::failed(e.to_string()))?;
-    let input = lock(session).controller().config().signals.as_ref().map(|o| o.input.clone()).unwrap_or_default();
-    let mut inputs = open_inputs(&lsl, config, &input)?;
-    let mut out = Outputs::open(&lsl, config, session, &inputs, xdf)?;
+    let (lsl, mut inputs, mut out) = match start(session, config, xdf) {
+        Ok(started) => started,
+        Err(e) => {
+            // The session ends before its first sample, its summary saying why.
+            end(&mut lock(session), Ending::InputFailed, e.to_string());
+            return Err(e);
+        }
+    };
     let mut held: Vec<(f64, u8, Line)> = Vec::new();
     let mut n = 0usize;
     let failure = 'session: loop {
@@ -500,6 +501,24 @@ pub fn run(
         .or_else(|| stopped_as.lock().unwrap_or_else(|p| p.into_inner()).take())
         .unwrap_or((Ending::Interrupted, "stopped".into()));
     Ok(out.close(session, ended, why, &lsl))
+}
+
+/// The session's streams found and opened, its outlets and recording made.
+fn start(
+    session: &Mutex<LiveSession>,
+    config: &LslConfig,
+    xdf: Option<std::fs::File>,
+) -> Result<(Lsl, Vec<Input>, Outputs)> {
+    if !lock(session).controller().takes_samples() {
+        return Err(Error::usage(
+            "uee control --lsl takes raw samples: its --config needs [signals] (and [calibration])".to_string(),
+        ));
+    }
+    let lsl = Lsl::load().map_err(|e| Error::failed(e.to_string()))?;
+    let input = lock(session).controller().config().signals.as_ref().map(|o| o.input.clone()).unwrap_or_default();
+    let inputs = open_inputs(&lsl, config, &input)?;
+    let out = Outputs::open(&lsl, config, session, &inputs, xdf)?;
+    Ok((lsl, inputs, out))
 }
 
 /// What the session publishes and records.

@@ -137,14 +137,7 @@ fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
     handle_signals(Arc::clone(&session), OnSignal::Tell(Arc::clone(&stop), Arc::clone(&how)))?;
     let ended =
         uee_app::lsl::run(&session, &lsl, xdf, &stop, &how, |n, bad| eprintln!("uee control: input {n}: {bad}"));
-    let ended = match ended {
-        Ok(ended) => ended,
-        Err(e) => {
-            end(&mut live::lock(&session), Ending::InputFailed, e.to_string());
-            return Err(fail(e));
-        }
-    };
-    finish(ended)
+    finish(ended.map_err(fail)?)
 }
 
 pub fn control(args: ControlArgs) -> Result<()> {
