@@ -25,6 +25,10 @@ if ! "$venv/bin/python" -c "import pylsl" >/dev/null 2>&1; then
   # python/tests/test_lsl.py, and the liblsl uee loads there.
   "$venv/bin/pip" install -q pylsl==1.18.6
 fi
+if ! "$venv/bin/python" -c "import websocket" >/dev/null 2>&1; then
+  # A DevTools-protocol client: python/tests/test_dashboard.py drives Debian's Chromium with it.
+  "$venv/bin/pip" install -q websocket-client==1.9.2
+fi
 if [ ! -f target/pymdp-sdist/inferactively_pymdp-1.0.4.tar.gz ]; then
   echo "== downloading pymdp 1.0.4's source distribution (its own tests) from PyPI"
   "$venv/bin/pip" download -q --no-deps --no-binary :all: inferactively-pymdp==1.0.4 -d target/pymdp-sdist

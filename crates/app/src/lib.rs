@@ -15,6 +15,7 @@
 //! error is an [`Error`] whose kind says what the front end does with it.
 
 pub mod config;
+pub mod dashboard;
 mod error;
 pub mod experiments;
 pub mod features;

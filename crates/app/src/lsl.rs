@@ -16,8 +16,9 @@
 //! LabRecorder's from its start) replays as its log does (`uee replay`) and is fitted as one
 //! (`uee fit`).
 
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use serde::Deserialize;
@@ -25,6 +26,7 @@ use uee_embodiment::signals::xdf::{xml_escape, StreamHeader, XdfWriter};
 use uee_embodiment::{Ending, Line, LiveOutput, LiveSession, SessionEvent};
 use uee_lsl::{Format, Inlet, Lsl, Outlet, Processing, StreamInfo};
 
+use crate::dashboard::{self, Controls, Dashboard};
 use crate::live::{end, lock, LinesEnded};
 use crate::recording::{decision_channels, decision_values, sample_line};
 use crate::{inputs, Error, Result};
@@ -164,6 +166,9 @@ struct Input {
     /// The clock offset added to the sender's time stamps, and when it was measured.
     offset: f64,
     offset_at: f64,
+    /// Samples pulled, and as many at the last health report.
+    count: u64,
+    count_before: u64,
 }
 
 /// What happened to an input stream: (event, stream, detail).
@@ -350,7 +355,21 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig, input: &uee_embodiment::signals::record
             0.0
         };
         let offset_at = lsl.local_clock();
-        out.push(Input { stream, labels, inlet, order, name, kind, rate, last: None, stale: false, offset, offset_at });
+        out.push(Input {
+            stream,
+            labels,
+            inlet,
+            order,
+            name,
+            kind,
+            rate,
+            last: None,
+            stale: false,
+            offset,
+            offset_at,
+            count: 0,
+            count_before: 0,
+        });
     }
     Ok(out)
 }
@@ -405,6 +424,7 @@ fn pull(
             chunk.iter().map(|(t, text)| (at(*t), sample_line(stream, at(*t), labels, Err(text)))).collect()
         };
         input.health(samples.first().zip(samples.last()).map(|(a, b)| (a.0, b.0)), now, config, events);
+        input.count += samples.len() as u64;
         held.extend(samples.into_iter().map(|(t, bytes)| (t, input.order, Line::Bytes(bytes))));
     }
     Ok(())
@@ -431,14 +451,18 @@ fn settled(inputs: &[Input], now: f64, config: &LslConfig) -> f64 {
 /// decisions and the markers as pushed, the configuration in the file header; a footer for each
 /// stream when it ends.
 pub fn run(
-    session: &Mutex<LiveSession>,
+    session: &Arc<Mutex<LiveSession>>,
     config: &LslConfig,
     xdf: Option<std::fs::File>,
-    stop: &AtomicBool,
-    stopped_as: &Mutex<Option<(Ending, String)>>,
+    stop: &Stop,
+    dashboard: Option<(SocketAddr, UrlTold<'_>)>,
     mut rejected: impl FnMut(usize, &str),
 ) -> Result<LinesEnded> {
-    let (lsl, mut inputs, mut out) = match start(session, config, xdf) {
+    let started = start(session, config, xdf).and_then(|(lsl, inputs, out)| {
+        let view = dashboard.map(|(addr, told)| view(session, &lsl, stop, addr, told)).transpose()?;
+        Ok((lsl, inputs, out, view))
+    });
+    let (lsl, mut inputs, mut out, view) = match started {
         Ok(started) => started,
         Err(e) => {
             // The session ends before its first sample, its summary saying why.
@@ -447,9 +471,9 @@ pub fn run(
         }
     };
     let mut held: Vec<(f64, u8, Line)> = Vec::new();
-    let mut n = 0usize;
+    let (mut n, mut health_at) = (0usize, lsl.local_clock());
     let failure = 'session: loop {
-        if stop.load(Ordering::SeqCst) {
+        if stop.flag.load(Ordering::SeqCst) {
             break None;
         }
         let mut events = Vec::new();
@@ -458,7 +482,7 @@ pub fn run(
         {
             break Some(failed);
         }
-        let hold = inputs.iter().any(|i| i.stale);
+        let hold = tell_view(view.as_ref(), &mut inputs, &mut out, &lsl, &mut health_at);
         for (event, about, detail) in events {
             out.mark(&format!("{event} {about}"), &lsl);
             let (event, about) = (event.into(), about.into());
@@ -492,15 +516,114 @@ pub fn run(
                 rejected(n, &bad.to_string());
             }
         }
-        if let Err(why) = out.records(session, &lsl) {
+        if let Err(why) = out.records(&lsl) {
             break Some((Ending::LogFailed, why));
         }
         std::thread::sleep(Duration::from_millis(1));
     };
     let (ended, why) = failure
-        .or_else(|| stopped_as.lock().unwrap_or_else(|p| p.into_inner()).take())
+        .or_else(|| stop.how.lock().unwrap_or_else(|p| p.into_inner()).take())
         .unwrap_or((Ending::Interrupted, "stopped".into()));
-    Ok(out.close(session, ended, why, &lsl))
+    let closed = out.close(session, ended, why, &lsl);
+    if let Some((dashboard, _)) = view {
+        dashboard.linger();
+    }
+    Ok(closed)
+}
+
+/// Told the dashboard's URL once it serves.
+pub type UrlTold<'a> = &'a mut dyn FnMut(&str);
+
+/// How a session on LSL is stopped from outside (a signal handler, the dashboard): the flag,
+/// and the ending to write.
+#[derive(Clone, Default)]
+pub struct Stop {
+    pub flag: Arc<AtomicBool>,
+    pub how: Arc<Mutex<Option<(Ending, String)>>>,
+}
+
+impl Stop {
+    /// Stops the session, ending it as `ended`.
+    pub fn stop(&self, ended: Ending, why: String) {
+        *self.how.lock().unwrap_or_else(|p| p.into_inner()) = Some((ended, why));
+        self.flag.store(true, Ordering::SeqCst);
+    }
+}
+
+/// The session's dashboard, its controls ending the session through `stop`; its URL told.
+fn view(
+    session: &Arc<Mutex<LiveSession>>,
+    lsl: &Lsl,
+    stop: &Stop,
+    addr: SocketAddr,
+    told: &mut dyn FnMut(&str),
+) -> Result<(Dashboard, Arc<Controls>)> {
+    let (clock, ender) = (lsl.clone(), stop.clone());
+    let viewed = dashboard::attach(
+        session,
+        addr,
+        Box::new(move || clock.local_clock()),
+        Box::new(move || ender.stop(Ending::Ended, "ended from the dashboard".into())),
+    )?;
+    told(viewed.0.url());
+    Ok(viewed)
+}
+
+/// One stream's health on the dashboard.
+#[derive(serde::Serialize)]
+struct StreamHealth<'a> {
+    stream: &'a str,
+    name: &'a str,
+    rate: f64,
+    samples: u64,
+    offset_ms: f64,
+    stale: bool,
+}
+
+#[derive(serde::Serialize)]
+struct Health<'a> {
+    streams: Vec<StreamHealth<'a>>,
+}
+
+#[derive(serde::Serialize)]
+struct HealthFrame<'a> {
+    health: Health<'a>,
+}
+
+/// Tells the dashboard, if any, what the streams hold and (every second) their health, and
+/// sends its markers; whether the session holds now (a stale stream, or paused).
+fn tell_view(
+    view: Option<&(Dashboard, Arc<Controls>)>,
+    inputs: &mut [Input],
+    out: &mut Outputs,
+    lsl: &Lsl,
+    health_at: &mut f64,
+) -> bool {
+    let streams_hold = inputs.iter().any(|i| i.stale);
+    let Some((dashboard, controls)) = view else { return streams_hold };
+    controls.set_held_by_streams(streams_hold);
+    for m in controls.take_marks() {
+        out.mark(&m, lsl);
+    }
+    let now = lsl.local_clock();
+    if now - *health_at >= 1.0 {
+        let dt = now - *health_at;
+        let streams = inputs
+            .iter()
+            .map(|i| StreamHealth {
+                stream: i.stream,
+                name: &i.name,
+                rate: (i.count - i.count_before) as f64 / dt,
+                samples: i.count,
+                offset_ms: i.offset * 1000.0,
+                stale: i.stale,
+            })
+            .collect();
+        dashboard.publish(serde_json::to_string(&HealthFrame { health: Health { streams } }).unwrap_or_default());
+        inputs.iter_mut().for_each(|i| i.count_before = i.count);
+        *health_at = now;
+    }
+    streams_hold || controls.paused()
 }
 
 /// The session's streams found and opened, its outlets and recording made.
@@ -526,6 +649,8 @@ struct Outputs {
     decisions: Outlet,
     markers: Outlet,
     log: Outlet,
+    /// The session's records since they were last published.
+    records: std::sync::Arc<Mutex<Vec<String>>>,
     recorder: Option<Recorder>,
     /// The recording's stream ids of the decisions, the markers and the log.
     ids: (u32, u32, u32),
@@ -554,7 +679,9 @@ impl Outputs {
         let markers = Outlet::new(&info).map_err(fail)?;
         let info = lsl.stream_info(&config.log, "Log", &["record"], 0.0, Format::String, "uee-log").map_err(fail)?;
         let log = Outlet::new(&info).map_err(fail)?;
-        lock(session).mirror();
+        let records = std::sync::Arc::new(Mutex::new(Vec::new()));
+        let queue = std::sync::Arc::clone(&records);
+        lock(session).on_record(Box::new(move |r, _| queue.lock().unwrap_or_else(|p| p.into_inner()).push(r.into())));
         let recorder = match xdf {
             Some(file) => Some(
                 recorder(file, session, inputs, (config, &labels))
@@ -563,7 +690,7 @@ impl Outputs {
             None => None,
         };
         let n = inputs.len() as u32;
-        Ok(Self { decisions, markers, log, recorder, ids: (n + 1, n + 2, n + 3), types })
+        Ok(Self { decisions, markers, log, records, recorder, ids: (n + 1, n + 2, n + 3), types })
     }
 
     /// Publishes and records a decision: whether it was delivered, or why the recording failed.
@@ -587,8 +714,8 @@ impl Outputs {
     }
 
     /// Publishes and records the log's records written since the last call.
-    fn records(&mut self, session: &Mutex<LiveSession>, lsl: &Lsl) -> std::result::Result<(), String> {
-        let records = lock(session).take_records();
+    fn records(&mut self, lsl: &Lsl) -> std::result::Result<(), String> {
+        let records = std::mem::take(&mut *self.records.lock().unwrap_or_else(|p| p.into_inner()));
         if records.is_empty() {
             return Ok(());
         }
@@ -616,12 +743,12 @@ impl Outputs {
     /// Ends the session: the `end` marker, the recording's footers, the summary.
     fn close(mut self, session: &Mutex<LiveSession>, ended: Ending, why: String, lsl: &Lsl) -> LinesEnded {
         self.mark("end", lsl);
-        let signalled = matches!(ended, Ending::Interrupted | Ending::Terminated | Ending::Hangup);
+        let signalled = matches!(ended, Ending::Interrupted | Ending::Terminated | Ending::Hangup | Ending::Ended);
         let stopped = (!signalled).then(|| why.clone());
         let (summary, mut unlogged) = end(&mut lock(session), ended, why);
         // The summary goes out as the log's last record, and into the recording before its
         // footers.
-        let recorded = self.records(session, lsl);
+        let recorded = self.records(lsl);
         let footers = self.recorder.as_mut().map_or(Ok(()), Recorder::footers).map_err(|e| e.to_string());
         if let Err(e) = recorded.and(footers) {
             let note = format!("the XDF recording's end was not written: {e}");

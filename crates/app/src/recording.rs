@@ -201,7 +201,7 @@ pub(crate) fn decision_channels(types: usize) -> Vec<String> {
 pub(crate) fn decision_values(d: &LiveOutput, types: usize) -> Vec<f64> {
     let flag = |b: bool| f64::from(u8::from(b));
     let mut v = vec![d.t, d.setting as f64, (d.setting / 3) as f64, (d.setting % 3) as f64];
-    v.extend([flag(d.changed), flag(d.choice_step), flag(d.error.is_some())]);
+    v.extend([flag(d.changed), flag(d.choice_step), flag(d.error.is_some() || d.held)]);
     let belief =
         |k: &str, n: usize| d.belief.as_ref().and_then(|b| b.get(k)).cloned().unwrap_or_else(|| vec![f64::NAN; n]);
     v.extend(belief("E", 3).into_iter().chain(std::iter::repeat(f64::NAN)).take(3));

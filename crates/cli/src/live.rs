@@ -10,7 +10,7 @@
 use std::fs::File;
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
@@ -50,7 +50,7 @@ fn report_end((summary, unlogged): (Summary, Option<String>)) {
 /// blocked on a read or a write), or tell the LSL loop to end it (it never blocks).
 enum OnSignal {
     Exit,
-    Tell(Arc<AtomicBool>, Arc<Mutex<Option<(Ending, String)>>>),
+    Tell(uee_app::lsl::Stop),
 }
 
 /// Ends the session on SIGINT, SIGTERM or SIGHUP, whatever the main thread is blocked on.
@@ -65,10 +65,7 @@ fn handle_signals(session: Arc<Mutex<LiveSession>>, on: OnSignal) -> Result<()> 
                 _ => (Ending::Hangup, "SIGHUP"),
             };
             match on {
-                OnSignal::Tell(stop, how) => {
-                    *how.lock().unwrap_or_else(|p| p.into_inner()) = Some((ended, format!("{name} received")));
-                    stop.store(true, Ordering::SeqCst);
-                }
+                OnSignal::Tell(stop) => stop.stop(ended, format!("{name} received")),
                 OnSignal::Exit => {
                     // The lock is held to the exit: no record can follow the summary.
                     let mut s = live::lock(&session);
@@ -90,6 +87,8 @@ pub struct ControlArgs {
     pub lsl: Option<Option<PathBuf>>,
     /// With LSL: record the session as XDF here.
     pub xdf: Option<PathBuf>,
+    /// Serve the session's dashboard there.
+    pub dashboard: Option<String>,
 }
 
 /// Whether this process was started with its standard output closed (`uee control >&-`): the
@@ -132,11 +131,14 @@ fn control_lsl(args: ControlArgs, lsl_config: Option<PathBuf>) -> Result<()> {
             })?),
             None => None,
         };
+    let addr = args.dashboard.as_deref().map(|a| uee_app::dashboard::parse_addr(Some(a))).transpose().map_err(fail)?;
     let session = open_session(&args)?;
-    let (stop, how) = (Arc::new(AtomicBool::new(false)), Arc::new(Mutex::new(None)));
-    handle_signals(Arc::clone(&session), OnSignal::Tell(Arc::clone(&stop), Arc::clone(&how)))?;
+    let stop = uee_app::lsl::Stop::default();
+    handle_signals(Arc::clone(&session), OnSignal::Tell(stop.clone()))?;
+    let mut told = |url: &str| eprintln!("uee control: dashboard at {url}");
+    let dashboard = addr.map(|a| (a, &mut told as &mut dyn FnMut(&str)));
     let ended =
-        uee_app::lsl::run(&session, &lsl, xdf, &stop, &how, |n, bad| eprintln!("uee control: input {n}: {bad}"));
+        uee_app::lsl::run(&session, &lsl, xdf, &stop, dashboard, |n, bad| eprintln!("uee control: input {n}: {bad}"));
     finish(ended.map_err(fail)?)
 }
 
@@ -153,8 +155,29 @@ pub fn control(args: ControlArgs) -> Result<()> {
         )
         .into());
     }
+    let addr = args.dashboard.as_deref().map(|a| uee_app::dashboard::parse_addr(Some(a))).transpose().map_err(fail)?;
     let session = open_session(&args)?;
     handle_signals(Arc::clone(&session), OnSignal::Exit)?;
+    // The dashboard's end closes the session and exits, as a signal does.
+    let view = match addr {
+        Some(addr) => {
+            let closing = Arc::clone(&session);
+            let (view, _) = uee_app::dashboard::attach(
+                &session,
+                addr,
+                Box::new(uee_app::dashboard::wall_clock),
+                Box::new(move || {
+                    let mut s = live::lock(&closing);
+                    end(&mut s, Ending::Ended, "ended from the dashboard".into());
+                    std::process::exit(0);
+                }),
+            )
+            .map_err(fail)?;
+            eprintln!("uee control: dashboard at {}", view.url());
+            Some(view)
+        }
+        None => None,
+    };
     // Decisions go to fd 1 unbuffered, one write per line, outside the session's lock.
     let mut stdout = File::from(std::io::stdout().as_fd().try_clone_to_owned().context("opening stdout")?);
     let on_bad_input = match args.on_bad_input {
@@ -164,6 +187,9 @@ pub fn control(args: ControlArgs) -> Result<()> {
     let ended = live::run_lines(&session, &mut std::io::stdin().lock(), &mut stdout, on_bad_input, |n, bad| {
         eprintln!("uee control: input line {n}: {bad}")
     });
+    if let Some(view) = view {
+        view.linger();
+    }
     finish(ended)
 }
 
@@ -184,5 +210,19 @@ pub fn replay(path: &Path) -> Result<()> {
         v.replayed,
         v.summary.detail
     );
+    Ok(())
+}
+
+/// `uee dashboard FILE`: a finished session's view, until SIGINT or SIGTERM.
+pub fn dashboard(file: &Path, addr: Option<&str>) -> Result<()> {
+    let addr = uee_app::dashboard::parse_addr(addr).map_err(fail)?;
+    let view = uee_app::dashboard::finished(file, addr).map_err(fail)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [SIGINT, SIGTERM, SIGHUP] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing the signal handlers")?;
+    }
+    eprintln!("uee dashboard: {} at {} (Ctrl-C to stop)", file.display(), view.url());
+    view.wait(&stop);
+    view.stop();
     Ok(())
 }

@@ -131,6 +131,19 @@ enum Command {
         /// markers, the configuration), readable by pyxdf and `uee features`.
         #[arg(long, requires = "lsl")]
         xdf: Option<PathBuf>,
+        /// Serve a live dashboard of the session (its URL, with its token, on stderr): at
+        /// ADDR:PORT, by default on loopback at a free port. See docs/dashboard.md.
+        #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+        dashboard: Option<String>,
+    },
+    /// Open a finished session (a log of `uee control --log`, or an XDF recording) in the
+    /// dashboard's page, with a time slider; until Ctrl-C. See docs/dashboard.md.
+    Dashboard {
+        /// The session log, or XDF recording.
+        file: PathBuf,
+        /// Where to listen (default: loopback, a free port).
+        #[arg(long, value_name = "ADDR:PORT")]
+        addr: Option<String>,
     },
     /// Fit the controller's operator model to recorded sessions (maximum likelihood): estimates
     /// with 95% CIs, AIC/BIC, a fitted [controller] section and a report. See docs/fit.md.
@@ -327,10 +340,11 @@ fn main() -> ExitCode {
         }
         Command::Merge { inputs, out } => experiments::merge(inputs, out),
         Command::Simulate(args) => simulate(&args.job(), args.format, args.raw.as_deref(), args.overwrite),
-        Command::Control { config, log, overwrite, on_bad_input, lsl, lsl_config, xdf } => {
+        Command::Control { config, log, overwrite, on_bad_input, lsl, lsl_config, xdf, dashboard } => {
             let lsl = lsl.then_some(lsl_config);
-            live::control(live::ControlArgs { config, log, overwrite, on_bad_input, lsl, xdf })
+            live::control(live::ControlArgs { config, log, overwrite, on_bad_input, lsl, xdf, dashboard })
         }
+        Command::Dashboard { file, addr } => live::dashboard(&file, addr.as_deref()),
         Command::Fit(args) => fit::fit(args),
         Command::Pilot { config, operators, steps, schedule, dwell, homogeneous, seed, out, overwrite } => {
             let schedule = match schedule {

@@ -41,8 +41,8 @@ pub use controller::{
 };
 pub use live::{
     from_hex, read_line, to_hex, verify_log, BadInput, Calibration, Ending, Line, LiveConfig, LiveController,
-    LiveOutput, LiveSession, LiveStep, LogError, LogRecord, ReplayError, SessionEvent, SignalCalibration, StepRecord,
-    Summary, Verified, MAX_LINE_BYTES, MAX_RECORD_BYTES,
+    LiveOutput, LiveSession, LiveStep, LogError, LogRecord, RecordSink, ReplayError, SessionEvent, SignalCalibration,
+    StepRecord, Summary, Verified, MAX_LINE_BYTES, MAX_RECORD_BYTES,
 };
 pub use observation::{
     time as observation_time, Given, Modality, Object, Observation, Reading, Scalar, BINS, GHLT, GTE, LAT, MAX_T,

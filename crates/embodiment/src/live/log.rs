@@ -9,6 +9,7 @@
 use std::fs::File;
 use std::io::{BufRead, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
@@ -94,6 +95,8 @@ pub enum Ending {
     InputFailed,
     /// Writing the session log failed (this summary is written only if the log recovers).
     LogFailed,
+    /// Ended by the experimenter (the dashboard's end control).
+    Ended,
 }
 
 /// The last record: how the session ended and its counts.
@@ -155,6 +158,18 @@ pub enum LogError {
     Failed { line: usize, why: String },
 }
 
+/// Told each record of a session as written: its JSON (one log line, without the newline) and,
+/// for a step, how long it took (deciding and logging).
+pub type RecordSink = Box<dyn FnMut(&str, Option<std::time::Duration>) + Send>;
+
+struct Sinks(Vec<RecordSink>);
+
+impl std::fmt::Debug for Sinks {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} sinks", self.0.len())
+    }
+}
+
 /// A log file written in whole records.
 #[derive(Debug)]
 struct LogFile {
@@ -188,9 +203,8 @@ impl LogFile {
 pub struct LiveSession {
     controller: LiveController,
     log: Option<LogFile>,
-    /// With [`LiveSession::mirror`]: the records written since they were last taken, each a
-    /// log line without its newline.
-    mirror: Option<Vec<String>>,
+    /// Told each record written ([`LiveSession::on_record`]).
+    sinks: Sinks,
     lines: usize,
     accepted: usize,
     rejected: usize,
@@ -208,7 +222,7 @@ impl LiveSession {
         let mut session = Self {
             log: log.map(|(file, path)| LogFile { file, path: path.to_path_buf(), len: 0 }),
             controller,
-            mirror: None,
+            sinks: Sinks(Vec::new()),
             lines: 0,
             accepted: 0,
             rejected: 0,
@@ -218,7 +232,7 @@ impl LiveSession {
             summary: None,
             failed: None,
         };
-        session.record(&session.header())?;
+        session.record(&session.header(), None)?;
         Ok(session)
     }
 
@@ -229,28 +243,22 @@ impl LiveSession {
         }))
     }
 
-    /// From now on, keeps a copy of each record written (the header first) for
-    /// [`LiveSession::take_records`]: the log of a session that also goes elsewhere (an XDF
-    /// recording, an LSL stream), record for record the file's.
-    pub fn mirror(&mut self) {
-        if self.mirror.is_none() {
-            let header = serde_json::to_string(&self.header()).unwrap_or_default();
-            self.mirror = Some(vec![header]);
-        }
-    }
-
-    /// The records written since the last call (none without [`LiveSession::mirror`]).
-    pub fn take_records(&mut self) -> Vec<String> {
-        self.mirror.as_mut().map(std::mem::take).unwrap_or_default()
+    /// From now on, `sink` is told each record written, once the log has it (the header at
+    /// once): the log of a session that also goes elsewhere (an XDF recording, an LSL stream,
+    /// a dashboard), record for record the file's. A sink must not block: it runs under the
+    /// session's lock.
+    pub fn on_record(&mut self, mut sink: RecordSink) {
+        sink(&serde_json::to_string(&self.header()).unwrap_or_default(), None);
+        self.sinks.0.push(sink);
     }
 
     pub fn controller(&self) -> &LiveController {
         &self.controller
     }
 
-    /// Writes a record: to the log, and to the mirror once the log has it.
-    fn record(&mut self, record: &LogRecord) -> Result<(), LogError> {
-        if self.log.is_none() && self.mirror.is_none() {
+    /// Writes a record: to the log, then to the sinks (with how long the step took, for one).
+    fn record(&mut self, record: &LogRecord, took: Option<Instant>) -> Result<(), LogError> {
+        if self.log.is_none() && self.sinks.0.is_empty() {
             return Ok(());
         }
         let text = serde_json::to_string(record).map_err(|e| LogError::Write {
@@ -263,8 +271,9 @@ impl LiveSession {
             line.push(b'\n');
             log.append(&line)?;
         }
-        if let Some(m) = self.mirror.as_mut() {
-            m.push(text);
+        let took = took.map(|t| t.elapsed());
+        for sink in &mut self.sinks.0 {
+            sink(&text, took);
         }
         Ok(())
     }
@@ -274,8 +283,9 @@ impl LiveSession {
     /// be closed (its summary then written if the log has recovered).
     pub fn step(&mut self, n: usize, line: &Line) -> Result<LiveStep, LogError> {
         self.usable()?;
+        let began = Instant::now();
         let step = self.controller.handle(line);
-        if let Err(e) = self.record(&LogRecord::Step(StepRecord::new(n, line, &step))) {
+        if let Err(e) = self.record(&LogRecord::Step(StepRecord::new(n, line, &step)), Some(began)) {
             // The decision is not handed out, and the session takes no more steps.
             self.failed = Some((n, e.to_string()));
             return Err(e);
@@ -294,7 +304,7 @@ impl LiveSession {
     /// Logs an event of the session (after the records so far, before the next).
     pub fn note(&mut self, event: SessionEvent) -> Result<(), LogError> {
         self.usable()?;
-        if let Err(e) = self.record(&LogRecord::Event(event.clone())) {
+        if let Err(e) = self.record(&LogRecord::Event(event.clone()), None) {
             self.failed = Some((self.lines, e.to_string()));
             return Err(e);
         }
@@ -341,7 +351,7 @@ impl LiveSession {
             delivered: self.delivered,
         };
         self.summary = Some(summary.clone());
-        let written = self.record(&LogRecord::Summary(summary.clone()));
+        let written = self.record(&LogRecord::Summary(summary.clone()), None);
         self.log = None;
         (summary, written)
     }

@@ -21,8 +21,8 @@ mod log;
 
 pub use input::{from_hex, read_line, to_hex, Line, MAX_LINE_BYTES};
 pub use log::{
-    verify_log, Ending, LiveSession, LogError, LogRecord, ReplayError, SessionEvent, StepRecord, Summary, Verified,
-    MAX_RECORD_BYTES,
+    verify_log, Ending, LiveSession, LogError, LogRecord, RecordSink, ReplayError, SessionEvent, StepRecord, Summary,
+    Verified, MAX_RECORD_BYTES,
 };
 
 use std::collections::BTreeMap;
@@ -96,6 +96,10 @@ pub struct LiveOutput {
     /// Set when the line was rejected and the setting held.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// Whether the session held the setting ([`LiveController::set_hold`]: paused, a stream
+    /// stale): no choice was made, beliefs moved.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub held: bool,
 }
 
 /// A rejected input line.
@@ -270,6 +274,7 @@ impl LiveController {
             bins,
             features: None,
             error,
+            held: self.hold,
         }
     }
 
