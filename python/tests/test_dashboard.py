@@ -238,3 +238,33 @@ def test_the_live_page_follows_the_session_and_its_controls_act(recording, tmp_p
         browser.close()
         view.terminate()
         assert view.wait(timeout=10) == 0
+
+
+def test_a_python_session_serves_the_same_page(recording, tmp_path):
+    import uee
+    tmp, lines = recording
+    with pytest.raises(TypeError, match="dashboard"):
+        uee.LiveController(str(tmp / "config.toml"), dashboard=3)
+    with pytest.raises(ValueError, match="dashboard"):
+        uee.LiveController(str(tmp / "config.toml"), dashboard="nowhere")
+    live = uee.LiveController(str(tmp / "config.toml"), log=tmp_path / "log.jsonl", dashboard=True)
+    url = live.dashboard_url
+    assert url.startswith("http://127.0.0.1:") and "token=" in url, url
+    decided = [d for line in lines[:len(lines) // 2] for d in live.push_line(line)]
+    assert len(decided) >= 10
+    browser = Browser(tmp_path / "profile")
+    try:
+        browser.call("Page.navigate", url=url)
+        browser.until(f"document.getElementById('decisions').textContent === '{len(decided)}'")
+        assert browser.js("ueeDashboard.state().decisions.map(d => d.setting)") == [d["setting"] for d in decided]
+        browser.js("document.getElementById('end').click()")
+        browser.js("document.getElementById('end').click()")
+        browser.until("document.getElementById('status').textContent.startsWith('ended: ended')")
+        assert not browser.errors, browser.errors
+    finally:
+        browser.close()
+    # Ended from the page: the session takes no more lines.
+    with pytest.raises(ValueError, match="closed"):
+        live.push_line(lines[len(lines) // 2])
+    records = [json.loads(l) for l in (tmp_path / "log.jsonl").read_text().splitlines()]
+    assert records[-1]["ended"] == "ended", records[-1]

@@ -44,15 +44,28 @@ def config_argument(config):
 
 class LiveController:
     """One live session. `config`: a `uee control --config` TOML file's path or its text (None:
-    the paper's UEE); `log`: the session log to write (refused if it exists unless `overwrite`)."""
+    the paper's UEE); `log`: the session log to write (refused if it exists unless `overwrite`);
+    `dashboard`: True to serve the session's dashboard on loopback at a free port, or an
+    "ADDR:PORT" to serve it there; its URL (with its token) is `dashboard_url` (docs/dashboard.md)."""
 
-    def __init__(self, config=None, log=None, overwrite=False):
+    def __init__(self, config=None, log=None, overwrite=False, dashboard=False):
         config, config_is_path = config_argument(config)
         if log is not None and not isinstance(log, (str, os.PathLike)):
             raise TypeError(f"log must be a path, got {type(log).__name__}")
+        if dashboard is True:
+            dashboard = "127.0.0.1:0"
+        elif dashboard is False or dashboard is None:
+            dashboard = None
+        elif not isinstance(dashboard, str):
+            raise TypeError(f"dashboard is True, False or an 'ADDR:PORT' string, got {type(dashboard).__name__}")
         self._live = _uee.Live(config=config, log=None if log is None else os.fspath(log), overwrite=bool(overwrite),
-                               config_is_path=config_is_path)
+                               config_is_path=config_is_path, dashboard=dashboard)
         self.last_error = None
+
+    @property
+    def dashboard_url(self):
+        """The dashboard's URL, with its token (None without a dashboard)."""
+        return self._live.dashboard_url
 
     @property
     def takes_samples(self):

@@ -13,7 +13,8 @@ mod study;
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use uee_app::config::ConfigSource;
 use uee_app::live::{self, LogTarget};
@@ -182,12 +183,16 @@ fn config_source(config: Option<String>, is_path: bool) -> ConfigSource {
 /// is behind a lock, one line at a time.
 #[pyclass(module = "uee._uee", frozen)]
 pub struct Live {
-    session: Mutex<(LiveSession, usize)>,
+    session: Arc<Mutex<LiveSession>>,
+    /// Input lines so far (counted under the session's lock).
+    lines: AtomicUsize,
+    /// The session's dashboard, served until the object goes away.
+    view: Option<uee_app::dashboard::Dashboard>,
 }
 
 impl Live {
-    fn session(&self) -> std::sync::MutexGuard<'_, (LiveSession, usize)> {
-        self.session.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    fn session(&self) -> std::sync::MutexGuard<'_, LiveSession> {
+        live::lock(&self.session)
     }
 }
 
@@ -195,18 +200,46 @@ impl Live {
 impl Live {
     /// `config`: a `uee control --config` file's path (`config_is_path`) or TOML text (None: the
     /// paper's UEE); `log`: the session log to write, refused if it exists unless `overwrite`,
-    /// and always while another session holds it.
+    /// and always while another session holds it; `dashboard`: serve the session's dashboard
+    /// at this address and port (`127.0.0.1:0`: loopback, a free port).
     #[new]
-    #[pyo3(signature = (config=None, log=None, overwrite=false, config_is_path=false))]
+    #[pyo3(signature = (config=None, log=None, overwrite=false, config_is_path=false, dashboard=None))]
     fn new(
         config: Option<String>,
         log: Option<std::path::PathBuf>,
         overwrite: bool,
         config_is_path: bool,
+        dashboard: Option<String>,
     ) -> PyResult<Self> {
         let log = log.map(|path| LogTarget { path, overwrite });
+        let addr =
+            dashboard.as_deref().map(|a| uee_app::dashboard::parse_addr(Some(a))).transpose().map_err(app_error)?;
         let session = live::open(&config_source(config, config_is_path), log.as_ref()).map_err(app_error)?;
-        Ok(Self { session: Mutex::new((session, 0)) })
+        let session = Arc::new(Mutex::new(session));
+        let view = match addr {
+            Some(addr) => {
+                let closing = Arc::clone(&session);
+                let (view, _) = uee_app::dashboard::attach(
+                    &session,
+                    addr,
+                    Box::new(uee_app::dashboard::wall_clock),
+                    // The page's end closes the session: the next line is refused.
+                    Box::new(move || {
+                        let _ = live::end(&mut live::lock(&closing), Ending::Ended, "ended from the dashboard".into());
+                    }),
+                )
+                .map_err(app_error)?;
+                Some(view)
+            }
+            None => None,
+        };
+        Ok(Self { session, lines: AtomicUsize::new(0), view })
+    }
+
+    /// The dashboard's URL (with its token), if it serves one.
+    #[getter]
+    fn dashboard_url(&self) -> Option<String> {
+        self.view.as_ref().map(|v| v.url().to_string())
     }
 
     /// One input line (a JSON object, as `uee control` reads): the decisions as JSON (one for a
@@ -231,16 +264,15 @@ impl Live {
             uee_embodiment::Line::Bytes(bytes)
         };
         py.detach(|| {
-            let mut guard = self.session();
-            let (session, lines) = &mut *guard;
+            let mut session = self.session();
             if session.is_closed() {
                 return Err("the session is closed".to_string());
             }
             if parsed.is_blank() {
                 return Err("an empty line".to_string());
             }
-            *lines += 1;
-            let step = session.step(*lines, &parsed).map_err(|e| e.to_string())?;
+            let n = self.lines.fetch_add(1, Ordering::SeqCst) + 1;
+            let step = session.step(n, &parsed).map_err(|e| e.to_string())?;
             let mut texts = Vec::with_capacity(step.outputs.len());
             for output in &step.outputs {
                 texts.push(serde_json::to_string(output).map_err(|e| e.to_string())?);
@@ -254,14 +286,13 @@ impl Live {
     /// Whether the session takes raw samples (its configuration has `[signals]`).
     #[getter]
     fn takes_samples(&self) -> bool {
-        self.session().0.controller().takes_samples()
+        self.session().controller().takes_samples()
     }
 
     /// Ends the session (the log's summary record); returns the summary as JSON.
     fn close(&self, py: Python<'_>) -> PyResult<String> {
         py.detach(|| {
-            let mut guard = self.session();
-            let session = &mut guard.0;
+            let mut session = self.session();
             if session.is_closed() {
                 return Err("the session is closed".to_string());
             }
@@ -277,7 +308,7 @@ impl Drop for Live {
     /// A session whose object goes away unclosed still ends with its summary record, on
     /// whichever thread drops it.
     fn drop(&mut self) {
-        let session = &mut self.session.get_mut().unwrap_or_else(|poisoned| poisoned.into_inner()).0;
+        let mut session = live::lock(&self.session);
         if !session.is_closed() {
             let _ = session.close(Ending::EndOfInput, "the Python object was released without close()");
         }
