@@ -1,7 +1,8 @@
 """Does the dashboard slow the controller? A live session of raw samples (a simulated recording's
 1,000 Hz gaze, hand and task events, fed on stdin at their real rate in 10 ms batches) run twice:
 without a dashboard, and with one that 20 clients read (server-sent events, each on a thread of
-its own) while one more client connects and never reads. For each decision, the latency is from
+its own: `curl -N`, so that the readers share no interpreter with the bench's own timing) while one
+more client connects and never reads. For each decision, the latency is from
 writing the batch that holds the line that closed its step (the log says which) to reading the
 decision on stdout.
 
@@ -9,7 +10,6 @@ decision on stdout.
 """
 import argparse
 import csv
-import http.client
 import json
 import math
 import os
@@ -44,34 +44,17 @@ def lines_of(rec):
     return [(t, json.dumps(e)) for t, _, e in out]
 
 
-def reader(url, stop, counts, k):
-    host, rest = url.split("//")[1].split("/", 1)
-    conn = http.client.HTTPConnection(host, timeout=5)
-    conn.request("GET", "/events?" + rest.split("?")[1])
-    resp = conn.getresponse()
-    while not stop.is_set():
-        try:
-            line = resp.fp.readline()
-        except (socket.timeout, OSError):
-            continue
-        if not line:
-            break
-        if line.startswith(b"data:"):
-            counts[k] += 1
-    conn.close()
-
-
-def run(work, config, lines, dashboard):
-    log = work / f"log-{dashboard}.jsonl"
+def run(work, config, lines, dashboard, k):
+    log = work / f"log-{k}.jsonl"
     args = [UEE, "control", "--config", config, "--log", log] + (["--dashboard"] if dashboard else [])
     proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             bufsize=1 << 16)
-    stop, counts, threads, stalled = threading.Event(), [0] * 20, [], None
+    readers, stalled = [], None
     if dashboard:
         url = proc.stderr.readline().split()[-1]
-        threads = [threading.Thread(target=reader, args=(url, stop, counts, k), daemon=True) for k in range(20)]
-        for t in threads:
-            t.start()
+        events = url.replace("/?token=", "/events?token=")
+        readers = [subprocess.Popen(["curl", "-s", "-N", events, "-o", work / f"client-{k}-{c}.txt"])
+                   for c in range(20)]
         host, port = url.split("//")[1].split("/")[0].split(":")
         stalled = socket.create_connection((host, int(port)))
         stalled.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
@@ -101,9 +84,11 @@ def run(work, config, lines, dashboard):
     proc.stdin.close()
     proc.wait(timeout=60)
     out.join(timeout=10)
-    stop.set()
+    for r in readers:
+        r.wait(timeout=30)
     if stalled:
         stalled.close()
+    frames = [sum(l.startswith("data:") for l in open(work / f"client-{k}-{c}.txt")) for c in range(len(readers))]
     closed_by = {}
     for rec in map(json.loads, open(log)):
         if rec.get("kind") == "step":
@@ -112,7 +97,7 @@ def run(work, config, lines, dashboard):
     lat = [came - written[closed_by[round(d["t"], 9)] - 1] for came, d in got if round(d["t"], 9) in closed_by]
     lat = np.array(lat[6:]) * 1000.0  # the baseline period's steps come together at its end
     return {"decisions": len(lat), "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "max_ms": float(lat.max()), "frames_read_per_client": counts[0] if dashboard else None}
+            "max_ms": float(lat.max()), "frames_read_per_client": (min(frames), max(frames)) if frames else None}
 
 
 def main():
@@ -124,9 +109,9 @@ def main():
                     "--format", "jsonl"], check=True, capture_output=True)
     lines = lines_of(work / "rec")
     results = {}
-    for dashboard in (False, True, False, True):
+    for k, dashboard in enumerate((False, True, False, True)):
         key = "with the dashboard, 20 clients and a stalled one" if dashboard else "without a dashboard"
-        results.setdefault(key, []).append(run(work, work / "rec" / "config.toml", lines, dashboard))
+        results.setdefault(key, []).append(run(work, work / "rec" / "config.toml", lines, dashboard, k))
     print(json.dumps(results, indent=1))
 
 

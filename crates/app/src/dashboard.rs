@@ -19,7 +19,7 @@
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::extract::{Query, State};
@@ -172,6 +172,23 @@ enum Frame {
     Other(String),
 }
 
+/// The frames handed over and not yet taken: the session only appends (no thread is woken at a
+/// decision, when the controller's own output is due); the dashboard's thread takes them every
+/// 20 ms.
+#[derive(Default)]
+struct Feed {
+    frames: Mutex<Vec<Frame>>,
+    closed: AtomicBool,
+}
+
+impl Feed {
+    fn push(&self, frame: Frame) {
+        if !self.closed.load(Ordering::Relaxed) {
+            self.frames.lock().unwrap_or_else(|p| p.into_inner()).push(frame);
+        }
+    }
+}
+
 /// What a new client is sent first.
 struct History {
     /// The header, every decision, event and the summary, and the other frames' latest.
@@ -192,7 +209,7 @@ struct Shared {
 /// A running dashboard.
 pub struct Dashboard {
     url: String,
-    feed: mpsc::Sender<Frame>,
+    feed: Arc<Feed>,
     shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     server: Option<std::thread::JoinHandle<()>>,
     feeder: Option<std::thread::JoinHandle<()>>,
@@ -232,7 +249,8 @@ impl Dashboard {
         let (live, _) = tokio::sync::broadcast::channel(4096);
         let history = History { kept: Vec::new(), samples: VecDeque::new(), latest_other: None };
         let shared = Arc::new(Shared { history: Mutex::new(history), live, token: token.clone(), controls, addr });
-        let (feed, frames) = mpsc::channel();
+        let feed = Arc::new(Feed::default());
+        let frames = Arc::clone(&feed);
         let feeder = {
             let shared = Arc::clone(&shared);
             std::thread::Builder::new()
@@ -256,12 +274,12 @@ impl Dashboard {
             .spawn(move || {
                 runtime.block_on(async move {
                     let Ok(listener) = tokio::net::TcpListener::from_std(listener) else { return };
-                    let _ = axum::serve(listener, app)
-                        .with_graceful_shutdown(async move {
-                            let _ = stopped.await;
-                        })
-                        .await;
-                })
+                    let serving = Box::pin(std::future::IntoFuture::into_future(axum::serve(listener, app)));
+                    // Stopped: no waiting for the clients (an open page, one that never reads);
+                    // the runtime's end drops their connections.
+                    let _ = futures_util::future::select(serving, stopped).await;
+                });
+                drop(runtime);
             })
             .map_err(|e| Error::failed(e.to_string()))?;
         let url = format!("http://{addr}/?token={token}");
@@ -275,15 +293,13 @@ impl Dashboard {
 
     /// What the session tells each record (give it to [`LiveSession::on_record`]).
     pub fn sink(&self) -> RecordSink {
-        let feed = Mutex::new(self.feed.clone());
-        Box::new(move |record, took| {
-            let _ = feed.lock().unwrap_or_else(|p| p.into_inner()).send(Frame::Record(record.to_string(), took));
-        })
+        let feed = Arc::clone(&self.feed);
+        Box::new(move |record, took| feed.push(Frame::Record(record.to_string(), took)))
     }
 
     /// A frame of the session's loop (JSON), e.g. LSL's stream health; the page keeps the latest.
     pub fn publish(&self, frame: String) {
-        let _ = self.feed.send(Frame::Other(frame));
+        self.feed.push(Frame::Other(frame));
     }
 
     /// Stops serving after a moment, for the pages to receive the session's last records.
@@ -304,11 +320,9 @@ impl Dashboard {
         if let Some(t) = self.server.take() {
             let _ = t.join();
         }
-        // The feed ends when its last sender (this one, and the session's sinks) is gone.
-        let (closed, _) = mpsc::channel();
-        self.feed = closed;
+        self.feed.closed.store(true, Ordering::SeqCst);
         if let Some(t) = self.feeder.take() {
-            drop(t);
+            let _ = t.join();
         }
     }
 
@@ -346,53 +360,66 @@ struct Stamped {
 }
 
 /// The dashboard's own thread: records in, history kept, frames out.
-fn feed_history(shared: &Shared, frames: &mpsc::Receiver<Frame>, keep: Keep) {
+fn feed_history(shared: &Shared, feed: &Feed, keep: Keep) {
     let mut last: Vec<(String, f64)> = Vec::new();
-    while let Ok(frame) = frames.recv() {
-        let (text, sample) = match frame {
-            Frame::Other(json) => {
-                let text: Arc<str> = json.into();
-                lock_history(shared).latest_other = Some(Arc::clone(&text));
-                let _ = shared.live.send(text);
-                continue;
-            }
-            Frame::Record(record, took) => {
-                let Ok(peek) = serde_json::from_str::<Peek>(&record) else { continue };
-                let stamped = peek
-                    .input
-                    .as_deref()
-                    .and_then(|i| serde_json::from_str::<Stamped>(i).ok())
-                    .filter(|_| peek.kind == "step");
-                let sample = match stamped {
-                    Some(Stamped { stream: Some(stream), t: Some(t) }) if peek.outputs.is_empty() => Some((stream, t)),
-                    _ => None,
-                };
-                let us = took.map_or("null".to_string(), |d| d.as_micros().to_string());
-                (format!("{{\"r\":{record},\"us\":{us}}}"), sample)
-            }
-        };
-        if let Some((stream, t)) = &sample {
-            match last.iter_mut().find(|(s, _)| s == stream) {
-                Some((_, at)) if t - *at < keep.every && *t >= *at => continue,
-                Some((_, at)) => *at = *t,
-                None => last.push((stream.clone(), *t)),
-            }
+    while !feed.closed.load(Ordering::SeqCst) {
+        let frames = std::mem::take(&mut *feed.frames.lock().unwrap_or_else(|p| p.into_inner()));
+        if frames.is_empty() {
+            std::thread::sleep(Duration::from_millis(20));
+            continue;
         }
-        let text: Arc<str> = text.into();
-        {
-            let mut h = lock_history(shared);
-            match sample {
-                Some((_, t)) => {
-                    h.samples.push_back((t, Arc::clone(&text)));
-                    while h.samples.front().is_some_and(|(first, _)| t - first > keep.window) {
-                        h.samples.pop_front();
-                    }
-                }
-                None => h.kept.push(Arc::clone(&text)),
-            }
+        for frame in frames {
+            take_frame(shared, frame, keep, &mut last);
         }
-        let _ = shared.live.send(text);
     }
+}
+
+/// One frame into the history (a sample only if its stream's last shown is `keep.every` ago)
+/// and out to the clients.
+fn take_frame(shared: &Shared, frame: Frame, keep: Keep, last: &mut Vec<(String, f64)>) {
+    let (text, sample) = match frame {
+        Frame::Other(json) => {
+            let text: Arc<str> = json.into();
+            lock_history(shared).latest_other = Some(Arc::clone(&text));
+            let _ = shared.live.send(text);
+            return;
+        }
+        Frame::Record(record, took) => {
+            let Ok(peek) = serde_json::from_str::<Peek>(&record) else { return };
+            let stamped = peek
+                .input
+                .as_deref()
+                .and_then(|i| serde_json::from_str::<Stamped>(i).ok())
+                .filter(|_| peek.kind == "step");
+            let sample = match stamped {
+                Some(Stamped { stream: Some(stream), t: Some(t) }) if peek.outputs.is_empty() => Some((stream, t)),
+                _ => None,
+            };
+            let us = took.map_or("null".to_string(), |d| d.as_micros().to_string());
+            (format!("{{\"r\":{record},\"us\":{us}}}"), sample)
+        }
+    };
+    if let Some((stream, t)) = &sample {
+        match last.iter_mut().find(|(s, _)| s == stream) {
+            Some((_, at)) if t - *at < keep.every && *t >= *at => return,
+            Some((_, at)) => *at = *t,
+            None => last.push((stream.clone(), *t)),
+        }
+    }
+    let text: Arc<str> = text.into();
+    {
+        let mut h = lock_history(shared);
+        match sample {
+            Some((_, t)) => {
+                h.samples.push_back((t, Arc::clone(&text)));
+                while h.samples.front().is_some_and(|(first, _)| t - first > keep.window) {
+                    h.samples.pop_front();
+                }
+            }
+            None => h.kept.push(Arc::clone(&text)),
+        }
+    }
+    let _ = shared.live.send(text);
 }
 
 fn lock_history(shared: &Shared) -> std::sync::MutexGuard<'_, History> {
