@@ -16,7 +16,9 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
+import urllib.request
 from pathlib import Path
 
 import pylsl
@@ -64,9 +66,31 @@ out_hand = outlet("hand", "MoCap", ["x", "y"], 100.0, "double64")
 out_task = outlet("task", "Markers", ["event"], 0.0, "string")
 
 log = work / "log.jsonl"
+err_file = open(work / "control.err", "w")
 control = subprocess.Popen([uee_bin, "control", "--lsl", "--lsl-config", work / "lsl.toml", "--config",
-                            rec / "config.toml", "--log", log, "--xdf", work / "session.xdf"],
-                           stderr=subprocess.PIPE, text=True)
+                            rec / "config.toml", "--log", log, "--xdf", work / "session.xdf", "--dashboard"],
+                           stderr=err_file, text=True)
+# The session's dashboard, read as a page would (server-sent events): its LSL stream health.
+frames = []
+
+
+def dashboard():
+    for _ in range(400):
+        said = [l for l in (work / "control.err").read_text().splitlines() if "dashboard at" in l]
+        if said:
+            break
+        time.sleep(0.05)
+    url = said[0].split()[-1].replace("/?token=", "/events?token=")
+    try:
+        with urllib.request.urlopen(url, timeout=30) as events:
+            for line in events:
+                if line.startswith(b"data:"):
+                    frames.append(json.loads(line[5:]))
+    except OSError:
+        pass  # the session ended
+
+
+threading.Thread(target=dashboard, daemon=True).start()
 decisions_info = pylsl.resolve_byprop("name", "uee-decisions", 1, 20.0)
 markers_info = pylsl.resolve_byprop("name", "uee-markers", 1, 20.0)
 assert decisions_info and markers_info, "uee's outlets were not found"
@@ -111,7 +135,9 @@ while True:
         break
     time.sleep(0.002)
 control.send_signal(signal.SIGKILL if kill else signal.SIGINT)
-_, err = control.communicate(timeout=30)
+control.wait(timeout=30)
+err_file.close()
+err = (work / "control.err").read_text()
 for _ in range(50):
     chunk, _ = decisions.pull_chunk(timeout=0.05)
     got.extend(chunk)
@@ -123,4 +149,5 @@ for _ in range(50):
     "gaze": [[t0 + t] + [None if math.isnan(x) else x for x in v] for t, v in gaze],
     "task": [[t0 + t, e] for t, e in task],
     "lost": lost,
+    "health": [f["health"] for f in frames if "health" in f],
 }))

@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import urllib.request
 from pathlib import Path
 
 import pylsl
@@ -106,6 +107,21 @@ def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
             o.pop("operator")  # named by the file
         fits.append(fitted)
     assert fits[0] == fits[1]
+    # The dashboard saw each stream's health, at its rate.
+    health = result["health"][-3]["streams"]
+    rates = {h["stream"]: h["rate"] for h in health}
+    assert set(rates) == {"gaze", "hand", "task"} and 200 < rates["gaze"] < 300 and 80 < rates["hand"] < 120, health
+    assert not any(h["stale"] for h in health)
+    # The recording in the dashboard's page for a finished session: its log's records, from the header.
+    view = subprocess.Popen([uee_bin(), "dashboard", tmp_path / "session.xdf"], stderr=subprocess.PIPE, text=True)
+    try:
+        url = view.stderr.readline().split(" at ")[1].split()[0].replace("/?token=", "/events?token=")
+        with urllib.request.urlopen(url, timeout=10) as events:
+            first = json.loads(next(l for l in events if l.startswith(b"data:"))[5:])
+        assert first["r"]["kind"] == "header" and "signals" in first["r"]["config"], first
+    finally:
+        view.terminate()
+        assert view.wait(timeout=10) == 0
     # uee features on the XDF recording: the rows of the decided steps hold their features.
     out = tmp_path / "features.jsonl"
     f = subprocess.run([uee_bin(), "features", tmp_path / "session.xdf", "--config", tmp_path / "rec" / "config.toml",
