@@ -176,6 +176,11 @@ def test_the_live_page_follows_the_session_and_its_controls_act(recording, tmp_p
                     continue
                 browser.until(f"Number(document.getElementById('decisions').textContent) >= {k + 1}", timeout=1.0)
                 delays.append(time.monotonic() - came)
+            if second == 10:
+                # A client that goes away and comes back (a reload) changes nothing, and is sent
+                # the history again.
+                browser.call("Page.reload")
+                browser.until(f"Number(document.getElementById('decisions').textContent) === {len(got)}")
             if second == 20:
                 browser.js("document.getElementById('pause').click()")
                 browser.until("document.getElementById('control-said').textContent === 'pause: done'")

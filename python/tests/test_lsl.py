@@ -111,7 +111,7 @@ def test_a_session_on_lsl_decides_as_the_samples_fed_one_by_one(tmp_path):
     health = result["health"][-3]["streams"]
     rates = {h["stream"]: h["rate"] for h in health}
     assert set(rates) == {"gaze", "hand", "task"} and 200 < rates["gaze"] < 300 and 80 < rates["hand"] < 120, health
-    assert not any(h["stale"] for h in health)
+    assert not any(h["stale"] for h in health) and all(h["dropped"] == 0 for h in health), health
     # The recording in the dashboard's page for a finished session: its log's records, from the header.
     view = subprocess.Popen([uee_bin(), "dashboard", tmp_path / "session.xdf"], stderr=subprocess.PIPE, text=True)
     try:
@@ -137,6 +137,9 @@ def test_an_unplugged_tracker_holds_is_flagged_and_the_session_resumes_when_it_r
     result = session(tmp_path, "unplug")
     assert result["returncode"] == 0, result["stderr"]
     assert len(result["lost"]) > 1200, len(result["lost"])
+    # The dashboard counted the lost samples as dropped (against the tracker's nominal rate).
+    gaze = [h for f in result["health"] for h in f["streams"] if h["stream"] == "gaze"][-1]
+    assert abs(gaze["dropped"] - len(result["lost"])) <= 3, (gaze, len(result["lost"]))
     marks = result["markers"]
     assert "stale gaze" in marks and "resumed gaze" in marks, marks
     assert marks.index("stale gaze") < marks.index("resumed gaze")

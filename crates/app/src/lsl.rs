@@ -169,12 +169,26 @@ struct Input {
     /// Samples pulled, and as many at the last health report.
     count: u64,
     count_before: u64,
+    /// The first sample's time.
+    first: Option<f64>,
 }
 
 /// What happened to an input stream: (event, stream, detail).
 type StreamEvent = (&'static str, &'static str, String);
 
 impl Input {
+    /// Of a regular stream, how many samples its nominal rate says should have come between its
+    /// first and its last and did not (a tracker's dropped samples, an unplugged one's).
+    fn dropped(&self) -> u64 {
+        match (self.first, self.last) {
+            (Some(first), Some((last, _))) if self.rate > 0.0 => {
+                let due = (self.rate * (last - first)).round() + 1.0;
+                (due - self.count as f64).max(0.0) as u64
+            }
+            _ => 0,
+        }
+    }
+
     /// What the chunk just pulled (the first and last of its time stamps; none: nothing came),
     /// at `now`, says of the stream's health.
     fn health(&mut self, chunk: Option<(f64, f64)>, now: f64, c: &LslConfig, events: &mut Vec<StreamEvent>) {
@@ -369,6 +383,7 @@ fn open_inputs(lsl: &Lsl, c: &LslConfig, input: &uee_embodiment::signals::record
             offset_at,
             count: 0,
             count_before: 0,
+            first: None,
         });
     }
     Ok(out)
@@ -425,6 +440,7 @@ fn pull(
         };
         input.health(samples.first().zip(samples.last()).map(|(a, b)| (a.0, b.0)), now, config, events);
         input.count += samples.len() as u64;
+        input.first = input.first.or(samples.first().map(|s| s.0));
         held.extend(samples.into_iter().map(|(t, bytes)| (t, input.order, Line::Bytes(bytes))));
     }
     Ok(())
@@ -576,6 +592,8 @@ struct StreamHealth<'a> {
     name: &'a str,
     rate: f64,
     samples: u64,
+    /// Of a regular stream, the samples its nominal rate says should have come and did not.
+    dropped: u64,
     offset_ms: f64,
     stale: bool,
 }
@@ -615,6 +633,7 @@ fn tell_view(
                 name: &i.name,
                 rate: (i.count - i.count_before) as f64 / dt,
                 samples: i.count,
+                dropped: i.dropped(),
                 offset_ms: i.offset * 1000.0,
                 stale: i.stale,
             })

@@ -199,7 +199,8 @@
     const ht = $("health").tBodies[0];
     ht.replaceChildren();
     for (const s of (S.health && S.health.streams) || []) {
-      ht.appendChild(row([`${s.stream} (${s.name})`, fmt(s.rate, 1), String(s.samples), fmt(s.offset_ms, 3), s.stale ? "stale" : "ok"]));
+      ht.appendChild(row([`${s.stream} (${s.name})`, fmt(s.rate, 1), String(s.samples), String(s.dropped),
+        fmt(s.offset_ms, 3), s.stale ? "stale" : "ok"]));
     }
     const et = $("events").tBodies[0];
     et.replaceChildren();
