@@ -150,7 +150,8 @@ def test_the_live_page_follows_the_session_and_its_controls_act(recording, tmp_p
         browser.call("Page.navigate", url=url)
         browser.until("document.getElementById('status').textContent.startsWith('live')")
         # Access: no token, a wrong one, another origin, another host: refused.
-        for bad in [f"{base}/", f"{base}/?token=0{token[1:]}", f"{base}/events"]:
+        wrong = ("1" if token[0] == "0" else "0") + token[1:]
+        for bad in [f"{base}/", f"{base}/?token={wrong}", f"{base}/events"]:
             with pytest.raises(urllib.error.HTTPError) as e:
                 urllib.request.urlopen(bad, timeout=5)
             assert e.value.code == 403, bad
