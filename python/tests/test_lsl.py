@@ -137,9 +137,10 @@ def test_an_unplugged_tracker_holds_is_flagged_and_the_session_resumes_when_it_r
     result = session(tmp_path, "unplug")
     assert result["returncode"] == 0, result["stderr"]
     assert len(result["lost"]) > 1200, len(result["lost"])
-    # The dashboard counted the lost samples as dropped (against the tracker's nominal rate).
+    # The dashboard counted as dropped (against the tracker's nominal rate) every sample sent
+    # that did not come: those lost while unplugged, and those sent before liblsl reconnected.
     gaze = [h for f in result["health"] for h in f["streams"] if h["stream"] == "gaze"][-1]
-    assert abs(gaze["dropped"] - len(result["lost"])) <= 3, (gaze, len(result["lost"]))
+    assert gaze["dropped"] == len(result["gaze"]) - gaze["samples"] >= len(result["lost"]), gaze
     marks = result["markers"]
     assert "stale gaze" in marks and "resumed gaze" in marks, marks
     assert marks.index("stale gaze") < marks.index("resumed gaze")
