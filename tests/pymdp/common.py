@@ -18,11 +18,11 @@ def collect(rng, make, count):
     return cases
 
 
-def write(file_name, script, seed, cases):
+def write(file_name, script, seed, cases, oracle="pymdp 1.0.4 legacy Agent"):
     """tests/golden/<file_name>, with its origin and seed."""
     out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "golden", file_name)
     with open(out, "w") as f:
-        json.dump({"origin": f"tests/pymdp/{script}, pymdp 1.0.4 legacy Agent", "seed": seed, "cases": cases}, f)
+        json.dump({"origin": f"tests/pymdp/{script}, {oracle}", "seed": seed, "cases": cases}, f)
         f.write("\n")
     print(f"wrote {len(cases)} cases to {os.path.normpath(out)}")
 

@@ -61,6 +61,7 @@
 //! ```
 
 mod agent;
+pub mod batch;
 mod beliefs;
 pub mod control;
 pub mod defaults;
