@@ -6,6 +6,7 @@
 //! across into Python.
 
 mod agent;
+mod batch;
 mod fit;
 mod signals;
 mod snapshot;
@@ -326,6 +327,8 @@ fn replay(path: std::path::PathBuf) -> PyResult<String> {
 #[pymodule]
 fn _uee(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agent::StatefulAgent>()?;
+    m.add_class::<batch::BatchAgent>()?;
+    m.add_class::<batch::BatchEnv>()?;
     m.add_class::<snapshot::Snapshot>()?;
     m.add_class::<Live>()?;
     m.add_class::<study::Run>()?;

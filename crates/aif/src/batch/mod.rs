@@ -320,6 +320,16 @@ impl BatchAgent {
         m
     }
 
+    /// Bytes held by the parameters and the tables derived from them (a shared array once).
+    pub fn bytes(&self) -> usize {
+        let p = &self.params;
+        let t = &self.tables;
+        let dirichlet = p.pa.iter().flatten().flatten().chain(p.pb.iter().flatten());
+        let arrays = p.a.iter().chain(&p.b).chain(&p.c).chain(&p.d).chain([&p.e, &p.gamma, &p.alpha]).chain(dirichlet);
+        let tables = t.ln_a.iter().chain(&t.b_rows).chain([&t.ln_e]).chain(t.groups.iter().map(|g| &g.columns));
+        arrays.chain(tables).map(|b| b.data().len() * std::mem::size_of::<f64>()).sum()
+    }
+
     /// How many uniforms [`BatchAgent::sample_action`] takes per agent when stochastic.
     pub fn uniforms_per_agent(&self) -> usize {
         match self.spec.sampling {
