@@ -8,6 +8,8 @@
   as NumPy arrays, `.to_pandas()`, and `.write(dir)` with the files of `uee run`;
   `uee.reproduce` the same for the paper's analyses (`uee reproduce`); `uee.simulate` one
   operator's session step by step (`uee simulate`).
+- `uee.BatchedAgent`, `uee.rollout`: N agents of one model shape in one call, after pymdp 1.0's
+  current (JAX) Agent and its `rollout`, with its float64 numbers, on the engine across cores.
 - `uee.fit`: the controller's operator model fitted to recorded sessions (`uee fit`): estimates
   with 95% CIs, the fitted config for `uee.LiveController`, `.write(dir)` with the CLI's files.
 - `uee.signals`: raw eye-tracker samples to the paper's signals: degrees of visual angle,
@@ -16,6 +18,7 @@
 """
 from . import _uee, signals
 from .agent import Agent
+from .batch import BatchEnv, BatchedAgent, rollout
 from .fit import Fit, fit
 from .live import LiveController, replay
 from .signals import features
@@ -23,4 +26,4 @@ from .study import Reproduction, Results, reproduce, run, simulate
 
 construct_policies = _uee.construct_policies
 
-__all__ = ["Agent", "Fit", "LiveController", "Reproduction", "Results", "construct_policies", "features", "fit", "replay", "reproduce", "run", "signals", "simulate"]
+__all__ = ["Agent", "BatchEnv", "BatchedAgent", "Fit", "LiveController", "Reproduction", "Results", "construct_policies", "features", "fit", "replay", "reproduce", "rollout", "run", "signals", "simulate"]

@@ -33,7 +33,10 @@ fn batched(what: &str, (a, per_agent): &Given<'_>, batch: usize) -> PyResult<Bat
         return Ok(Batched::shared(data));
     }
     if data.len() % batch != 0 {
-        return Err(PyValueError::new_err(format!("{what} holds {} values, not a whole number per agent of {batch}", data.len())));
+        return Err(PyValueError::new_err(format!(
+            "{what} holds {} values, not a whole number per agent of {batch}",
+            data.len()
+        )));
     }
     let len = data.len() / batch;
     Ok(Batched::per_agent(data, len))
@@ -67,7 +70,10 @@ fn marginal_arrays<'py>(py: Python<'py>, q: &Marginals) -> PyResult<Vec<Bound<'p
 fn index_array(what: &str, a: &PyReadonlyArrayDyn<'_, i64>) -> PyResult<Vec<usize>> {
     a.as_array()
         .iter()
-        .map(|&x| usize::try_from(x).map_err(|_| PyValueError::new_err(format!("{what} holds {x}; indices must be non-negative"))))
+        .map(|&x| {
+            usize::try_from(x)
+                .map_err(|_| PyValueError::new_err(format!("{what} holds {x}; indices must be non-negative")))
+        })
         .collect()
 }
 
@@ -80,11 +86,22 @@ fn observations(obs: &Bound<'_, PyAny>, categorical: bool, sizes: &[usize], batc
     }
     let per_modality: Vec<PyReadonlyArrayDyn<'_, i64>> = obs.extract()?;
     if per_modality.len() != sizes.len() {
-        return Err(PyValueError::new_err(format!("observations has {} arrays; the model has {} modalities", per_modality.len(), sizes.len())));
+        return Err(PyValueError::new_err(format!(
+            "observations has {} arrays; the model has {} modalities",
+            per_modality.len(),
+            sizes.len()
+        )));
     }
-    let columns = per_modality.iter().enumerate().map(|(m, a)| index_array(&format!("observations[{m}]"), a)).collect::<PyResult<Vec<_>>>()?;
+    let columns = per_modality
+        .iter()
+        .enumerate()
+        .map(|(m, a)| index_array(&format!("observations[{m}]"), a))
+        .collect::<PyResult<Vec<_>>>()?;
     if let Some(m) = columns.iter().position(|c| c.len() != batch) {
-        return Err(PyValueError::new_err(format!("observations[{m}] has {} entries; the batch has {batch}", columns[m].len())));
+        return Err(PyValueError::new_err(format!(
+            "observations[{m}] has {} entries; the batch has {batch}",
+            columns[m].len()
+        )));
     }
     Ok(BatchObs::Indices((0..batch).flat_map(|i| columns.iter().map(move |c| c[i])).collect()))
 }
@@ -128,15 +145,33 @@ impl BatchAgent {
         let selection = match action_selection {
             "deterministic" => Selection::Deterministic,
             "stochastic" => Selection::Stochastic,
-            other => return Err(PyValueError::new_err(format!("action_selection must be 'deterministic' or 'stochastic', got {other:?}"))),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "action_selection must be 'deterministic' or 'stochastic', got {other:?}"
+                )))
+            }
         };
         let sampling = match sampling_mode {
             "full" => Sampling::Full,
             "marginal" => Sampling::Marginal,
-            other => return Err(PyValueError::new_err(format!("sampling_mode must be 'full' or 'marginal', got {other:?}"))),
+            other => {
+                return Err(PyValueError::new_err(format!("sampling_mode must be 'full' or 'marginal', got {other:?}")))
+            }
         };
         let policies = policies.into_iter().map(|steps| Policy { steps }).collect();
-        let spec = BatchSpec { num_obs, num_states, num_controls, a_dependencies, b_dependencies, policies, num_iter, use_utility, use_states_info_gain, selection, sampling };
+        let spec = BatchSpec {
+            num_obs,
+            num_states,
+            num_controls,
+            a_dependencies,
+            b_dependencies,
+            policies,
+            num_iter,
+            use_utility,
+            use_states_info_gain,
+            selection,
+            sampling,
+        };
         let pa = match pa {
             None => None,
             Some(list) => Some(
@@ -162,7 +197,13 @@ impl BatchAgent {
 
     /// The posterior of every agent: one `batch x num_states[f]` array per factor.
     #[pyo3(signature = (observations, empirical_prior, categorical=false))]
-    fn infer_states<'py>(&self, py: Python<'py>, observations: &Bound<'py, PyAny>, empirical_prior: Vec<PyReadonlyArrayDyn<'py, f64>>, categorical: bool) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    fn infer_states<'py>(
+        &self,
+        py: Python<'py>,
+        observations: &Bound<'py, PyAny>,
+        empirical_prior: Vec<PyReadonlyArrayDyn<'py, f64>>,
+        categorical: bool,
+    ) -> PyResult<Vec<Bound<'py, PyAny>>> {
         let spec = self.core.spec();
         let obs = self::observations(observations, categorical, &spec.num_obs, self.core.batch_size())?;
         let prior = marginals("empirical_prior", &empirical_prior, &spec.num_states, self.core.batch_size())?;
@@ -171,7 +212,11 @@ impl BatchAgent {
     }
 
     /// `(q_pi, neg_efe)`, each `batch x policies`.
-    fn infer_policies<'py>(&self, py: Python<'py>, qs: Vec<PyReadonlyArrayDyn<'py, f64>>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    fn infer_policies<'py>(
+        &self,
+        py: Python<'py>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let q = marginals("qs", &qs, &self.core.spec().num_states, self.core.batch_size())?;
         let posterior = py.detach(|| self.core.infer_policies(&q)).map_err(value_error)?;
         let shape = [self.core.batch_size(), self.core.spec().policies.len()];
@@ -180,14 +225,24 @@ impl BatchAgent {
 
     /// The actions, `batch x factors`; `uniforms` (`batch x uniforms_per_agent`) when stochastic.
     #[pyo3(signature = (q_pi, uniforms=None))]
-    fn sample_action<'py>(&self, py: Python<'py>, q_pi: PyReadonlyArrayDyn<'py, f64>, uniforms: Option<PyReadonlyArrayDyn<'py, f64>>) -> PyResult<Bound<'py, PyAny>> {
+    fn sample_action<'py>(
+        &self,
+        py: Python<'py>,
+        q_pi: PyReadonlyArrayDyn<'py, f64>,
+        uniforms: Option<PyReadonlyArrayDyn<'py, f64>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let q = flat("q_pi", &q_pi)?;
         let u = uniforms.map(|u| flat("uniforms", &u)).transpose()?;
         let actions = py.detach(|| self.core.sample_action(&q, u.as_deref())).map_err(value_error)?;
         indices(py, &actions, &[self.core.batch_size(), self.core.spec().num_controls.len()])
     }
 
-    fn update_empirical_prior<'py>(&self, py: Python<'py>, action: PyReadonlyArrayDyn<'py, i64>, qs: Vec<PyReadonlyArrayDyn<'py, f64>>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    fn update_empirical_prior<'py>(
+        &self,
+        py: Python<'py>,
+        action: PyReadonlyArrayDyn<'py, i64>,
+        qs: Vec<PyReadonlyArrayDyn<'py, f64>>,
+    ) -> PyResult<Vec<Bound<'py, PyAny>>> {
         let a = index_array("action", &action)?;
         let q = marginals("qs", &qs, &self.core.spec().num_states, self.core.batch_size())?;
         let prior = py.detach(|| self.core.update_empirical_prior(&a, &q)).map_err(value_error)?;
@@ -214,16 +269,35 @@ impl BatchAgent {
     ) -> PyResult<Self> {
         let (spec, n) = (self.core.spec(), self.core.batch_size());
         let steps = |what: &str, list: &[Vec<PyReadonlyArrayDyn<'_, f64>>]| -> PyResult<Vec<Marginals>> {
-            list.iter().enumerate().map(|(t, q)| marginals(&format!("{what} (step {t})"), q, &spec.num_states, n)).collect()
+            list.iter()
+                .enumerate()
+                .map(|(t, q)| marginals(&format!("{what} (step {t})"), q, &spec.num_states, n))
+                .collect()
         };
         let beliefs = steps("beliefs_A", &beliefs)?;
         let beliefs_b = beliefs_b.map(|b| steps("beliefs_B", &b)).transpose()?;
-        let obs = observations.iter().map(|o| self::observations(o, categorical, &spec.num_obs, n)).collect::<PyResult<Vec<_>>>()?;
+        let obs = observations
+            .iter()
+            .map(|o| self::observations(o, categorical, &spec.num_obs, n))
+            .collect::<PyResult<Vec<_>>>()?;
         let actions = actions
-            .map(|rows| rows.iter().map(|r| Ok(r.as_array().iter().copied().collect::<Vec<i64>>())).collect::<PyResult<Vec<_>>>())
+            .map(|rows| {
+                rows.iter()
+                    .map(|r| Ok(r.as_array().iter().copied().collect::<Vec<i64>>()))
+                    .collect::<PyResult<Vec<_>>>()
+            })
             .transpose()?;
         let (lr_pa, lr_pb) = (batched("lr_pA", &lr_pa, n)?, batched("lr_pB", &lr_pb, n)?);
-        let data = LearningData { beliefs: &beliefs, beliefs_b: beliefs_b.as_deref(), observations: &obs, actions: actions.as_deref(), lr_pa: &lr_pa, lr_pb: &lr_pb, learn_a, learn_b };
+        let data = LearningData {
+            beliefs: &beliefs,
+            beliefs_b: beliefs_b.as_deref(),
+            observations: &obs,
+            actions: actions.as_deref(),
+            lr_pa: &lr_pa,
+            lr_pb: &lr_pb,
+            learn_a,
+            learn_b,
+        };
         let core = py.detach(|| self.core.infer_parameters(&data)).map_err(value_error)?;
         Ok(Self { core })
     }
@@ -233,7 +307,9 @@ impl BatchAgent {
     fn parameter<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
         let (p, n) = (self.core.parameters(), self.core.batch_size());
         let expand = |x: &Batched| -> Bound<'py, PyAny> { PyArray1::from_vec(py, x.expanded(n)).into_any() };
-        let list = |xs: &[Batched]| -> PyResult<Bound<'py, PyAny>> { Ok(pyo3::types::PyList::new(py, xs.iter().map(&expand))?.into_any()) };
+        let list = |xs: &[Batched]| -> PyResult<Bound<'py, PyAny>> {
+            Ok(pyo3::types::PyList::new(py, xs.iter().map(&expand))?.into_any())
+        };
         Ok(Some(match name {
             "A" => list(&p.a)?,
             "B" => list(&p.b)?,
@@ -269,7 +345,13 @@ impl BatchAgent {
     /// `batch` agents against `env` for `steps` steps; `uniforms(n)` returns `n` uniforms in [0, 1)
     /// (a NumPy generator's `random`). A dict of arrays, every one with the batch first and the
     /// step second.
-    fn rollout<'py>(&self, py: Python<'py>, env: &BatchEnv, steps: usize, uniforms: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    fn rollout<'py>(
+        &self,
+        py: Python<'py>,
+        env: &BatchEnv,
+        steps: usize,
+        uniforms: Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let mut error = None;
         let mut fill = |out: &mut [f64]| match uniforms.call1((out.len(),)).and_then(|r| {
             let a: PyReadonlyArrayDyn<'_, f64> = r.extract()?;
@@ -277,7 +359,11 @@ impl BatchAgent {
         }) {
             Ok(v) if v.len() == out.len() => out.copy_from_slice(&v),
             Ok(v) => {
-                error.get_or_insert(PyValueError::new_err(format!("the generator gave {} uniforms for {}", v.len(), out.len())));
+                error.get_or_insert(PyValueError::new_err(format!(
+                    "the generator gave {} uniforms for {}",
+                    v.len(),
+                    out.len()
+                )));
             }
             Err(e) => {
                 error.get_or_insert(e);
@@ -304,18 +390,28 @@ fn by_agent(rows: &[Vec<f64>], batch: usize, width: usize) -> Vec<f64> {
 
 fn rollout_dict<'py>(py: Python<'py>, agent: &Core, r: &batch::Rollout) -> PyResult<Bound<'py, PyDict>> {
     let (spec, n, t) = (agent.spec(), agent.batch_size(), r.actions.len());
-    let ints = |rows: &[Vec<usize>]| -> Vec<Vec<f64>> { rows.iter().map(|v| v.iter().map(|&x| x as f64).collect()).collect() };
+    let ints =
+        |rows: &[Vec<usize>]| -> Vec<Vec<f64>> { rows.iter().map(|v| v.iter().map(|&x| x as f64).collect()).collect() };
     let dict = PyDict::new(py);
     let (nm, nf, np) = (spec.num_obs.len(), spec.num_states.len(), spec.policies.len());
     let column = |rows: &[Vec<f64>], width: usize, k: usize| -> Vec<usize> {
         by_agent(rows, n, width).chunks(width).map(|c| c[k] as usize).collect()
     };
     let obs = ints(&r.observations);
-    dict.set_item("observation", (0..nm).map(|m| indices(py, &column(&obs, nm, m), &[n, t])).collect::<PyResult<Vec<_>>>()?)?;
+    dict.set_item(
+        "observation",
+        (0..nm).map(|m| indices(py, &column(&obs, nm, m), &[n, t])).collect::<PyResult<Vec<_>>>()?,
+    )?;
     let states = ints(&r.states);
-    dict.set_item("env_state", (0..nf).map(|f| indices(py, &column(&states, nf, f), &[n, t])).collect::<PyResult<Vec<_>>>()?)?;
+    dict.set_item(
+        "env_state",
+        (0..nf).map(|f| indices(py, &column(&states, nf, f), &[n, t])).collect::<PyResult<Vec<_>>>()?,
+    )?;
     let actions = ints(&r.actions);
-    dict.set_item("action", indices(py, &by_agent(&actions, n, nf).iter().map(|&x| x as usize).collect::<Vec<_>>(), &[n, t, nf])?)?;
+    dict.set_item(
+        "action",
+        indices(py, &by_agent(&actions, n, nf).iter().map(|&x| x as usize).collect::<Vec<_>>(), &[n, t, nf])?,
+    )?;
     dict.set_item("qpi", shaped(py, &by_agent(&r.q_pi, n, np), &[n, t, np])?)?;
     dict.set_item("neg_efe", shaped(py, &by_agent(&r.neg_efe, n, np), &[n, t, np])?)?;
     for (key, seq) in [("qs", &r.beliefs), ("empirical_prior", &r.empirical_priors)] {

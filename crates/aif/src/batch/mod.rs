@@ -327,7 +327,7 @@ impl BatchAgent {
         let dirichlet = p.pa.iter().flatten().flatten().chain(p.pb.iter().flatten());
         let arrays = p.a.iter().chain(&p.b).chain(&p.c).chain(&p.d).chain([&p.e, &p.gamma, &p.alpha]).chain(dirichlet);
         let tables = t.ln_a.iter().chain(&t.b_rows).chain([&t.ln_e]).chain(t.groups.iter().map(|g| &g.columns));
-        arrays.chain(tables).map(|b| b.data().len() * std::mem::size_of::<f64>()).sum()
+        arrays.chain(tables).map(|b| std::mem::size_of_val(b.data())).sum()
     }
 
     /// How many uniforms [`BatchAgent::sample_action`] takes per agent when stochastic.
