@@ -8,6 +8,40 @@ import numpy.typing as npt
 Array = npt.NDArray[np.float64]
 Beliefs = list[Array]
 
+class BatchAgent:
+    """The engine's batched agent (pymdp 1.0's JAX Agent semantics), for `uee.BatchedAgent`; each
+    array given as `(values, per_agent)`."""
+    def __init__(self, batch: int, num_obs: Sequence[int], num_states: Sequence[int], num_controls: Sequence[int],
+                 a_dependencies: Sequence[Sequence[int]], b_dependencies: Sequence[Sequence[int]],
+                 policies: Sequence[Sequence[Sequence[int]]], a: Sequence[Tuple[Array, bool]],
+                 b: Sequence[Tuple[Array, bool]], c: Sequence[Tuple[Array, bool]], d: Sequence[Tuple[Array, bool]],
+                 e: Tuple[Array, bool], gamma: Tuple[Array, bool], alpha: Tuple[Array, bool], *,
+                 pa: Optional[Sequence[Optional[Tuple[Array, bool]]]] = ...,
+                 pb: Optional[Sequence[Tuple[Array, bool]]] = ..., num_iter: int = ..., use_utility: bool = ...,
+                 use_states_info_gain: bool = ..., action_selection: str = ..., sampling_mode: str = ...) -> None: ...
+    def infer_states(self, observations: Sequence[Array], empirical_prior: Sequence[Array],
+                     categorical: bool = ...) -> list[np.ndarray]: ...
+    def infer_policies(self, qs: Sequence[Array]) -> Tuple[np.ndarray, np.ndarray]: ...
+    def sample_action(self, q_pi: Array, uniforms: Optional[Array] = ...) -> np.ndarray: ...
+    def update_empirical_prior(self, action: Array, qs: Sequence[Array]) -> list[np.ndarray]: ...
+    def infer_parameters(self, beliefs: Sequence[Sequence[Array]], observations: Sequence[Sequence[Array]],
+                         actions: Optional[Sequence[Array]], beliefs_b: Optional[Sequence[Sequence[Array]]],
+                         lr_pa: Tuple[Array, bool], lr_pb: Tuple[Array, bool], learn_a: bool, learn_b: bool,
+                         categorical: bool) -> "BatchAgent": ...
+    def parameter(self, name: str) -> Any: ...
+    uniforms_per_agent: int
+    nbytes: int
+    def rollout(self, env: "BatchEnv", steps: int, uniforms: Callable[[int], Array]) -> dict[str, Any]: ...
+
+
+class BatchEnv:
+    """A generative process for every agent of a batch (pymdp's PymdpEnv)."""
+    def __init__(self, batch: int, num_obs: Sequence[int], num_states: Sequence[int], num_controls: Sequence[int],
+                 a_dependencies: Sequence[Sequence[int]], b_dependencies: Sequence[Sequence[int]],
+                 a: Sequence[Tuple[Array, bool]], b: Sequence[Tuple[Array, bool]],
+                 d: Sequence[Tuple[Array, bool]]) -> None: ...
+
+
 class StatefulAgent:
     """pymdp's legacy Agent state machine (the engine's StatefulAgent), for `uee.Agent`."""
     def __init__(self, a: Sequence[Array], a_factor_list: Sequence[Sequence[int]], b: Sequence[Array],

@@ -15,7 +15,7 @@ pub(crate) const CHUNK: usize = 16;
 pub(crate) struct Scratch {
     pub pre: Vec<f64>,
     pub post: Vec<f64>,
-    pub weights: Vec<f64>,
+    pub spare: Vec<(usize, f64)>,
     pub nonzero: Vec<(usize, f64)>,
     pub ll: Vec<f64>,
     pub log_prior: Vec<f64>,
@@ -27,29 +27,47 @@ pub(crate) struct Scratch {
     pub next: Vec<f64>,
 }
 
-/// The outer product of `vectors` (the first slowest), C order, into `out`.
-pub(crate) fn outer<'a>(vectors: impl Iterator<Item = &'a [f64]>, out: &mut Vec<f64>) {
+/// The outer product of `vectors` (the first slowest), C order, into `out`, built in place from
+/// the last vector back (nothing allocated once `out` has grown).
+pub(crate) fn outer<'a>(vectors: impl DoubleEndedIterator<Item = &'a [f64]> + Clone, out: &mut Vec<f64>) {
+    let len: usize = vectors.clone().map(<[f64]>::len).product();
     out.clear();
-    out.push(1.0);
-    let mut tmp = Vec::new();
-    for v in vectors {
-        tmp.clear();
-        for &x in out.iter() {
-            tmp.extend(v.iter().map(|&y| x * y));
+    out.resize(len, 0.0);
+    if len == 0 {
+        return;
+    }
+    out[0] = 1.0;
+    let mut filled = 1;
+    for v in vectors.rev() {
+        // out[k * filled + r] for k over v: v[k] times the product so far.
+        for k in (0..v.len()).rev() {
+            for r in (0..filled).rev() {
+                out[k * filled + r] = v[k] * out[r];
+            }
         }
-        std::mem::swap(out, &mut tmp);
+        filled *= v.len();
     }
 }
 
-/// The non-zero entries of the outer product of `vectors`, with their C-order positions.
+/// The non-zero entries of the outer product of `vectors` with their C-order positions, built
+/// from the non-zero entries alone (a one-hot factor costs nothing); `spare` is a buffer.
 pub(crate) fn outer_nonzero<'a>(
     vectors: impl Iterator<Item = &'a [f64]>,
-    dense: &mut Vec<f64>,
+    spare: &mut Vec<(usize, f64)>,
     out: &mut Vec<(usize, f64)>,
 ) {
-    outer(vectors, dense);
     out.clear();
-    out.extend(dense.iter().enumerate().filter(|(_, &w)| w != 0.0).map(|(j, &w)| (j, w)));
+    out.push((0, 1.0));
+    for v in vectors {
+        // The vector's own non-zero entries first: one test per entry, not per product.
+        let start = out.len();
+        out.extend(v.iter().enumerate().filter(|(_, &x)| x != 0.0).map(|(k, &x)| (k, x)));
+        spare.clear();
+        for &(j, w) in &out[..start] {
+            spare.extend(out[start..].iter().map(|&(k, x)| (j * v.len() + k, w * x)));
+        }
+        std::mem::swap(out, spare);
+    }
 }
 
 /// The observation of one agent.
@@ -117,8 +135,15 @@ impl BatchAgent {
             s.ql.clear();
             s.ql.resize(out.len(), 0.0);
             self.add_marginal_log_likelihoods(ranges, s);
+            let mut changed = false;
             for ((lq, ql), lp) in s.log_q.iter_mut().zip(&s.ql).zip(&s.log_prior) {
-                *lq = ql + lp;
+                let x = ql + lp;
+                changed |= x.to_bits() != lq.to_bits();
+                *lq = x;
+            }
+            if !changed {
+                // A fixed point to the bit: every further sweep would give it again.
+                break;
             }
         }
         out.copy_from_slice(&s.log_q);
@@ -159,28 +184,32 @@ impl BatchAgent {
     }
 
     /// Adds to `s.ql` each group's log-likelihood marginalised, for each of its factors, over the
-    /// others' current beliefs `s.q` (pymdp's `all_marginal_log_likelihood`).
+    /// others' current beliefs `s.q` (pymdp's `all_marginal_log_likelihood`): from the last
+    /// factor back, its marginal weighs the rows of the tensor by the factors before it, then the
+    /// tensor is contracted over it.
     fn add_marginal_log_likelihoods(&self, ranges: &[Range<usize>], s: &mut Scratch) {
         let ns = &self.spec.num_states;
         let mut start = 0;
         for g in &self.tables.groups {
-            let w = width(ns, &g.deps);
-            let ll = &s.ll[start..start + w];
-            start += w;
-            for (a, &f) in g.deps.iter().enumerate() {
-                let d = ns[f];
-                let post_len: usize = g.deps[a + 1..].iter().map(|&h| ns[h]).product();
-                outer(g.deps[..a].iter().map(|&h| &s.q[ranges[h].clone()]), &mut s.pre);
-                outer(g.deps[a + 1..].iter().map(|&h| &s.q[ranges[h].clone()]), &mut s.post);
+            let (w, k) = (width(ns, &g.deps), g.deps.len());
+            for a in (0..k).rev() {
+                let src: &[f64] = if a + 1 == k { &s.ll[start..start + w] } else { &s.cur };
+                let (f, d) = (g.deps[a], ns[g.deps[a]]);
                 let dst = &mut s.ql[ranges[f].clone()];
-                for (p, &wp) in s.pre.iter().enumerate() {
-                    for (x, st) in dst.iter_mut().zip(0..d) {
-                        let row = &ll[(p * d + st) * post_len..(p * d + st + 1) * post_len];
-                        let dot: f64 = row.iter().zip(&s.post).map(|(l, w)| l * w).sum();
-                        *x += wp * dot;
-                    }
+                if a == 0 {
+                    dst.iter_mut().zip(src).for_each(|(x, &c)| *x += c);
+                    break;
                 }
+                outer(g.deps[..a].iter().map(|&h| &s.q[ranges[h].clone()]), &mut s.pre);
+                let q = &s.q[ranges[f].clone()];
+                for (row, &wp) in src.chunks_exact(d).zip(&s.pre) {
+                    dst.iter_mut().zip(row).for_each(|(x, &c)| *x += wp * c);
+                }
+                s.next.clear();
+                s.next.extend(src.chunks_exact(d).map(|row| row.iter().zip(q).map(|(c, p)| c * p).sum::<f64>()));
+                std::mem::swap(&mut s.cur, &mut s.next);
             }
+            start += w;
         }
     }
 
@@ -214,7 +243,7 @@ impl BatchAgent {
         for (f, deps) in self.spec.b_dependencies.iter().enumerate() {
             let ns = self.spec.num_states[f];
             let w = width(&self.spec.num_states, deps);
-            outer_nonzero(deps.iter().map(|&h| &q[ranges[h].clone()]), &mut s.weights, &mut s.nonzero);
+            outer_nonzero(deps.iter().map(|&h| &q[ranges[h].clone()]), &mut s.spare, &mut s.nonzero);
             let rows = &self.tables.b_rows[f].get(i)[actions[f] * w * ns..(actions[f] + 1) * w * ns];
             let dst = &mut next[ranges[f].clone()];
             dst.fill(0.0);

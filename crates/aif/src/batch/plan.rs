@@ -65,7 +65,7 @@ impl BatchAgent {
     fn step_value(&self, i: usize, t: usize, qs: &[f64], ranges: &[Range<usize>], s: &mut Scratch) -> f64 {
         let (mut info_gain, mut utility) = (0.0, 0.0);
         for g in &self.tables.groups {
-            outer_nonzero(g.deps.iter().map(|&h| &qs[ranges[h].clone()]), &mut s.weights, &mut s.nonzero);
+            outer_nonzero(g.deps.iter().map(|&h| &qs[ranges[h].clone()]), &mut s.spare, &mut s.nonzero);
             let columns = g.columns.get(i);
             s.acc.clear();
             s.acc.resize(g.row, 0.0);
