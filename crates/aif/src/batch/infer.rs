@@ -14,7 +14,6 @@ pub(crate) const CHUNK: usize = 16;
 #[derive(Default)]
 pub(crate) struct Scratch {
     pub pre: Vec<f64>,
-    pub post: Vec<f64>,
     pub spare: Vec<(usize, f64)>,
     pub nonzero: Vec<(usize, f64)>,
     pub ll: Vec<f64>,
