@@ -61,6 +61,8 @@ def main():
     p = argparse.ArgumentParser()
     p.add_argument("--seconds", type=int, default=60)
     p.add_argument("--latency", type=float, default=None, help="the lsl config's latency (default: uee's)")
+    p.add_argument("--blink-padding", type=float, default=None,
+                   help="the signals' blink padding in seconds (default: the field's 0.1 s)")
     args = p.parse_args()
     if not os.environ.get("UEE_BENCH_PRIVATE"):
         private()
@@ -82,6 +84,10 @@ def main():
         e.update({k: int(r[k]) for k in ("id", "setting") if r[k] != ""})
         e.update({k: float(r[k]) for k in ("x", "y", "radius") if r[k] != ""})
         task.append((float(r["t"]), json.dumps(e)))
+    if args.blink_padding is not None:
+        text = (rec / "config.toml").read_text()
+        text = text.replace("[signals]", f"[signals]\nblink_padding = {args.blink_padding}", 1)
+        (rec / "config.toml").write_text(text)
     config = "resolve_timeout = 20.0\n" + (f"latency = {args.latency}\n" if args.latency is not None else "")
     (work / "lsl.toml").write_text(config)
 
@@ -165,6 +171,7 @@ def main():
         "latency_ms_from_the_settling_sample": pct(np.array(loop) * 1000.0),
         "cpu_share_of_one_core": cpu / wall,
         "config_latency": args.latency,
+        "blink_padding": args.blink_padding,
         "seconds": args.seconds,
     }, indent=1))
 
