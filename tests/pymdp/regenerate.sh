@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates the committed pymdp cases with pymdp itself and compares: every integer, string and
+# Regenerates the committed pymdp cases with pymdp itself (its legacy Agent, and its JAX Agent in
+# float64 for the batched agent's) and compares: every integer, string and
 # action equal, every float within 1e-12 (OpenBLAS and NumPy pick their kernels by CPU, which moves
 # the last bit; the Rust tests compare at 1e-9). On success the committed files are left as they were.
 #   bash tests/pymdp/regenerate.sh        (makes target/py-venv from PyPI the first time)
@@ -7,10 +8,11 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tests/venv.sh
 committed=$(mktemp -d)
-cp tests/golden/pymdp_learning.json tests/golden/pymdp_planning.json "$committed/"
+cp tests/golden/pymdp_learning.json tests/golden/pymdp_planning.json tests/golden/pymdp_batch.json "$committed/"
 "$venv/bin/python" tests/pymdp/generate_learning.py
 "$venv/bin/python" tests/pymdp/generate_planning.py
-for f in pymdp_learning pymdp_planning; do
+"$venv/bin/python" tests/pymdp/generate_batch.py
+for f in pymdp_learning pymdp_planning pymdp_batch; do
   "$venv/bin/python" tests/pymdp/compare.py "$committed/$f.json" "tests/golden/$f.json"
 done
 cp "$committed"/*.json tests/golden/
