@@ -254,6 +254,7 @@ def test_bad_arguments_name_what_is_wrong():
     agent, env = wide_agent(4)
     A, B, _ = tmaze()
     deps = TMAZE_DEPS
+    learner = uee.BatchedAgent(A, B, pA=[a * 4 for a in A], learn_A=True, batch_size=4, **deps)
     bad = [
         (lambda: uee.BatchedAgent([np.stack([A[0]] * 3)] + A[1:], B, batch_size=4, **deps), "A[0]"),
         (lambda: uee.BatchedAgent(A, B, D=[np.ones(4), np.ones(2) / 2], batch_size=4, **deps), "D[0]"),
@@ -271,6 +272,16 @@ def test_bad_arguments_name_what_is_wrong():
         (lambda: agent.sample_action(np.ones((4, 3))), "q_pi"),
         (lambda: wide_agent(4, action_selection="stochastic")[0].sample_action(np.ones((4, 25)) / 25), "rng"),
         (lambda: uee.rollout(agent, env, 0, 1), "num_timesteps"),
+        (lambda: uee.BatchedAgent(A, B, num_iter=10**30, **deps), "num_iter"),
+        (lambda: uee.BatchedAgent(A, B, batch_size=10**12, **deps), "batch_size"),
+        (lambda: uee.BatchedAgent(A, B, policies=[[[0, 0]], [[1, 0], [0, 0]]], **deps), "policies"),
+        (lambda: agent.update_empirical_prior(np.zeros(5, int), agent.D), "action"),
+        (lambda: agent.update_empirical_prior(np.full((4, 2), 0.5), agent.D), "action"),
+        (lambda: uee.rollout(agent, uee.BatchEnv(A, B, [np.ones(5), np.ones(2) / 2], **deps), 3, 0), "env D[0]"),
+        (lambda: learner.infer_parameters([np.ones((4, 3, 5)) / 5, np.ones((4, 3, 2)) / 2],
+                                          [np.zeros((4, 2), int)] * 3, None), "observations[0]"),
+        (lambda: learner.infer_parameters([np.ones((4, 3, 5)) / 5, np.ones((4, 3, 2)) / 2],
+                                          [np.zeros((4, 3), int)] * 3, np.full((4, 2, 2), 7)), "actions"),
     ]
     for call, name in bad:
         with pytest.raises((ValueError, TypeError)) as e:

@@ -18,6 +18,8 @@ __all__ = ["BatchEnv", "BatchedAgent", "rollout"]
 _NOT_COVERED = {"H": None, "I": None, "B_action_dependencies": None, "use_param_info_gain": False,
                 "use_inductive": False, "preprocess_fn": None, "inference_horizon": None,
                 "learning_mode": "online"}
+# The most agents a batch may hold (its beliefs alone take 8 bytes per state per agent).
+_MOST_AGENTS = 1 << 24
 _IGNORED = ("inductive_depth", "inductive_threshold", "inductive_epsilon", "learn_C", "learn_D", "learn_E")
 
 
@@ -82,9 +84,10 @@ class BatchedAgent:
                 raise TypeError(f"BatchedAgent() got an unexpected keyword argument {name!r}")
         if str(inference_algo).lower() != "fpi":
             raise ValueError(f"inference_algo must be 'fpi' (the others are not covered), got {inference_algo!r}")
-        for name, value in (("batch_size", batch_size), ("num_iter", num_iter), ("policy_len", policy_len)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < (0 if name == "num_iter" else 1):
-                raise ValueError(f"{name} must be an integer of at least {0 if name == 'num_iter' else 1}, got {value!r}")
+        for name, value, least, most in (("batch_size", batch_size, 1, _MOST_AGENTS), ("num_iter", num_iter, 0, 1 << 20),
+                                         ("policy_len", policy_len, 1, 1 << 10)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not least <= value <= most:
+                raise ValueError(f"{name} must be an integer from {least} to {most}, got {value!r}")
         if learn_A and pA is None:
             raise ValueError("pA is required for A learning (learn_A=True)")
         if learn_B and pB is None:
@@ -119,7 +122,10 @@ class BatchedAgent:
             if control_fac_idx is None:
                 control_fac_idx = [f for f in range(nf) if num_controls[f] > 1]
             policies = _uee.construct_policies(num_states, num_controls, int(policy_len), list(control_fac_idx))
-        policies = np.asarray(policies, dtype=np.int64)
+        try:
+            policies = np.asarray(policies, dtype=np.int64)
+        except (TypeError, ValueError):
+            raise ValueError("policies must be integers of shape (num_policies, policy_len, num_factors)") from None
         if policies.ndim != 3 or policies.shape[-1] != nf:
             raise ValueError(f"policies must have shape (num_policies, policy_len, {nf}), got {policies.shape}")
         num_policies = policies.shape[0]
@@ -259,9 +265,18 @@ class BatchedAgent:
             uniforms = _uniforms(rng_key, (self.batch_size, self._native.uniforms_per_agent))
         return self._native.sample_action(q_pi, uniforms)
 
+    def _actions(self, action, what="action"):
+        action = np.asarray(action)
+        if action.size != self.batch_size * self.num_factors:
+            raise ValueError(f"{what} has shape {action.shape}; it needs (batch_size, num_factors) = "
+                             f"({self.batch_size}, {self.num_factors})")
+        if not np.issubdtype(action.dtype, np.integer) and not np.all(np.mod(action, 1) == 0):
+            raise ValueError(f"{what} must hold action indices (integers)")
+        return np.ascontiguousarray(action.reshape(self.batch_size, -1), dtype=np.int64)
+
     def update_empirical_prior(self, action, qs):
         """The next step's prior: the latest beliefs through B under `action`."""
-        action = np.ascontiguousarray(np.asarray(action).reshape(self.batch_size, -1), dtype=np.int64)
+        action = self._actions(action)
         return self._native.update_empirical_prior(action, self._latest(qs, "qs"))
 
     def infer_parameters(self, beliefs_A, observations, actions, beliefs_B=None, lr_pA=1.0, lr_pB=1.0, **kwargs):
@@ -278,6 +293,11 @@ class BatchedAgent:
             return [[np.ascontiguousarray(q[:, t]) for q in qs] for t in range(qs[0].shape[1])]
 
         beliefs = steps(beliefs_A, "beliefs_A")
+        for m, o in enumerate(observations):
+            o = np.asarray(o)
+            if o.ndim < 2 or o.shape[0] != n or o.shape[1] != len(beliefs):
+                raise ValueError(f"observations[{m}] has shape {o.shape}; it needs (batch_size, T) with the T = "
+                                 f"{len(beliefs)} steps of beliefs_A (and num_obs last if categorical)")
         obs = []
         for t in range(len(beliefs)):
             obs.append(self._observations([np.asarray(o)[:, t] for o in observations], self.categorical_obs))
@@ -285,6 +305,10 @@ class BatchedAgent:
             actions = np.asarray(actions)
             if actions.ndim == 2:
                 actions = actions[:, None, :]
+            if actions.ndim != 3 or actions.shape[0] != n or actions.shape[2] != self.num_factors:
+                raise ValueError(f"actions has shape {actions.shape}; it needs (batch_size, T-1, num_factors)")
+            if not np.issubdtype(actions.dtype, np.integer) and not np.all(np.mod(actions, 1) == 0):
+                raise ValueError("actions must hold action indices (integers; negative for none)")
             actions = [np.ascontiguousarray(actions[:, t], dtype=np.int64) for t in range(actions.shape[1])]
         native = self._native.infer_parameters(
             beliefs, obs, actions, None if beliefs_B is None else steps(beliefs_B, "beliefs_B"),

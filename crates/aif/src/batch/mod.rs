@@ -41,6 +41,9 @@ use tables::Tables;
 /// pymdp's `MINVAL`: `jnp.finfo(float).eps`, the floor of every logarithm it takes.
 pub const MINVAL: f64 = f64::EPSILON;
 
+/// The most agents a batch may hold (2^24; its beliefs alone take 8 bytes per state per agent).
+pub const MOST_AGENTS: usize = 1 << 24;
+
 /// What is wrong with an argument of the batched agent, naming it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{what}: {why}")]
@@ -286,8 +289,8 @@ pub struct BatchAgent {
 impl BatchAgent {
     /// Checks every shape, that A and B are normalised and the policies' actions exist.
     pub fn new(batch: usize, spec: BatchSpec, params: BatchParameters) -> Result<Self, BatchError> {
-        if batch == 0 {
-            return Err(bad("batch_size", "must be at least 1"));
+        if batch == 0 || batch > MOST_AGENTS {
+            return Err(bad("batch_size", format!("must be from 1 to {MOST_AGENTS}, got {batch}")));
         }
         check_spec(&spec)?;
         check_parameters(batch, &spec, &params)?;
@@ -421,7 +424,7 @@ fn check_policies(spec: &BatchSpec) -> Result<(), BatchError> {
 }
 
 /// Non-negative, and every column over the first axis sums to one within 1e-6.
-fn check_normalised(what: &str, rows: usize, batched: &Batched) -> Result<(), BatchError> {
+pub(crate) fn check_normalised(what: &str, rows: usize, batched: &Batched) -> Result<(), BatchError> {
     for (i, values) in batched.data.chunks(batched.len.max(1)).enumerate() {
         let agent = if batched.per_agent { format!(" (agent {i})") } else { String::new() };
         if let Some(x) = values.iter().find(|&&x| x < 0.0) {

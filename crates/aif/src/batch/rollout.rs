@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 
 use super::infer::CHUNK;
-use super::{bad, width, BatchAgent, BatchError, BatchObs, Batched, Marginals};
+use super::{bad, check_normalised, width, BatchAgent, BatchError, BatchObs, Batched, Marginals};
 
 /// A generative process for every agent: its A, B and D (shared or per agent) and dependencies.
 #[derive(Debug, Clone, PartialEq)]
@@ -126,11 +126,14 @@ impl BatchEnv {
         let n = agent.batch_size();
         for (m, a) in self.a.iter().enumerate() {
             a.check(&format!("env A[{m}]"), self.num_obs[m] * self.width(&self.a_dependencies[m])?, n)?;
+            check_normalised(&format!("env A[{m}]"), self.num_obs[m], a)?;
         }
         for f in 0..nf {
             let len = self.num_states[f] * self.width(&self.b_dependencies[f])? * self.num_controls[f];
             self.b[f].check(&format!("env B[{f}]"), len, n)?;
+            check_normalised(&format!("env B[{f}]"), self.num_states[f], &self.b[f])?;
             self.d[f].check(&format!("env D[{f}]"), self.num_states[f], n)?;
+            check_normalised(&format!("env D[{f}]"), self.num_states[f], &self.d[f])?;
         }
         Ok(())
     }
