@@ -9,9 +9,12 @@ cd "$(dirname "$0")/../.."
 source tests/venv.sh
 committed=$(mktemp -d)
 cp tests/golden/pymdp_learning.json tests/golden/pymdp_planning.json tests/golden/pymdp_batch.json "$committed/"
+# The JAX Agent's cases on the second core while the legacy Agent's are written.
+"$venv/bin/python" tests/pymdp/generate_batch.py &
+batch=$!
 "$venv/bin/python" tests/pymdp/generate_learning.py
 "$venv/bin/python" tests/pymdp/generate_planning.py
-"$venv/bin/python" tests/pymdp/generate_batch.py
+wait "$batch"
 for f in pymdp_learning pymdp_planning pymdp_batch; do
   "$venv/bin/python" tests/pymdp/compare.py "$committed/$f.json" "tests/golden/$f.json"
 done
