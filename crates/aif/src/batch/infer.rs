@@ -273,28 +273,13 @@ impl BatchAgent {
     pub(crate) fn check_obs(&self, obs: &BatchObs) -> Result<(), BatchError> {
         let no = &self.spec.num_obs;
         match obs {
-            BatchObs::Indices(o) => {
-                if o.len() != self.batch * no.len() {
-                    return Err(bad(
-                        "observations",
-                        format!(
-                            "has {} indices; {} agents of {} modalities need {}",
-                            o.len(),
-                            self.batch,
-                            no.len(),
-                            self.batch * no.len()
-                        ),
-                    ));
-                }
-                if let Some(k) = (0..o.len()).find(|&k| o[k] >= no[k % no.len()]) {
-                    let (i, m) = (k / no.len(), k % no.len());
-                    return Err(bad(
-                        format!("observations[{m}] (agent {i})"),
-                        format!("is {}; modality {m} has {} outcomes", o[k], no[m]),
-                    ));
-                }
-                Ok(())
-            }
+            BatchObs::Indices(o) => self.check_rows(
+                ("observations", "indices", "modalities"),
+                o.len(),
+                |k| o[k] as i128,
+                no,
+                |m, i| (format!("observations[{m}] (agent {i})"), format!("modality {m} has {} outcomes", no[m])),
+            ),
             BatchObs::Distributions(d) => {
                 if d.sizes != *no || d.batch() != self.batch {
                     return Err(bad(
@@ -315,25 +300,39 @@ impl BatchAgent {
 
     pub(crate) fn check_actions(&self, actions: &[usize]) -> Result<(), BatchError> {
         let nu = &self.spec.num_controls;
-        if actions.len() != self.batch * nu.len() {
-            return Err(bad(
-                "action",
-                format!(
-                    "has {} entries; {} agents of {} factors need {}",
-                    actions.len(),
-                    self.batch,
-                    nu.len(),
-                    self.batch * nu.len()
-                ),
-            ));
+        self.check_rows(
+            ("action", "entries", "factors"),
+            actions.len(),
+            |k| actions[k] as i128,
+            nu,
+            |f, i| (format!("action[{f}] (agent {i})"), format!("factor {f} has {} controls", nu[f])),
+        )
+    }
+
+    /// A table of indices, one row per agent of `limits.len()` columns, each entry below its
+    /// column's limit (a negative one, where it means "none", passes). `whole` is (what the table
+    /// is, what its entries are, what its columns are); `bad_entry(column, agent)` names an entry
+    /// and says what its limit is.
+    pub(crate) fn check_rows(
+        &self,
+        whole: (&str, &str, &str),
+        len: usize,
+        value: impl Fn(usize) -> i128,
+        limits: &[usize],
+        bad_entry: impl Fn(usize, usize) -> (String, String),
+    ) -> Result<(), BatchError> {
+        let (what, entries, columns) = whole;
+        let need = self.batch * limits.len();
+        if len != need {
+            let why = format!("has {len} {entries}; {} agents of {} {columns} need {need}", self.batch, limits.len());
+            return Err(bad(what, why));
         }
-        if let Some(k) = (0..actions.len()).find(|&k| actions[k] >= nu[k % nu.len()]) {
-            let (i, f) = (k / nu.len(), k % nu.len());
-            return Err(bad(
-                format!("action[{f}] (agent {i})"),
-                format!("is {}; factor {f} has {} controls", actions[k], nu[f]),
-            ));
+        match (0..len).find(|&k| value(k) >= limits[k % limits.len()] as i128) {
+            Some(k) => {
+                let (name, limit) = bad_entry(k % limits.len(), k / limits.len());
+                Err(bad(name, format!("is {}; {limit}", value(k))))
+            }
+            None => Ok(()),
         }
-        Ok(())
     }
 }

@@ -150,26 +150,18 @@ impl BatchAgent {
         for (t, o) in data.observations.iter().enumerate() {
             self.check_obs(o).map_err(|e| bad(format!("{} (step {t})", e.what), e.why))?;
         }
+        let nu = &self.spec.num_controls;
         for (t, row) in data.actions.unwrap_or(&[]).iter().enumerate() {
-            let nu = &self.spec.num_controls;
-            if row.len() != self.batch * nu.len() {
-                return Err(bad(
-                    format!("actions (step {t})"),
-                    format!(
-                        "has {} entries; {} agents of {} factors need {}",
-                        row.len(),
-                        self.batch,
-                        nu.len(),
-                        self.batch * nu.len()
-                    ),
-                ));
-            }
-            if let Some(k) = (0..row.len()).find(|&k| row[k] >= nu[k % nu.len()] as i64) {
-                return Err(bad(
-                    format!("actions (step {t}, agent {}, factor {})", k / nu.len(), k % nu.len()),
-                    format!("is {}; the factor has {} controls", row[k], nu[k % nu.len()]),
-                ));
-            }
+            let what = format!("actions (step {t})");
+            self.check_rows(
+                (&what, "entries", "factors"),
+                row.len(),
+                |k| row[k] as i128,
+                nu,
+                |f, i| {
+                    (format!("actions (step {t}, agent {i}, factor {f})"), format!("the factor has {} controls", nu[f]))
+                },
+            )?;
         }
         for (what, lr) in [("lr_pA", data.lr_pa), ("lr_pB", data.lr_pb)] {
             lr.check(what, 1, self.batch)?;
