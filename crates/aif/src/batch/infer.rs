@@ -83,9 +83,9 @@ impl BatchAgent {
         self.check_beliefs("empirical_prior", prior)?;
         self.check_obs(obs)?;
         let mut out = Marginals::zeros(&self.spec.num_states, self.batch);
-        let ranges = out.split(out.agent(0));
+        let ranges = out.ranges();
         let obs_ranges = match obs {
-            BatchObs::Distributions(d) => d.split(d.agent(0)),
+            BatchObs::Distributions(d) => d.ranges(),
             BatchObs::Indices(_) => vec![],
         };
         let stride = out.stride;
@@ -218,7 +218,7 @@ impl BatchAgent {
         self.check_beliefs("qs", qs)?;
         self.check_actions(actions)?;
         let mut out = Marginals::zeros(&self.spec.num_states, self.batch);
-        let ranges = out.split(out.agent(0));
+        let ranges = out.ranges();
         let (stride, nf) = (out.stride, self.spec.num_states.len());
         out.data.par_chunks_mut(stride).with_min_len(CHUNK).enumerate().for_each_init(
             Scratch::default,

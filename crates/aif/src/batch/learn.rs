@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::infer::{outer, CHUNK};
 use super::tables::Tables;
-use super::{bad, width, BatchAgent, BatchError, BatchObs, Batched, Marginals, MINVAL};
+use super::{bad, ranges, width, BatchAgent, BatchError, BatchObs, Batched, Marginals, MINVAL};
 
 /// What `infer_parameters` learns from: per time step, the beliefs and the observations; per
 /// transition, the actions (`batch x factors`, a negative entry marking a step with none).
@@ -61,6 +61,7 @@ impl BatchAgent {
         let (no, deps) = (self.spec.num_obs[m], &self.spec.a_dependencies[m]);
         let w = width(&self.spec.num_states, deps);
         let nm = self.spec.num_obs.len();
+        let (ranges, obs_ranges) = (ranges(&self.spec.num_states), ranges(&self.spec.num_obs));
         let mut out = vec![0.0; self.batch * no * w];
         out.par_chunks_mut(no * w).with_min_len(CHUNK).enumerate().for_each_init(
             || (Vec::new(), Vec::new()),
@@ -68,7 +69,6 @@ impl BatchAgent {
                 let mut dfda = vec![0.0; no * w];
                 for (qs, obs) in data.beliefs.iter().zip(data.observations) {
                     let q = qs.agent(i);
-                    let ranges = qs.split(q);
                     outer(deps.iter().map(|&h| &q[ranges[h].clone()]), weights);
                     o_vec.clear();
                     match obs {
@@ -76,9 +76,7 @@ impl BatchAgent {
                             o_vec.resize(no, 0.0);
                             o_vec[o[i * nm + m]] = 1.0;
                         }
-                        BatchObs::Distributions(d) => {
-                            o_vec.extend_from_slice(&d.agent(i)[d.split(d.agent(i))[m].clone()])
-                        }
+                        BatchObs::Distributions(d) => o_vec.extend_from_slice(&d.agent(i)[obs_ranges[m].clone()]),
                     }
                     for (o, &p) in o_vec.iter().enumerate() {
                         for (x, &wj) in dfda[o * w..(o + 1) * w].iter_mut().zip(weights.iter()) {
@@ -111,6 +109,7 @@ impl BatchAgent {
         let (ns, nu, deps) = (self.spec.num_states[f], self.spec.num_controls[f], &self.spec.b_dependencies[f]);
         let w = width(&self.spec.num_states, deps);
         let nf = self.spec.num_controls.len();
+        let ranges = ranges(&self.spec.num_states);
         let mut out = vec![0.0; self.batch * ns * w * nu];
         out.par_chunks_mut(ns * w * nu).with_min_len(CHUNK).enumerate().for_each_init(Vec::new, |weights, (i, dst)| {
             let mut dfdb = vec![0.0; ns * w * nu];
@@ -120,7 +119,6 @@ impl BatchAgent {
                     continue;
                 }
                 let (before, after) = (seq[t].agent(i), seq[t + 1].agent(i));
-                let ranges = seq[t].split(before);
                 outer(deps.iter().map(|&h| &before[ranges[h].clone()]), weights);
                 let u = a[f] as usize;
                 for (s, &q) in after[ranges[f].clone()].iter().enumerate() {

@@ -264,10 +264,22 @@ impl Marginals {
         self.data.chunks(self.stride).flat_map(|a| a[o..o + n].iter().copied()).collect()
     }
 
-    pub(crate) fn split(&self, agent: &[f64]) -> Vec<std::ops::Range<usize>> {
-        debug_assert_eq!(agent.len(), self.stride);
-        self.offsets.iter().zip(&self.sizes).map(|(&o, &n)| o..o + n).collect()
+    /// Where each distribution lies in an agent's slice.
+    pub(crate) fn ranges(&self) -> Vec<std::ops::Range<usize>> {
+        ranges(&self.sizes)
     }
+}
+
+/// Where each of distributions of `sizes`, one after another, lies.
+pub(crate) fn ranges(sizes: &[usize]) -> Vec<std::ops::Range<usize>> {
+    let mut start = 0;
+    sizes
+        .iter()
+        .map(|&n| {
+            start += n;
+            start - n..start
+        })
+        .collect()
 }
 
 /// Observations of every agent: outcome indices (`batch x modalities`) or distributions.

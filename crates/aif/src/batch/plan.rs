@@ -24,7 +24,7 @@ impl BatchAgent {
     pub fn infer_policies(&self, qs: &Marginals) -> Result<PolicyPosterior, BatchError> {
         self.check_beliefs("qs", qs)?;
         let np = self.spec.policies.len();
-        let ranges = qs.split(qs.agent(0));
+        let ranges = qs.ranges();
         let mut q_pi = vec![0.0; self.batch * np];
         let mut neg_efe = vec![0.0; self.batch * np];
         q_pi.par_chunks_mut(np).zip(neg_efe.par_chunks_mut(np)).with_min_len(CHUNK).enumerate().for_each_init(
